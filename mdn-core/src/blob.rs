@@ -1,0 +1,512 @@
+//! The weight-blob format: one definition, written by the trainer and read by
+//! the firmware.
+//!
+//! # Layout (format version 1)
+//!
+//! ```text
+//! +-------------------------+----------------------------+-----------+
+//! | header (postcard)       | payload: f32 little-endian | CRC-32 LE |
+//! +-------------------------+----------------------------+-----------+
+//! ```
+//!
+//! The header is the postcard encoding of, in order: magic `b"MDNB"` (4
+//! raw bytes), format version (`u16` varint), the dimensions input, hidden1,
+//! hidden2, K, D (`u32` varints), activation code (`u8`, 0 = tanh), σ_max
+//! (`f32`), the optional calibrated safe-mode threshold (`Option<f32>`, in
+//! ln(explained variance) units), model kind (`u8`, see [`ModelKind`]), seed
+//! (`u64` varint), training-data hash (`u64` varint), note length (`u8`) and
+//! the note (32 raw bytes, UTF-8, zero padded).
+//!
+//! The payload is [`Dims::payload_len`] `f32` values in the order of
+//! [`SECTIONS`]: first the normalisation statistics, then each layer's weights
+//! (row-major: one row per output unit) followed by its biases.
+//!
+//! The last 4 bytes are the CRC-32 ([`crate::crc32`]) of every byte before
+//! them, header included, so any single flipped bit or truncation is rejected.
+
+use crate::{crc32::crc32, BlobError, Field};
+use serde::{Deserialize, Serialize};
+
+/// The four bytes every blob starts with.
+pub const MAGIC: [u8; 4] = *b"MDNB";
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u16 = 1;
+/// Largest accepted size of any one dimension.
+pub const MAX_DIM: u32 = 4096;
+/// Capacity of the free-form note, in bytes.
+pub const NOTE_CAPACITY: usize = 32;
+/// Upper bound of an encoded header, in bytes.
+pub const MAX_HEADER_LEN: usize = 128;
+const CRC_LEN: usize = 4;
+
+/// Payload sections, in order: `(name, what it holds)`. Their lengths are
+/// given by [`Dims::section_lens`].
+pub const SECTIONS: [(&str, &str); 14] = [
+    ("input_mean", "[input] z-score mean of each raw feature"),
+    (
+        "input_std",
+        "[input] z-score std of each raw feature (> 0, includes +1e-8)",
+    ),
+    (
+        "output_mean",
+        "[D] mean used to de-normalise outputs (0 if not normalised)",
+    ),
+    (
+        "output_std",
+        "[D] std used to de-normalise outputs (1 if not normalised)",
+    ),
+    ("w1", "[hidden1][input] first dense layer"),
+    ("b1", "[hidden1]"),
+    ("w2", "[hidden2][hidden1] second dense layer"),
+    ("b2", "[hidden2]"),
+    ("logit_w", "[K][hidden2] mixture-logit head"),
+    ("logit_b", "[K]"),
+    ("mean_w", "[K][D][hidden2] mean head"),
+    ("mean_b", "[K][D]"),
+    (
+        "var_w",
+        "[K][D][hidden2] raw-variance head (Σ = σ_max·sigmoid(raw))",
+    ),
+    ("var_b", "[K][D]"),
+];
+
+/// The network's sizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dims {
+    /// Input features.
+    pub input: u32,
+    /// First hidden layer width.
+    pub hidden1: u32,
+    /// Second hidden layer width.
+    pub hidden2: u32,
+    /// Mixture components K.
+    pub mixtures: u32,
+    /// Output dimension D.
+    pub outputs: u32,
+}
+
+impl Dims {
+    /// Length of each payload section (in `f32` values), in [`SECTIONS`] order.
+    /// `None` if a dimension is 0 or above [`MAX_DIM`].
+    pub fn section_lens(&self) -> Option<[usize; 14]> {
+        let all = [
+            self.input,
+            self.hidden1,
+            self.hidden2,
+            self.mixtures,
+            self.outputs,
+        ];
+        if all.iter().any(|&d| d == 0 || d > MAX_DIM) {
+            return None;
+        }
+        // Each dimension is at most 4096, so every product below fits in u64
+        // and, being at most 2^36, in usize on 64-bit hosts; checked_mul keeps
+        // 32-bit targets honest.
+        let [i, h1, h2, k, d] = all.map(|v| v as usize);
+        let m = |a: usize, b: usize| a.checked_mul(b);
+        Some([
+            i,
+            i,
+            d,
+            d,
+            m(h1, i)?,
+            h1,
+            m(h2, h1)?,
+            h2,
+            m(k, h2)?,
+            k,
+            m(m(k, d)?, h2)?,
+            m(k, d)?,
+            m(m(k, d)?, h2)?,
+            m(k, d)?,
+        ])
+    }
+
+    /// Total number of `f32` values in the payload.
+    pub fn payload_len(&self) -> Option<usize> {
+        self.section_lens()?
+            .iter()
+            .try_fold(0usize, |a, &b| a.checked_add(b))
+    }
+
+    /// Number of trainable parameters (payload minus normalisation statistics).
+    pub fn parameters(&self) -> Option<usize> {
+        let s = self.section_lens()?;
+        s.get(4..)?
+            .iter()
+            .try_fold(0usize, |a, &b| a.checked_add(b))
+    }
+}
+
+/// Hidden-layer activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    /// `tanh`, the paper's choice.
+    Tanh,
+}
+
+/// What the network was trained as; recorded for tools, not used by the
+/// evaluator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ModelKind {
+    /// Random or hand-set weights (tests, golden vectors).
+    Untrained,
+    /// Mixture density network, K ≥ 1.
+    Mdn,
+    /// Density network: an MDN with K = 1.
+    DensityNet,
+    /// Squared-loss regression network stored as K = 1 whose variance head
+    /// is meaningless (its weights are zero).
+    RegNet,
+}
+
+impl ModelKind {
+    fn code(self) -> u8 {
+        match self {
+            ModelKind::Untrained => 0,
+            ModelKind::Mdn => 1,
+            ModelKind::DensityNet => 2,
+            ModelKind::RegNet => 3,
+        }
+    }
+
+    fn from_code(c: u8) -> Option<Self> {
+        Some(match c {
+            0 => ModelKind::Untrained,
+            1 => ModelKind::Mdn,
+            2 => ModelKind::DensityNet,
+            3 => ModelKind::RegNet,
+            _ => return None,
+        })
+    }
+}
+
+/// A short free-form UTF-8 note (at most [`NOTE_CAPACITY`] bytes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Note {
+    /// Used bytes (≤ [`NOTE_CAPACITY`]).
+    pub len: u8,
+    /// UTF-8 text, zero padded.
+    pub bytes: [u8; NOTE_CAPACITY],
+}
+
+impl Note {
+    /// The empty note.
+    pub const EMPTY: Note = Note {
+        len: 0,
+        bytes: [0; NOTE_CAPACITY],
+    };
+
+    /// The note holding `text`, cut to the last character boundary that fits.
+    pub fn new(text: &str) -> Note {
+        let mut end = text.len().min(NOTE_CAPACITY);
+        while !text.is_char_boundary(end) {
+            end = end.saturating_sub(1);
+        }
+        let mut bytes = [0; NOTE_CAPACITY];
+        for (d, s) in bytes.iter_mut().zip(text.as_bytes().iter().take(end)) {
+            *d = *s;
+        }
+        Note {
+            len: end as u8,
+            bytes,
+        }
+    }
+
+    /// The note's text (empty if the bytes are not valid UTF-8).
+    pub fn as_str(&self) -> &str {
+        self.bytes
+            .get(..usize::from(self.len))
+            .and_then(|b| core::str::from_utf8(b).ok())
+            .unwrap_or("")
+    }
+}
+
+/// Free-form provenance of a blob.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Metadata {
+    /// What the network was trained as.
+    pub kind: ModelKind,
+    /// Seed of the run that produced it.
+    pub seed: u64,
+    /// Hash of the training data (the trainer uses FNV-1a 64 of the CSV bytes).
+    pub data_hash: u64,
+    /// Free text, e.g. the command that produced it.
+    pub note: Note,
+}
+
+impl Metadata {
+    /// Metadata of an untrained network.
+    pub const UNTRAINED: Metadata = Metadata {
+        kind: ModelKind::Untrained,
+        seed: 0,
+        data_hash: 0,
+        note: Note::EMPTY,
+    };
+}
+
+/// Everything in a blob except the payload.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Header {
+    /// Sizes.
+    pub dims: Dims,
+    /// Hidden activation.
+    pub activation: Activation,
+    /// Largest component variance in normalised units (paper eq. 3), > 0.
+    pub sigma_max: f32,
+    /// Calibrated safe-mode threshold on ln(explained variance), if any.
+    pub safe_threshold: Option<f32>,
+    /// Provenance.
+    pub meta: Metadata,
+}
+
+#[derive(Serialize, Deserialize)]
+struct WireHeader {
+    magic: [u8; 4],
+    version: u16,
+    dims: Dims,
+    activation: u8,
+    sigma_max: f32,
+    safe_threshold: Option<f32>,
+    kind: u8,
+    seed: u64,
+    data_hash: u64,
+    note_len: u8,
+    note: [u8; NOTE_CAPACITY],
+}
+
+impl Header {
+    fn validate(&self) -> Result<(), BlobError> {
+        if self.dims.section_lens().is_none() {
+            return Err(BlobError::InvalidField(Field::Dimension));
+        }
+        if !(self.sigma_max.is_finite() && self.sigma_max > 0.0) {
+            return Err(BlobError::InvalidField(Field::SigmaMax));
+        }
+        if self.safe_threshold.is_some_and(|t| !t.is_finite()) {
+            return Err(BlobError::InvalidField(Field::SafeThreshold));
+        }
+        if usize::from(self.meta.note.len) > NOTE_CAPACITY {
+            return Err(BlobError::InvalidField(Field::Note));
+        }
+        Ok(())
+    }
+
+    fn to_wire(self) -> WireHeader {
+        WireHeader {
+            magic: MAGIC,
+            version: FORMAT_VERSION,
+            dims: self.dims,
+            activation: 0,
+            sigma_max: self.sigma_max,
+            safe_threshold: self.safe_threshold,
+            kind: self.meta.kind.code(),
+            seed: self.meta.seed,
+            data_hash: self.meta.data_hash,
+            note_len: self.meta.note.len,
+            note: self.meta.note.bytes,
+        }
+    }
+
+    fn from_wire(w: WireHeader) -> Result<Header, BlobError> {
+        if w.activation != 0 {
+            return Err(BlobError::InvalidField(Field::Activation));
+        }
+        let kind = ModelKind::from_code(w.kind).ok_or(BlobError::InvalidField(Field::ModelKind))?;
+        let h = Header {
+            dims: w.dims,
+            activation: Activation::Tanh,
+            sigma_max: w.sigma_max,
+            safe_threshold: w.safe_threshold,
+            meta: Metadata {
+                kind,
+                seed: w.seed,
+                data_hash: w.data_hash,
+                note: Note {
+                    len: w.note_len,
+                    bytes: w.note,
+                },
+            },
+        };
+        h.validate()?;
+        Ok(h)
+    }
+}
+
+/// A validated blob: header decoded, length, checksum and every payload value
+/// checked. Borrows the bytes (zero copy), so it works over flash.
+#[derive(Clone, Copy, Debug)]
+pub struct Blob<'a> {
+    header: Header,
+    payload: &'a [u8],
+}
+
+impl<'a> Blob<'a> {
+    /// Validates `bytes` as a blob.
+    ///
+    /// Checks, in order: magic, header decoding, version, header fields, total
+    /// length (truncated / trailing bytes), CRC-32, and that every payload
+    /// value is finite and every normalisation std is > 0.
+    ///
+    /// # Errors
+    /// The first failed check, as a [`BlobError`]. Never panics.
+    pub fn parse(bytes: &'a [u8]) -> Result<Blob<'a>, BlobError> {
+        match bytes.get(..MAGIC.len()) {
+            Some(m) if m == MAGIC => {}
+            Some(_) => return Err(BlobError::BadMagic),
+            None if MAGIC.starts_with(bytes) => {
+                return Err(BlobError::Truncated {
+                    needed: MAGIC.len(),
+                    found: bytes.len(),
+                })
+            }
+            None => return Err(BlobError::BadMagic),
+        }
+        let (wire, rest) = match postcard::take_from_bytes::<WireHeader>(bytes) {
+            Ok(v) => v,
+            Err(postcard::Error::DeserializeUnexpectedEnd) => {
+                return Err(BlobError::Truncated {
+                    needed: bytes.len().saturating_add(1),
+                    found: bytes.len(),
+                })
+            }
+            Err(_) => return Err(BlobError::MalformedHeader),
+        };
+        if wire.version != FORMAT_VERSION {
+            return Err(BlobError::UnsupportedVersion {
+                found: wire.version,
+            });
+        }
+        let header = Header::from_wire(wire)?;
+        let header_len = bytes.len().saturating_sub(rest.len());
+        let payload_bytes = header
+            .dims
+            .payload_len()
+            .and_then(|n| n.checked_mul(4))
+            .ok_or(BlobError::InvalidField(Field::Dimension))?;
+        let needed = header_len
+            .saturating_add(payload_bytes)
+            .saturating_add(CRC_LEN);
+        if bytes.len() < needed {
+            return Err(BlobError::Truncated {
+                needed,
+                found: bytes.len(),
+            });
+        }
+        if bytes.len() > needed {
+            return Err(BlobError::TrailingBytes {
+                extra: bytes.len().saturating_sub(needed),
+            });
+        }
+        let (body, crc_bytes) = bytes.split_at(needed.saturating_sub(CRC_LEN));
+        let stored = u32::from_le_bytes(
+            crc_bytes
+                .try_into()
+                .map_err(|_| BlobError::MalformedHeader)?,
+        );
+        // (`crc_bytes` is exactly CRC_LEN long by the split above.)
+        let computed = crc32(body);
+        if stored != computed {
+            return Err(BlobError::ChecksumMismatch { stored, computed });
+        }
+        let payload = body.get(header_len..).ok_or(BlobError::MalformedHeader)?;
+        let blob = Blob { header, payload };
+        if let Some(index) = blob.values().position(|v| !v.is_finite()) {
+            return Err(BlobError::NonFiniteWeight { index });
+        }
+        let [i, ..] = header.dims.section_lens().unwrap_or([0; 14]);
+        if blob.values().skip(i).take(i).any(|s| s <= 0.0) {
+            return Err(BlobError::InvalidField(Field::NormStd));
+        }
+        Ok(blob)
+    }
+
+    /// The decoded header.
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// Every payload value, in [`SECTIONS`] order.
+    pub fn values(&self) -> impl Iterator<Item = f32> + 'a {
+        self.payload
+            .as_chunks::<4>()
+            .0
+            .iter()
+            .map(|c| f32::from_le_bytes(*c))
+    }
+
+    /// The values of section `index` of [`SECTIONS`]; empty if out of range.
+    pub fn section(&self, index: usize) -> impl Iterator<Item = f32> + 'a {
+        let lens = self.header.dims.section_lens().unwrap_or([0; 14]);
+        let start: usize = lens.iter().take(index).sum();
+        let len = lens.get(index).copied().unwrap_or(0);
+        self.values().skip(start).take(len)
+    }
+}
+
+/// Bytes needed to encode a blob with this header.
+pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
+    let mut buf = [0u8; MAX_HEADER_LEN];
+    let head =
+        postcard::to_slice(&header.to_wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
+    let payload = header
+        .dims
+        .payload_len()
+        .ok_or(BlobError::InvalidField(Field::Dimension))?;
+    payload
+        .checked_mul(4)
+        .and_then(|p| p.checked_add(head.len()))
+        .and_then(|n| n.checked_add(CRC_LEN))
+        .ok_or(BlobError::InvalidField(Field::Dimension))
+}
+
+/// Encodes `header` and `values` (the payload in [`SECTIONS`] order) into
+/// `out`, returning the number of bytes written.
+///
+/// # Errors
+/// [`BlobError::InvalidField`] for an out-of-range header field,
+/// [`BlobError::BufferTooSmall`] if `out` is shorter than [`encoded_len`],
+/// [`BlobError::NonFiniteWeight`] for a NaN/∞ value, and
+/// [`BlobError::Truncated`] / [`BlobError::TrailingBytes`] if `values`
+/// yields fewer / more values than the dimensions require.
+pub fn write(
+    header: &Header,
+    values: impl IntoIterator<Item = f32>,
+    out: &mut [u8],
+) -> Result<usize, BlobError> {
+    header.validate()?;
+    let needed = encoded_len(header)?;
+    let out = out
+        .get_mut(..needed)
+        .ok_or(BlobError::BufferTooSmall { needed })?;
+    let head_len = postcard::to_slice(&header.to_wire(), out)
+        .map_err(|_| BlobError::MalformedHeader)?
+        .len();
+    let (_, rest) = out.split_at_mut(head_len);
+    let (payload, _) = rest.split_at_mut(rest.len().saturating_sub(CRC_LEN));
+    let expected = payload.len() / 4;
+    let mut written = 0usize;
+    let mut chunks = payload.as_chunks_mut::<4>().0.iter_mut();
+    for v in values {
+        if !v.is_finite() {
+            return Err(BlobError::NonFiniteWeight { index: written });
+        }
+        match chunks.next() {
+            Some(c) => *c = v.to_le_bytes(),
+            None => return Err(BlobError::TrailingBytes { extra: 4 }),
+        }
+        written = written.saturating_add(1);
+    }
+    if written != expected {
+        return Err(BlobError::Truncated {
+            needed: expected.saturating_mul(4),
+            found: written.saturating_mul(4),
+        });
+    }
+    let (body, crc) = out.split_at_mut(needed.saturating_sub(CRC_LEN));
+    for (d, s) in crc.iter_mut().zip(crc32(body).to_le_bytes()) {
+        *d = s;
+    }
+    Ok(needed)
+}

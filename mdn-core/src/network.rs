@@ -1,0 +1,311 @@
+//! The network type: compile-time sizes, weights, and the forward pass.
+
+use crate::blob::{self, Blob, Dims, Header, Metadata};
+use crate::kernel::{dense, dense_tanh};
+use crate::mixture::{check_finite, Mixture, Uncertainty};
+use crate::{activation, BlobError, Dim, Error};
+
+/// Normalised inputs are clamped to `±NORM_CLAMP` standard deviations, so a
+/// huge but finite raw feature cannot overflow the first layer. Training data
+/// lies far inside (|z| ≲ 10), so the clamp never acts on in-distribution
+/// inputs.
+pub const NORM_CLAMP: f32 = 1.0e4;
+
+/// A Mixture Density Network `IN → H1 → H2 → (K logits, K·D means, K·D raw
+/// variances)` with tanh hidden layers, all sizes fixed at compile time.
+///
+/// The paper's network is `Network<7, 256, 256, 10, 2>`:
+/// [`Network::PARAMETERS`] = 80 690 weights, 322 760 bytes as f32.
+///
+/// Weights are plain `pub` arrays (row-major: `w1[i]` is the row of hidden
+/// unit `i`), so a network can live in a `static` in flash (see
+/// [`crate::codegen`]) or be loaded at run time into caller-owned memory with
+/// [`Network::load_into`]. The evaluator guards its outputs, so even
+/// hand-written non-finite weights cannot make it return NaN.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Network<
+    const IN: usize,
+    const H1: usize,
+    const H2: usize,
+    const K: usize,
+    const D: usize,
+> {
+    /// Mean of each raw input feature (z-score).
+    pub input_mean: [f32; IN],
+    /// Standard deviation of each raw input feature (> 0).
+    pub input_std: [f32; IN],
+    /// Output de-normalisation mean (0 when outputs were not normalised).
+    pub output_mean: [f32; D],
+    /// Output de-normalisation std (1 when outputs were not normalised).
+    pub output_std: [f32; D],
+    /// First layer weights, one row per hidden unit.
+    pub w1: [[f32; IN]; H1],
+    /// First layer biases.
+    pub b1: [f32; H1],
+    /// Second layer weights.
+    pub w2: [[f32; H1]; H2],
+    /// Second layer biases.
+    pub b2: [f32; H2],
+    /// Mixture-logit head weights.
+    pub logit_w: [[f32; H2]; K],
+    /// Mixture-logit head biases.
+    pub logit_b: [f32; K],
+    /// Mean head weights, `[k][d]`.
+    pub mean_w: [[[f32; H2]; D]; K],
+    /// Mean head biases.
+    pub mean_b: [[f32; D]; K],
+    /// Raw-variance head weights, `[k][d]`.
+    pub var_w: [[[f32; H2]; D]; K],
+    /// Raw-variance head biases.
+    pub var_b: [[f32; D]; K],
+    /// σ_max of paper eq. 3 (normalised units).
+    pub sigma_max: f32,
+    /// Calibrated safe-mode threshold on ln(explained variance), if any.
+    pub safe_threshold: Option<f32>,
+    /// Provenance from the blob.
+    pub meta: Metadata,
+}
+
+/// Caller-owned activation memory for one evaluation: `4 · (H1 + H2)` bytes
+/// (2 KiB for the paper's network). Keep one per control task.
+#[derive(Clone, Debug)]
+pub struct Scratch<const H1: usize, const H2: usize> {
+    h1: [f32; H1],
+    h2: [f32; H2],
+}
+
+impl<const H1: usize, const H2: usize> Scratch<H1, H2> {
+    /// Size of the scratch in bytes.
+    pub const SIZE_BYTES: usize = core::mem::size_of::<Self>();
+
+    /// Zeroed scratch (usable in `static` and `const`).
+    pub const fn new() -> Self {
+        Scratch {
+            h1: [0.0; H1],
+            h2: [0.0; H2],
+        }
+    }
+}
+
+impl<const H1: usize, const H2: usize> Default for Scratch<H1, H2> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One prediction: the mixture and its variance decomposition, both in raw
+/// output units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction<const K: usize, const D: usize> {
+    /// π, μ, Σ.
+    pub mixture: Mixture<K, D>,
+    /// Mean, explained, unexplained (and, by methods, total) variance.
+    pub uncertainty: Uncertainty<D>,
+}
+
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>
+    Network<IN, H1, H2, K, D>
+{
+    /// Trainable parameters (weights and biases).
+    pub const PARAMETERS: usize = H1 * (IN + 1) + H2 * (H1 + 1) + (K + 2 * K * D) * (H2 + 1);
+    /// Multiply-adds per forward pass.
+    pub const MACS: usize = H1 * IN + H2 * H1 + (K + 2 * K * D) * H2;
+    /// The sizes as a blob's [`Dims`].
+    pub const DIMS: Dims = Dims {
+        input: IN as u32,
+        hidden1: H1 as u32,
+        hidden2: H2 as u32,
+        mixtures: K as u32,
+        outputs: D as u32,
+    };
+
+    /// All-zero weights, unit normalisation, σ_max = 5. Usable in `const`
+    /// and `static` items (e.g. as the RAM destination of [`Self::load_into`]).
+    pub const fn zeroed() -> Self {
+        Network {
+            input_mean: [0.0; IN],
+            input_std: [1.0; IN],
+            output_mean: [0.0; D],
+            output_std: [1.0; D],
+            w1: [[0.0; IN]; H1],
+            b1: [0.0; H1],
+            w2: [[0.0; H1]; H2],
+            b2: [0.0; H2],
+            logit_w: [[0.0; H2]; K],
+            logit_b: [0.0; K],
+            mean_w: [[[0.0; H2]; D]; K],
+            mean_b: [[0.0; D]; K],
+            var_w: [[[0.0; H2]; D]; K],
+            var_b: [[0.0; D]; K],
+            sigma_max: 5.0,
+            safe_threshold: None,
+            meta: Metadata::UNTRAINED,
+        }
+    }
+
+    /// Header describing this network.
+    pub fn header(&self) -> Header {
+        Header {
+            dims: Self::DIMS,
+            activation: blob::Activation::Tanh,
+            sigma_max: self.sigma_max,
+            safe_threshold: self.safe_threshold,
+            meta: self.meta,
+        }
+    }
+
+    /// Validates `bytes` and, only if every check passes, overwrites `self`
+    /// with the blob's network. On error `self` is unchanged.
+    ///
+    /// # Errors
+    /// Any [`BlobError`] of [`Blob::parse`], or [`BlobError::ShapeMismatch`]
+    /// if the blob's sizes differ from this type's.
+    pub fn load_into(&mut self, bytes: &[u8]) -> Result<(), BlobError> {
+        let blob = Blob::parse(bytes)?;
+        let h = blob.header();
+        let found = h.dims;
+        let want = Self::DIMS;
+        let pairs = [
+            (Dim::Input, want.input, found.input),
+            (Dim::Hidden1, want.hidden1, found.hidden1),
+            (Dim::Hidden2, want.hidden2, found.hidden2),
+            (Dim::Mixtures, want.mixtures, found.mixtures),
+            (Dim::Outputs, want.outputs, found.outputs),
+        ];
+        for (dim, expected, found) in pairs {
+            if expected != found {
+                return Err(BlobError::ShapeMismatch {
+                    dim,
+                    expected,
+                    found,
+                });
+            }
+        }
+        let mut values = blob.values();
+        for section in self.sections_mut() {
+            for (d, v) in section.iter_mut().zip(&mut values) {
+                *d = v;
+            }
+        }
+        self.sigma_max = h.sigma_max;
+        self.safe_threshold = h.safe_threshold;
+        self.meta = h.meta;
+        Ok(())
+    }
+
+    /// Bytes [`Self::write_blob`] needs.
+    pub fn blob_len(&self) -> Result<usize, BlobError> {
+        blob::encoded_len(&self.header())
+    }
+
+    /// Encodes the network as a blob into `out`; returns the bytes written.
+    ///
+    /// # Errors
+    /// See [`blob::write`].
+    pub fn write_blob(&self, out: &mut [u8]) -> Result<usize, BlobError> {
+        blob::write(
+            &self.header(),
+            self.sections().into_iter().flatten().copied(),
+            out,
+        )
+    }
+
+    /// The payload sections in [`blob::SECTIONS`] order.
+    pub fn sections(&self) -> [&[f32]; 14] {
+        [
+            &self.input_mean,
+            &self.input_std,
+            &self.output_mean,
+            &self.output_std,
+            self.w1.as_flattened(),
+            &self.b1,
+            self.w2.as_flattened(),
+            &self.b2,
+            self.logit_w.as_flattened(),
+            &self.logit_b,
+            self.mean_w.as_flattened().as_flattened(),
+            self.mean_b.as_flattened(),
+            self.var_w.as_flattened().as_flattened(),
+            self.var_b.as_flattened(),
+        ]
+    }
+
+    fn sections_mut(&mut self) -> [&mut [f32]; 14] {
+        [
+            &mut self.input_mean,
+            &mut self.input_std,
+            &mut self.output_mean,
+            &mut self.output_std,
+            self.w1.as_flattened_mut(),
+            &mut self.b1,
+            self.w2.as_flattened_mut(),
+            &mut self.b2,
+            self.logit_w.as_flattened_mut(),
+            &mut self.logit_b,
+            self.mean_w.as_flattened_mut().as_flattened_mut(),
+            self.mean_b.as_flattened_mut(),
+            self.var_w.as_flattened_mut().as_flattened_mut(),
+            self.var_b.as_flattened_mut(),
+        ]
+    }
+
+    /// One forward pass and the variance decomposition.
+    ///
+    /// `x` holds raw features (the blob's z-score is applied here; normalised
+    /// values are clamped to `±`[`NORM_CLAMP`]). Means and variances come
+    /// back in raw output units.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteInput`] if any feature is NaN or ±∞ (checked before
+    /// any arithmetic); [`Error::NonFiniteOutput`] if the result would hold a
+    /// NaN or ±∞ (only possible with extreme weights). Never panics.
+    pub fn evaluate(
+        &self,
+        x: &[f32; IN],
+        scratch: &mut Scratch<H1, H2>,
+    ) -> Result<Prediction<K, D>, Error> {
+        check_finite(x)?;
+        let mut z = [0.0f32; IN];
+        for (((z, &x), &m), &s) in z
+            .iter_mut()
+            .zip(x)
+            .zip(&self.input_mean)
+            .zip(&self.input_std)
+        {
+            *z = ((x - m) / s).clamp(-NORM_CLAMP, NORM_CLAMP);
+        }
+        dense_tanh(&self.w1, &self.b1, &z, &mut scratch.h1);
+        dense_tanh(&self.w2, &self.b2, &scratch.h1, &mut scratch.h2);
+        let h2 = &scratch.h2;
+
+        let mut logits = [0.0f32; K];
+        dense(&self.logit_w, &self.logit_b, h2, &mut logits);
+        let mut means = [[0.0f32; D]; K];
+        for ((w, b), out) in self.mean_w.iter().zip(&self.mean_b).zip(means.iter_mut()) {
+            dense(w, b, h2, out);
+            for ((m, &om), &os) in out.iter_mut().zip(&self.output_mean).zip(&self.output_std) {
+                *m = *m * os + om;
+            }
+        }
+        let mut variances = [[0.0f32; D]; K];
+        for ((w, b), out) in self.var_w.iter().zip(&self.var_b).zip(variances.iter_mut()) {
+            dense(w, b, h2, out);
+            for (v, &os) in out.iter_mut().zip(&self.output_std) {
+                *v = self.sigma_max * activation::sigmoid(*v) * (os * os);
+            }
+        }
+        let mixture = Mixture {
+            weights: activation::softmax(&logits),
+            means,
+            variances,
+        };
+        let uncertainty = mixture.uncertainty();
+        if !(mixture.is_finite() && uncertainty.is_finite()) {
+            return Err(Error::NonFiniteOutput);
+        }
+        Ok(Prediction {
+            mixture,
+            uncertainty,
+        })
+    }
+}
