@@ -175,3 +175,6 @@ impl fmt::Display for BlobError {
         }
     }
 }
+
+impl core::error::Error for Error {}
+impl core::error::Error for BlobError {}

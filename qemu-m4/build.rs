@@ -1,0 +1,39 @@
+//! Bakes the golden blob into a flash `static` (no copy to RAM at run time)
+//! and the golden vectors into constant tables.
+
+use std::{env, fs, path::PathBuf};
+
+#[path = "../tests/src/golden.rs"]
+#[allow(dead_code)]
+mod golden;
+
+fn main() {
+    let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
+    let out = PathBuf::from(env::var("OUT_DIR").unwrap());
+    let blob_path = root.join("../tests/golden/paper_f32.blob");
+    let text_path = root.join("../tests/golden/paper_f32.txt");
+    println!("cargo:rerun-if-changed={}", blob_path.display());
+    println!("cargo:rerun-if-changed={}", text_path.display());
+    println!("cargo:rerun-if-changed=memory.x");
+    fs::copy(root.join("memory.x"), out.join("memory.x")).unwrap();
+    println!("cargo:rustc-link-search={}", out.display());
+
+    let blob = fs::read(&blob_path).expect("read golden blob");
+    let mut net = Box::new(mdn_core::PaperNetwork::zeroed());
+    net.load_into(&blob).expect("golden blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_expr(&net, &mut src).unwrap();
+    fs::write(out.join("paper_net.rs"), src).unwrap();
+
+    let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
+    let mut g = String::from("&[\n");
+    for c in cases {
+        let out = match c.output {
+            Some(o) => format!("Some({o:?})"),
+            None => "None".to_string(),
+        };
+        g.push_str(&format!("({:?}, {out}),\n", c.input));
+    }
+    g.push(']');
+    fs::write(out.join("golden_cases.rs"), g).unwrap();
+}

@@ -1,0 +1,34 @@
+//! Stack-use measurement by painting: fill the unused stack below the current
+//! stack pointer with a pattern, run the function, and find the deepest word
+//! that changed.
+
+/// Bytes painted below the caller's stack pointer.
+const PAINT_BYTES: usize = 32 * 1024;
+/// Bytes left alone right below the stack pointer (this function's frame).
+const GUARD_BYTES: usize = 256;
+const PATTERN: u32 = 0xDEAD_BEEF;
+
+/// Stack bytes that `f` used, measured from this function's stack pointer.
+#[inline(never)]
+pub fn measure(f: impl FnOnce()) -> usize {
+    let sp = cortex_m::register::msp::read() as usize;
+    let top = sp - GUARD_BYTES;
+    let bottom = sp - PAINT_BYTES;
+    let mut p = bottom;
+    while p < top {
+        // SAFETY: [bottom, top) lies in RAM below the live stack (4 MiB RAM,
+        // the stack is at its top) and nothing else uses it.
+        unsafe { core::ptr::write_volatile(p as *mut u32, PATTERN) };
+        p += 4;
+    }
+    f();
+    let mut p = bottom;
+    while p < top {
+        // SAFETY: as above; reading back the painted words.
+        if unsafe { core::ptr::read_volatile(p as *const u32) } != PATTERN {
+            break;
+        }
+        p += 4;
+    }
+    sp - p
+}

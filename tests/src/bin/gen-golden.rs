@@ -1,0 +1,38 @@
+//! Regenerates `tests/golden/`: the paper-sized golden blob and the f32
+//! golden vectors computed by this build of mdn-core.
+//!
+//! Usage: `cargo run -p mdn-tests --bin gen-golden [OUT_DIR]` (default
+//! `tests/golden` relative to the workspace root).
+
+use mdn_core::Scratch;
+use mdn_tests::golden::{format, Case};
+use mdn_tests::golden_words::prediction_words;
+use mdn_tests::paper_net::{golden_inputs, golden_network};
+use std::path::PathBuf;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let dir = std::env::args_os()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden"));
+    std::fs::create_dir_all(&dir)?;
+    let net = golden_network();
+    let mut blob = vec![0u8; net.blob_len()?];
+    net.write_blob(&mut blob)?;
+    std::fs::write(dir.join("paper_f32.blob"), &blob)?;
+
+    let mut scratch = Scratch::new();
+    let cases: Vec<Case> = golden_inputs()
+        .into_iter()
+        .map(|x| Case {
+            input: x.map(f32::to_bits),
+            output: net.evaluate(&x, &mut scratch).ok().map(|p| prediction_words(&p)),
+        })
+        .collect();
+    let header = "f32 golden vectors of tests/golden/paper_f32.blob (7 -> 256 -> 256, K = 10, D = 2)\n\
+                  regenerate: cargo run -p mdn-tests --bin gen-golden\n\
+                  input: 7 raw f32 bit patterns | output: pi[10] mu[10][2] var[10][2] mean[2] explained[2] unexplained[2], or ERR";
+    std::fs::write(dir.join("paper_f32.txt"), format(&cases, header))?;
+    println!("wrote {} ({} bytes) and {} cases to {}", "paper_f32.blob", blob.len(), cases.len(), dir.display());
+    Ok(())
+}
