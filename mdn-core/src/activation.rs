@@ -8,9 +8,6 @@
 /// it, the approximation is within 1 ulp of ±1.
 pub const TANH_CLAMP: f32 = 7.905_311;
 
-/// Below this `|x|`, `tanh(x)` is returned as `x` (exact to f32 precision).
-const TANH_TINY: f32 = 0.000_4;
-
 // Odd numerator / even denominator of a [13/6] rational approximation of tanh
 // on [-7.9, 7.9] (the form used by Eigen and XNNPACK).
 const A1: f32 = 4.893_524_6e-3;
@@ -38,15 +35,8 @@ const B6: f32 = 1.198_258_4e-6;
 /// ```
 #[inline]
 pub fn tanh(x: f32) -> f32 {
-    // `max`/`min` map NaN to the other operand, so test NaN explicitly to keep
-    // NaN visible to the caller's finiteness check.
-    if x.is_nan() {
-        return x;
-    }
+    // `clamp` passes NaN through, so NaN stays visible to the caller.
     let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
-    if x.abs() < TANH_TINY {
-        return x;
-    }
     let x2 = x * x;
     let mut p = A13;
     p = p * x2 + A11;
@@ -77,9 +67,7 @@ pub fn tanh(x: f32) -> f32 {
 /// ```
 #[inline]
 pub fn sigmoid(x: f32) -> f32 {
-    if x.is_nan() {
-        return x;
-    }
+    // `clamp` passes NaN through.
     let x = x.clamp(-SIGMOID_CLAMP, SIGMOID_CLAMP);
     1.0 / (1.0 + libm::expf(-x))
 }
@@ -127,10 +115,7 @@ mod tests {
     fn tanh_vectors() {
         for (x, want) in TANH_VECTORS {
             let got = tanh(x) as f64;
-            assert!(
-                (got - want).abs() < 3.0e-7,
-                "tanh({x}) = {got}, want {want}"
-            );
+            assert!((got - want).abs() < 3.0e-7, "tanh({x}) = {got}, want {want}");
         }
     }
 

@@ -19,7 +19,11 @@
 //!
 //! The payload is [`Dims::payload_len`] `f32` values in the order of
 //! [`SECTIONS`]: first the normalisation statistics, then each layer's weights
-//! (row-major: one row per output unit) followed by its biases.
+//! followed by its biases. Each layer's weights are in the tiled layout of
+//! [`crate::kernel`], exactly as the evaluator holds them in memory; use
+//! [`crate::kernel::tiled_index`] to find weight (input `j`, output `i`).
+//! In the mean and variance heads, output `k·D + d` belongs to component `k`,
+//! dimension `d`.
 //!
 //! The last 4 bytes are the CRC-32 ([`crate::crc32`]) of every byte before
 //! them, header included, so any single flipped bit or truncation is rejected.
@@ -43,30 +47,18 @@ const CRC_LEN: usize = 4;
 /// given by [`Dims::section_lens`].
 pub const SECTIONS: [(&str, &str); 14] = [
     ("input_mean", "[input] z-score mean of each raw feature"),
-    (
-        "input_std",
-        "[input] z-score std of each raw feature (> 0, includes +1e-8)",
-    ),
-    (
-        "output_mean",
-        "[D] mean used to de-normalise outputs (0 if not normalised)",
-    ),
-    (
-        "output_std",
-        "[D] std used to de-normalise outputs (1 if not normalised)",
-    ),
-    ("w1", "[hidden1][input] first dense layer"),
+    ("input_std", "[input] z-score std of each raw feature (> 0, includes +1e-8)"),
+    ("output_mean", "[D] mean used to de-normalise outputs (0 if not normalised)"),
+    ("output_std", "[D] std used to de-normalise outputs (1 if not normalised)"),
+    ("w1", "[input][hidden1] first dense layer (tiled)"),
     ("b1", "[hidden1]"),
-    ("w2", "[hidden2][hidden1] second dense layer"),
+    ("w2", "[hidden1][hidden2] second dense layer"),
     ("b2", "[hidden2]"),
-    ("logit_w", "[K][hidden2] mixture-logit head"),
+    ("logit_w", "[hidden2][K] mixture-logit head"),
     ("logit_b", "[K]"),
-    ("mean_w", "[K][D][hidden2] mean head"),
+    ("mean_w", "[hidden2][K][D] mean head"),
     ("mean_b", "[K][D]"),
-    (
-        "var_w",
-        "[K][D][hidden2] raw-variance head (Σ = σ_max·sigmoid(raw))",
-    ),
+    ("var_w", "[hidden2][K][D] raw-variance head (Σ = σ_max·sigmoid(raw))"),
     ("var_b", "[K][D]"),
 ];
 
@@ -89,13 +81,7 @@ impl Dims {
     /// Length of each payload section (in `f32` values), in [`SECTIONS`] order.
     /// `None` if a dimension is 0 or above [`MAX_DIM`].
     pub fn section_lens(&self) -> Option<[usize; 14]> {
-        let all = [
-            self.input,
-            self.hidden1,
-            self.hidden2,
-            self.mixtures,
-            self.outputs,
-        ];
+        let all = [self.input, self.hidden1, self.hidden2, self.mixtures, self.outputs];
         if all.iter().any(|&d| d == 0 || d > MAX_DIM) {
             return None;
         }
@@ -124,17 +110,13 @@ impl Dims {
 
     /// Total number of `f32` values in the payload.
     pub fn payload_len(&self) -> Option<usize> {
-        self.section_lens()?
-            .iter()
-            .try_fold(0usize, |a, &b| a.checked_add(b))
+        self.section_lens()?.iter().try_fold(0usize, |a, &b| a.checked_add(b))
     }
 
     /// Number of trainable parameters (payload minus normalisation statistics).
     pub fn parameters(&self) -> Option<usize> {
         let s = self.section_lens()?;
-        s.get(4..)?
-            .iter()
-            .try_fold(0usize, |a, &b| a.checked_add(b))
+        s.get(4..)?.iter().try_fold(0usize, |a, &b| a.checked_add(b))
     }
 }
 
@@ -193,10 +175,7 @@ pub struct Note {
 
 impl Note {
     /// The empty note.
-    pub const EMPTY: Note = Note {
-        len: 0,
-        bytes: [0; NOTE_CAPACITY],
-    };
+    pub const EMPTY: Note = Note { len: 0, bytes: [0; NOTE_CAPACITY] };
 
     /// The note holding `text`, cut to the last character boundary that fits.
     pub fn new(text: &str) -> Note {
@@ -208,18 +187,12 @@ impl Note {
         for (d, s) in bytes.iter_mut().zip(text.as_bytes().iter().take(end)) {
             *d = *s;
         }
-        Note {
-            len: end as u8,
-            bytes,
-        }
+        Note { len: end as u8, bytes }
     }
 
     /// The note's text (empty if the bytes are not valid UTF-8).
     pub fn as_str(&self) -> &str {
-        self.bytes
-            .get(..usize::from(self.len))
-            .and_then(|b| core::str::from_utf8(b).ok())
-            .unwrap_or("")
+        self.bytes.get(..usize::from(self.len)).and_then(|b| core::str::from_utf8(b).ok()).unwrap_or("")
     }
 }
 
@@ -238,12 +211,7 @@ pub struct Metadata {
 
 impl Metadata {
     /// Metadata of an untrained network.
-    pub const UNTRAINED: Metadata = Metadata {
-        kind: ModelKind::Untrained,
-        seed: 0,
-        data_hash: 0,
-        note: Note::EMPTY,
-    };
+    pub const UNTRAINED: Metadata = Metadata { kind: ModelKind::Untrained, seed: 0, data_hash: 0, note: Note::EMPTY };
 }
 
 /// Everything in a blob except the payload.
@@ -323,10 +291,7 @@ impl Header {
                 kind,
                 seed: w.seed,
                 data_hash: w.data_hash,
-                note: Note {
-                    len: w.note_len,
-                    bytes: w.note,
-                },
+                note: Note { len: w.note_len, bytes: w.note },
             },
         };
         h.validate()?;
@@ -356,27 +321,19 @@ impl<'a> Blob<'a> {
             Some(m) if m == MAGIC => {}
             Some(_) => return Err(BlobError::BadMagic),
             None if MAGIC.starts_with(bytes) => {
-                return Err(BlobError::Truncated {
-                    needed: MAGIC.len(),
-                    found: bytes.len(),
-                })
+                return Err(BlobError::Truncated { needed: MAGIC.len(), found: bytes.len() })
             }
             None => return Err(BlobError::BadMagic),
         }
         let (wire, rest) = match postcard::take_from_bytes::<WireHeader>(bytes) {
             Ok(v) => v,
             Err(postcard::Error::DeserializeUnexpectedEnd) => {
-                return Err(BlobError::Truncated {
-                    needed: bytes.len().saturating_add(1),
-                    found: bytes.len(),
-                })
+                return Err(BlobError::Truncated { needed: bytes.len().saturating_add(1), found: bytes.len() })
             }
             Err(_) => return Err(BlobError::MalformedHeader),
         };
         if wire.version != FORMAT_VERSION {
-            return Err(BlobError::UnsupportedVersion {
-                found: wire.version,
-            });
+            return Err(BlobError::UnsupportedVersion { found: wire.version });
         }
         let header = Header::from_wire(wire)?;
         let header_len = bytes.len().saturating_sub(rest.len());
@@ -385,26 +342,15 @@ impl<'a> Blob<'a> {
             .payload_len()
             .and_then(|n| n.checked_mul(4))
             .ok_or(BlobError::InvalidField(Field::Dimension))?;
-        let needed = header_len
-            .saturating_add(payload_bytes)
-            .saturating_add(CRC_LEN);
+        let needed = header_len.saturating_add(payload_bytes).saturating_add(CRC_LEN);
         if bytes.len() < needed {
-            return Err(BlobError::Truncated {
-                needed,
-                found: bytes.len(),
-            });
+            return Err(BlobError::Truncated { needed, found: bytes.len() });
         }
         if bytes.len() > needed {
-            return Err(BlobError::TrailingBytes {
-                extra: bytes.len().saturating_sub(needed),
-            });
+            return Err(BlobError::TrailingBytes { extra: bytes.len().saturating_sub(needed) });
         }
         let (body, crc_bytes) = bytes.split_at(needed.saturating_sub(CRC_LEN));
-        let stored = u32::from_le_bytes(
-            crc_bytes
-                .try_into()
-                .map_err(|_| BlobError::MalformedHeader)?,
-        );
+        let stored = u32::from_le_bytes(crc_bytes.try_into().map_err(|_| BlobError::MalformedHeader)?);
         // (`crc_bytes` is exactly CRC_LEN long by the split above.)
         let computed = crc32(body);
         if stored != computed {
@@ -429,11 +375,7 @@ impl<'a> Blob<'a> {
 
     /// Every payload value, in [`SECTIONS`] order.
     pub fn values(&self) -> impl Iterator<Item = f32> + 'a {
-        self.payload
-            .as_chunks::<4>()
-            .0
-            .iter()
-            .map(|c| f32::from_le_bytes(*c))
+        self.payload.as_chunks::<4>().0.iter().map(|c| f32::from_le_bytes(*c))
     }
 
     /// The values of section `index` of [`SECTIONS`]; empty if out of range.
@@ -448,12 +390,8 @@ impl<'a> Blob<'a> {
 /// Bytes needed to encode a blob with this header.
 pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
     let mut buf = [0u8; MAX_HEADER_LEN];
-    let head =
-        postcard::to_slice(&header.to_wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
-    let payload = header
-        .dims
-        .payload_len()
-        .ok_or(BlobError::InvalidField(Field::Dimension))?;
+    let head = postcard::to_slice(&header.to_wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
+    let payload = header.dims.payload_len().ok_or(BlobError::InvalidField(Field::Dimension))?;
     payload
         .checked_mul(4)
         .and_then(|p| p.checked_add(head.len()))
@@ -470,19 +408,11 @@ pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
 /// [`BlobError::NonFiniteWeight`] for a NaN/∞ value, and
 /// [`BlobError::Truncated`] / [`BlobError::TrailingBytes`] if `values`
 /// yields fewer / more values than the dimensions require.
-pub fn write(
-    header: &Header,
-    values: impl IntoIterator<Item = f32>,
-    out: &mut [u8],
-) -> Result<usize, BlobError> {
+pub fn write(header: &Header, values: impl IntoIterator<Item = f32>, out: &mut [u8]) -> Result<usize, BlobError> {
     header.validate()?;
     let needed = encoded_len(header)?;
-    let out = out
-        .get_mut(..needed)
-        .ok_or(BlobError::BufferTooSmall { needed })?;
-    let head_len = postcard::to_slice(&header.to_wire(), out)
-        .map_err(|_| BlobError::MalformedHeader)?
-        .len();
+    let out = out.get_mut(..needed).ok_or(BlobError::BufferTooSmall { needed })?;
+    let head_len = postcard::to_slice(&header.to_wire(), out).map_err(|_| BlobError::MalformedHeader)?.len();
     let (_, rest) = out.split_at_mut(head_len);
     let (payload, _) = rest.split_at_mut(rest.len().saturating_sub(CRC_LEN));
     let expected = payload.len() / 4;
@@ -499,10 +429,7 @@ pub fn write(
         written = written.saturating_add(1);
     }
     if written != expected {
-        return Err(BlobError::Truncated {
-            needed: expected.saturating_mul(4),
-            found: written.saturating_mul(4),
-        });
+        return Err(BlobError::Truncated { needed: expected.saturating_mul(4), found: written.saturating_mul(4) });
     }
     let (body, crc) = out.split_at_mut(needed.saturating_sub(CRC_LEN));
     for (d, s) in crc.iter_mut().zip(crc32(body).to_le_bytes()) {

@@ -27,14 +27,7 @@ use core::fmt::{self, Write};
 ///
 /// # Errors
 /// Only those of the writer.
-pub fn write_expr<
-    W: Write,
-    const IN: usize,
-    const H1: usize,
-    const H2: usize,
-    const K: usize,
-    const D: usize,
->(
+pub fn write_expr<W: Write, const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(
     net: &Network<IN, H1, H2, K, D>,
     w: &mut W,
 ) -> fmt::Result {

@@ -134,11 +134,7 @@ impl fmt::Display for BlobError {
         match self {
             BlobError::BadMagic => write!(f, "not an MDN weight blob (bad magic)"),
             BlobError::UnsupportedVersion { found } => {
-                write!(
-                    f,
-                    "unsupported blob format version {found} (this build reads {})",
-                    crate::blob::FORMAT_VERSION
-                )
+                write!(f, "unsupported blob format version {found} (this build reads {})", crate::blob::FORMAT_VERSION)
             }
             BlobError::Truncated { needed, found } => {
                 write!(f, "blob truncated: {found} bytes, needs {needed}")
@@ -151,20 +147,10 @@ impl fmt::Display for BlobError {
                 write!(f, "blob header field out of range: {field:?}")
             }
             BlobError::ChecksumMismatch { stored, computed } => {
-                write!(
-                    f,
-                    "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
-                )
+                write!(f, "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}")
             }
-            BlobError::ShapeMismatch {
-                dim,
-                expected,
-                found,
-            } => {
-                write!(
-                    f,
-                    "shape mismatch: {dim} is {found} in the blob, {expected} expected"
-                )
+            BlobError::ShapeMismatch { dim, expected, found } => {
+                write!(f, "shape mismatch: {dim} is {found} in the blob, {expected} expected")
             }
             BlobError::NonFiniteWeight { index } => {
                 write!(f, "payload value {index} is NaN or infinite")

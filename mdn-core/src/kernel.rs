@@ -1,137 +1,245 @@
-//! Dense-layer kernels: `y = W·x + b`, optionally followed by tanh.
+//! Dense-layer kernels, `y = Wᵀx + b` (optionally followed by tanh), and the
+//! tiled weight layout they read.
 //!
-//! # Summation order (the reason results are bit-identical across targets)
+//! # Weight layout (the blob stores exactly this)
 //!
-//! Each output is the dot product of one weight row with `x`, accumulated in
-//! [`LANES`] = 8 partial sums: lane `l` adds `w[j]·x[j]` for `j ≡ l (mod 8)`,
-//! in increasing `j`, each step rounded as `acc + w·x` (a multiply then an
-//! add, never fused). The lanes are then summed as
-//! `((l0+l1)+(l2+l3))+((l4+l5)+(l6+l7))` and the bias is added last.
-//! Rust keeps this order as written (no fast-math), so the host and the
-//! Cortex-M builds produce the same bits. Rows may be processed two at a time
-//! (sharing the loads of `x`); that changes speed, not results.
+//! A layer with `N` inputs and `M` outputs splits its outputs into **tiles**:
+//! tiles of [`TILE`] = 16 outputs while 16 or more remain, then at most one
+//! tile each of 8, 4, 2 and 1 for the rest ([`tile_widths`]; e.g. 256 = 16 ×
+//! 16, 50 = 16 + 16 + 16 + 2, 10 = 8 + 2). The weights are stored tile after
+//! tile; inside a tile of width `T`, input after input; inside an input, the
+//! `T` weights from that input to the tile's outputs. [`tiled_index`] maps a
+//! logical `(input, output)` pair to its position.
 //!
-//! The kernels take slices of rows and zip them with the bias and output
-//! slices, so they cannot index out of bounds: if the lengths differ, the
-//! shortest wins (the network types make them equal at compile time).
+//! So a pass over a tile streams contiguous memory once, loading each input
+//! `x[j]` once per tile and keeping the tile's sums in registers (16 of the
+//! Cortex-M4F's 32 single-precision registers; four SSE registers).
+//!
+//! # Summation order (why results are bit-identical across targets)
+//!
+//! Every output is computed as
+//!
+//! ```text
+//! acc = b[i];  for j in 0..N { acc = acc + w(j, i) · x[j] }   // multiply, round, add, round
+//! ```
+//!
+//! strictly in increasing `j`, never fused. Rust keeps this order (no
+//! fast-math and no contraction into FMA), so the host and every Cortex-M
+//! build produce the same bits.
+//!
+//! # No panics
+//!
+//! The kernels split slices with checked operations instead of indexing. If
+//! `w`, `bias` or `out` is shorter than `N`·`M`, `M`, `M`, the kernel stops at
+//! the first tile that does not fit and leaves the remaining outputs untouched
+//! (which outputs were computed is then unspecified); the network type makes
+//! the lengths exact at compile time, so this never happens there.
 
-/// Number of partial sums per dot product.
-pub const LANES: usize = 8;
+/// Width of the full tiles.
+pub const TILE: usize = 16;
 
-/// Dot product of `w` and `x` in the documented lane order.
-#[inline(always)]
-pub fn dot<const N: usize>(w: &[f32; N], x: &[f32; N]) -> f32 {
-    let [a] = dot_rows([w], x);
-    a
+/// Widths of the tiles `outputs` outputs are split into, in storage order.
+///
+/// ```
+/// let w: Vec<usize> = mdn_core::kernel::tile_widths(50).collect();
+/// assert_eq!(w, [16, 16, 16, 2]);
+/// ```
+pub fn tile_widths(outputs: usize) -> impl Iterator<Item = usize> {
+    let full = outputs / TILE;
+    let rest = outputs % TILE;
+    core::iter::repeat_n(TILE, full).chain([8, 4, 2, 1].into_iter().filter(move |&w| rest & w != 0))
 }
 
-/// `R` dot products sharing one pass over `x`; each equals [`dot`] bit for bit.
+/// Position of weight `(input, output)` of an `inputs × outputs` layer in the
+/// tiled layout; `None` if out of range or if the layer size overflows.
+///
+/// ```
+/// use mdn_core::kernel::tiled_index;
+/// assert_eq!(tiled_index(3, 20, 0, 0), Some(0));
+/// assert_eq!(tiled_index(3, 20, 1, 0), Some(16));      // next input, same tile
+/// assert_eq!(tiled_index(3, 20, 0, 16), Some(48));     // second tile (width 4)
+/// assert_eq!(tiled_index(3, 20, 2, 19), Some(59));
+/// ```
+pub fn tiled_index(inputs: usize, outputs: usize, input: usize, output: usize) -> Option<usize> {
+    if input >= inputs || output >= outputs {
+        return None;
+    }
+    let mut first_output = 0usize;
+    let mut offset = 0usize;
+    for width in tile_widths(outputs) {
+        let end = first_output.checked_add(width)?;
+        if output < end {
+            let within = input.checked_mul(width)?.checked_add(output.checked_sub(first_output)?)?;
+            return offset.checked_add(within);
+        }
+        first_output = end;
+        offset = offset.checked_add(inputs.checked_mul(width)?)?;
+    }
+    None
+}
+
+/// `out[i] = Σ_j w(j, i)·x[j] + bias[i]`, `w` in the tiled layout of an
+/// `N × bias.len()` layer.
+#[inline]
+pub fn dense<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32]) {
+    dense_map(w, bias, x, out, |v| v);
+}
+
+/// `out[i] = tanh(Σ_j w(j, i)·x[j] + bias[i])`, with [`crate::activation::tanh`].
+#[inline]
+pub fn dense_tanh<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32]) {
+    dense_map(w, bias, x, out, crate::activation::tanh);
+}
+
 #[inline(always)]
-fn dot_rows<const N: usize, const R: usize>(w: [&[f32; N]; R], x: &[f32; N]) -> [f32; R] {
-    let mut acc = [[0.0f32; LANES]; R];
-    let (x_chunks, x_tail) = x.as_chunks::<LANES>();
-    for (c, x8) in x_chunks.iter().enumerate() {
-        for (acc_r, w_r) in acc.iter_mut().zip(w) {
-            if let Some(w8) = w_r.as_chunks::<LANES>().0.get(c) {
-                for ((a, &wv), &xv) in acc_r.iter_mut().zip(w8).zip(x8) {
-                    *a += wv * xv;
-                }
+fn dense_map<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32], f: impl Fn(f32) -> f32) {
+    let mut s = Stream { w, bias, out };
+    s.tiles::<TILE, N>(x, &f);
+    s.tiles::<8, N>(x, &f);
+    s.tiles::<4, N>(x, &f);
+    s.tiles::<2, N>(x, &f);
+    s.tiles::<1, N>(x, &f);
+}
+
+/// What is left of a layer's weights, biases and outputs.
+struct Stream<'a, 'o> {
+    w: &'a [f32],
+    bias: &'a [f32],
+    out: &'o mut [f32],
+}
+
+impl Stream<'_, '_> {
+    /// Computes tiles of width `T` while at least `T` outputs remain (once for
+    /// `T < TILE`, since the layout has at most one such tile).
+    #[inline(always)]
+    fn tiles<const T: usize, const N: usize>(&mut self, x: &[f32; N], f: &impl Fn(f32) -> f32) {
+        let Some(tile_len) = T.checked_mul(N) else { return };
+        loop {
+            let Some((bias, bias_rest)) = self.bias.split_first_chunk::<T>() else { return };
+            let Some((w, w_rest)) = self.w.split_at_checked(tile_len) else { return };
+            if self.out.len() < T {
+                return;
+            }
+            let Some((o, out_rest)) = core::mem::take(&mut self.out).split_first_chunk_mut::<T>() else { return };
+            *o = tile::<T, N>(w.as_chunks::<T>().0, bias, x).map(f);
+            self.bias = bias_rest;
+            self.w = w_rest;
+            self.out = out_rest;
+            if T < TILE {
+                return;
             }
         }
     }
-    for (acc_r, w_r) in acc.iter_mut().zip(w) {
-        let w_tail = w_r.as_chunks::<LANES>().1;
-        for ((a, &wv), &xv) in acc_r.iter_mut().zip(w_tail).zip(x_tail) {
-            *a += wv * xv;
+}
+
+/// One tile: `rows[j]` holds the weights from input `j` to the `T` outputs.
+#[inline(always)]
+fn tile<const T: usize, const N: usize>(rows: &[[f32; T]], bias: &[f32; T], x: &[f32; N]) -> [f32; T] {
+    let mut acc = *bias;
+    // Two inputs per iteration (in order: j, then j + 1) halve the loop
+    // overhead; the odd input, if any, follows.
+    let (row_pairs, row_rest) = rows.as_chunks::<2>();
+    let (x_pairs, x_rest) = x.as_chunks::<2>();
+    for ([w0, w1], [x0, x1]) in row_pairs.iter().zip(x_pairs) {
+        for ((a, &v0), &v1) in acc.iter_mut().zip(w0).zip(w1) {
+            *a += v0 * x0;
+            *a += v1 * x1;
         }
     }
-    acc.map(|[l0, l1, l2, l3, l4, l5, l6, l7]| ((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7)))
-}
-
-/// `out[i] = rows[i]·x + bias[i]` for every row `i < M`.
-#[inline]
-pub fn dense<const N: usize, const M: usize>(
-    rows: &[[f32; N]; M],
-    bias: &[f32; M],
-    x: &[f32; N],
-    out: &mut [f32; M],
-) {
-    dense_map(rows, bias, x, out, |v| v);
-}
-
-/// `out[i] = tanh(rows[i]·x + bias[i])`, with [`crate::activation::tanh`].
-#[inline]
-pub fn dense_tanh<const N: usize, const M: usize>(
-    rows: &[[f32; N]; M],
-    bias: &[f32; M],
-    x: &[f32; N],
-    out: &mut [f32; M],
-) {
-    dense_map(rows, bias, x, out, crate::activation::tanh);
-}
-
-#[inline(always)]
-fn dense_map<const N: usize, const M: usize>(
-    rows: &[[f32; N]; M],
-    bias: &[f32; M],
-    x: &[f32; N],
-    out: &mut [f32; M],
-    f: impl Fn(f32) -> f32,
-) {
-    // All three have M elements, so their pair counts and remainders agree.
-    let (row_pairs, row_rest) = rows.as_chunks::<2>();
-    let (bias_pairs, bias_rest) = bias.as_chunks::<2>();
-    let (out_pairs, out_rest) = out.as_chunks_mut::<2>();
-    for (([r0, r1], [b0, b1]), o) in row_pairs.iter().zip(bias_pairs).zip(out_pairs) {
-        let [d0, d1] = dot_rows([r0, r1], x);
-        *o = [f(d0 + b0), f(d1 + b1)];
+    for (w, &xj) in row_rest.iter().zip(x_rest) {
+        for (a, &v) in acc.iter_mut().zip(w) {
+            *a += v * xj;
+        }
     }
-    for ((r, b), o) in row_rest.iter().zip(bias_rest).zip(out_rest) {
-        *o = f(dot(r, x) + b);
-    }
+    acc
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn dot_matches_documented_order() {
-        let w: [f32; 19] = core::array::from_fn(|i| 0.1 * i as f32 - 0.7);
-        let x: [f32; 19] = core::array::from_fn(|i| 1.3 - 0.17 * i as f32);
-        let mut lanes = [0.0f32; LANES];
-        for j in 0..19 {
-            lanes[j % LANES] += w[j] * x[j];
+    /// Logical `w[j][i]` → tiled flat vector.
+    fn tiled<const N: usize, const M: usize>(w: &[[f32; M]; N]) -> Vec<f32> {
+        let mut flat = vec![f32::NAN; N * M];
+        for j in 0..N {
+            for i in 0..M {
+                flat[tiled_index(N, M, j, i).unwrap()] = w[j][i];
+            }
         }
-        let l = lanes;
-        let want = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
-        assert_eq!(dot(&w, &x).to_bits(), want.to_bits());
+        flat
+    }
+
+    /// The documented order, written out naively.
+    fn reference<const N: usize, const M: usize>(w: &[[f32; M]; N], b: &[f32; M], x: &[f32; N]) -> [f32; M] {
+        let mut out = *b;
+        for i in 0..M {
+            for j in 0..N {
+                out[i] += w[j][i] * x[j];
+            }
+        }
+        out
     }
 
     #[test]
-    fn paired_rows_equal_single_rows() {
-        let rows: [[f32; 13]; 5] =
-            core::array::from_fn(|i| core::array::from_fn(|j| ((i * 13 + j) as f32 * 0.37).sin()));
-        let bias: [f32; 5] = core::array::from_fn(|i| i as f32 * 0.01);
-        let x: [f32; 13] = core::array::from_fn(|j| (j as f32 * 0.11).cos());
-        let mut out = [0.0f32; 5];
-        dense(&rows, &bias, &x, &mut out);
-        for i in 0..5 {
-            assert_eq!(out[i].to_bits(), (dot(&rows[i], &x) + bias[i]).to_bits());
+    fn tiled_index_is_a_bijection() {
+        for (n, m) in [(7, 256), (256, 50), (3, 37), (1, 1), (5, 15), (2, 31)] {
+            let mut seen = vec![false; n * m];
+            for j in 0..n {
+                for i in 0..m {
+                    let p = tiled_index(n, m, j, i).unwrap();
+                    assert!(!seen[p], "({j},{i}) collides at {p}");
+                    seen[p] = true;
+                }
+            }
+            assert!(seen.iter().all(|&s| s));
+            assert_eq!(tiled_index(n, m, n, 0), None);
+            assert_eq!(tiled_index(n, m, 0, m), None);
+            assert_eq!(tile_widths(m).sum::<usize>(), m);
         }
-        let mut t = [0.0f32; 5];
-        dense_tanh(&rows, &bias, &x, &mut t);
-        for i in 0..5 {
-            assert_eq!(t[i].to_bits(), crate::activation::tanh(out[i]).to_bits());
+    }
+
+    #[test]
+    fn every_shape_matches_the_documented_order_bit_for_bit() {
+        fn check<const N: usize, const M: usize>() {
+            let w: [[f32; M]; N] =
+                core::array::from_fn(|j| core::array::from_fn(|i| ((j * M + i) as f32 * 0.37).sin()));
+            let b: [f32; M] = core::array::from_fn(|i| i as f32 * 0.01);
+            let x: [f32; N] = core::array::from_fn(|j| (j as f32 * 0.11).cos());
+            let flat = tiled(&w);
+            let mut out = [0.0f32; M];
+            dense(&flat, &b, &x, &mut out);
+            let want = reference(&w, &b, &x);
+            assert_eq!(out.map(f32::to_bits), want.map(f32::to_bits), "N={N} M={M}");
+            let mut t = [0.0f32; M];
+            dense_tanh(&flat, &b, &x, &mut t);
+            assert_eq!(t.map(f32::to_bits), want.map(|v| crate::activation::tanh(v).to_bits()));
         }
+        check::<7, 256>();
+        check::<256, 50>();
+        check::<13, 20>();
+        check::<3, 37>();
+        check::<1, 1>();
+        check::<64, 3>();
     }
 
     #[test]
     fn dense_hand_computed() {
-        let rows = [[1.0, 2.0], [-1.0, 0.5], [0.0, 0.0]];
-        let bias = [0.5, 0.0, -2.0];
+        // W = [[1, 2], [-1, 0.5], [0, 0]] (outputs × inputs); tiles 2 + 1.
+        let w = tiled(&[[1.0, -1.0, 0.0], [2.0, 0.5, 0.0]]);
+        assert_eq!(w, [1.0, -1.0, 2.0, 0.5, 0.0, 0.0]);
         let mut out = [0.0; 3];
-        dense(&rows, &bias, &[3.0, -1.0], &mut out);
+        dense(&w, &[0.5, 0.0, -2.0], &[3.0, -1.0], &mut out);
         assert_eq!(out, [1.5, -3.5, -2.0]);
+    }
+
+    #[test]
+    fn short_slices_leave_the_rest_untouched() {
+        let w = [1.0f32; 2 * 5];
+        let mut out = [9.0f32; 5];
+        dense(&w, &[0.0; 3], &[1.0, 1.0], &mut out);
+        assert_eq!(out, [2.0, 2.0, 2.0, 9.0, 9.0], "only 3 biases: outputs 3 and 4 cannot be computed");
+        let mut out = [9.0f32; 5];
+        dense(&w[..3], &[0.0; 5], &[1.0, 1.0], &mut out);
+        assert_eq!(out, [2.0, 9.0, 9.0, 9.0, 9.0], "3 weights hold one width-1 tile of 2 inputs, no more");
     }
 }

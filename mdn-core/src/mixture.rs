@@ -99,22 +99,15 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
         let mut explained = [0.0f32; D];
         let mut unexplained = [0.0f32; D];
         for ((&p, mu), var) in self.weights.iter().zip(&self.means).zip(&self.variances) {
-            for (((e, u), (&mu, &v)), &m) in explained
-                .iter_mut()
-                .zip(unexplained.iter_mut())
-                .zip(mu.iter().zip(var))
-                .zip(&mean)
+            for (((e, u), (&mu, &v)), &m) in
+                explained.iter_mut().zip(unexplained.iter_mut()).zip(mu.iter().zip(var)).zip(&mean)
             {
                 let d = mu - m;
                 *e += p * (d * d);
                 *u += p * v;
             }
         }
-        Uncertainty {
-            mean,
-            explained,
-            unexplained,
-        }
+        Uncertainty { mean, explained, unexplained }
     }
 
     /// Explained variance per dimension, `Σ_k π_k (μ_kd − m_d)²`.
@@ -142,10 +135,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
             let d = u - m;
             *e = d * d;
         }
-        Some(ComponentSplit {
-            aleatoric: *var,
-            epistemic,
-        })
+        Some(ComponentSplit { aleatoric: *var, epistemic })
     }
 
     /// Index of the largest weight (the MAP component); the lowest index wins
@@ -164,10 +154,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
 
     /// Mean of the MAP component (paper Sec. III-B).
     pub fn map_prediction(&self) -> [f32; D] {
-        self.means
-            .get(self.map_component())
-            .copied()
-            .unwrap_or([0.0; D])
+        self.means.get(self.map_component()).copied().unwrap_or([0.0; D])
     }
 
     /// `ln p(y) = ln Σ_k π_k N(y; μ_k, diag Σ_k)`, by log-sum-exp.
@@ -181,12 +168,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
         check_finite(y)?;
         const LN_2PI: f32 = 1.837_877_1;
         let mut terms = [f32::NEG_INFINITY; K];
-        for (((t, &p), mu), var) in terms
-            .iter_mut()
-            .zip(&self.weights)
-            .zip(&self.means)
-            .zip(&self.variances)
-        {
+        for (((t, &p), mu), var) in terms.iter_mut().zip(&self.weights).zip(&self.means).zip(&self.variances) {
             if p <= 0.0 {
                 continue;
             }

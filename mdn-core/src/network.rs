@@ -17,19 +17,14 @@ pub const NORM_CLAMP: f32 = 1.0e4;
 /// The paper's network is `Network<7, 256, 256, 10, 2>`:
 /// [`Network::PARAMETERS`] = 80 690 weights, 322 760 bytes as f32.
 ///
-/// Weights are plain `pub` arrays (row-major: `w1[i]` is the row of hidden
-/// unit `i`), so a network can live in a `static` in flash (see
+/// Weights are plain `pub` arrays holding each layer's `inputs × outputs`
+/// weights in the tiled layout of [`crate::kernel`] (address one with
+/// [`crate::kernel::tiled_index`]; the array shapes only fix the sizes), so a network can live in a `static` in flash (see
 /// [`crate::codegen`]) or be loaded at run time into caller-owned memory with
 /// [`Network::load_into`]. The evaluator guards its outputs, so even
 /// hand-written non-finite weights cannot make it return NaN.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Network<
-    const IN: usize,
-    const H1: usize,
-    const H2: usize,
-    const K: usize,
-    const D: usize,
-> {
+pub struct Network<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> {
     /// Mean of each raw input feature (z-score).
     pub input_mean: [f32; IN],
     /// Standard deviation of each raw input feature (> 0).
@@ -38,24 +33,24 @@ pub struct Network<
     pub output_mean: [f32; D],
     /// Output de-normalisation std (1 when outputs were not normalised).
     pub output_std: [f32; D],
-    /// First layer weights, one row per hidden unit.
-    pub w1: [[f32; IN]; H1],
+    /// First layer weights (`IN × H1`, tiled).
+    pub w1: [[f32; H1]; IN],
     /// First layer biases.
     pub b1: [f32; H1],
-    /// Second layer weights.
-    pub w2: [[f32; H1]; H2],
+    /// Second layer weights (`H1 × H2`, tiled).
+    pub w2: [[f32; H2]; H1],
     /// Second layer biases.
     pub b2: [f32; H2],
-    /// Mixture-logit head weights.
-    pub logit_w: [[f32; H2]; K],
+    /// Mixture-logit head weights (`H2 × K`, tiled).
+    pub logit_w: [[f32; K]; H2],
     /// Mixture-logit head biases.
     pub logit_b: [f32; K],
-    /// Mean head weights, `[k][d]`.
-    pub mean_w: [[[f32; H2]; D]; K],
+    /// Mean head weights (`H2 × K·D`, tiled; output `k·D + d` is μ_kd).
+    pub mean_w: [[[f32; D]; K]; H2],
     /// Mean head biases.
     pub mean_b: [[f32; D]; K],
-    /// Raw-variance head weights, `[k][d]`.
-    pub var_w: [[[f32; H2]; D]; K],
+    /// Raw-variance head weights (`H2 × K·D`, tiled, like `mean_w`).
+    pub var_w: [[[f32; D]; K]; H2],
     /// Raw-variance head biases.
     pub var_b: [[f32; D]; K],
     /// σ_max of paper eq. 3 (normalised units).
@@ -80,10 +75,7 @@ impl<const H1: usize, const H2: usize> Scratch<H1, H2> {
 
     /// Zeroed scratch (usable in `static` and `const`).
     pub const fn new() -> Self {
-        Scratch {
-            h1: [0.0; H1],
-            h2: [0.0; H2],
-        }
+        Scratch { h1: [0.0; H1], h2: [0.0; H2] }
     }
 }
 
@@ -103,21 +95,14 @@ pub struct Prediction<const K: usize, const D: usize> {
     pub uncertainty: Uncertainty<D>,
 }
 
-impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>
-    Network<IN, H1, H2, K, D>
-{
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> Network<IN, H1, H2, K, D> {
     /// Trainable parameters (weights and biases).
     pub const PARAMETERS: usize = H1 * (IN + 1) + H2 * (H1 + 1) + (K + 2 * K * D) * (H2 + 1);
     /// Multiply-adds per forward pass.
     pub const MACS: usize = H1 * IN + H2 * H1 + (K + 2 * K * D) * H2;
     /// The sizes as a blob's [`Dims`].
-    pub const DIMS: Dims = Dims {
-        input: IN as u32,
-        hidden1: H1 as u32,
-        hidden2: H2 as u32,
-        mixtures: K as u32,
-        outputs: D as u32,
-    };
+    pub const DIMS: Dims =
+        Dims { input: IN as u32, hidden1: H1 as u32, hidden2: H2 as u32, mixtures: K as u32, outputs: D as u32 };
 
     /// All-zero weights, unit normalisation, σ_max = 5. Usable in `const`
     /// and `static` items (e.g. as the RAM destination of [`Self::load_into`]).
@@ -127,15 +112,15 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             input_std: [1.0; IN],
             output_mean: [0.0; D],
             output_std: [1.0; D],
-            w1: [[0.0; IN]; H1],
+            w1: [[0.0; H1]; IN],
             b1: [0.0; H1],
-            w2: [[0.0; H1]; H2],
+            w2: [[0.0; H2]; H1],
             b2: [0.0; H2],
-            logit_w: [[0.0; H2]; K],
+            logit_w: [[0.0; K]; H2],
             logit_b: [0.0; K],
-            mean_w: [[[0.0; H2]; D]; K],
+            mean_w: [[[0.0; D]; K]; H2],
             mean_b: [[0.0; D]; K],
-            var_w: [[[0.0; H2]; D]; K],
+            var_w: [[[0.0; D]; K]; H2],
             var_b: [[0.0; D]; K],
             sigma_max: 5.0,
             safe_threshold: None,
@@ -174,11 +159,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         ];
         for (dim, expected, found) in pairs {
             if expected != found {
-                return Err(BlobError::ShapeMismatch {
-                    dim,
-                    expected,
-                    found,
-                });
+                return Err(BlobError::ShapeMismatch { dim, expected, found });
             }
         }
         let mut values = blob.values();
@@ -203,11 +184,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// # Errors
     /// See [`blob::write`].
     pub fn write_blob(&self, out: &mut [u8]) -> Result<usize, BlobError> {
-        blob::write(
-            &self.header(),
-            self.sections().into_iter().flatten().copied(),
-            out,
-        )
+        blob::write(&self.header(), self.sections().into_iter().flatten().copied(), out)
     }
 
     /// The payload sections in [`blob::SECTIONS`] order.
@@ -259,53 +236,33 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// [`Error::NonFiniteInput`] if any feature is NaN or ±∞ (checked before
     /// any arithmetic); [`Error::NonFiniteOutput`] if the result would hold a
     /// NaN or ±∞ (only possible with extreme weights). Never panics.
-    pub fn evaluate(
-        &self,
-        x: &[f32; IN],
-        scratch: &mut Scratch<H1, H2>,
-    ) -> Result<Prediction<K, D>, Error> {
+    pub fn evaluate(&self, x: &[f32; IN], scratch: &mut Scratch<H1, H2>) -> Result<Prediction<K, D>, Error> {
         check_finite(x)?;
         let mut z = [0.0f32; IN];
-        for (((z, &x), &m), &s) in z
-            .iter_mut()
-            .zip(x)
-            .zip(&self.input_mean)
-            .zip(&self.input_std)
-        {
+        for (((z, &x), &m), &s) in z.iter_mut().zip(x).zip(&self.input_mean).zip(&self.input_std) {
             *z = ((x - m) / s).clamp(-NORM_CLAMP, NORM_CLAMP);
         }
-        dense_tanh(&self.w1, &self.b1, &z, &mut scratch.h1);
-        dense_tanh(&self.w2, &self.b2, &scratch.h1, &mut scratch.h2);
+        dense_tanh(self.w1.as_flattened(), &self.b1, &z, &mut scratch.h1);
+        dense_tanh(self.w2.as_flattened(), &self.b2, &scratch.h1, &mut scratch.h2);
         let h2 = &scratch.h2;
 
         let mut logits = [0.0f32; K];
-        dense(&self.logit_w, &self.logit_b, h2, &mut logits);
+        dense(self.logit_w.as_flattened(), &self.logit_b, h2, &mut logits);
         let mut means = [[0.0f32; D]; K];
-        for ((w, b), out) in self.mean_w.iter().zip(&self.mean_b).zip(means.iter_mut()) {
-            dense(w, b, h2, out);
-            for ((m, &om), &os) in out.iter_mut().zip(&self.output_mean).zip(&self.output_std) {
-                *m = *m * os + om;
-            }
-        }
+        dense(self.mean_w.as_flattened().as_flattened(), self.mean_b.as_flattened(), h2, means.as_flattened_mut());
         let mut variances = [[0.0f32; D]; K];
-        for ((w, b), out) in self.var_w.iter().zip(&self.var_b).zip(variances.iter_mut()) {
-            dense(w, b, h2, out);
-            for (v, &os) in out.iter_mut().zip(&self.output_std) {
+        dense(self.var_w.as_flattened().as_flattened(), self.var_b.as_flattened(), h2, variances.as_flattened_mut());
+        for (mu, var) in means.iter_mut().zip(variances.iter_mut()) {
+            for (((m, v), &om), &os) in mu.iter_mut().zip(var.iter_mut()).zip(&self.output_mean).zip(&self.output_std) {
+                *m = *m * os + om;
                 *v = self.sigma_max * activation::sigmoid(*v) * (os * os);
             }
         }
-        let mixture = Mixture {
-            weights: activation::softmax(&logits),
-            means,
-            variances,
-        };
+        let mixture = Mixture { weights: activation::softmax(&logits), means, variances };
         let uncertainty = mixture.uncertainty();
         if !(mixture.is_finite() && uncertainty.is_finite()) {
             return Err(Error::NonFiniteOutput);
         }
-        Ok(Prediction {
-            mixture,
-            uncertainty,
-        })
+        Ok(Prediction { mixture, uncertainty })
     }
 }

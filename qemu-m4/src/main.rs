@@ -86,15 +86,34 @@ fn main() -> ! {
         (median % macs) * 100 / macs
     );
 
-    // 3. The 256x256 layer-2 kernel alone.
-    let h1 = [0.5f32; 256];
+    // 3. Where the instructions go: each stage of the forward pass alone.
+    let z = [0.25f32; 7];
+    let mut h1 = [0.0f32; 256];
     let mut h2 = [0.0f32; 256];
-    let (_, ticks) = instructions(syst, || {
-        kernel::dense(&NET.w2, &NET.b2, core::hint::black_box(&h1), &mut h2);
-        core::hint::black_box(&h2);
+    let (_, l1) = instructions(syst, || kernel::dense_tanh(NET.w1.as_flattened(), &NET.b1, core::hint::black_box(&z), &mut h1));
+    let (_, l2) = instructions(syst, || kernel::dense_tanh(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
+    let (_, l2_plain) = instructions(syst, || kernel::dense(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
+    let mut logits = [0.0f32; 10];
+    let mut heads = [[0.0f32; 2]; 20];
+    let (_, hd) = instructions(syst, || {
+        let h2 = core::hint::black_box(&h2);
+        kernel::dense(NET.logit_w.as_flattened(), &NET.logit_b, h2, &mut logits);
+        kernel::dense(NET.mean_w.as_flattened().as_flattened(), NET.mean_b.as_flattened(), h2, heads[..10].as_flattened_mut());
+        kernel::dense(NET.var_w.as_flattened().as_flattened(), NET.var_b.as_flattened(), h2, heads[10..].as_flattened_mut());
     });
-    let k = ticks * INSTRUCTIONS_PER_TICK;
-    hprintln!("kernel 256x256 dense: {} instructions = {}.{:02} instructions/MAC", k, k / 65536, (k % 65536) * 100 / 65536);
+    core::hint::black_box((&logits, &heads));
+    let per_mac = |ticks: u32, macs: u32| {
+        let i = ticks * INSTRUCTIONS_PER_TICK;
+        (i, i / macs, (i % macs) * 100 / macs)
+    };
+    let (i, a, b) = per_mac(l1, 7 * 256);
+    hprintln!("stage layer 1 (7x256 + tanh): {} instructions, {}.{:02}/MAC", i, a, b);
+    let (i, a, b) = per_mac(l2, 256 * 256);
+    hprintln!("stage layer 2 (256x256 + tanh): {} instructions, {}.{:02}/MAC", i, a, b);
+    let (i, a, b) = per_mac(l2_plain, 256 * 256);
+    hprintln!("kernel 256x256 dense (no tanh): {} instructions, {}.{:02}/MAC", i, a, b);
+    let (i, a, b) = per_mac(hd, 256 * 50);
+    hprintln!("stage heads (256x50): {} instructions, {}.{:02}/MAC", i, a, b);
 
     // 4. Stack used by one inference, scratch included (stack painting).
     let x = CASES[0].0.map(f32::from_bits);

@@ -54,7 +54,12 @@ pub fn golden_network() -> Box<PaperNetwork> {
     net.output_mean = [0.9, 0.0];
     net.output_std = [0.1, 0.3];
     net.safe_threshold = Some(-2.0);
-    net.meta = Metadata { kind: ModelKind::Untrained, seed: GOLDEN_SEED, data_hash: 0, note: Note::new("golden: seeded random weights") };
+    net.meta = Metadata {
+        kind: ModelKind::Untrained,
+        seed: GOLDEN_SEED,
+        data_hash: 0,
+        note: Note::new("golden: seeded random weights"),
+    };
     net
 }
 
