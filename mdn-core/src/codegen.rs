@@ -4,7 +4,7 @@
 //! time) and writes the expression to `OUT_DIR`; the firmware then holds
 //! the network in flash with no copy to RAM:
 //!
-//! ```ignore
+//! ```text
 //! // build.rs (std, host)
 //! let mut net = Box::new(mdn_core::Network::<7, 256, 256, 10, 2>::zeroed());
 //! net.load_into(&std::fs::read("model.blob")?)?;

@@ -215,3 +215,83 @@ pub(crate) fn check_finite(v: &[f32]) -> Result<(), Error> {
         None => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_component() -> Mixture<2, 2> {
+        Mixture { weights: [0.25, 0.75], means: [[1.0, -2.0], [3.0, 2.0]], variances: [[0.5, 1.0], [2.0, 0.25]] }
+    }
+
+    #[test]
+    fn hand_computed_two_components() {
+        let m = two_component();
+        // mean = 0.25·(1, −2) + 0.75·(3, 2) = (2.5, 1)
+        assert_eq!(m.mean(), [2.5, 1.0]);
+        let u = m.uncertainty();
+        // explained_d = Σ π (μ − m)²: d0: .25·2.25 + .75·.25 = .75; d1: .25·9 + .75·1 = 3
+        assert_eq!(u.explained, [0.75, 3.0]);
+        // unexplained_d = Σ π Σ: d0: .125 + 1.5 = 1.625; d1: .25 + .1875 = .4375
+        assert_eq!(u.unexplained, [1.625, 0.4375]);
+        assert_eq!(u.total(), [2.375, 3.4375]);
+        assert_eq!(u.explained_sum(), 3.75);
+        assert_eq!(u.unexplained_sum(), 2.0625);
+        assert_eq!(u.total_sum(), 5.8125);
+        assert_eq!(m.map_component(), 1);
+        assert_eq!(m.map_prediction(), [3.0, 2.0]);
+        let s = m.component_split(0).unwrap();
+        assert_eq!(s.aleatoric, [0.5, 1.0]);
+        assert_eq!(s.epistemic, [2.25, 9.0]);
+        assert!(m.component_split(2).is_none());
+    }
+
+    #[test]
+    fn single_component_has_zero_explained_variance() {
+        let m = Mixture::<1, 3> { weights: [1.0], means: [[0.3, -7.0, 1e6]], variances: [[0.1, 0.2, 0.3]] };
+        let u = m.uncertainty();
+        assert_eq!(u.explained, [0.0; 3]);
+        assert_eq!(u.unexplained, [0.1, 0.2, 0.3]);
+    }
+
+    #[test]
+    fn identical_components_behave_like_one() {
+        let m = Mixture::<4, 1> { weights: [0.1, 0.2, 0.3, 0.4], means: [[2.0]; 4], variances: [[0.5]; 4] };
+        let u = m.uncertainty();
+        assert_eq!(u.mean, [2.0]);
+        assert_eq!(u.explained, [0.0]);
+        assert!((u.unexplained[0] - 0.5).abs() < 1e-7);
+        let one = Mixture::<1, 1> { weights: [1.0], means: [[2.0]], variances: [[0.5]] };
+        let y = [2.7];
+        assert!((m.log_density(&y).unwrap() - one.log_density(&y).unwrap()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn log_density_hand_computed() {
+        // N(0; 0, 1) = 1/√(2π) → ln = −0.918 938 5
+        let m = Mixture::<1, 1> { weights: [1.0], means: [[0.0]], variances: [[1.0]] };
+        assert!((m.log_density(&[0.0]).unwrap() + 0.918_938_5).abs() < 1e-6);
+        // Two equal halves at ±1, variance 1, evaluated at 0: both terms equal N(1;0,1).
+        let m = Mixture::<2, 1> { weights: [0.5, 0.5], means: [[-1.0], [1.0]], variances: [[1.0], [1.0]] };
+        assert!((m.log_density(&[0.0]).unwrap() - (-0.918_938_5 - 0.5)).abs() < 1e-6);
+        assert_eq!(m.log_density(&[f32::NAN]), Err(Error::NonFiniteInput { index: 0 }));
+        // Far away: every term underflows in linear space but log-sum-exp stays finite.
+        let far = m.log_density(&[1e3]).unwrap();
+        assert!(far.is_finite() && far < -4.0e5);
+    }
+
+    #[test]
+    fn zero_weight_components_are_ignored() {
+        let m = Mixture::<2, 1> { weights: [0.0, 1.0], means: [[100.0], [0.0]], variances: [[1e-30], [1.0]] };
+        assert!((m.log_density(&[0.0]).unwrap() + 0.918_938_5).abs() < 1e-6);
+        assert_eq!(m.map_component(), 1);
+    }
+
+    #[test]
+    fn log_sum_exp_edges() {
+        assert_eq!(log_sum_exp(&[]), f32::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&[f32::NEG_INFINITY; 3]), f32::NEG_INFINITY);
+        assert!((log_sum_exp(&[0.0, 0.0]) - core::f32::consts::LN_2).abs() < 1e-7);
+        assert!((log_sum_exp(&[1000.0, 1000.0]) - (1000.0 + core::f32::consts::LN_2)).abs() < 1e-3);
+    }
+}

@@ -266,3 +266,95 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         Ok(Prediction { mixture, uncertainty })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::tiled_index;
+
+    type Tiny = Network<2, 3, 4, 2, 1>;
+
+    #[test]
+    fn sizes_of_the_paper_network() {
+        assert_eq!(crate::PaperNetwork::PARAMETERS, 80_690);
+        assert_eq!(crate::PaperNetwork::MACS, 80_128);
+        assert_eq!(Scratch::<256, 256>::SIZE_BYTES, 2048);
+        assert_eq!(crate::PaperNetwork::DIMS.parameters(), Some(80_690));
+    }
+
+    #[test]
+    fn hand_computed_forward_pass() {
+        let mut net = Tiny::zeroed();
+        net.input_mean = [1.0, 0.0];
+        net.input_std = [2.0, 1.0];
+        // hidden1 unit 0 = tanh(z0), unit 1 = tanh(z1), unit 2 = 0.
+        net.w1.as_flattened_mut()[tiled_index(2, 3, 0, 0).unwrap()] = 1.0;
+        net.w1.as_flattened_mut()[tiled_index(2, 3, 1, 1).unwrap()] = 1.0;
+        // hidden2 unit 0 = tanh(h1_0)
+        net.w2.as_flattened_mut()[tiled_index(3, 4, 0, 0).unwrap()] = 1.0;
+        // logits: (h2_0, −h2_0); means μ0 = h2_0 + 1, μ1 = −1.
+        net.logit_w.as_flattened_mut()[tiled_index(4, 2, 0, 0).unwrap()] = 1.0;
+        net.logit_w.as_flattened_mut()[tiled_index(4, 2, 0, 1).unwrap()] = -1.0;
+        net.mean_w.as_flattened_mut().as_flattened_mut()[tiled_index(4, 2, 0, 0).unwrap()] = 1.0;
+        net.mean_b = [[1.0], [-1.0]];
+        net.var_b = [[0.0], [f32::MAX]]; // Σ0 = 5·sigmoid(0) = 2.5, Σ1 = 5·sigmoid(80)
+        net.output_mean = [10.0];
+        net.output_std = [2.0];
+
+        let x = [3.0, 0.5]; // z = (1, 0.5)
+        let p = net.evaluate(&x, &mut Scratch::new()).unwrap();
+        let h2 = (1.0f64).tanh().tanh();
+        let e = (2.0 * h2).exp();
+        let (p0, p1) = (e / (1.0 + e), 1.0 / (1.0 + e));
+        let (m0, m1) = ((h2 + 1.0) * 2.0 + 10.0, -2.0 + 10.0); // μ·std + mean
+        let (v0, v1) = (2.5 * 4.0, 5.0 / (1.0 + (-80.0f64).exp()) * 4.0);
+        let close = |a: f32, b: f64| assert!((a as f64 - b).abs() < 1e-5 * b.abs().max(1.0), "{a} vs {b}");
+        close(p.mixture.weights[0], p0);
+        close(p.mixture.weights[1], p1);
+        close(p.mixture.means[0][0], m0);
+        close(p.mixture.means[1][0], m1);
+        close(p.mixture.variances[0][0], v0);
+        close(p.mixture.variances[1][0], v1);
+        let mean = p0 * m0 + p1 * m1;
+        close(p.uncertainty.mean[0], mean);
+        close(p.uncertainty.explained[0], p0 * (m0 - mean).powi(2) + p1 * (m1 - mean).powi(2));
+        close(p.uncertainty.unexplained[0], p0 * v0 + p1 * v1);
+    }
+
+    #[test]
+    fn non_finite_inputs_are_typed_errors() {
+        let net = Tiny::zeroed();
+        let mut s = Scratch::new();
+        assert_eq!(net.evaluate(&[0.0, f32::NAN], &mut s), Err(Error::NonFiniteInput { index: 1 }));
+        assert_eq!(net.evaluate(&[f32::INFINITY, 0.0], &mut s), Err(Error::NonFiniteInput { index: 0 }));
+        assert_eq!(net.evaluate(&[f32::NEG_INFINITY, 0.0], &mut s), Err(Error::NonFiniteInput { index: 0 }));
+    }
+
+    #[test]
+    fn huge_finite_inputs_saturate_instead_of_overflowing() {
+        let mut net = Tiny::zeroed();
+        net.w1.as_flattened_mut().iter_mut().for_each(|w| *w = 3.0e38);
+        net.input_std = [1e-30, 1e-30];
+        let p = net.evaluate(&[f32::MAX, -f32::MAX], &mut Scratch::new());
+        // w·z overflows to ±∞ and ∞ − ∞ = NaN inside: reported, not returned.
+        match p {
+            Ok(p) => assert!(p.mixture.is_finite() && p.uncertainty.is_finite()),
+            Err(e) => assert_eq!(e, Error::NonFiniteOutput),
+        }
+        let mut net = Tiny::zeroed();
+        net.input_std = [1e-30, 1e-30];
+        net.w1.as_flattened_mut().iter_mut().for_each(|w| *w = 1.0);
+        let p = net.evaluate(&[f32::MAX, 1.0], &mut Scratch::new()).unwrap();
+        assert!(p.uncertainty.is_finite());
+    }
+
+    #[test]
+    fn extreme_head_weights_give_non_finite_output_error() {
+        let mut net = Tiny::zeroed();
+        net.b2 = [0.5; 4];
+        net.b1 = [0.5; 3];
+        net.w2.as_flattened_mut().iter_mut().for_each(|w| *w = 1.0);
+        net.mean_w.as_flattened_mut().as_flattened_mut().iter_mut().for_each(|w| *w = f32::MAX);
+        assert_eq!(net.evaluate(&[0.0, 0.0], &mut Scratch::new()), Err(Error::NonFiniteOutput));
+    }
+}

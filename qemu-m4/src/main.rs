@@ -90,16 +90,29 @@ fn main() -> ! {
     let z = [0.25f32; 7];
     let mut h1 = [0.0f32; 256];
     let mut h2 = [0.0f32; 256];
-    let (_, l1) = instructions(syst, || kernel::dense_tanh(NET.w1.as_flattened(), &NET.b1, core::hint::black_box(&z), &mut h1));
-    let (_, l2) = instructions(syst, || kernel::dense_tanh(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
-    let (_, l2_plain) = instructions(syst, || kernel::dense(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
+    let (_, l1) =
+        instructions(syst, || kernel::dense_tanh(NET.w1.as_flattened(), &NET.b1, core::hint::black_box(&z), &mut h1));
+    let (_, l2) =
+        instructions(syst, || kernel::dense_tanh(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
+    let (_, l2_plain) =
+        instructions(syst, || kernel::dense(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
     let mut logits = [0.0f32; 10];
     let mut heads = [[0.0f32; 2]; 20];
     let (_, hd) = instructions(syst, || {
         let h2 = core::hint::black_box(&h2);
         kernel::dense(NET.logit_w.as_flattened(), &NET.logit_b, h2, &mut logits);
-        kernel::dense(NET.mean_w.as_flattened().as_flattened(), NET.mean_b.as_flattened(), h2, heads[..10].as_flattened_mut());
-        kernel::dense(NET.var_w.as_flattened().as_flattened(), NET.var_b.as_flattened(), h2, heads[10..].as_flattened_mut());
+        kernel::dense(
+            NET.mean_w.as_flattened().as_flattened(),
+            NET.mean_b.as_flattened(),
+            h2,
+            heads[..10].as_flattened_mut(),
+        );
+        kernel::dense(
+            NET.var_w.as_flattened().as_flattened(),
+            NET.var_b.as_flattened(),
+            h2,
+            heads[10..].as_flattened_mut(),
+        );
     });
     core::hint::black_box((&logits, &heads));
     let per_mac = |ticks: u32, macs: u32| {
@@ -133,5 +146,8 @@ fn main() -> ! {
         hprintln!("qemu-m4: FAIL");
         debug::exit(debug::EXIT_FAILURE);
     }
-    loop {}
+    // Semihosting exit does not return under QEMU; wait here if it ever does.
+    loop {
+        cortex_m::asm::wfi();
+    }
 }

@@ -1,0 +1,153 @@
+//! Blob round trip and rejection of corrupted bytes.
+
+use mdn_core::blob::{self, Blob, Metadata, ModelKind, Note};
+use mdn_core::{BlobError, Dim, Network};
+use proptest::prelude::*;
+
+type Small = Network<3, 8, 6, 3, 2>;
+
+fn network(values: &[f32], threshold: Option<f32>, seed: u64) -> Box<Small> {
+    let mut net = Box::new(Small::zeroed());
+    let mut it = values.iter().cycle().copied();
+    for w in [net.w1.as_flattened_mut(), net.w2.as_flattened_mut(), net.logit_w.as_flattened_mut()] {
+        w.iter_mut().for_each(|v| *v = it.next().unwrap());
+    }
+    net.mean_w.as_flattened_mut().as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
+    net.var_b.as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
+    net.input_std = [0.5, 2.0, 1e-8];
+    net.output_mean = [1.0, -1.0];
+    net.sigma_max = 5.0;
+    net.safe_threshold = threshold;
+    net.meta =
+        Metadata { kind: ModelKind::Mdn, seed, data_hash: seed.rotate_left(17), note: Note::new("proptest ✓") };
+    net
+}
+
+fn encode(net: &Small) -> Vec<u8> {
+    let mut buf = vec![0u8; net.blob_len().unwrap()];
+    assert_eq!(net.write_blob(&mut buf).unwrap(), buf.len());
+    buf
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn round_trip_is_identity(
+        values in prop::collection::vec(-100.0f32..100.0, 1..64),
+        threshold in prop::option::of(-10.0f32..10.0),
+        seed in any::<u64>(),
+    ) {
+        let net = network(&values, threshold, seed);
+        let bytes = encode(&net);
+        let mut back = Box::new(Small::zeroed());
+        back.load_into(&bytes).unwrap();
+        prop_assert_eq!(&*back, &*net);
+        prop_assert_eq!(encode(&back), bytes);
+    }
+
+    #[test]
+    fn truncations_and_single_bit_flips_are_rejected(values in prop::collection::vec(-1.0f32..1.0, 8), cut in any::<prop::sample::Index>(), bit in any::<prop::sample::Index>()) {
+        let bytes = encode(&network(&values, Some(-2.0), 7));
+        let mut dst = Box::new(Small::zeroed());
+        let cut = cut.index(bytes.len());
+        prop_assert!(dst.load_into(&bytes[..cut]).is_err());
+        let bit = bit.index(bytes.len() * 8);
+        let mut flipped = bytes.clone();
+        flipped[bit / 8] ^= 1 << (bit % 8);
+        prop_assert!(dst.load_into(&flipped).is_err(), "flip of bit {} accepted", bit);
+        prop_assert_eq!(&*dst, &Small::zeroed(), "a rejected blob must not change the destination");
+    }
+}
+
+#[test]
+fn every_truncation_and_every_bit_flip_of_one_blob_is_rejected() {
+    let bytes = encode(&network(&[0.25, -0.5, 1.5], Some(-2.0), 42));
+    for cut in 0..bytes.len() {
+        assert!(Blob::parse(&bytes[..cut]).is_err(), "truncation to {cut} bytes accepted");
+    }
+    for bit in 0..bytes.len() * 8 {
+        let mut b = bytes.clone();
+        b[bit / 8] ^= 1 << (bit % 8);
+        assert!(Blob::parse(&b).is_err(), "flip of bit {bit} accepted");
+    }
+}
+
+#[test]
+fn errors_name_what_is_wrong() {
+    let net = network(&[0.1, 0.2], None, 1);
+    let bytes = encode(&net);
+    let mut dst = Box::new(Small::zeroed());
+
+    let mut bad = bytes.clone();
+    bad[0] = b'X';
+    assert_eq!(Blob::parse(&bad).unwrap_err(), BlobError::BadMagic);
+    assert!(matches!(Blob::parse(&bytes[..2]), Err(BlobError::Truncated { .. })));
+    assert!(matches!(Blob::parse(&bytes[..bytes.len() - 1]), Err(BlobError::Truncated { .. })));
+
+    let mut long = bytes.clone();
+    long.extend_from_slice(&[0, 0, 0]);
+    assert_eq!(Blob::parse(&long).unwrap_err(), BlobError::TrailingBytes { extra: 3 });
+
+    let mut crc = bytes.clone();
+    let n = crc.len();
+    crc[n - 10] ^= 0x40; // a payload byte
+    assert!(matches!(Blob::parse(&crc), Err(BlobError::ChecksumMismatch { .. })));
+
+    // Version: byte 4 is the u16 varint right after the magic.
+    let mut v = bytes.clone();
+    v[4] = 9;
+    assert_eq!(Blob::parse(&v).unwrap_err(), BlobError::UnsupportedVersion { found: 9 });
+
+    let mut other = Box::new(Network::<3, 8, 6, 4, 2>::zeroed());
+    assert_eq!(
+        other.load_into(&bytes).unwrap_err(),
+        BlobError::ShapeMismatch { dim: Dim::Mixtures, expected: 4, found: 3 }
+    );
+    dst.load_into(&bytes).unwrap();
+}
+
+#[test]
+fn writer_rejects_non_finite_weights_and_bad_fields() {
+    let mut net = network(&[0.1], None, 1);
+    let mut buf = vec![0u8; net.blob_len().unwrap()];
+    net.b2[3] = f32::NAN;
+    let nan_index = 3 + 3 + 2 + 2 + 3 * 8 + 8 + 8 * 6 + 3;
+    assert_eq!(net.write_blob(&mut buf).unwrap_err(), BlobError::NonFiniteWeight { index: nan_index });
+    net.b2[3] = 0.0;
+    net.sigma_max = 0.0;
+    assert_eq!(net.write_blob(&mut buf).unwrap_err(), BlobError::InvalidField(mdn_core::Field::SigmaMax));
+    net.sigma_max = 5.0;
+    let short = buf.len() - 1;
+    assert!(matches!(net.write_blob(&mut buf[..short]), Err(BlobError::BufferTooSmall { .. })));
+    // The dynamic writer checks the value count.
+    let header = net.header();
+    assert!(matches!(blob::write(&header, [1.0f32; 3], &mut buf), Err(BlobError::Truncated { .. })));
+}
+
+#[test]
+fn non_finite_or_non_positive_std_in_a_blob_is_rejected() {
+    // Forge a blob with the dynamic writer, which checks finiteness but not
+    // the std sign: the loader must still refuse it.
+    let net = network(&[0.3], None, 3);
+    let mut values: Vec<f32> = net.sections().into_iter().flatten().copied().collect();
+    values[3] = -1.0; // input_std[0]
+    let header = net.header();
+    let mut buf = vec![0u8; blob::encoded_len(&header).unwrap()];
+    blob::write(&header, values, &mut buf).unwrap();
+    assert_eq!(Blob::parse(&buf).unwrap_err(), BlobError::InvalidField(mdn_core::Field::NormStd));
+}
+
+#[test]
+fn sections_cover_the_payload() {
+    let dims = Small::DIMS;
+    let lens = dims.section_lens().unwrap();
+    assert_eq!(lens.iter().sum::<usize>(), dims.payload_len().unwrap());
+    let net = network(&[0.5, -0.25], Some(1.0), 9);
+    let bytes = encode(&net);
+    let blob = Blob::parse(&bytes).unwrap();
+    assert_eq!(blob.header().meta.note.as_str(), "proptest ✓");
+    for (i, s) in net.sections().iter().enumerate() {
+        assert_eq!(blob.section(i).collect::<Vec<_>>(), s.to_vec(), "section {}", blob::SECTIONS[i].0);
+    }
+}
