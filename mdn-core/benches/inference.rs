@@ -36,6 +36,52 @@ fn paper_network() -> Box<PaperNetwork> {
     net
 }
 
+/// The same forward pass as plain row-major loops with libm tanh: the
+/// in-run reference that the README's speed-up ratio is measured against.
+struct Naive {
+    layers: Vec<(Vec<Vec<f32>>, Vec<f32>)>,
+}
+
+impl Naive {
+    fn new(net: &PaperNetwork) -> Naive {
+        use mdn_core::kernel::tiled_index;
+        let rows = |w: &[f32], n: usize, m: usize| -> Vec<Vec<f32>> {
+            (0..m).map(|i| (0..n).map(|j| w[tiled_index(n, m, j, i).unwrap()]).collect()).collect()
+        };
+        let mut head_w = rows(net.logit_w.as_flattened(), 256, 10);
+        head_w.extend(rows(net.mean_w.as_flattened().as_flattened(), 256, 20));
+        head_w.extend(rows(net.var_w.as_flattened().as_flattened(), 256, 20));
+        let mut head_b = net.logit_b.to_vec();
+        head_b.extend(net.mean_b.as_flattened());
+        head_b.extend(net.var_b.as_flattened());
+        Naive {
+            layers: vec![
+                (rows(net.w1.as_flattened(), 7, 256), net.b1.to_vec()),
+                (rows(net.w2.as_flattened(), 256, 256), net.b2.to_vec()),
+                (head_w, head_b),
+            ],
+        }
+    }
+
+    fn explained(&self, x: &[f32]) -> f32 {
+        let mut h: Vec<f32> = x.to_vec();
+        for (n, (w, b)) in self.layers.iter().enumerate() {
+            let y: Vec<f32> = w.iter().zip(b).map(|(r, b)| r.iter().zip(&h).map(|(w, x)| w * x).sum::<f32>() + b).collect();
+            h = if n < 2 { y.into_iter().map(libm::tanhf).collect() } else { y };
+        }
+        let max = h[..10].iter().copied().fold(f32::MIN, f32::max);
+        let e: Vec<f32> = h[..10].iter().map(|l| libm::expf(l - max)).collect();
+        let s: f32 = e.iter().sum();
+        let mut mean = [0.0f32; 2];
+        for k in 0..10 {
+            for d in 0..2 {
+                mean[d] += e[k] / s * h[10 + 2 * k + d];
+            }
+        }
+        (0..10).map(|k| e[k] / s * (0..2).map(|d| (h[10 + 2 * k + d] - mean[d]).powi(2)).sum::<f32>()).sum()
+    }
+}
+
 fn bench(c: &mut Criterion) {
     let net = paper_network();
     let mut scratch = Scratch::new();
@@ -43,6 +89,8 @@ fn bench(c: &mut Criterion) {
     c.bench_function("paper_mdn_forward_and_decomposition", |b| {
         b.iter(|| net.evaluate(black_box(&x), &mut scratch).map(|p| p.uncertainty.explained_sum()))
     });
+    let naive = Naive::new(&net);
+    c.bench_function("naive_row_major_reference", |b| b.iter(|| naive.explained(black_box(&x))));
     let h1 = [0.3f32; 256];
     let mut h2 = [0.0f32; 256];
     c.bench_function("dense_256x256", |b| {

@@ -93,12 +93,17 @@ pub fn dense_tanh<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &m
 
 #[inline(always)]
 fn dense_map<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32], f: impl Fn(f32) -> f32) {
-    let mut s = Stream { w, bias, out };
-    s.tiles::<TILE, N>(x, &f);
-    s.tiles::<8, N>(x, &f);
-    s.tiles::<4, N>(x, &f);
-    s.tiles::<2, N>(x, &f);
-    s.tiles::<1, N>(x, &f);
+    let m = bias.len().min(out.len());
+    let mut s = Stream { w, bias, out: &mut *out };
+    s.tiles::<TILE, N>(x);
+    s.tiles::<8, N>(x);
+    s.tiles::<4, N>(x);
+    s.tiles::<2, N>(x);
+    s.tiles::<1, N>(x);
+    // The activation runs as its own loop so its constants stay in registers.
+    for o in out.iter_mut().take(m) {
+        *o = f(*o);
+    }
 }
 
 /// What is left of a layer's weights, biases and outputs.
@@ -112,7 +117,7 @@ impl Stream<'_, '_> {
     /// Computes tiles of width `T` while at least `T` outputs remain (once for
     /// `T < TILE`, since the layout has at most one such tile).
     #[inline(always)]
-    fn tiles<const T: usize, const N: usize>(&mut self, x: &[f32; N], f: &impl Fn(f32) -> f32) {
+    fn tiles<const T: usize, const N: usize>(&mut self, x: &[f32; N]) {
         let Some(tile_len) = T.checked_mul(N) else { return };
         loop {
             let Some((bias, bias_rest)) = self.bias.split_first_chunk::<T>() else { return };
@@ -121,7 +126,7 @@ impl Stream<'_, '_> {
                 return;
             }
             let Some((o, out_rest)) = core::mem::take(&mut self.out).split_first_chunk_mut::<T>() else { return };
-            *o = tile::<T, N>(w.as_chunks::<T>().0, bias, x).map(f);
+            *o = tile::<T, N>(w.as_chunks::<T>().0, bias, x);
             self.bias = bias_rest;
             self.w = w_rest;
             self.out = out_rest;

@@ -1,4 +1,5 @@
 //! Blob round trip and rejection of corrupted bytes.
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
 use mdn_core::blob::{self, Blob, Metadata, ModelKind, Note};
 use mdn_core::{BlobError, Dim, Network};

@@ -1,4 +1,5 @@
 //! Property tests of the variance decomposition and log-density.
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
 use mdn_core::Mixture;
 use proptest::prelude::*;

@@ -33,6 +33,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                   regenerate: cargo run -p mdn-tests --bin gen-golden\n\
                   input: 7 raw f32 bit patterns | output: pi[10] mu[10][2] var[10][2] mean[2] explained[2] unexplained[2], or ERR";
     std::fs::write(dir.join("paper_f32.txt"), format(&cases, header))?;
-    println!("wrote {} ({} bytes) and {} cases to {}", "paper_f32.blob", blob.len(), cases.len(), dir.display());
+    println!("wrote paper_f32.blob ({} bytes) and {} cases to {}", blob.len(), cases.len(), dir.display());
     Ok(())
 }
