@@ -66,7 +66,8 @@ impl Naive {
     fn explained(&self, x: &[f32]) -> f32 {
         let mut h: Vec<f32> = x.to_vec();
         for (n, (w, b)) in self.layers.iter().enumerate() {
-            let y: Vec<f32> = w.iter().zip(b).map(|(r, b)| r.iter().zip(&h).map(|(w, x)| w * x).sum::<f32>() + b).collect();
+            let y: Vec<f32> =
+                w.iter().zip(b).map(|(r, b)| r.iter().zip(&h).map(|(w, x)| w * x).sum::<f32>() + b).collect();
             h = if n < 2 { y.into_iter().map(libm::tanhf).collect() } else { y };
         }
         let max = h[..10].iter().copied().fold(f32::MIN, f32::max);

@@ -78,6 +78,26 @@ pub fn tiled_index(inputs: usize, outputs: usize, input: usize, output: usize) -
     None
 }
 
+/// The logical `(input, output)` pair stored at each position of the tiled
+/// layout, in storage order: the inverse of [`tiled_index`]. Exporters (the
+/// trainer, JSON dumps) walk it to write or read a layer.
+///
+/// ```
+/// let order: Vec<(usize, usize)> = mdn_core::kernel::tiled_order(2, 3).collect();
+/// assert_eq!(order, [(0, 0), (0, 1), (1, 0), (1, 1), (0, 2), (1, 2)]);
+/// ```
+pub fn tiled_order(inputs: usize, outputs: usize) -> impl Iterator<Item = (usize, usize)> {
+    tile_widths(outputs)
+        .scan(0usize, |first, width| {
+            let start = *first;
+            *first = first.saturating_add(width);
+            Some((start, width))
+        })
+        .flat_map(move |(start, width)| {
+            (0..inputs).flat_map(move |j| (0..width).map(move |t| (j, start.saturating_add(t))))
+        })
+}
+
 /// `out[i] = Σ_j w(j, i)·x[j] + bias[i]`, `w` in the tiled layout of an
 /// `N × bias.len()` layer.
 #[inline]
@@ -197,6 +217,11 @@ mod tests {
                 }
             }
             assert!(seen.iter().all(|&s| s));
+            let order: Vec<(usize, usize)> = tiled_order(n, m).collect();
+            assert_eq!(order.len(), n * m);
+            for (p, &(j, i)) in order.iter().enumerate() {
+                assert_eq!(tiled_index(n, m, j, i), Some(p));
+            }
             assert_eq!(tiled_index(n, m, n, 0), None);
             assert_eq!(tiled_index(n, m, 0, m), None);
             assert_eq!(tile_widths(m).sum::<usize>(), m);
