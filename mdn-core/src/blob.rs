@@ -361,8 +361,8 @@ impl<'a> Blob<'a> {
         if let Some(index) = blob.values().position(|v| !v.is_finite()) {
             return Err(BlobError::NonFiniteWeight { index });
         }
-        let [i, ..] = header.dims.section_lens().unwrap_or([0; 14]);
-        if blob.values().skip(i).take(i).any(|s| s <= 0.0) {
+        // Sections 1 and 3 are the input and output standard deviations.
+        if blob.section(1).chain(blob.section(3)).any(|s| s <= 0.0) {
             return Err(BlobError::InvalidField(Field::NormStd));
         }
         Ok(blob)

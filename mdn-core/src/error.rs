@@ -69,7 +69,7 @@ pub enum Field {
     Note,
     /// A dimension is 0 or above [`crate::blob::MAX_DIM`].
     Dimension,
-    /// A normalisation standard deviation is not > 0.
+    /// A normalisation standard deviation (input or output) is not > 0.
     NormStd,
 }
 

@@ -139,7 +139,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
     }
 
     /// Index of the largest weight (the MAP component); the lowest index wins
-    /// ties. Returns 0 when `K = 0` is impossible by construction (K ≥ 1).
+    /// ties (and a degenerate `K = 0` mixture gives 0).
     pub fn map_component(&self) -> usize {
         let mut best = 0;
         let mut best_w = f32::NEG_INFINITY;

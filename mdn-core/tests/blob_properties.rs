@@ -135,6 +135,10 @@ fn non_finite_or_non_positive_std_in_a_blob_is_rejected() {
     values[3] = -1.0; // input_std[0]
     let header = net.header();
     let mut buf = vec![0u8; blob::encoded_len(&header).unwrap()];
+    blob::write(&header, values.iter().copied(), &mut buf).unwrap();
+    assert_eq!(Blob::parse(&buf).unwrap_err(), BlobError::InvalidField(mdn_core::Field::NormStd));
+    values[3] = 1.0;
+    values[3 + 3 + 2] = 0.0; // output_std[0]
     blob::write(&header, values, &mut buf).unwrap();
     assert_eq!(Blob::parse(&buf).unwrap_err(), BlobError::InvalidField(mdn_core::Field::NormStd));
 }
