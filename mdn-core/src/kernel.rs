@@ -113,15 +113,17 @@ pub fn dense_tanh<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &m
 
 #[inline(always)]
 fn dense_map<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32], f: impl Fn(f32) -> f32) {
-    let m = bias.len().min(out.len());
+    let total = out.len();
     let mut s = Stream { w, bias, out: &mut *out };
     s.tiles::<TILE, N>(x);
     s.tiles::<8, N>(x);
     s.tiles::<4, N>(x);
     s.tiles::<2, N>(x);
     s.tiles::<1, N>(x);
+    // Outputs computed: all but what is left in the stream.
+    let done = total.saturating_sub(s.out.len());
     // The activation runs as its own loop so its constants stay in registers.
-    for o in out.iter_mut().take(m) {
+    for o in out.iter_mut().take(done) {
         *o = f(*o);
     }
 }
@@ -271,5 +273,8 @@ mod tests {
         let mut out = [9.0f32; 5];
         dense(&w[..3], &[0.0; 5], &[1.0, 1.0], &mut out);
         assert_eq!(out, [2.0, 9.0, 9.0, 9.0, 9.0], "3 weights hold one width-1 tile of 2 inputs, no more");
+        let mut out = [9.0f32; 5];
+        dense_tanh(&w[..3], &[0.0; 5], &[1.0, 1.0], &mut out);
+        assert_eq!(out, [crate::activation::tanh(2.0), 9.0, 9.0, 9.0, 9.0], "tanh only on computed outputs");
     }
 }
