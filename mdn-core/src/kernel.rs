@@ -30,7 +30,7 @@
 //! # No panics
 //!
 //! The kernels split slices with checked operations instead of indexing. If
-//! `w`, `bias` or `out` is shorter than `N`·`M`, `M`, `M`, the kernel stops at
+//! `w`, `bias` or `out` is shorter than `N`·`M`, `M`, `M` (`N` = `x.len()`), the kernel stops at
 //! the first tile that does not fit and leaves the remaining outputs untouched
 //! (which outputs were computed is then unspecified); the network type makes
 //! the lengths exact at compile time, so this never happens there.
@@ -99,27 +99,27 @@ pub fn tiled_order(inputs: usize, outputs: usize) -> impl Iterator<Item = (usize
 }
 
 /// `out[i] = Σ_j w(j, i)·x[j] + bias[i]`, `w` in the tiled layout of an
-/// `N × bias.len()` layer.
+/// `x.len() × bias.len()` layer.
 #[inline]
-pub fn dense<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32]) {
+pub fn dense(w: &[f32], bias: &[f32], x: &[f32], out: &mut [f32]) {
     dense_map(w, bias, x, out, |v| v);
 }
 
 /// `out[i] = tanh(Σ_j w(j, i)·x[j] + bias[i])`, with [`crate::activation::tanh`].
 #[inline]
-pub fn dense_tanh<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32]) {
+pub fn dense_tanh(w: &[f32], bias: &[f32], x: &[f32], out: &mut [f32]) {
     dense_map(w, bias, x, out, crate::activation::tanh);
 }
 
 #[inline(always)]
-fn dense_map<const N: usize>(w: &[f32], bias: &[f32], x: &[f32; N], out: &mut [f32], f: impl Fn(f32) -> f32) {
+fn dense_map(w: &[f32], bias: &[f32], x: &[f32], out: &mut [f32], f: impl Fn(f32) -> f32) {
     let total = out.len();
     let mut s = Stream { w, bias, out: &mut *out };
-    s.tiles::<TILE, N>(x);
-    s.tiles::<8, N>(x);
-    s.tiles::<4, N>(x);
-    s.tiles::<2, N>(x);
-    s.tiles::<1, N>(x);
+    s.tiles::<TILE>(x);
+    s.tiles::<8>(x);
+    s.tiles::<4>(x);
+    s.tiles::<2>(x);
+    s.tiles::<1>(x);
     // Outputs computed: all but what is left in the stream.
     let done = total.saturating_sub(s.out.len());
     // The activation runs as its own loop so its constants stay in registers.
@@ -139,8 +139,8 @@ impl Stream<'_, '_> {
     /// Computes tiles of width `T` while at least `T` outputs remain (once for
     /// `T < TILE`, since the layout has at most one such tile).
     #[inline(always)]
-    fn tiles<const T: usize, const N: usize>(&mut self, x: &[f32; N]) {
-        let Some(tile_len) = T.checked_mul(N) else { return };
+    fn tiles<const T: usize>(&mut self, x: &[f32]) {
+        let Some(tile_len) = T.checked_mul(x.len()) else { return };
         loop {
             let Some((bias, bias_rest)) = self.bias.split_first_chunk::<T>() else { return };
             let Some((w, w_rest)) = self.w.split_at_checked(tile_len) else { return };
@@ -148,7 +148,7 @@ impl Stream<'_, '_> {
                 return;
             }
             let Some((o, out_rest)) = core::mem::take(&mut self.out).split_first_chunk_mut::<T>() else { return };
-            *o = tile::<T, N>(w.as_chunks::<T>().0, bias, x);
+            *o = tile::<T>(w.as_chunks::<T>().0, bias, x);
             self.bias = bias_rest;
             self.w = w_rest;
             self.out = out_rest;
@@ -161,7 +161,7 @@ impl Stream<'_, '_> {
 
 /// One tile: `rows[j]` holds the weights from input `j` to the `T` outputs.
 #[inline(always)]
-fn tile<const T: usize, const N: usize>(rows: &[[f32; T]], bias: &[f32; T], x: &[f32; N]) -> [f32; T] {
+fn tile<const T: usize>(rows: &[[f32; T]], bias: &[f32; T], x: &[f32]) -> [f32; T] {
     let mut acc = *bias;
     // Two inputs per iteration (in order: j, then j + 1) halve the loop
     // overhead; the odd input, if any, follows.

@@ -35,6 +35,11 @@ fn instructions<R>(syst: &mut SYST, f: impl FnOnce() -> R) -> (R, u32) {
     (r, start.wrapping_sub(end) & 0x00FF_FFFF)
 }
 
+/// `a / b` in hundredths, rounded to nearest.
+fn hundredths(a: u32, b: u32) -> u32 {
+    ((a as u64 * 100 + b as u64 / 2) / b as u64) as u32
+}
+
 #[inline(never)]
 fn infer(x: &[f32; 7]) -> Result<mdn_core::Prediction<10, 2>, mdn_core::Error> {
     let mut scratch = Scratch::new();
@@ -82,8 +87,8 @@ fn main() -> ! {
         counts[0],
         counts[n - 1],
         macs,
-        median / macs,
-        (median % macs) * 100 / macs
+        hundredths(median, macs) / 100,
+        hundredths(median, macs) % 100
     );
 
     // 3. Where the instructions go: each stage of the forward pass alone.
@@ -117,7 +122,7 @@ fn main() -> ! {
     core::hint::black_box((&logits, &heads));
     let per_mac = |ticks: u32, macs: u32| {
         let i = ticks * INSTRUCTIONS_PER_TICK;
-        (i, i / macs, (i % macs) * 100 / macs)
+        (i, hundredths(i, macs) / 100, hundredths(i, macs) % 100)
     };
     let (i, a, b) = per_mac(l1, 7 * 256);
     hprintln!("stage layer 1 (7x256 + tanh): {} instructions, {}.{:02}/MAC", i, a, b);
