@@ -85,13 +85,21 @@ pub const SIGMOID_CLAMP: f32 = 80.0;
 /// assert_eq!(p, [0.5, 0.5]);
 /// ```
 pub fn softmax<const K: usize>(logits: &[f32; K]) -> [f32; K] {
-    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let mut p = logits.map(|l| libm::expf(l - max));
-    let sum = p.iter().fold(0.0f32, |a, &b| a + b);
-    for v in p.iter_mut() {
-        *v /= sum;
-    }
+    let mut p = *logits;
+    softmax_in_place(&mut p);
     p
+}
+
+/// [`softmax`] over a slice, in place.
+pub fn softmax_in_place(v: &mut [f32]) {
+    let max = v.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    for x in v.iter_mut() {
+        *x = libm::expf(*x - max);
+    }
+    let sum = v.iter().fold(0.0f32, |a, &b| a + b);
+    for x in v.iter_mut() {
+        *x /= sum;
+    }
 }
 
 #[cfg(test)]

@@ -11,6 +11,16 @@ pub enum Error {
         /// Position of the first offending element.
         index: usize,
     },
+    /// A slice passed to [`crate::DynNetwork::evaluate`] has the wrong length.
+    BufferLength {
+        /// Which one: 0 input, 1 scratch, 2 weights, 3 means, 4 variances,
+        /// 5 mean, 6 explained, 7 unexplained.
+        index: usize,
+        /// Length required by the network's sizes.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
     /// The computation overflowed: some mixture parameter or variance is not
     /// finite (only possible with extreme weights; see the crate docs).
     NonFiniteOutput,
@@ -23,6 +33,9 @@ impl fmt::Display for Error {
                 write!(f, "input element {index} is NaN or infinite")
             }
             Error::NonFiniteOutput => write!(f, "the network produced a non-finite output"),
+            Error::BufferLength { index, expected, found } => {
+                write!(f, "buffer {index} has length {found}, the network needs {expected}")
+            }
         }
     }
 }

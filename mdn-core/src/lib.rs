@@ -85,12 +85,15 @@ pub mod activation;
 pub mod blob;
 pub mod codegen;
 pub mod crc32;
+mod dynamic;
 mod error;
+mod forward;
 pub mod kernel;
 pub mod mixture;
 pub mod network;
 
 pub use blob::Blob;
+pub use dynamic::{DynNetwork, DynPrediction};
 pub use error::{BlobError, Dim, Error, Field};
 pub use mixture::{ComponentSplit, Mixture, Uncertainty};
 pub use network::{Network, Prediction, Scratch};

@@ -84,30 +84,23 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
     /// Mixture mean `Σ_k π_k μ_k` per dimension.
     pub fn mean(&self) -> [f32; D] {
         let mut m = [0.0f32; D];
-        for (&p, mu) in self.weights.iter().zip(&self.means) {
-            for (m, &u) in m.iter_mut().zip(mu) {
-                *m += p * u;
-            }
-        }
+        mean_into(&self.weights, self.means.as_flattened(), &mut m);
         m
     }
 
     /// The whole decomposition (mean, explained, unexplained) in one pass over
     /// the components after the mean.
     pub fn uncertainty(&self) -> Uncertainty<D> {
-        let mean = self.mean();
-        let mut explained = [0.0f32; D];
-        let mut unexplained = [0.0f32; D];
-        for ((&p, mu), var) in self.weights.iter().zip(&self.means).zip(&self.variances) {
-            for (((e, u), (&mu, &v)), &m) in
-                explained.iter_mut().zip(unexplained.iter_mut()).zip(mu.iter().zip(var)).zip(&mean)
-            {
-                let d = mu - m;
-                *e += p * (d * d);
-                *u += p * v;
-            }
-        }
-        Uncertainty { mean, explained, unexplained }
+        let mut u = Uncertainty { mean: [0.0; D], explained: [0.0; D], unexplained: [0.0; D] };
+        uncertainty_into(
+            &self.weights,
+            self.means.as_flattened(),
+            self.variances.as_flattened(),
+            &mut u.mean,
+            &mut u.explained,
+            &mut u.unexplained,
+        );
+        u
     }
 
     /// Explained variance per dimension, `Σ_k π_k (μ_kd − m_d)²`.
@@ -141,15 +134,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
     /// Index of the largest weight (the MAP component); the lowest index wins
     /// ties (and a degenerate `K = 0` mixture gives 0).
     pub fn map_component(&self) -> usize {
-        let mut best = 0;
-        let mut best_w = f32::NEG_INFINITY;
-        for (k, &w) in self.weights.iter().enumerate() {
-            if w > best_w {
-                best = k;
-                best_w = w;
-            }
-        }
-        best
+        map_component(&self.weights)
     }
 
     /// Mean of the MAP component (paper Sec. III-B).
@@ -165,21 +150,7 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
     /// # Errors
     /// [`Error::NonFiniteInput`] if an element of `y` is NaN or ±∞.
     pub fn log_density(&self, y: &[f32; D]) -> Result<f32, Error> {
-        check_finite(y)?;
-        const LN_2PI: f32 = 1.837_877_1;
-        let mut terms = [f32::NEG_INFINITY; K];
-        for (((t, &p), mu), var) in terms.iter_mut().zip(&self.weights).zip(&self.means).zip(&self.variances) {
-            if p <= 0.0 {
-                continue;
-            }
-            let mut q = 0.0f32;
-            for ((&y, &m), &v) in y.iter().zip(mu).zip(var) {
-                let d = y - m;
-                q += LN_2PI + libm::logf(v) + d * d / v;
-            }
-            *t = libm::logf(p) - 0.5 * q;
-        }
-        Ok(log_sum_exp(&terms))
+        log_density(&self.weights, self.means.as_flattened(), self.variances.as_flattened(), y)
     }
 
     /// `true` when every weight, mean and variance is finite.
@@ -188,6 +159,88 @@ impl<const K: usize, const D: usize> Mixture<K, D> {
             && self.means.iter().all(|m| all_finite(m))
             && self.variances.iter().all(|v| all_finite(v))
     }
+}
+
+// The math over flat slices, shared by `Mixture` and `DynNetwork` so both
+// give the same bits. `means` and `variances` hold `K·D` values, component
+// by component (`k·D + d`); `D` is the length of the output slice(s).
+
+/// `mean[d] = Σ_k π_k μ_kd`.
+pub(crate) fn mean_into(weights: &[f32], means: &[f32], mean: &mut [f32]) {
+    let d = mean.len();
+    mean.iter_mut().for_each(|m| *m = 0.0);
+    for (&p, mu) in weights.iter().zip(means.chunks_exact(d.max(1))) {
+        for (m, &u) in mean.iter_mut().zip(mu) {
+            *m += p * u;
+        }
+    }
+}
+
+/// Mean, explained and unexplained variance per dimension (all `D` long).
+pub(crate) fn uncertainty_into(
+    weights: &[f32],
+    means: &[f32],
+    variances: &[f32],
+    mean: &mut [f32],
+    explained: &mut [f32],
+    unexplained: &mut [f32],
+) {
+    mean_into(weights, means, mean);
+    let d = mean.len().max(1);
+    explained.iter_mut().chain(unexplained.iter_mut()).for_each(|v| *v = 0.0);
+    for ((&p, mu), var) in weights.iter().zip(means.chunks_exact(d)).zip(variances.chunks_exact(d)) {
+        for (((e, u), (&mu, &v)), &m) in
+            explained.iter_mut().zip(unexplained.iter_mut()).zip(mu.iter().zip(var)).zip(mean.iter())
+        {
+            let dev = mu - m;
+            *e += p * (dev * dev);
+            *u += p * v;
+        }
+    }
+}
+
+/// Index of the largest weight; the lowest index wins ties; 0 if empty.
+pub(crate) fn map_component(weights: &[f32]) -> usize {
+    let mut best = 0;
+    let mut best_w = f32::NEG_INFINITY;
+    for (k, &w) in weights.iter().enumerate() {
+        if w > best_w {
+            best = k;
+            best_w = w;
+        }
+    }
+    best
+}
+
+/// `ln Σ_k π_k N(y; μ_k, diag Σ_k)` with `D = y.len()`.
+pub(crate) fn log_density(weights: &[f32], means: &[f32], variances: &[f32], y: &[f32]) -> Result<f32, Error> {
+    check_finite(y)?;
+    const LN_2PI: f32 = 1.837_877_1;
+    let d = y.len().max(1);
+    // Running log-sum-exp: no buffer of K terms needed.
+    let mut max = f32::NEG_INFINITY;
+    let mut sum = 0.0f32;
+    for ((&p, mu), var) in weights.iter().zip(means.chunks_exact(d)).zip(variances.chunks_exact(d)) {
+        if p <= 0.0 {
+            continue;
+        }
+        let mut q = 0.0f32;
+        for ((&y, &m), &v) in y.iter().zip(mu).zip(var) {
+            let r = y - m;
+            q += LN_2PI + libm::logf(v) + r * r / v;
+        }
+        let t = libm::logf(p) - 0.5 * q;
+        if t > max {
+            sum = sum * libm::expf(max - t) + 1.0;
+            max = t;
+        } else {
+            sum += libm::expf(t - max);
+        }
+    }
+    if max == f32::NEG_INFINITY || max.is_nan() {
+        return Ok(max);
+    }
+    Ok(max + libm::logf(sum))
 }
 
 /// `ln Σ exp(t_i)` with the maximum subtracted; `−∞` for an empty or all-`−∞` input.

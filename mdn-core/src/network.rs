@@ -1,9 +1,9 @@
 //! The network type: compile-time sizes, weights, and the forward pass.
 
 use crate::blob::{self, Blob, Dims, Header, Metadata};
-use crate::kernel::{dense, dense_tanh};
-use crate::mixture::{check_finite, Mixture, Uncertainty};
-use crate::{activation, BlobError, Dim, Error};
+use crate::forward::{forward, Buffers, Params};
+use crate::mixture::{Mixture, Uncertainty};
+use crate::{BlobError, Dim, Error};
 
 /// Normalised inputs are clamped to `±NORM_CLAMP` standard deviations, so a
 /// huge but finite raw feature cannot overflow the first layer. Training data
@@ -237,33 +237,23 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// any arithmetic); [`Error::NonFiniteOutput`] if the result would hold a
     /// NaN or ±∞ (only possible with extreme weights). Never panics.
     pub fn evaluate(&self, x: &[f32; IN], scratch: &mut Scratch<H1, H2>) -> Result<Prediction<K, D>, Error> {
-        check_finite(x)?;
+        let mut mixture = Mixture { weights: [0.0; K], means: [[0.0; D]; K], variances: [[0.0; D]; K] };
+        let mut u = Uncertainty { mean: [0.0; D], explained: [0.0; D], unexplained: [0.0; D] };
         let mut z = [0.0f32; IN];
-        for (((z, &x), &m), &s) in z.iter_mut().zip(x).zip(&self.input_mean).zip(&self.input_std) {
-            *z = ((x - m) / s).clamp(-NORM_CLAMP, NORM_CLAMP);
-        }
-        dense_tanh(self.w1.as_flattened(), &self.b1, &z, &mut scratch.h1);
-        dense_tanh(self.w2.as_flattened(), &self.b2, &scratch.h1, &mut scratch.h2);
-        let h2 = &scratch.h2;
-
-        let mut logits = [0.0f32; K];
-        dense(self.logit_w.as_flattened(), &self.logit_b, h2, &mut logits);
-        let mut means = [[0.0f32; D]; K];
-        dense(self.mean_w.as_flattened().as_flattened(), self.mean_b.as_flattened(), h2, means.as_flattened_mut());
-        let mut variances = [[0.0f32; D]; K];
-        dense(self.var_w.as_flattened().as_flattened(), self.var_b.as_flattened(), h2, variances.as_flattened_mut());
-        for (mu, var) in means.iter_mut().zip(variances.iter_mut()) {
-            for (((m, v), &om), &os) in mu.iter_mut().zip(var.iter_mut()).zip(&self.output_mean).zip(&self.output_std) {
-                *m = *m * os + om;
-                *v = self.sigma_max * activation::sigmoid(*v) * (os * os);
-            }
-        }
-        let mixture = Mixture { weights: activation::softmax(&logits), means, variances };
-        let uncertainty = mixture.uncertainty();
-        if !(mixture.is_finite() && uncertainty.is_finite()) {
-            return Err(Error::NonFiniteOutput);
-        }
-        Ok(Prediction { mixture, uncertainty })
+        let params = Params { sections: self.sections(), sigma_max: self.sigma_max };
+        let buffers = Buffers {
+            z: &mut z,
+            h1: &mut scratch.h1,
+            h2: &mut scratch.h2,
+            weights: &mut mixture.weights,
+            means: mixture.means.as_flattened_mut(),
+            variances: mixture.variances.as_flattened_mut(),
+            mean: &mut u.mean,
+            explained: &mut u.explained,
+            unexplained: &mut u.unexplained,
+        };
+        forward(&params, x, buffers)?;
+        Ok(Prediction { mixture, uncertainty: u })
     }
 }
 

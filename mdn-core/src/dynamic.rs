@@ -1,0 +1,154 @@
+//! A network whose sizes are known only at run time (host tools: the
+//! trainer's `predict`, exporters). Same forward pass as [`crate::Network`],
+//! bit for bit; the parameters are borrowed, the buffers caller-owned.
+
+use crate::blob::{Dims, Header};
+use crate::forward::{forward, Buffers, Params};
+use crate::mixture::{log_density, map_component};
+use crate::{BlobError, Error, Field};
+
+/// A borrowed, validated set of parameters with run-time sizes.
+///
+/// ```
+/// use mdn_core::{DynNetwork, DynPrediction, Network, Blob};
+/// let net = Network::<2, 4, 4, 2, 1>::zeroed();
+/// let mut bytes = vec![0u8; net.blob_len().unwrap()];
+/// net.write_blob(&mut bytes).unwrap();
+/// let blob = Blob::parse(&bytes).unwrap();
+/// let values: Vec<f32> = blob.values().collect();
+/// let dynet = DynNetwork::new(blob.header(), &values).unwrap();
+/// let (mut w, mut mu, mut var) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+/// let (mut mean, mut ex, mut un) = ([0.0], [0.0], [0.0]);
+/// let mut out = DynPrediction {
+///     weights: &mut w, means: &mut mu, variances: &mut var,
+///     mean: &mut mean, explained: &mut ex, unexplained: &mut un,
+/// };
+/// let mut scratch = vec![0.0; dynet.scratch_len()];
+/// dynet.evaluate(&[0.5, -1.0], &mut scratch, &mut out).unwrap();
+/// assert_eq!(out.weights, [0.5, 0.5]);
+/// assert_eq!(out.unexplained, [2.5]);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct DynNetwork<'a> {
+    header: Header,
+    sections: [&'a [f32]; 14],
+}
+
+/// Caller-owned output buffers of a [`DynNetwork`] evaluation.
+#[derive(Debug)]
+pub struct DynPrediction<'o> {
+    /// π, K values.
+    pub weights: &'o mut [f32],
+    /// μ, K·D values (`k·D + d`), output units.
+    pub means: &'o mut [f32],
+    /// Σ, K·D values, output units squared.
+    pub variances: &'o mut [f32],
+    /// Mixture mean, D values.
+    pub mean: &'o mut [f32],
+    /// Explained variance, D values.
+    pub explained: &'o mut [f32],
+    /// Unexplained variance, D values.
+    pub unexplained: &'o mut [f32],
+}
+
+impl<'a> DynNetwork<'a> {
+    /// Wraps `values` (a blob's payload in [`crate::blob::SECTIONS`] order)
+    /// described by `header`.
+    ///
+    /// # Errors
+    /// [`BlobError::InvalidField`] for impossible sizes, [`BlobError::Truncated`]
+    /// / [`BlobError::TrailingBytes`] (counted in bytes) if `values` has the
+    /// wrong length.
+    pub fn new(header: &Header, values: &'a [f32]) -> Result<Self, BlobError> {
+        let lens = header.dims.section_lens().ok_or(BlobError::InvalidField(Field::Dimension))?;
+        let total: usize = lens.iter().sum();
+        if values.len() != total {
+            let (needed, found) = (total.saturating_mul(4), values.len().saturating_mul(4));
+            return Err(if found < needed {
+                BlobError::Truncated { needed, found }
+            } else {
+                BlobError::TrailingBytes { extra: found.saturating_sub(needed) }
+            });
+        }
+        let mut sections: [&[f32]; 14] = [&[]; 14];
+        let mut rest = values;
+        for (s, &len) in sections.iter_mut().zip(&lens) {
+            let (head, tail) = rest.split_at_checked(len).ok_or(BlobError::InvalidField(Field::Dimension))?;
+            *s = head;
+            rest = tail;
+        }
+        Ok(DynNetwork { header: *header, sections })
+    }
+
+    /// The network's sizes.
+    pub fn dims(&self) -> Dims {
+        self.header.dims
+    }
+
+    /// The blob header it came with.
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// Length of the scratch slice [`Self::evaluate`] needs: input + hidden1 + hidden2.
+    pub fn scratch_len(&self) -> usize {
+        let d = self.header.dims;
+        (d.input as usize).saturating_add(d.hidden1 as usize).saturating_add(d.hidden2 as usize)
+    }
+
+    /// One forward pass and decomposition into `out`.
+    ///
+    /// # Errors
+    /// [`Error::BufferLength`] if `x`, `scratch` or a buffer of `out` has the
+    /// wrong length; otherwise as [`crate::Network::evaluate`].
+    pub fn evaluate(&self, x: &[f32], scratch: &mut [f32], out: &mut DynPrediction<'_>) -> Result<(), Error> {
+        let d = self.header.dims;
+        let (i, h1, k, o) = (d.input as usize, d.hidden1 as usize, d.mixtures as usize, d.outputs as usize);
+        let kd = k.saturating_mul(o);
+        let checks = [
+            (x.len(), i),
+            (scratch.len(), self.scratch_len()),
+            (out.weights.len(), k),
+            (out.means.len(), kd),
+            (out.variances.len(), kd),
+            (out.mean.len(), o),
+            (out.explained.len(), o),
+            (out.unexplained.len(), o),
+        ];
+        for (index, &(found, expected)) in checks.iter().enumerate() {
+            if found != expected {
+                return Err(Error::BufferLength { index, expected, found });
+            }
+        }
+        let (z, rest) = scratch.split_at_mut(i);
+        let (hidden1, hidden2) = rest.split_at_mut(h1);
+        let params = Params { sections: self.sections, sigma_max: self.header.sigma_max };
+        let buffers = Buffers {
+            z,
+            h1: hidden1,
+            h2: hidden2,
+            weights: out.weights,
+            means: out.means,
+            variances: out.variances,
+            mean: out.mean,
+            explained: out.explained,
+            unexplained: out.unexplained,
+        };
+        forward(&params, x, buffers)
+    }
+}
+
+impl DynPrediction<'_> {
+    /// Index of the largest weight.
+    pub fn map_component(&self) -> usize {
+        map_component(self.weights)
+    }
+
+    /// `ln p(y)` of the mixture, as [`crate::Mixture::log_density`].
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteInput`] for a NaN/∞ element of `y`.
+    pub fn log_density(&self, y: &[f32]) -> Result<f32, Error> {
+        log_density(self.weights, self.means, self.variances, y)
+    }
+}

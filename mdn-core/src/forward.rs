@@ -1,0 +1,59 @@
+//! The forward pass over flat slices: one definition used by the typed
+//! [`crate::Network`] and the run-time sized [`crate::DynNetwork`], so both
+//! produce the same bits.
+
+use crate::kernel::{dense, dense_tanh};
+use crate::mixture::{all_finite, check_finite, uncertainty_into};
+use crate::network::NORM_CLAMP;
+use crate::{activation, Error};
+
+/// The 14 payload sections in [`crate::blob::SECTIONS`] order, and σ_max.
+pub(crate) struct Params<'a> {
+    pub sections: [&'a [f32]; 14],
+    pub sigma_max: f32,
+}
+
+/// Caller memory for one pass. Lengths: `z` = input, `h1`/`h2` = hidden
+/// widths, `weights` = K, `means`/`variances` = K·D, the last three = D.
+pub(crate) struct Buffers<'b> {
+    pub z: &'b mut [f32],
+    pub h1: &'b mut [f32],
+    pub h2: &'b mut [f32],
+    pub weights: &'b mut [f32],
+    pub means: &'b mut [f32],
+    pub variances: &'b mut [f32],
+    pub mean: &'b mut [f32],
+    pub explained: &'b mut [f32],
+    pub unexplained: &'b mut [f32],
+}
+
+/// Normalise, two tanh layers, three heads, softmax, σ_max·sigmoid,
+/// de-normalisation, decomposition; then the finiteness guard.
+pub(crate) fn forward(p: &Params<'_>, x: &[f32], b: Buffers<'_>) -> Result<(), Error> {
+    let [in_mean, in_std, out_mean, out_std, w1, b1, w2, b2, logit_w, logit_b, mean_w, mean_b, var_w, var_b] =
+        p.sections;
+    check_finite(x)?;
+    for (((z, &x), &m), &s) in b.z.iter_mut().zip(x).zip(in_mean).zip(in_std) {
+        *z = ((x - m) / s).clamp(-NORM_CLAMP, NORM_CLAMP);
+    }
+    dense_tanh(w1, b1, b.z, b.h1);
+    dense_tanh(w2, b2, b.h1, b.h2);
+    dense(logit_w, logit_b, b.h2, b.weights);
+    dense(mean_w, mean_b, b.h2, b.means);
+    dense(var_w, var_b, b.h2, b.variances);
+    let d = out_mean.len().max(1);
+    for (mu, var) in b.means.chunks_exact_mut(d).zip(b.variances.chunks_exact_mut(d)) {
+        for (((m, v), &om), &os) in mu.iter_mut().zip(var.iter_mut()).zip(out_mean).zip(out_std) {
+            *m = *m * os + om;
+            *v = p.sigma_max * activation::sigmoid(*v) * (os * os);
+        }
+    }
+    activation::softmax_in_place(b.weights);
+    uncertainty_into(b.weights, b.means, b.variances, b.mean, b.explained, b.unexplained);
+    let outputs: [&[f32]; 6] = [b.weights, b.means, b.variances, b.mean, b.explained, b.unexplained];
+    if outputs.iter().all(|o| all_finite(o)) {
+        Ok(())
+    } else {
+        Err(Error::NonFiniteOutput)
+    }
+}
