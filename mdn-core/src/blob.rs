@@ -141,6 +141,10 @@ pub enum ModelKind {
     /// Squared-loss regression network stored as K = 1 whose variance head
     /// is meaningless (its weights are zero).
     RegNet,
+    /// A density network trained with dropout for MC-dropout prediction
+    /// (Kendall & Gal). `mdn-core` evaluates its deterministic pass; the
+    /// trainer's `predict` samples dropout masks.
+    McDropout,
 }
 
 impl ModelKind {
@@ -150,6 +154,7 @@ impl ModelKind {
             ModelKind::Mdn => 1,
             ModelKind::DensityNet => 2,
             ModelKind::RegNet => 3,
+            ModelKind::McDropout => 4,
         }
     }
 
@@ -159,6 +164,7 @@ impl ModelKind {
             1 => ModelKind::Mdn,
             2 => ModelKind::DensityNet,
             3 => ModelKind::RegNet,
+            4 => ModelKind::McDropout,
             _ => return None,
         })
     }

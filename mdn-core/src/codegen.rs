@@ -100,6 +100,7 @@ fn meta<W: Write>(w: &mut W, m: &Metadata) -> fmt::Result {
         ModelKind::Mdn => "Mdn",
         ModelKind::DensityNet => "DensityNet",
         ModelKind::RegNet => "RegNet",
+        ModelKind::McDropout => "McDropout",
     };
     writeln!(
         w,

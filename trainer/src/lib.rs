@@ -1,1 +1,27 @@
-//! Placeholder until its issue lands.
+//! # trainer
+//!
+//! The host side of the project: trains the paper's models on CSV data and
+//! exports them as `mdn-core` weight blobs.
+//!
+//! | module | job |
+//! |---|---|
+//! | [`data`] | CSV reading with line-numbered errors, z-score statistics |
+//! | [`scalar`] | `f32`/`f64` with a strided GEMM (matrixmultiply) |
+//! | [`model`] | the MLP trunk (two tanh layers) and its heads: mixture or linear |
+//! | [`loss`] | mixture NLL (log-sum-exp, optional `+ε` form) and squared loss, with gradients |
+//! | [`train`] | Adam, minibatches, weight decay, validation, early stopping |
+//! | [`mc_dropout`] | Kendall & Gal's MC-dropout prediction |
+//! | [`export`] | blob and JSON export, blob → model import |
+//! | [`predict`] | batch prediction through `mdn-core` (or MC dropout) |
+//!
+//! Every run is reproducible from its seed: the same seed and data give the
+//! same blob bytes on the same machine.
+
+pub mod data;
+pub mod export;
+pub mod loss;
+pub mod mc_dropout;
+pub mod model;
+pub mod predict;
+pub mod scalar;
+pub mod train;

@@ -1,0 +1,344 @@
+//! `mdn-train`: train MDNs and the paper's baselines on CSV data, export
+//! `mdn-core` weight blobs, inspect them, and predict through `mdn-core`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+use trainer::data::{read_csv, Columns, Dataset};
+use trainer::export::{from_blob, kind_name, to_blob, to_json};
+use trainer::model::{Arch, Head};
+use trainer::predict::{predict, McOptions};
+use trainer::train::{train, TrainConfig};
+
+#[derive(Parser)]
+#[command(
+    name = "mdn-train",
+    version,
+    about = "Train Mixture Density Networks and the paper's baselines; export mdn-core weight blobs",
+    long_about = "Train Mixture Density Networks (MDN), density networks (MDN with K = 1), squared-loss \
+                  regression networks (RegNet) and MC-dropout density networks on CSV data, export them as \
+                  mdn-core weight blobs, inspect blobs, and predict through mdn-core's evaluator with the \
+                  sampling-free variance decomposition (explained = epistemic, unexplained = aleatoric).\n\n\
+                  Every run is reproducible from --seed. Errors go to stderr with exit code 1."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a model on a CSV file (with a header row) and write its weight blob.
+    Train(TrainArgs),
+    /// Predict every row of a CSV file with a blob: mixture mean, MAP prediction, explained,
+    /// unexplained and total variance (per output and summed), as CSV.
+    Predict(PredictArgs),
+    /// Print a blob's header, sizes and checksum status.
+    Inspect {
+        /// The weight blob.
+        blob: PathBuf,
+    },
+    /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
+    /// (layout in the README), enough to recompute the forward pass in numpy.
+    Export {
+        /// The weight blob.
+        blob: PathBuf,
+        /// Output file (default: standard output).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
+    /// Measure training throughput on the paper-sized MDN (7 -> 256 -> 256, K = 10, D = 2, Adam)
+    /// with synthetic data.
+    Bench {
+        /// Training samples.
+        #[arg(long, default_value_t = 20_000)]
+        samples: usize,
+        /// Epochs to time (the median epoch is reported).
+        #[arg(long, default_value_t = 3)]
+        epochs: usize,
+        /// Minibatch size.
+        #[arg(long, default_value_t = 128)]
+        batch: usize,
+        /// Threads each minibatch is split across.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum ModelChoice {
+    /// Mixture density network with --mixtures components.
+    Mdn,
+    /// Density network: an MDN with K = 1.
+    Density,
+    /// Same trunk, linear head, squared loss.
+    Regnet,
+    /// Density network trained with dropout (keep --keep) for MC-dropout prediction.
+    McDropout,
+}
+
+#[derive(Args)]
+struct ColumnArgs {
+    /// Input columns by name, comma-separated (default: the first --n-inputs columns).
+    #[arg(long, value_delimiter = ',', conflicts_with = "n_inputs")]
+    inputs: Option<Vec<String>>,
+    /// Number of leading columns that are inputs (used when --inputs is not given).
+    #[arg(long)]
+    n_inputs: Option<usize>,
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Training data: CSV with a header row.
+    #[arg(long)]
+    data: PathBuf,
+    #[command(flatten)]
+    columns: ColumnArgs,
+    /// Output columns by name, comma-separated (default: every column that is not an input).
+    #[arg(long, value_delimiter = ',')]
+    outputs: Option<Vec<String>>,
+    /// Where to write the weight blob.
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Which model to train.
+    #[arg(long, value_enum, default_value_t = ModelChoice::Mdn)]
+    model: ModelChoice,
+    /// Mixture components K of an MDN (density and MC-dropout models use 1).
+    #[arg(long, default_value_t = 10)]
+    mixtures: usize,
+    /// Hidden layer widths (two, tanh).
+    #[arg(long, value_delimiter = ',', default_values_t = [256, 256])]
+    hidden: Vec<usize>,
+    /// Largest component variance σ_max (paper eq. 3), normalised units.
+    #[arg(long, default_value_t = 5.0)]
+    sigma_max: f64,
+    /// Train the paper's −ln(p + ε) form with this ε (e.g. 1e-6) instead of the exact −ln p.
+    #[arg(long)]
+    nll_epsilon: Option<f64>,
+    /// Passes over the training split.
+    #[arg(long, default_value_t = 100)]
+    epochs: usize,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 128)]
+    batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Adam β1.
+    #[arg(long, default_value_t = 0.9)]
+    beta1: f64,
+    /// Adam β2.
+    #[arg(long, default_value_t = 0.999)]
+    beta2: f64,
+    /// Adam ε.
+    #[arg(long, default_value_t = 1e-8)]
+    adam_eps: f64,
+    /// L2 weight decay λ (loss += λ·Σw² over weight matrices); the paper compares 1e-8, 1e-6, 1e-2.
+    #[arg(long, default_value_t = 1e-6)]
+    weight_decay: f64,
+    /// Share of rows held out for validation and early stopping (0 disables both).
+    #[arg(long, default_value_t = 0.1)]
+    val_fraction: f64,
+    /// Stop after this many epochs without a better validation loss (0 = never stop early).
+    #[arg(long, default_value_t = 20)]
+    patience: usize,
+    /// Seed of initialisation, split, shuffling and dropout.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also z-score the outputs (the blob de-normalises, so predictions stay in raw units).
+    #[arg(long)]
+    normalize_outputs: bool,
+    /// Dropout keep probability of the MC-dropout model.
+    #[arg(long, default_value_t = 0.8)]
+    keep: f64,
+    /// Threads each minibatch is split across. Results depend on this number (never on timing),
+    /// so keep it fixed to reproduce a blob.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct PredictArgs {
+    /// The weight blob.
+    #[arg(long)]
+    model: PathBuf,
+    /// Inputs: CSV with a header row (default: its first columns, as many as the network has inputs).
+    #[arg(long)]
+    data: PathBuf,
+    #[command(flatten)]
+    columns: ColumnArgs,
+    /// Output CSV (default: standard output).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// MC-dropout blobs only: stochastic passes T.
+    #[arg(long, default_value_t = 50)]
+    passes: usize,
+    /// MC-dropout blobs only: keep probability.
+    #[arg(long, default_value_t = 0.8)]
+    keep: f64,
+    /// MC-dropout blobs only: seed of the dropout masks.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
+    Ok(match (&c.inputs, c.n_inputs.or(default)) {
+        (Some(names), _) => Columns::Names(names.clone()),
+        (None, Some(n)) => Columns::First(n),
+        (None, None) => bail!("name the input columns with --inputs or count them with --n-inputs"),
+    })
+}
+
+fn cmd_train(a: &TrainArgs) -> Result<()> {
+    let outputs = a.outputs.clone().map_or(Columns::Rest, Columns::Names);
+    let data = read_csv(&a.data, &input_columns(&a.columns, None)?, &outputs)?;
+    if data.y.ncols() == 0 {
+        bail!("{}: no output columns", a.data.display());
+    }
+    let [h1, h2] =
+        <[usize; 2]>::try_from(a.hidden.as_slice()).map_err(|_| anyhow::anyhow!("--hidden takes two widths"))?;
+    let d = data.y.ncols();
+    let k = match a.model {
+        ModelChoice::Mdn => a.mixtures,
+        _ => 1,
+    };
+    let head = match a.model {
+        ModelChoice::Regnet => Head::Linear { d },
+        _ => Head::Mixture { k, d, sigma_max: a.sigma_max, epsilon: a.nll_epsilon },
+    };
+    let arch = Arch { input: data.x.ncols(), hidden: [h1, h2], head };
+    let config = TrainConfig {
+        epochs: a.epochs,
+        batch: a.batch,
+        lr: a.lr,
+        beta1: a.beta1,
+        beta2: a.beta2,
+        adam_eps: a.adam_eps,
+        weight_decay: a.weight_decay,
+        val_fraction: a.val_fraction,
+        patience: (a.patience > 0).then_some(a.patience),
+        seed: a.seed,
+        normalise_outputs: a.normalize_outputs,
+        dropout_keep: (a.model == ModelChoice::McDropout).then_some(a.keep),
+        progress: !a.quiet,
+        threads: a.threads,
+    };
+    let start = Instant::now();
+    let t = train(arch, &data, &config);
+    let note = match a.model {
+        ModelChoice::McDropout => format!("mc-dropout keep={}", a.keep),
+        _ => format!("mdn-train wd={:e}", a.weight_decay),
+    };
+    let bytes = to_blob(&t, &note, None)?;
+    std::fs::write(&a.out, &bytes).with_context(|| format!("cannot write {}", a.out.display()))?;
+    let best = t.history[t.best_epoch];
+    println!(
+        "{}: {} rows ({} in, {} out), {} epochs in {:.1} s, best epoch {} (train loss {:.4}, validation {:.4}); wrote {} ({} bytes)",
+        kind_name(trainer::export::kind_of(&t)),
+        data.x.nrows(),
+        data.x.ncols(),
+        d,
+        t.history.len(),
+        start.elapsed().as_secs_f64(),
+        t.best_epoch + 1,
+        best.train,
+        best.val,
+        a.out.display(),
+        bytes.len()
+    );
+    Ok(())
+}
+
+fn cmd_predict(a: &PredictArgs) -> Result<()> {
+    let bytes = std::fs::read(&a.model).with_context(|| format!("cannot read {}", a.model.display()))?;
+    let imported = from_blob(&bytes)?;
+    let data: Dataset = read_csv(&a.data, &input_columns(&a.columns, Some(imported.arch.input))?, &Columns::First(0))?;
+    let p = predict(&bytes, &data.x, McOptions { passes: a.passes, keep: a.keep, seed: a.seed })?;
+    let sink: Box<dyn Write> = match &a.out {
+        Some(path) => {
+            Box::new(std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?)
+        }
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut w = csv::Writer::from_writer(sink);
+    w.write_record(p.header())?;
+    for row in &p.rows {
+        w.write_record(row.iter().map(|v| format!("{v}")))?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn cmd_inspect(path: &PathBuf) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let blob =
+        mdn_core::Blob::parse(&bytes).map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?;
+    let h = blob.header();
+    let d = h.dims;
+    println!("file:        {} ({} bytes)", path.display(), bytes.len());
+    println!("format:      mdn-core weight blob v{}, checksum OK (CRC-32 {:#010x})", mdn_core::blob::FORMAT_VERSION, {
+        let n = bytes.len();
+        u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]])
+    });
+    println!("kind:        {}", kind_name(h.meta.kind));
+    println!(
+        "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
+        d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
+    );
+    println!("parameters:  {}", d.parameters().unwrap_or(0));
+    println!("sigma_max:   {}", h.sigma_max);
+    match h.safe_threshold {
+        Some(t) => println!("threshold:   ln(explained variance) > {t}"),
+        None => println!("threshold:   none"),
+    }
+    println!("seed:        {}", h.meta.seed);
+    println!("data hash:   {:016x}", h.meta.data_hash);
+    println!("note:        {}", h.meta.note.as_str());
+    Ok(())
+}
+
+fn cmd_export(path: &PathBuf, out: &Option<PathBuf>) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let json = serde_json::to_string_pretty(&to_json(&bytes)?)?;
+    match out {
+        Some(o) => std::fs::write(o, json).with_context(|| format!("cannot write {}", o.display()))?,
+        None => println!("{json}"),
+    }
+    Ok(())
+}
+
+fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Result<()> {
+    let report = trainer::train::throughput(samples, epochs, batch, threads);
+    println!(
+        "training throughput, paper-sized MDN (7 -> 256 -> 256, K = 10, D = 2), Adam, batch {batch}, {samples} samples, \
+         {threads} thread(s): median epoch {:.3} s = {:.0} samples/s (epochs: {})",
+        report.median_epoch_s,
+        samples as f64 / report.median_epoch_s,
+        report.epoch_s.iter().map(|s| format!("{s:.3}")).collect::<Vec<_>>().join(", ")
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Train(a) => cmd_train(a),
+        Command::Predict(a) => cmd_predict(a),
+        Command::Inspect { blob } => cmd_inspect(blob),
+        Command::Export { blob, out } => cmd_export(blob, out),
+        Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
