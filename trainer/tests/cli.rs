@@ -1,0 +1,165 @@
+//! The `mdn-train` binary end to end: train, inspect, export, predict, and
+//! its errors (exit code 1, a message naming the problem).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mdn-train"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run mdn-train")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mdn-train-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_data(path: &Path, rows: usize) {
+    let mut s = String::from("a,b,y0,y1\n");
+    for i in 0..rows {
+        let a = (i as f32 * 0.37).sin() * 3.0;
+        let b = (i as f32 * 0.11).cos();
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        s.push_str(&format!("{a},{b},{},{}\n", sign * (1.0 + a.abs()), a * b));
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn train_inspect_export_predict() {
+    let d = dir("flow");
+    let data = d.join("train.csv");
+    write_data(&data, 300);
+    for (model, extra) in
+        [("mdn", vec!["--mixtures", "3"]), ("density", vec![]), ("regnet", vec![]), ("mc-dropout", vec![])]
+    {
+        let blob = d.join(format!("{model}.blob"));
+        let mut args = vec![
+            "train",
+            "--data",
+            s(&data),
+            "--n-inputs",
+            "2",
+            "--out",
+            s(&blob),
+            "--model",
+            model,
+            "--hidden",
+            "8,8",
+            "--epochs",
+            "3",
+            "--quiet",
+        ];
+        args.extend(extra);
+        let out = run(&args);
+        assert!(out.status.success(), "{model}: {}", String::from_utf8_lossy(&out.stderr));
+
+        let out = run(&["inspect", s(&blob)]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success());
+        assert!(text.contains("checksum OK") && text.contains("2 -> 8 -> 8"), "{text}");
+        assert!(text.contains(&format!("kind:        {model}")), "{text}");
+
+        let json_path = d.join(format!("{model}.json"));
+        assert!(run(&["export", s(&blob), "--out", s(&json_path)]).status.success());
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+        assert_eq!(json["dims"]["input"], 2);
+        assert_eq!(json["layers"]["w1"].as_array().unwrap().len(), 2);
+        assert_eq!(json["layers"]["w1"][0].as_array().unwrap().len(), 8);
+
+        let pred = d.join(format!("{model}.pred.csv"));
+        let out = run(&["predict", "--model", s(&blob), "--data", s(&data), "--out", s(&pred)]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = std::fs::read_to_string(&pred).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        assert!(header.starts_with("mean_0,map_0,explained_0,unexplained_0,total_0,mean_1"), "{header}");
+        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        assert_eq!(rows.len(), 300);
+        for r in &rows {
+            assert!(r.iter().take(13).all(|v| v.is_finite()), "{r:?}");
+            assert!(r[13] == r[10].ln() || (r[10] == 0.0 && r[13] == f64::NEG_INFINITY));
+            assert!(r[2] >= 0.0 && r[3] > 0.0, "variances must be non-negative: {r:?}");
+            assert!((r[4] - (r[2] + r[3])).abs() <= 1e-9 * r[4].max(1.0));
+        }
+        if model == "density" || model == "regnet" {
+            assert!(rows.iter().all(|r| r[2] == 0.0), "{model}: K = 1 has no explained variance");
+        }
+        if model == "mc-dropout" {
+            assert!(rows.iter().any(|r| r[2] > 0.0), "MC dropout's epistemic variance must be positive somewhere");
+        }
+    }
+}
+
+#[test]
+fn errors_are_clear_and_exit_1() {
+    let d = dir("errors");
+    let data = d.join("bad.csv");
+    std::fs::write(&data, "a,y\n1,2\n3,oops\n").unwrap();
+    let out = run(&["train", "--data", s(&data), "--n-inputs", "1", "--out", s(&d.join("m.blob")), "--quiet"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("line 3") && err.contains("'oops' is not a number"), "{err}");
+
+    // A corrupted blob: inspect and predict name the problem, no panic.
+    let good = d.join("good.csv");
+    write_data(&good, 50);
+    let blob = d.join("m.blob");
+    assert!(run(&[
+        "train",
+        "--data",
+        s(&good),
+        "--n-inputs",
+        "2",
+        "--out",
+        s(&blob),
+        "--hidden",
+        "4,4",
+        "--epochs",
+        "1",
+        "--quiet"
+    ])
+    .status
+    .success());
+    let mut bytes = std::fs::read(&blob).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x10;
+    let bad = d.join("bad.blob");
+    std::fs::write(&bad, &bytes).unwrap();
+    for args in [vec!["inspect", s(&bad)], vec!["predict", "--model", s(&bad), "--data", s(&good)]] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("checksum mismatch"), "{err}");
+        assert!(!err.contains("panicked"));
+    }
+    let out = run(&["inspect", s(&d.join("missing.blob"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+}
+
+#[test]
+fn help_explains_every_option() {
+    let out = run(&["train", "--help"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for opt in [
+        "--weight-decay",
+        "--mixtures",
+        "--sigma-max",
+        "--nll-epsilon",
+        "--patience",
+        "--seed",
+        "--keep",
+        "[default: 10]",
+    ] {
+        assert!(text.contains(opt), "train --help lacks {opt}");
+    }
+}
