@@ -61,7 +61,7 @@ impl Default for TrainConfig {
             normalise_outputs: false,
             dropout_keep: None,
             progress: false,
-            threads: 2,
+            threads: 1,
         }
     }
 }
@@ -161,7 +161,9 @@ fn parallel_step(
 ) -> f64 {
     let parts = shards.len();
     let (base, extra) = (rows.len() / parts, rows.len() % parts);
-    let work = |shard: &mut Shard, part: &[usize]| {
+    let work = |p: usize, shard: &mut Shard| {
+        let start = p * base + p.min(extra);
+        let part = &rows[start..start + base + usize::from(p < extra)];
         shard.rows = part.len();
         if part.is_empty() {
             return;
@@ -173,19 +175,7 @@ fn parallel_step(
         w.set_dropout(config.dropout_keep, &mut shard.rng);
         shard.loss = forward_backward(params, &arch.head, config.weight_decay, w);
     };
-    std::thread::scope(|scope| {
-        let mut start = 0;
-        for (p, shard) in shards.iter_mut().enumerate() {
-            let len = base + usize::from(p < extra);
-            let part = &rows[start..start + len];
-            start += len;
-            if p + 1 == parts {
-                work(shard, part);
-            } else {
-                scope.spawn(move || work(shard, part));
-            }
-        }
-    });
+    join_all(shards, 0, &work);
     let total = rows.len() as f64;
     let mut loss = 0.0;
     // Shard 0 always has rows (it gets the first share of a non-empty batch).
@@ -202,6 +192,19 @@ fn parallel_step(
         }
     }
     loss
+}
+
+/// Runs `f(index, shard)` for every shard, in parallel by recursive
+/// `rayon::join` (no allocation per call).
+fn join_all<F: Fn(usize, &mut Shard) + Sync>(shards: &mut [Shard], first: usize, f: &F) {
+    match shards.len() {
+        0 => {}
+        1 => f(first, &mut shards[0]),
+        n => {
+            let (a, b) = shards.split_at_mut(n / 2);
+            rayon::join(|| join_all(a, first, f), || join_all(b, first + n / 2, f));
+        }
+    }
 }
 
 /// Copies rows `rows` of `src` into the first `rows.len()` rows of `dst`.

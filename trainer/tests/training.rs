@@ -185,3 +185,16 @@ fn early_stopping_keeps_the_best_epoch() {
         t.history.len() - t.best_epoch - 1
     );
 }
+
+#[test]
+fn two_threads_are_deterministic_and_train_as_well() {
+    let data = bimodal(600, 12);
+    let arch = Arch { input: 1, hidden: [16, 16], head: mixture(3, 1) };
+    let two = TrainConfig { threads: 2, ..config(8) };
+    let a = train(arch, &data, &two);
+    let b = train(arch, &data, &two);
+    assert_eq!(a.params, b.params, "thread timing must not change the result");
+    let one = train(arch, &data, &config(8));
+    let (la, l1) = (a.history.last().unwrap().val, one.history.last().unwrap().val);
+    assert!((la - l1).abs() < 0.25, "2 threads val loss {la}, 1 thread {l1}");
+}

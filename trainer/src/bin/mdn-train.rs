@@ -63,7 +63,7 @@ enum Command {
         #[arg(long, default_value_t = 128)]
         batch: usize,
         /// Threads each minibatch is split across.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 1)]
         threads: usize,
     },
 }
@@ -155,8 +155,8 @@ struct TrainArgs {
     #[arg(long, default_value_t = 0.8)]
     keep: f64,
     /// Threads each minibatch is split across. Results depend on this number (never on timing),
-    /// so keep it fixed to reproduce a blob.
-    #[arg(long, default_value_t = 2)]
+    /// so keep it fixed to reproduce a blob. On this project's 2-vCPU machines 2 did not pay.
+    #[arg(long, default_value_t = 1)]
     threads: usize,
     /// No progress bar.
     #[arg(long)]
