@@ -141,6 +141,11 @@ fn errors_are_clear_and_exit_1() {
         assert!(err.contains("checksum mismatch"), "{err}");
         assert!(!err.contains("panicked"));
     }
+    for (opt, value) in [("--epochs", "0"), ("--keep", "1.5"), ("--hidden", "0,4"), ("--val-fraction", "1")] {
+        let out = run(&["train", "--data", s(&good), "--n-inputs", "2", "--out", s(&blob), opt, value, "--quiet"]);
+        assert_eq!(out.status.code(), Some(1), "{opt} {value}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(opt), "{opt}: {}", String::from_utf8_lossy(&out.stderr));
+    }
     let out = run(&["inspect", s(&d.join("missing.blob"))]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));

@@ -195,7 +195,27 @@ fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
     })
 }
 
+/// Rejects option values the trainer cannot use, with the option's name.
+fn check_train_args(a: &TrainArgs) -> Result<()> {
+    let checks: [(bool, &str); 9] = [
+        (a.epochs >= 1, "--epochs must be at least 1"),
+        (a.batch >= 1, "--batch must be at least 1"),
+        (a.mixtures >= 1, "--mixtures must be at least 1"),
+        (a.hidden.iter().all(|&h| h >= 1), "--hidden widths must be at least 1"),
+        (a.sigma_max > 0.0 && a.sigma_max.is_finite(), "--sigma-max must be a positive number"),
+        (a.keep > 0.0 && a.keep <= 1.0, "--keep must be in (0, 1]"),
+        ((0.0..1.0).contains(&a.val_fraction), "--val-fraction must be in [0, 1)"),
+        (a.lr > 0.0 && a.weight_decay >= 0.0, "--lr must be > 0 and --weight-decay >= 0"),
+        (a.threads >= 1, "--threads must be at least 1"),
+    ];
+    match checks.iter().find(|(ok, _)| !ok) {
+        Some((_, msg)) => bail!("{msg}"),
+        None => Ok(()),
+    }
+}
+
 fn cmd_train(a: &TrainArgs) -> Result<()> {
+    check_train_args(a)?;
     let outputs = a.outputs.clone().map_or(Columns::Rest, Columns::Names);
     let data = read_csv(&a.data, &input_columns(&a.columns, None)?, &outputs)?;
     if data.y.ncols() == 0 {
@@ -256,6 +276,9 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
 }
 
 fn cmd_predict(a: &PredictArgs) -> Result<()> {
+    if !(a.keep > 0.0 && a.keep <= 1.0) {
+        bail!("--keep must be in (0, 1]");
+    }
     let bytes = std::fs::read(&a.model).with_context(|| format!("cannot read {}", a.model.display()))?;
     let imported = from_blob(&bytes)?;
     let data: Dataset = read_csv(&a.data, &input_columns(&a.columns, Some(imported.arch.input))?, &Columns::First(0))?;
