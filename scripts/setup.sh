@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what the build and tests need, when missing: the Cortex-M rustup
-# targets and QEMU's Arm system emulator. Idempotent; safe to run every time.
+# targets, QEMU's Arm system emulator, and the font libraries of the plots. Idempotent; safe to run every time.
 set -euo pipefail
 
 targets=(thumbv7em-none-eabihf thumbv7em-none-eabi thumbv6m-none-eabi)
@@ -11,10 +11,18 @@ done
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
 
-if ! command -v qemu-system-arm >/dev/null 2>&1; then
+# Debian packages: QEMU for the Cortex-M runs; fontconfig, FreeType and a
+# font for the study's PNG figures (plotters' text rendering).
+missing=()
+command -v qemu-system-arm >/dev/null 2>&1 || missing+=(qemu-system-arm)
+command -v pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
+pkg-config --exists fontconfig 2>/dev/null || missing+=(libfontconfig1-dev)
+pkg-config --exists freetype2 2>/dev/null || missing+=(libfreetype-dev)
+fc-list 2>/dev/null | grep -qi dejavu || missing+=(fonts-dejavu-core)
+if [ "${#missing[@]}" -gt 0 ]; then
   SUDO=""
   [ "$(id -u)" -eq 0 ] || SUDO="sudo"
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq qemu-system-arm >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 qemu-system-arm --version | head -n 1

@@ -24,4 +24,5 @@ pub mod mc_dropout;
 pub mod model;
 pub mod predict;
 pub mod scalar;
+pub mod study;
 pub mod train;

@@ -50,6 +50,23 @@ enum Command {
         #[arg(long, short)]
         out: Option<PathBuf>,
     },
+    /// Reproduce the paper's synthetic study (Sec. V): absence of data, heavy noise and composition of
+    /// functions on x in [-6, 6]^2; trains MDN K = 10, MDN K = 1 and MC dropout per scenario, writes
+    /// heatmaps (PNG), metrics (JSON, markdown, Tables 1-2) and the model blobs to --out.
+    Study {
+        /// Output folder.
+        #[arg(long, short, default_value = "study-out")]
+        out: PathBuf,
+        /// Seed of data, training and dropout.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Small settings (seconds, for tests): 2000 samples, 21x21 grid, 2 x 64 hidden, 60 epochs.
+        #[arg(long)]
+        quick: bool,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Measure training throughput on the paper-sized MDN (7 -> 256 -> 256, K = 10, D = 2, Adam)
     /// with synthetic data.
     Bench {
@@ -348,6 +365,18 @@ fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Res
     Ok(())
 }
 
+fn cmd_study(out: &std::path::Path, seed: u64, quick: bool, quiet: bool) -> Result<()> {
+    let config = if quick { trainer::study::StudyConfig::quick(seed) } else { trainer::study::StudyConfig::full(seed) };
+    let report = trainer::study::run(&config, out, !quiet)?;
+    println!(
+        "study written to {} in {:.1} s: metrics.md, metrics.json, {} figures, models/",
+        out.display(),
+        report["elapsed_s"].as_f64().unwrap_or(0.0),
+        report["figures"].as_array().map_or(0, |f| f.len())
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -355,6 +384,7 @@ fn main() -> ExitCode {
         Command::Predict(a) => cmd_predict(a),
         Command::Inspect { blob } => cmd_inspect(blob),
         Command::Export { blob, out } => cmd_export(blob, out),
+        Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
     };
     match result {
