@@ -130,7 +130,7 @@ struct MdnGrid {
 }
 
 /// Evaluates an exported MDN blob on raw inputs with `mdn-core`.
-fn mdn_core_eval(blob: &[u8], x: &DMatrix<f32>) -> Result<MdnGrid> {
+fn mdn_core_eval(blob: &[u8], x: &DMatrix<f32>, with_components: bool) -> Result<MdnGrid> {
     let blob = Blob::parse(blob).map_err(|e| anyhow::anyhow!("{e}"))?;
     let values: Vec<f32> = blob.values().collect();
     let net = DynNetwork::new(blob.header(), &values).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -152,7 +152,9 @@ fn mdn_core_eval(blob: &[u8], x: &DMatrix<f32>) -> Result<MdnGrid> {
             .map_err(|e| anyhow::anyhow!("grid point {r}: {e}"))?;
         explained.push(ex[0] as f64);
         unexplained.push(un[0] as f64);
-        comps.push(w.iter().zip(&mu).map(|(&p, &m)| (p as f64, m as f64)).collect());
+        if with_components {
+            comps.push(w.iter().zip(&mu).map(|(&p, &m)| (p as f64, m as f64)).collect());
+        }
     }
     Ok(MdnGrid { explained, unexplained, components: comps })
 }
@@ -187,11 +189,13 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// The "High"/"Low" rule of Table 1: in the absence-of-data and heavy-noise
 /// scenarios a measure is High when its mean inside the special quadrant is
-/// at least twice its mean outside; in the composition scenario (no special
-/// quadrant) when its grid mean is at least 0.5 (output units², f spans ±5).
-pub fn high_or_low(scenario: Scenario, row: &MeasureRow, grid_mean: f64) -> &'static str {
+/// at least twice its mean outside. The composition scenario has no special
+/// region, so there a measure is High when its grid mean is at least half the
+/// density network's (K = 1) variance on the same data — the variance a model
+/// that cannot represent two branches must report.
+pub fn high_or_low(scenario: Scenario, row: &MeasureRow, grid_mean: f64, k1_grid_mean: f64) -> &'static str {
     let high = match scenario {
-        Scenario::Composition => grid_mean >= 0.5,
+        Scenario::Composition => grid_mean >= 0.5 * k1_grid_mean,
         _ => row.ratio >= 2.0,
     };
     if high {
@@ -260,8 +264,8 @@ pub fn run(config: &StudyConfig, out: &Path, progress: bool) -> Result<serde_jso
         let single_blob = save(&single, &format!("{name}_mdn_k1.blob"))?;
         save(&mc, &format!("{name}_mc_dropout.blob"))?;
 
-        let MdnGrid { explained: ex, unexplained: un, components: comps } = mdn_core_eval(&mdn_blob, &x_grid)?;
-        let MdnGrid { unexplained: un1, components: comps1, .. } = mdn_core_eval(&single_blob, &x_grid)?;
+        let MdnGrid { explained: ex, unexplained: un, components: comps } = mdn_core_eval(&mdn_blob, &x_grid, true)?;
+        let MdnGrid { unexplained: un1, components: comps1, .. } = mdn_core_eval(&single_blob, &x_grid, true)?;
         let mcp = mc_dropout::predict(
             &mc.arch,
             &mc.params,
@@ -326,7 +330,7 @@ pub fn run(config: &StudyConfig, out: &Path, progress: bool) -> Result<serde_jso
                     step(&format!("absence: MDN K = {} at weight decay {wd:e}", config.mixtures));
                     let t = train(arch(config.mixtures), &data, &train_cfg(seed, wd, None));
                     let b = save(&t, &format!("absence_mdn_k{}_wd{wd:e}.blob", config.mixtures))?;
-                    let m = mdn_core_eval(&b, &x_grid)?;
+                    let m = mdn_core_eval(&b, &x_grid, false)?;
                     (m.explained, m.unexplained)
                 };
                 let row = GridEval {
@@ -418,7 +422,7 @@ pub fn run(config: &StudyConfig, out: &Path, progress: bool) -> Result<serde_jso
                 )
             };
             let mdn_ms = time(&mut || {
-                let _ = std::hint::black_box(mdn_core_eval(&mdn_blob, &x_grid));
+                let _ = std::hint::black_box(mdn_core_eval(&mdn_blob, &x_grid, false));
             });
             let mdn_batched_ms = time(&mut || {
                 let _ = std::hint::black_box(mc_dropout::predict(
@@ -465,13 +469,12 @@ pub fn run(config: &StudyConfig, out: &Path, progress: bool) -> Result<serde_jso
         .iter()
         .map(|&s| {
             let model = format!("MDN K={}", config.mixtures);
+            let grid_mean = |key: String| grid_means.iter().find(|(k, _)| *k == key).map_or(0.0, |(_, v)| *v);
+            let k1 = grid_mean(format!("{}/MDN K=1/unexplained", s.name()));
             let cell = |measure: &str| {
                 let row = rows.iter().find(|r| r.scenario == s.name() && r.model == model && r.measure == measure);
-                let gm = grid_means
-                    .iter()
-                    .find(|(k, _)| *k == format!("{}/{model}/{measure}", s.name()))
-                    .map_or(0.0, |(_, v)| *v);
-                row.map_or("?", |r| high_or_low(s, r, gm))
+                let gm = grid_mean(format!("{}/{model}/{measure}", s.name()));
+                row.map_or("?", |r| high_or_low(s, r, gm, k1))
             };
             json!({ "scenario": s.title(), "unexplained": cell("unexplained"), "explained": cell("explained") })
         })
@@ -513,7 +516,8 @@ fn markdown(report: &serde_json::Value, rows: &[MeasureRow]) -> String {
     }
     s += "\n(In the composition scenario the quadrant has no special meaning; its rows are for completeness.)\n\n";
     s += "## Table 1 (MDN K = 10): measured vs paper\n\n";
-    s += "Rule: absence/heavy noise: High when mean inside >= 2 x mean outside; composition: High when the grid mean >= 0.5.\n\n";
+    s += "Rule: absence/heavy noise: High when mean inside >= 2 x mean outside; composition: High when the grid mean >= half \
+          the density network's (K = 1) variance grid mean.\n\n";
     s += "| scenario | unexplained E[V(y\\|x,k)], ours | paper | explained V(E[y\\|x,k]), ours | paper |\n|---|---|---|---|---|\n";
     let paper = report["table1_paper"].as_array().cloned().unwrap_or_default();
     for t in report["table1"].as_array().cloned().unwrap_or_default() {
