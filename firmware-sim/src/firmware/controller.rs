@@ -1,0 +1,308 @@
+//! One 10 Hz tick: validate the frame, run the network, choose the mode, and
+//! command the car. Everything lives in the [`Controller`] value, so its RAM
+//! is fixed at compile time (scratch included).
+
+use super::control::{heading_controller, safe_controller, Command};
+use super::frame::{FrameFault, SensorFrame};
+use super::CRUISE_SPEED_M_S;
+use mdn_core::{Network, Scratch};
+
+/// When the learned policy hands over to the safe controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gate {
+    /// UALfD: safe when `ln(explained variance) > ln_threshold` (summed over
+    /// the two outputs) or the gap ahead is below `min_front_gap_m`.
+    Explained {
+        /// Threshold on the natural log of the explained variance.
+        ln_threshold: f32,
+        /// Gap ahead [m] below which to hand over regardless.
+        min_front_gap_m: f32,
+    },
+    /// UALfD2: the same with the unexplained variance.
+    Unexplained {
+        /// Threshold on the natural log of the unexplained variance.
+        ln_threshold: f32,
+        /// Gap ahead [m] below which to hand over regardless.
+        min_front_gap_m: f32,
+    },
+    /// MDN (K = 10), MDN (K = 1), RegNet: only on the gap ahead.
+    FrontGap {
+        /// Gap ahead [m] below which to hand over.
+        min_front_gap_m: f32,
+    },
+    /// Safe Mode: always the rule-based controller.
+    AlwaysSafe,
+}
+
+impl Gate {
+    /// The paper's UALfD gate: ln V > −2 or dF_C < 1.5 m.
+    pub const UALFD: Gate = Gate::Explained { ln_threshold: -2.0, min_front_gap_m: 1.5 };
+    /// The paper's UALfD2 gate (unexplained variance).
+    pub const UALFD2: Gate = Gate::Unexplained { ln_threshold: -2.0, min_front_gap_m: 1.5 };
+    /// The gate of the other learned policies: dF_C < 2.5 m.
+    pub const FRONT_GAP: Gate = Gate::FrontGap { min_front_gap_m: 2.5 };
+
+    /// This gate with its variance threshold replaced by `threshold` (e.g. the
+    /// calibrated one stored in a blob); gates without one are unchanged.
+    pub fn with_threshold(self, threshold: Option<f32>) -> Gate {
+        match (self, threshold) {
+            (Gate::Explained { min_front_gap_m, .. }, Some(t)) => Gate::Explained { ln_threshold: t, min_front_gap_m },
+            (Gate::Unexplained { min_front_gap_m, .. }, Some(t)) => {
+                Gate::Unexplained { ln_threshold: t, min_front_gap_m }
+            }
+            (g, _) => g,
+        }
+    }
+}
+
+/// Which controller commanded the tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// The learned policy and the heading controller.
+    Learned,
+    /// The rule-based safe controller (or a stop, see [`Reason`]).
+    Safe,
+}
+
+/// Why the tick is in its mode. One byte in telemetry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Reason {
+    /// Learned mode: the gate did not fire.
+    Confident = 0,
+    /// The variance gate fired.
+    Uncertain = 1,
+    /// The gap ahead is below the gate's minimum.
+    FrontGap = 2,
+    /// A sensor value is NaN or ±∞ (the last valid frame drives the safe controller).
+    NonFiniteSensor = 3,
+    /// A sensor value is out of its physical range (as above).
+    OutOfRangeSensor = 4,
+    /// The evaluator returned an error.
+    InferenceError = 5,
+    /// No valid network (missing or corrupt blob at start-up).
+    NoNetwork = 6,
+    /// No new sensor frame this tick (the last valid frame drives the safe controller).
+    LostFrame = 7,
+    /// The policy is Safe Mode.
+    SafePolicy = 8,
+}
+
+/// The fixed-size record every tick reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Telemetry {
+    /// Mode of the tick.
+    pub mode: Mode,
+    /// Why.
+    pub reason: Reason,
+    /// Explained, unexplained and total variance (summed over outputs), if
+    /// the network ran this tick.
+    pub variances: Option<[f32; 3]>,
+    /// The command sent; always finite.
+    pub command: Command,
+}
+
+/// The firmware's state: the network (borrowed, e.g. from flash), its
+/// scratch, the gate, and the last valid frame.
+pub struct Controller<'n, const H1: usize, const H2: usize, const K: usize> {
+    net: Option<&'n Network<7, H1, H2, K, 2>>,
+    scratch: Scratch<H1, H2>,
+    gate: Gate,
+    last_valid: Option<SensorFrame>,
+}
+
+/// A stop: the command when nothing trustworthy is known.
+const STOP: Command = Command { v_m_s: 0.0, w_deg_s: 0.0 };
+
+impl<'n, const H1: usize, const H2: usize, const K: usize> Controller<'n, H1, H2, K> {
+    /// A controller for `net` (`None` when the blob was missing or invalid:
+    /// every tick is then safe mode with [`Reason::NoNetwork`]).
+    pub fn new(net: Option<&'n Network<7, H1, H2, K, 2>>, gate: Gate) -> Self {
+        Controller { net, scratch: Scratch::new(), gate, last_valid: None }
+    }
+
+    /// The gate in use.
+    pub fn gate(&self) -> Gate {
+        self.gate
+    }
+
+    /// One tick. `frame` is `None` when no new sensor data arrived.
+    pub fn tick(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
+        let safe_on_last = |last: &Option<SensorFrame>, reason| Telemetry {
+            mode: Mode::Safe,
+            reason,
+            variances: None,
+            command: last.as_ref().map_or(STOP, safe_controller),
+        };
+        let Some(frame) = frame else {
+            return safe_on_last(&self.last_valid, Reason::LostFrame);
+        };
+        match frame.validate() {
+            Err(FrameFault::NonFinite) => return safe_on_last(&self.last_valid, Reason::NonFiniteSensor),
+            Err(FrameFault::OutOfRange) => return safe_on_last(&self.last_valid, Reason::OutOfRangeSensor),
+            Ok(()) => self.last_valid = Some(*frame),
+        }
+        let safe =
+            |reason, variances| Telemetry { mode: Mode::Safe, reason, variances, command: safe_controller(frame) };
+        let Some(net) = self.net else {
+            return safe(Reason::NoNetwork, None);
+        };
+        if self.gate == Gate::AlwaysSafe {
+            return safe(Reason::SafePolicy, None);
+        }
+        let prediction = match net.evaluate(&frame.features(), &mut self.scratch) {
+            Ok(p) => p,
+            Err(_) => return safe(Reason::InferenceError, None),
+        };
+        let u = prediction.uncertainty;
+        let variances = Some([u.explained_sum(), u.unexplained_sum(), u.total_sum()]);
+        let front = frame.front_m[1];
+        let reason = match self.gate {
+            Gate::Explained { ln_threshold, min_front_gap_m } => {
+                gate_reason(u.explained_sum(), ln_threshold, front, min_front_gap_m)
+            }
+            Gate::Unexplained { ln_threshold, min_front_gap_m } => {
+                gate_reason(u.unexplained_sum(), ln_threshold, front, min_front_gap_m)
+            }
+            Gate::FrontGap { min_front_gap_m } if front < min_front_gap_m => Reason::FrontGap,
+            Gate::FrontGap { .. } => Reason::Confident,
+            Gate::AlwaysSafe => Reason::SafePolicy,
+        };
+        if reason != Reason::Confident {
+            return safe(reason, variances);
+        }
+        // The MAP component's heading (paper Sec. III-B): with two equally
+        // good manoeuvres it commits to one instead of averaging them.
+        let w = heading_controller(prediction.mixture.map_prediction(), frame.heading_dev_deg);
+        Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: CRUISE_SPEED_M_S, w_deg_s: w } }
+    }
+}
+
+fn gate_reason(variance: f32, ln_threshold: f32, front_m: f32, min_front_gap_m: f32) -> Reason {
+    if front_m < min_front_gap_m {
+        Reason::FrontGap
+    } else if libm::logf(variance) > ln_threshold {
+        Reason::Uncertain
+    } else {
+        Reason::Confident
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::firmware::W_MAX_DEG_S;
+
+    type Tiny = Network<7, 4, 4, 2, 2>;
+
+    /// Two components with heading means (cos, sin) = (1, ±s): explained
+    /// variance s² on the sin output, unexplained 2·σ_max·sigmoid(b).
+    fn net(s: f32, var_bias: f32) -> Tiny {
+        let mut n = Tiny::zeroed();
+        n.mean_b = [[1.0, s], [1.0, -s]];
+        n.logit_b = [0.1, 0.0]; // component 0 is the MAP
+        n.var_b = [[var_bias; 2]; 2];
+        n
+    }
+
+    fn frame() -> SensorFrame {
+        SensorFrame {
+            front_m: [60.0, 30.0, 60.0],
+            back_m: [60.0, 20.0, 60.0],
+            lane_dev_m: 0.1,
+            heading_dev_deg: 0.0,
+            speed_front_m_s: Some(10.0),
+            speed_back_m_s: Some(12.0),
+        }
+    }
+
+    #[test]
+    fn ualfd_switches_on_explained_variance() {
+        let confident = net(0.1, -20.0); // explained ≈ 0.01 → ln ≈ −4.6
+        let unsure = net(0.6, -20.0); // explained ≈ 0.36 → ln ≈ −1.0
+        let mut c = Controller::new(Some(&confident), Gate::UALFD);
+        let t = c.tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
+        assert_eq!(t.command.v_m_s, 25.0);
+        assert!(t.command.w_deg_s > 0.0, "MAP heading is to the left");
+        let ex = t.variances.unwrap()[0];
+        assert!((ex.ln() - (-4.6)).abs() < 0.1, "{ex}");
+        let mut c = Controller::new(Some(&unsure), Gate::UALFD);
+        let t = c.tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Uncertain));
+        assert_eq!(t.command, safe_controller(&frame()));
+        // A calibrated threshold from the blob moves the switch.
+        let mut c = Controller::new(Some(&unsure), Gate::UALFD.with_threshold(Some(0.0)));
+        assert_eq!(c.tick(Some(&frame())).mode, Mode::Learned);
+    }
+
+    #[test]
+    fn ualfd2_uses_the_unexplained_variance() {
+        let noisy = net(0.1, 0.0); // unexplained = 2 · 2.5 = 5 → ln ≈ 1.6
+        let mut c = Controller::new(Some(&noisy), Gate::UALFD2);
+        assert_eq!(c.tick(Some(&frame())).reason, Reason::Uncertain);
+        let mut c = Controller::new(Some(&noisy), Gate::UALFD);
+        assert_eq!(c.tick(Some(&frame())).reason, Reason::Confident);
+    }
+
+    #[test]
+    fn front_gap_gates() {
+        let n = net(0.1, -20.0);
+        let mut f = frame();
+        f.front_m[1] = 2.0;
+        assert_eq!(Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f)).reason, Reason::FrontGap);
+        assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident, "2.0 m ≥ 1.5 m");
+        f.front_m[1] = 1.0;
+        assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::FrontGap);
+        let t = Controller::new(Some(&n), Gate::AlwaysSafe).tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::SafePolicy));
+    }
+
+    #[test]
+    fn bad_sensor_values_go_to_safe_mode_with_a_reason_and_no_nan() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::UALFD);
+        let good = frame();
+        c.tick(Some(&good));
+        for (i, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY].into_iter().enumerate() {
+            let mut f = good;
+            match i {
+                0 => f.front_m[0] = bad,
+                1 => f.lane_dev_m = bad,
+                _ => f.speed_front_m_s = Some(bad),
+            }
+            let t = c.tick(Some(&f));
+            assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NonFiniteSensor));
+            assert_eq!(t.command, safe_controller(&good), "the last valid frame drives the safe controller");
+        }
+        let mut f = good;
+        f.back_m[2] = -1.0;
+        assert_eq!(c.tick(Some(&f)).reason, Reason::OutOfRangeSensor);
+        f = good;
+        f.heading_dev_deg = 120.0;
+        assert_eq!(c.tick(Some(&f)).reason, Reason::OutOfRangeSensor);
+        let t = c.tick(None);
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::LostFrame));
+        // With no valid frame ever seen, the car stops.
+        let mut fresh = Controller::new(Some(&n), Gate::UALFD);
+        let mut f = good;
+        f.back_m[1] = f32::NAN;
+        assert_eq!(fresh.tick(Some(&f)).command, STOP);
+        assert_eq!(fresh.tick(None).command, STOP);
+    }
+
+    #[test]
+    fn missing_or_broken_network_means_safe_mode() {
+        let mut c = Controller::<4, 4, 2>::new(None, Gate::UALFD);
+        let t = c.tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NoNetwork));
+        let mut broken = net(0.1, -20.0);
+        broken.mean_w[0][0] = [f32::MAX; 2];
+        broken.b1 = [1.0; 4];
+        broken.w2[0] = [1.0; 4];
+        let mut c = Controller::new(Some(&broken), Gate::FRONT_GAP);
+        let t = c.tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::InferenceError));
+        assert!(t.command.v_m_s.is_finite() && t.command.w_deg_s.abs() <= W_MAX_DEG_S);
+    }
+}

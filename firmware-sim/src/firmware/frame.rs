@@ -1,0 +1,72 @@
+//! One tick's sensor data and its validation.
+
+use super::SENSING_RANGE_M;
+
+/// Number of policy features.
+pub const FEATURES: usize = 7;
+
+/// Largest plausible |lateral deviation| [m]: beyond two lane widths (12 ft
+/// each) the sensor is wrong.
+pub const MAX_LANE_DEV_M: f32 = 7.5;
+/// Largest plausible |heading deviation| [deg].
+pub const MAX_HEADING_DEV_DEG: f32 = 90.0;
+/// Largest plausible speed of a neighbouring car [m/s].
+pub const MAX_SPEED_M_S: f32 = 60.0;
+
+/// What the sensors report at one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorFrame {
+    /// Gaps ahead in the left, own, right lane [m], `0..=SENSING_RANGE_M`.
+    pub front_m: [f32; 3],
+    /// Gaps behind in the left, own, right lane [m], `0..=SENSING_RANGE_M`.
+    pub back_m: [f32; 3],
+    /// Lateral deviation from the lane centre [m], positive = right.
+    pub lane_dev_m: f32,
+    /// Heading relative to the road [deg], positive = turned left.
+    pub heading_dev_deg: f32,
+    /// Speed of the closest car ahead in the own lane [m/s], `None` if none in range.
+    pub speed_front_m_s: Option<f32>,
+    /// Speed of the closest car behind in the own lane [m/s], `None` if none in range.
+    pub speed_back_m_s: Option<f32>,
+}
+
+/// Why a frame was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameFault {
+    /// A value is NaN or ±∞.
+    NonFinite,
+    /// A value is outside its physical range.
+    OutOfRange,
+}
+
+impl SensorFrame {
+    /// The 7 policy features, in the documented order.
+    pub fn features(&self) -> [f32; FEATURES] {
+        let [fl, fc, fr] = self.front_m;
+        let [bl, bc, br] = self.back_m;
+        [fl, fc, fr, bl, bc, br, self.lane_dev_m]
+    }
+
+    /// Checks every value: finite first, then in range.
+    ///
+    /// # Errors
+    /// The first [`FrameFault`] found.
+    pub fn validate(&self) -> Result<(), FrameFault> {
+        let speeds = [self.speed_front_m_s, self.speed_back_m_s];
+        let all = self.features().into_iter().chain([self.heading_dev_deg]).chain(speeds.into_iter().flatten());
+        if all.clone().any(|v| !v.is_finite()) {
+            return Err(FrameFault::NonFinite);
+        }
+        let gaps_ok = self.front_m.iter().chain(&self.back_m).all(|g| (0.0..=SENSING_RANGE_M).contains(g));
+        let speeds_ok = speeds.into_iter().flatten().all(|v| (0.0..=MAX_SPEED_M_S).contains(&v));
+        if gaps_ok
+            && speeds_ok
+            && self.lane_dev_m.abs() <= MAX_LANE_DEV_M
+            && self.heading_dev_deg.abs() <= MAX_HEADING_DEV_DEG
+        {
+            Ok(())
+        } else {
+            Err(FrameFault::OutOfRange)
+        }
+    }
+}
