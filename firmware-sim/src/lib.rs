@@ -15,3 +15,5 @@
 #![deny(missing_docs)]
 
 pub mod firmware;
+#[cfg(feature = "sim")]
+pub mod sim;
