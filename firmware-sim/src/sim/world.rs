@@ -1,0 +1,264 @@
+//! The road, the ego car and its sensors.
+//!
+//! Coordinates: `x` [m] along the road (direction of travel), `y` [m] across
+//! it from the left edge, increasing to the right (as NGSIM's `Local_X`).
+//! Headings are relative to the road in degrees, counter-clockwise positive
+//! (= turned left, towards smaller `y`).
+//!
+//! The road models the US-101 study area: [`ROAD_LENGTH_M`] = 640 m of
+//! [`LANES`] = 5 lanes of 12 ft, split into three equal segments. The ego
+//! starts at the start of the third lane of the second segment
+//! ([`START_X_M`]); its goal is the start of the third ([`GOAL_X_M`]).
+
+use crate::firmware::{SensorFrame, SENSING_RANGE_M};
+
+/// Lane width: 12 ft [m].
+pub const LANE_WIDTH_M: f32 = 12.0 * crate::sim::ngsim::FT_TO_M;
+/// Main lanes.
+pub const LANES: u8 = 5;
+/// Length of the study area [m].
+pub const ROAD_LENGTH_M: f32 = 640.0;
+/// Start of the second segment: where the ego starts [m].
+pub const START_X_M: f32 = ROAD_LENGTH_M / 3.0;
+/// Start of the third segment: the goal [m].
+pub const GOAL_X_M: f32 = 2.0 * ROAD_LENGTH_M / 3.0;
+/// The ego's start lane (1 = leftmost).
+pub const START_LANE: u8 = 3;
+/// Ego size [m].
+pub const EGO_LENGTH_M: f32 = 4.5;
+/// Ego width [m].
+pub const EGO_WIDTH_M: f32 = 1.8;
+
+/// Centre `y` of lane `lane` (1-based) [m].
+pub fn lane_centre_m(lane: u8) -> f32 {
+    (f32::from(lane) - 0.5) * LANE_WIDTH_M
+}
+
+/// The lane (1-based) a lateral position lies in, if on the road.
+pub fn lane_of(y_m: f32) -> Option<u8> {
+    let l = (y_m / LANE_WIDTH_M).floor();
+    (0.0..f32::from(LANES)).contains(&l).then(|| l as u8 + 1)
+}
+
+/// Another vehicle at one instant, axis-aligned.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vehicle {
+    /// Id (NGSIM `Vehicle_ID`).
+    pub id: u32,
+    /// Longitudinal position of its front [m].
+    pub front_m: f32,
+    /// Lateral position of its centre [m].
+    pub y_m: f32,
+    /// Length [m].
+    pub length_m: f32,
+    /// Width [m].
+    pub width_m: f32,
+    /// Speed [m/s].
+    pub speed_m_s: f32,
+}
+
+impl Vehicle {
+    /// Longitudinal position of its rear [m].
+    pub fn rear_m(&self) -> f32 {
+        self.front_m - self.length_m
+    }
+}
+
+/// The ego car: a unicycle whose reference point is its centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ego {
+    /// Longitudinal position of the centre [m].
+    pub x_m: f32,
+    /// Lateral position of the centre [m].
+    pub y_m: f32,
+    /// Heading relative to the road [deg], positive = left.
+    pub heading_deg: f32,
+}
+
+impl Ego {
+    /// At the start: centre of lane 3, rear on the segment start, straight.
+    pub fn at_start() -> Ego {
+        Ego { x_m: START_X_M + EGO_LENGTH_M / 2.0, y_m: lane_centre_m(START_LANE), heading_deg: 0.0 }
+    }
+
+    /// Integrates `v` [m/s] and `w` [deg/s] over `dt` [s] (explicit Euler on
+    /// the heading, then the position, as a 10 Hz unicycle).
+    pub fn step(&mut self, v_m_s: f32, w_deg_s: f32, dt_s: f32) {
+        self.heading_deg += w_deg_s * dt_s;
+        let th = self.heading_deg.to_radians();
+        self.x_m += v_m_s * th.cos() * dt_s;
+        self.y_m -= v_m_s * th.sin() * dt_s;
+    }
+
+    /// Front and rear bumper `x` [m] (along the road, ignoring the small heading).
+    fn front_rear(&self) -> (f32, f32) {
+        (self.x_m + EGO_LENGTH_M / 2.0, self.x_m - EGO_LENGTH_M / 2.0)
+    }
+
+    /// The four corners of the ego rectangle.
+    pub fn corners(&self) -> [(f32, f32); 4] {
+        let th = self.heading_deg.to_radians();
+        let (c, s) = (th.cos(), th.sin());
+        let (hl, hw) = (EGO_LENGTH_M / 2.0, EGO_WIDTH_M / 2.0);
+        // Body axes: forward (c, −s) in (x, y); left (−s, −c).
+        [(hl, hw), (hl, -hw), (-hl, -hw), (-hl, hw)].map(|(f, l)| (self.x_m + f * c - l * s, self.y_m - f * s - l * c))
+    }
+}
+
+/// The seven features and the safe controller's inputs for `ego` among `cars`.
+pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
+    let lane = lane_of(ego.y_m);
+    let (front, rear) = ego.front_rear();
+    let mut front_m = [SENSING_RANGE_M; 3];
+    let mut back_m = [SENSING_RANGE_M; 3];
+    let mut speeds: [Option<(f32, f32)>; 2] = [None, None];
+    for (slot, offset) in [-1i8, 0, 1].into_iter().enumerate() {
+        let target = lane.and_then(|l| l.checked_add_signed(offset)).filter(|&l| (1..=LANES).contains(&l));
+        let Some(target) = target else {
+            front_m[slot] = 0.0;
+            back_m[slot] = 0.0;
+            continue;
+        };
+        for car in cars.iter().filter(|c| lane_of(c.y_m) == Some(target)) {
+            let ahead = car.rear_m() - front;
+            let behind = rear - car.front_m;
+            if car.front_m > front && ahead < front_m[slot] {
+                front_m[slot] = ahead.max(0.0);
+                if offset == 0 {
+                    speeds[0] = Some((ahead, car.speed_m_s));
+                }
+            }
+            if car.front_m <= front && behind < back_m[slot] {
+                back_m[slot] = behind.max(0.0);
+                if offset == 0 {
+                    speeds[1] = Some((behind, car.speed_m_s));
+                }
+            }
+        }
+    }
+    let lane_dev_m = lane.map_or(0.0, |l| ego.y_m - lane_centre_m(l));
+    SensorFrame {
+        front_m,
+        back_m,
+        lane_dev_m,
+        heading_dev_deg: ego.heading_deg,
+        speed_front_m_s: speeds[0].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
+        speed_back_m_s: speeds[1].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
+    }
+}
+
+/// Separating-axis test of the ego rectangle against an axis-aligned car.
+fn overlaps(ego: &Ego, car: &Vehicle) -> bool {
+    let corners = ego.corners();
+    let (cx0, cx1) = (car.rear_m(), car.front_m);
+    let (cy0, cy1) = (car.y_m - car.width_m / 2.0, car.y_m + car.width_m / 2.0);
+    let car_corners = [(cx0, cy0), (cx1, cy0), (cx1, cy1), (cx0, cy1)];
+    let th = ego.heading_deg.to_radians();
+    let axes = [(1.0, 0.0), (0.0, 1.0), (th.cos(), -th.sin()), (-th.sin(), -th.cos())];
+    axes.iter().all(|&(ax, ay)| {
+        let project = |pts: &[(f32, f32)]| {
+            pts.iter()
+                .map(|&(x, y)| x * ax + y * ay)
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)))
+        };
+        let (a0, a1) = project(&corners);
+        let (b0, b1) = project(&car_corners);
+        a0 < b1 && b0 < a1
+    })
+}
+
+/// Collision: the ego rectangle overlaps a car, or a corner leaves the paved lanes.
+pub fn collides(ego: &Ego, cars: &[Vehicle]) -> bool {
+    let road = f32::from(LANES) * LANE_WIDTH_M;
+    ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) || cars.iter().any(|c| overlaps(ego, c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn car(id: u32, lane: u8, front_m: f32, speed: f32) -> Vehicle {
+        Vehicle { id, front_m, y_m: lane_centre_m(lane), length_m: 4.0, width_m: 1.8, speed_m_s: speed }
+    }
+
+    fn ego_in(lane: u8) -> Ego {
+        Ego { x_m: 300.0, y_m: lane_centre_m(lane), heading_deg: 0.0 }
+    }
+
+    #[test]
+    fn a_car_ahead_in_each_lane() {
+        let ego = ego_in(3); // front bumper at 302.25
+        let cars = [car(1, 2, 320.0, 9.0), car(2, 3, 312.25, 7.0), car(3, 4, 340.0, 11.0)];
+        let f = sense(&ego, &cars);
+        assert_eq!(f.front_m, [13.75, 6.0, 33.75]);
+        assert_eq!(f.back_m, [SENSING_RANGE_M; 3]);
+        assert_eq!(f.speed_front_m_s, Some(7.0));
+        assert_eq!(f.speed_back_m_s, None);
+        assert_eq!(f.lane_dev_m, 0.0);
+    }
+
+    #[test]
+    fn cars_behind_and_the_closest_one_wins() {
+        let ego = ego_in(3); // rear bumper at 297.75
+        let cars = [car(1, 3, 290.0, 5.0), car(2, 3, 280.0, 6.0), car(3, 2, 295.0, 4.0)];
+        let f = sense(&ego, &cars);
+        assert_eq!(f.back_m[1], 7.75);
+        assert_eq!(f.back_m[0], 2.75);
+        assert_eq!(f.speed_back_m_s, Some(5.0));
+    }
+
+    #[test]
+    fn missing_lanes_read_zero_and_empty_lanes_the_range() {
+        let f = sense(&ego_in(1), &[]);
+        assert_eq!(f.front_m, [0.0, SENSING_RANGE_M, SENSING_RANGE_M]);
+        assert_eq!(f.back_m, [0.0, SENSING_RANGE_M, SENSING_RANGE_M]);
+        let f = sense(&ego_in(5), &[]);
+        assert_eq!(f.front_m[2], 0.0);
+        // A car beyond the range is not seen.
+        let f = sense(&ego_in(3), &[car(1, 3, 400.0, 5.0)]);
+        assert_eq!(f.front_m[1], SENSING_RANGE_M);
+        assert_eq!(f.speed_front_m_s, None);
+    }
+
+    #[test]
+    fn lateral_deviation_sign() {
+        let mut ego = ego_in(3);
+        ego.y_m += 0.4;
+        assert!((sense(&ego, &[]).lane_dev_m - 0.4).abs() < 1e-5, "right of centre is positive");
+    }
+
+    #[test]
+    fn unicycle_turns_left_towards_smaller_y() {
+        let mut ego = ego_in(3);
+        let y0 = ego.y_m;
+        ego.step(25.0, 10.0, 0.1);
+        assert_eq!(ego.heading_deg, 1.0);
+        assert!(ego.y_m < y0 && ego.x_m > 300.0);
+    }
+
+    #[test]
+    fn collision_detection() {
+        let ego = ego_in(3);
+        assert!(!collides(&ego, &[]));
+        assert!(collides(&ego, &[car(1, 3, 303.0, 5.0)]), "rear of the car at 299 inside the ego");
+        assert!(!collides(&ego, &[car(1, 3, 306.5, 5.0)]), "rear at 302.5, 0.25 m ahead");
+        assert!(!collides(&ego, &[car(1, 4, 301.0, 5.0)]), "beside, in the next lane");
+        // Turned 30° towards the car beside it: the front corner reaches it.
+        let turned = Ego { heading_deg: -30.0, ..ego };
+        let beside = Vehicle { y_m: ego.y_m + 2.2, ..car(1, 4, 304.0, 5.0) };
+        assert!(!collides(&ego, &[beside]) && collides(&turned, &[beside]));
+        // Leaving the road.
+        assert!(collides(&Ego { y_m: 0.5, ..ego }, &[]));
+        assert!(collides(&Ego { y_m: 5.0 * LANE_WIDTH_M - 0.5, ..ego }, &[]));
+        assert!(!collides(&ego_in(1), &[]) && !collides(&ego_in(5), &[]));
+    }
+
+    #[test]
+    fn start_and_goal() {
+        let e = Ego::at_start();
+        assert_eq!(lane_of(e.y_m), Some(START_LANE));
+        assert!(GOAL_X_M > e.x_m && (GOAL_X_M - START_X_M - 213.33).abs() < 0.01);
+        assert_eq!(lane_of(-0.1), None);
+        assert_eq!(lane_of(5.0 * LANE_WIDTH_M), None);
+    }
+}
