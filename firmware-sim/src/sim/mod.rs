@@ -4,4 +4,5 @@
 //! issue.
 
 pub mod ngsim;
+pub mod traffic;
 pub mod world;
