@@ -6,7 +6,10 @@
 //! of the firmware-sim issue.
 
 pub mod episode;
+pub mod eval;
 pub mod expert;
 pub mod ngsim;
+pub mod pipeline;
+pub mod plot;
 pub mod traffic;
 pub mod world;

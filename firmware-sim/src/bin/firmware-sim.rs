@@ -1,0 +1,136 @@
+//! `firmware-sim`: the driving study. `pipeline` runs everything from
+//! nothing; `drive` evaluates the shipped models; `eval` evaluates given
+//! models, on built-in traffic or NGSIM files.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use firmware_sim::sim::eval::Traffic;
+use firmware_sim::sim::ngsim::Recording;
+use firmware_sim::sim::pipeline::{demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig};
+use firmware_sim::sim::traffic::TrafficConfig;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "firmware-sim",
+    version,
+    about = "Drive the 10 Hz MDN controller firmware on a simulated US-101 highway and reproduce the paper's driving tables",
+    long_about = "Runs the no_std controller firmware (the code an ECU runs) against a simulated US-101 highway: \
+                  built-in IDM/MOBIL traffic or NGSIM trajectory files. Policies: UALfD (K=10, explained-variance gate), \
+                  UALfD2 (unexplained), MDN (K=10), MDN (K=1), RegNet and Safe Mode, all on the same episodes at 100 % and 80 % \
+                  density. Writes report.md (Tables 3-4 with the paper's numbers), report.json and PNG figures."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the shipped models (firmware-sim/models/) and print the tables.
+    Drive {
+        /// Output folder of the report.
+        #[arg(long, short, default_value = "drive-out")]
+        out: PathBuf,
+        /// Episodes per density.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of traffic and start times.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// From nothing: expert demonstrations -> train MDN K=10, MDN K=1, RegNet -> evaluate -> report.
+    Pipeline {
+        /// Output folder (demos.csv, models/, report).
+        #[arg(long, short, default_value = "pipeline-out")]
+        out: PathBuf,
+        /// Seed of everything.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Evaluation episodes per density.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+    },
+    /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob).
+    Eval {
+        /// Folder with the three blobs.
+        #[arg(long)]
+        models: PathBuf,
+        /// Output folder of the report.
+        #[arg(long, short, default_value = "eval-out")]
+        out: PathBuf,
+        /// NGSIM trajectory files (text or CSV layout); default: built-in traffic.
+        #[arg(long)]
+        ngsim: Vec<PathBuf>,
+        /// Episodes per density.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of traffic and start times.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+fn shipped_models() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models")
+}
+
+fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traffic<'_>) -> Result<()> {
+    let start = Instant::now();
+    let md = evaluate_and_report(models, out, episodes, seed, traffic)?;
+    println!("{md}");
+    println!(
+        "evaluation of 6 policies x 2 densities x {episodes} episodes in {:.1} s; report in {}",
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let generated = Traffic::Generated(TrafficConfig { frames: 1500, ..TrafficConfig::default() });
+    let result = match &cli.command {
+        Command::Drive { out, episodes, seed } => report(&shipped_models(), out, *episodes, *seed, &generated),
+        Command::Pipeline { out, seed, episodes } => (|| {
+            let start = Instant::now();
+            let cfg = PipelineConfig { eval_episodes: *episodes, ..PipelineConfig::full(*seed) };
+            std::fs::create_dir_all(out)?;
+            eprintln!("[1/3] expert demonstrations");
+            let (rows, stats) = demonstrations(&cfg);
+            eprintln!(
+                "      {} rows from {} episodes ({} discarded for a collision)",
+                stats.rows, stats.episodes, stats.discarded
+            );
+            write_demos(&out.join("demos.csv"), &rows)?;
+            eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
+            train_models(&rows, &cfg, &out.join("models"), true)?;
+            eprintln!("[3/3] evaluation ({:.0} s so far)", start.elapsed().as_secs_f64());
+            report(&out.join("models"), out, cfg.eval_episodes, *seed, &generated)?;
+            println!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64());
+            Ok(())
+        })(),
+        Command::Eval { models, out, ngsim, episodes, seed } => (|| {
+            if ngsim.is_empty() {
+                return report(models, out, *episodes, *seed, &generated);
+            }
+            let recs: Vec<Recording> = ngsim
+                .iter()
+                .map(|p| {
+                    let f = std::fs::File::open(p).with_context(|| format!("cannot open {}", p.display()))?;
+                    Recording::from_reader(std::io::BufReader::new(f)).with_context(|| p.display().to_string())
+                })
+                .collect::<Result<_>>()?;
+            report(models, out, *episodes, *seed, &Traffic::Recorded(&recs))
+        })(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
