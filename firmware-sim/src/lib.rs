@@ -5,8 +5,9 @@
 //!   decomposition → mode switch → heading or safe controller → `(v, w)`
 //!   command. `no_std`, no heap, RAM fixed at compile time; the simulator
 //!   calls exactly this code.
-//! * the simulator (feature `sim`, on by default) — highway, traffic,
-//!   demonstrations and evaluation; see its issue for what is built so far.
+//! * the simulator (feature `sim`, on by default) — NGSIM replay and
+//!   generated traffic, the expert and its demonstrations, the six-policy
+//!   evaluation and the report (`firmware-sim pipeline`).
 //!
 //! Units everywhere: metres, seconds, m/s; angles in degrees,
 //! counter-clockwise positive, the road direction is 0.

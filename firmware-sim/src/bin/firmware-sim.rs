@@ -1,6 +1,5 @@
 //! `firmware-sim`: the driving study. `pipeline` runs everything from
-//! nothing; `drive` evaluates the shipped models; `eval` evaluates given
-//! models, on built-in traffic or NGSIM files.
+//! nothing; `eval` evaluates given models, on built-in traffic or NGSIM files.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -29,18 +28,6 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Evaluate the shipped models (firmware-sim/models/) and print the tables.
-    Drive {
-        /// Output folder of the report.
-        #[arg(long, short, default_value = "drive-out")]
-        out: PathBuf,
-        /// Episodes per density.
-        #[arg(long, default_value_t = 100)]
-        episodes: usize,
-        /// Seed of traffic and start times.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-    },
     /// From nothing: expert demonstrations -> train MDN K=10, MDN K=1, RegNet -> evaluate -> report.
     Pipeline {
         /// Output folder (demos.csv, models/, report).
@@ -73,10 +60,6 @@ enum Command {
     },
 }
 
-fn shipped_models() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models")
-}
-
 fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traffic<'_>) -> Result<()> {
     let start = Instant::now();
     let md = evaluate_and_report(models, out, episodes, seed, traffic)?;
@@ -93,7 +76,6 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let generated = Traffic::Generated(TrafficConfig { frames: 1500, ..TrafficConfig::default() });
     let result = match &cli.command {
-        Command::Drive { out, episodes, seed } => report(&shipped_models(), out, *episodes, *seed, &generated),
         Command::Pipeline { out, seed, episodes } => (|| {
             let start = Instant::now();
             let cfg = PipelineConfig { eval_episodes: *episodes, ..PipelineConfig::full(*seed) };

@@ -1,9 +1,10 @@
 //! The host simulator (feature `sim`). Built so far: the NGSIM trajectory
 //! format ([`ngsim`]), the road, ego and sensors ([`world`]), the IDM/MOBIL
 //! traffic generator ([`traffic`]), the episode runner with the paper's
-//! metrics ([`episode`]) and the expert with its demonstrations ([`expert`]).
-//! Training the driving models, the evaluation and the report are the rest
-//! of the firmware-sim issue.
+//! metrics ([`episode`]), the expert with its demonstrations ([`expert`]),
+//! the six-policy evaluation ([`eval`]), the pipeline and report
+//! ([`pipeline`]) and the figures ([`plot`]). The learned policies do not yet
+//! drive well; see the README.
 
 pub mod episode;
 pub mod eval;

@@ -95,7 +95,16 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
     for (name, head) in [("mdn_k10", mixture(10)), ("mdn_k1", mixture(1)), ("regnet", Head::Linear { d: 2 })] {
         let arch = Arch { input: 7, hidden: cfg.hidden, head };
         let tc =
-            TrainConfig { epochs: cfg.epochs, seed: cfg.seed, progress, patience: Some(15), ..TrainConfig::default() };
+            // The heading targets are small (|sin θ| ≤ 0.26, cos θ ≈ 1): z-score them
+            // so the network sees their structure; the blob de-normalises.
+            TrainConfig {
+                epochs: cfg.epochs,
+                seed: cfg.seed,
+                progress,
+                patience: Some(15),
+                normalise_outputs: true,
+                ..TrainConfig::default()
+            };
         let t = train(arch, &data, &tc);
         let bytes = to_blob(&t, &format!("driving {name} seed {}", cfg.seed), None)?;
         std::fs::write(dir.join(format!("{name}.blob")), bytes)?;
