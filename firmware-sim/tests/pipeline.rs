@@ -10,8 +10,15 @@ use firmware_sim::sim::traffic::TrafficConfig;
 #[test]
 fn small_pipeline_runs_every_policy_and_writes_the_report() {
     let dir = std::env::temp_dir().join(format!("fw-pipeline-{}", std::process::id()));
-    let cfg =
-        PipelineConfig { seed: 3, demo_traffic: 2, demo_episodes: 3, epochs: 2, hidden: [256, 256], eval_episodes: 2 };
+    let cfg = PipelineConfig {
+        seed: 3,
+        demo_traffic: 2,
+        demo_episodes: 3,
+        epochs: 2,
+        hidden: [256, 256],
+        eval_episodes: 2,
+        threshold_percentile: 99.0,
+    };
     let (rows, stats) = demonstrations(&cfg);
     assert!(stats.rows > 300 && stats.discarded < stats.episodes, "{stats:?}");
     std::fs::create_dir_all(&dir).unwrap();

@@ -5,6 +5,7 @@
 //!
 //! | module | job |
 //! |---|---|
+//! | [`calibrate`] | the safe-mode threshold as a percentile of validation ln(explained variance) |
 //! | [`data`] | CSV reading with line-numbered errors, z-score statistics |
 //! | [`scalar`] | `f32`/`f64` with a strided GEMM (matrixmultiply) |
 //! | [`model`] | the MLP trunk (two tanh layers) and its heads: mixture or linear |
@@ -17,6 +18,7 @@
 //! Every run is reproducible from its seed: the same seed and data give the
 //! same blob bytes on the same machine.
 
+pub mod calibrate;
 pub mod data;
 pub mod export;
 pub mod loss;

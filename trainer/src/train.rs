@@ -240,6 +240,21 @@ pub fn evaluate_loss(arch: &Arch, params: &Params<f32>, x: &DMatrix<f32>, y: &DM
     total / rows.len().max(1) as f64
 }
 
+/// The validation and training rows [`train`] uses for `n` rows: a seeded
+/// shuffle, the first `val_fraction` of it held out (at least one row is
+/// always left for training).
+pub fn validation_split(n: usize, config: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
+    split_rows(n, config, &mut StdRng::seed_from_u64(config.seed))
+}
+
+fn split_rows(n: usize, config: &TrainConfig, rng: &mut StdRng) -> (Vec<usize>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(rng);
+    let n_val = if n >= 2 { ((n as f64 * config.val_fraction).round() as usize).min(n - 1) } else { 0 };
+    let train = order.split_off(n_val);
+    (order, train)
+}
+
 /// Trains `arch` on `data` (which must have outputs matching the head).
 ///
 /// # Panics
@@ -249,12 +264,8 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
     assert_eq!(data.x.ncols(), arch.input, "input columns");
     assert_eq!(data.y.ncols(), arch.head.outputs(), "output columns");
     let mut rng = StdRng::seed_from_u64(config.seed);
-    let n = data.x.nrows();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut rng);
-    let n_val = if n >= 2 { ((n as f64 * config.val_fraction).round() as usize).min(n - 1) } else { 0 };
-    let (val_rows, train_rows) = order.split_at(n_val);
-    let mut train_rows = train_rows.to_vec();
+    let (val_rows, mut train_rows) = split_rows(data.x.nrows(), config, &mut rng);
+    let val_rows = &val_rows[..];
 
     let input_norm = Normaliser::fit(&data.x, &train_rows);
     let output_norm = if config.normalise_outputs {

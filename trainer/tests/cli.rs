@@ -168,3 +168,26 @@ fn help_explains_every_option() {
         assert!(text.contains(opt), "train --help lacks {opt}");
     }
 }
+
+#[test]
+fn a_calibrated_threshold_is_stored_and_shown() {
+    let d = dir("calibrate");
+    let data = d.join("train.csv");
+    write_data(&data, 200);
+    let blob = d.join("mdn.blob");
+    let base = ["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "8,8", "--epochs", "2", "--quiet"];
+    let out = run(&[&base[..], &["--out", s(&blob), "--mixtures", "3", "--calibrate-percentile", "95"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("safe-mode threshold: ln(explained variance) >"), "{text}");
+    let shown = String::from_utf8_lossy(&run(&["inspect", s(&blob)]).stdout).to_string();
+    assert!(shown.contains("threshold:   ln(explained variance) > "), "{shown}");
+    assert!(!shown.contains("threshold:   none"), "{shown}");
+    // Nothing to calibrate on a RegNet; out-of-range percentiles are refused before training.
+    for extra in [&["--model", "regnet", "--calibrate-percentile", "95"][..], &["--calibrate-percentile", "120"][..]] {
+        let out = run(&[&base[..], &["--out", s(&d.join("x.blob"))], extra].concat());
+        assert_eq!(out.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("--calibrate-percentile"));
+        assert!(!d.join("x.blob").exists());
+    }
+}

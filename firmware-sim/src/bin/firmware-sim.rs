@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// The committed default weights.
+const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+
 #[derive(Parser)]
 #[command(
     name = "firmware-sim",
@@ -39,11 +42,16 @@ enum Command {
         /// Evaluation episodes per density.
         #[arg(long, default_value_t = 100)]
         episodes: usize,
+        /// UALfD's threshold: this percentile (0-100) of ln(explained variance) on the MDN's
+        /// validation rows, stored in mdn_k10.blob.
+        #[arg(long, default_value_t = 99.0)]
+        percentile: f64,
     },
-    /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob).
+    /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob); by default the
+    /// shipped ones, made by `firmware-sim pipeline --seed 1` (see firmware-sim/models/README.md).
     Eval {
         /// Folder with the three blobs.
-        #[arg(long)]
+        #[arg(long, default_value = SHIPPED_MODELS)]
         models: PathBuf,
         /// Output folder of the report.
         #[arg(long, short, default_value = "eval-out")]
@@ -76,9 +84,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let generated = Traffic::Generated(TrafficConfig { frames: 1500, ..TrafficConfig::default() });
     let result = match &cli.command {
-        Command::Pipeline { out, seed, episodes } => (|| {
+        Command::Pipeline { out, seed, episodes, percentile } => (|| {
             let start = Instant::now();
-            let cfg = PipelineConfig { eval_episodes: *episodes, ..PipelineConfig::full(*seed) };
+            let cfg = PipelineConfig {
+                eval_episodes: *episodes,
+                threshold_percentile: *percentile,
+                ..PipelineConfig::full(*seed)
+            };
             std::fs::create_dir_all(out)?;
             eprintln!("[1/3] expert demonstrations");
             let (rows, stats) = demonstrations(&cfg);

@@ -88,8 +88,7 @@ pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
 pub fn clear_start(rec: &Recording, frame: u32) -> Option<u32> {
     let (_, last) = rec.frame_range()?;
     let ego = Ego::at_start();
-    (frame..=last)
-        .find(|&f| vehicles(rec, f).iter().all(|c| lane_of(c.y_m) != Some(START_LANE) || box_distance(&ego, c) > 10.0))
+    (frame..=last).find(|&f| vehicles(rec, f).iter().all(|c| !c.occupies(START_LANE) || box_distance(&ego, c) > 10.0))
 }
 
 /// One tick of the episode, for figures.

@@ -25,9 +25,9 @@ pub const MARGIN_M: f32 = 1.0;
 /// are "about equally good".
 pub const TIE_M: f32 = 3.0;
 /// Time gap the expert keeps to the car ahead when it has to follow [s].
-pub const FOLLOW_GAP_S: f32 = 0.8;
+pub const FOLLOW_GAP_S: f32 = 1.5;
 /// Standstill gap [m].
-pub const FOLLOW_MIN_M: f32 = 4.0;
+pub const FOLLOW_MIN_M: f32 = 8.0;
 /// Braking the expert plans with [m/s²].
 pub const BRAKE_M_S2: f32 = 4.0;
 /// Braking it uses when a car cuts in [m/s²].
@@ -65,7 +65,7 @@ fn follow_speed(gap_m: f32, lead_m_s: f32) -> f32 {
 /// Nearest car ahead of `ego` in any of `lanes`: (box distance, speed).
 fn leader(ego: &Ego, cars: &[Vehicle], lanes: [u8; 2], t: f32) -> Option<(f32, f32)> {
     cars.iter()
-        .filter(|c| lane_of(c.y_m).is_some_and(|l| lanes.contains(&l)))
+        .filter(|c| lanes.iter().any(|&l| c.occupies(l)))
         .map(|c| Vehicle { front_m: c.front_m + c.speed_m_s * t, ..*c })
         .filter(|c| c.rear_m() > ego.x_m)
         .map(|c| (box_distance(ego, &c), c.speed_m_s))

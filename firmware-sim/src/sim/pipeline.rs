@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use serde_json::json;
 use std::io::Write;
 use std::path::Path;
+use trainer::calibrate::calibrated_blob;
 use trainer::data::Dataset;
 use trainer::export::to_blob;
 use trainer::model::{Arch, Head};
@@ -29,12 +30,23 @@ pub struct PipelineConfig {
     pub hidden: [usize; 2],
     /// Evaluation episodes per density.
     pub eval_episodes: usize,
+    /// UALfD's threshold: this percentile of ln(explained variance) on the
+    /// MDN's validation rows, stored in `mdn_k10.blob`.
+    pub threshold_percentile: f64,
 }
 
 impl PipelineConfig {
     /// The full run.
     pub fn full(seed: u64) -> Self {
-        PipelineConfig { seed, demo_traffic: 30, demo_episodes: 8, epochs: 60, hidden: [256, 256], eval_episodes: 100 }
+        PipelineConfig {
+            seed,
+            demo_traffic: 30,
+            demo_episodes: 8,
+            epochs: 60,
+            hidden: [256, 256],
+            eval_episodes: 100,
+            threshold_percentile: 99.0,
+        }
     }
 }
 
@@ -106,7 +118,11 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
                 ..TrainConfig::default()
             };
         let t = train(arch, &data, &tc);
-        let bytes = to_blob(&t, &format!("driving {name} seed {}", cfg.seed), None)?;
+        let note = format!("driving {name} seed {}", cfg.seed);
+        let bytes = match name {
+            "mdn_k10" => calibrated_blob(&t, &data, &note, cfg.threshold_percentile)?.0,
+            _ => to_blob(&t, &note, None)?,
+        };
         std::fs::write(dir.join(format!("{name}.blob")), bytes)?;
     }
     Ok(())

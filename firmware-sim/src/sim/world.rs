@@ -57,10 +57,22 @@ pub struct Vehicle {
     pub speed_m_s: f32,
 }
 
+/// How far a vehicle's side must reach into a lane for it to count as in
+/// that lane [m]. A car changing lanes is seen in both lanes as soon as it
+/// crosses the marking by this much, as a radar tracking the lane corridor
+/// would see it; a car centred in its lane reaches no neighbour.
+pub const INTRUSION_M: f32 = 0.3;
+
 impl Vehicle {
     /// Longitudinal position of its rear [m].
     pub fn rear_m(&self) -> f32 {
         self.front_m - self.length_m
+    }
+
+    /// Whether its body reaches more than [`INTRUSION_M`] into `lane`.
+    pub fn occupies(&self, lane: u8) -> bool {
+        let reach = LANE_WIDTH_M / 2.0 + self.width_m / 2.0 - INTRUSION_M;
+        (1..=LANES).contains(&lane) && (self.y_m - lane_centre_m(lane)).abs() < reach
     }
 }
 
@@ -119,7 +131,7 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
             back_m[slot] = 0.0;
             continue;
         };
-        for car in cars.iter().filter(|c| lane_of(c.y_m) == Some(target)) {
+        for car in cars.iter().filter(|c| c.occupies(target)) {
             let ahead = car.rear_m() - front;
             let behind = rear - car.front_m;
             if car.front_m > front && ahead < front_m[slot] {
@@ -218,6 +230,18 @@ mod tests {
         let f = sense(&ego_in(3), &[car(1, 3, 400.0, 5.0)]);
         assert_eq!(f.front_m[1], SENSING_RANGE_M);
         assert_eq!(f.speed_front_m_s, None);
+    }
+
+    #[test]
+    fn a_car_changing_lanes_is_seen_in_both() {
+        let ego = ego_in(3);
+        let mut cutting_in = car(1, 4, 310.25, 7.0);
+        assert_eq!(sense(&ego, &[cutting_in]).front_m, [SENSING_RANGE_M, SENSING_RANGE_M, 4.0]);
+        // Its left side 0.5 m over the marking: it is ahead in our lane too.
+        cutting_in.y_m -= LANE_WIDTH_M / 2.0 - cutting_in.width_m / 2.0 + 0.5;
+        let f = sense(&ego, &[cutting_in]);
+        assert_eq!(f.front_m, [SENSING_RANGE_M, 4.0, 4.0]);
+        assert_eq!(f.speed_front_m_s, Some(7.0));
     }
 
     #[test]

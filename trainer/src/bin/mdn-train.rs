@@ -175,6 +175,11 @@ struct TrainArgs {
     /// so keep it fixed to reproduce a blob. On this project's 2-vCPU machines 2 did not pay.
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// Store a safe-mode threshold in the blob: this percentile (0-100) of ln(summed explained
+    /// variance) over the validation rows, evaluated through mdn-core (MDN with K >= 2 only).
+    /// Firmware using the blob's threshold switches to safe mode above it.
+    #[arg(long, value_name = "PERCENT")]
+    calibrate_percentile: Option<f64>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -214,7 +219,7 @@ fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
 
 /// Rejects option values the trainer cannot use, with the option's name.
 fn check_train_args(a: &TrainArgs) -> Result<()> {
-    let checks: [(bool, &str); 9] = [
+    let checks: [(bool, &str); 11] = [
         (a.epochs >= 1, "--epochs must be at least 1"),
         (a.batch >= 1, "--batch must be at least 1"),
         (a.mixtures >= 1, "--mixtures must be at least 1"),
@@ -224,6 +229,14 @@ fn check_train_args(a: &TrainArgs) -> Result<()> {
         ((0.0..1.0).contains(&a.val_fraction), "--val-fraction must be in [0, 1)"),
         (a.lr > 0.0 && a.weight_decay >= 0.0, "--lr must be > 0 and --weight-decay >= 0"),
         (a.threads >= 1, "--threads must be at least 1"),
+        (
+            a.calibrate_percentile.is_none_or(|p| (0.0..=100.0).contains(&p)),
+            "--calibrate-percentile must be in [0, 100]",
+        ),
+        (
+            a.calibrate_percentile.is_none() || (a.model == ModelChoice::Mdn && a.mixtures >= 2),
+            "--calibrate-percentile needs an explained variance: use it with --model mdn and --mixtures >= 2",
+        ),
     ];
     match checks.iter().find(|(ok, _)| !ok) {
         Some((_, msg)) => bail!("{msg}"),
@@ -272,7 +285,14 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         ModelChoice::McDropout => format!("mc-dropout keep={}", a.keep),
         _ => format!("mdn-train wd={:e}", a.weight_decay),
     };
-    let bytes = to_blob(&t, &note, None)?;
+    let bytes = match a.calibrate_percentile {
+        Some(p) => {
+            let (bytes, threshold) = trainer::calibrate::calibrated_blob(&t, &data, &note, p)?;
+            println!("safe-mode threshold: ln(explained variance) > {threshold:.4} ({p}th percentile of validation)");
+            bytes
+        }
+        None => to_blob(&t, &note, None)?,
+    };
     std::fs::write(&a.out, &bytes).with_context(|| format!("cannot write {}", a.out.display()))?;
     let best = t.history[t.best_epoch];
     println!(
