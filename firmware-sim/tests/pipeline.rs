@@ -19,7 +19,7 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
         eval_episodes: 2,
         threshold_percentile: 99.0,
     };
-    let (rows, stats) = demonstrations(&cfg);
+    let (rows, stats) = demonstrations(&cfg, false);
     assert!(stats.rows > 300 && stats.discarded < stats.episodes, "{stats:?}");
     std::fs::create_dir_all(&dir).unwrap();
     write_demos(&dir.join("demos.csv"), &rows).unwrap();
@@ -30,7 +30,7 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
     train_models(&rows, &cfg, &dir.join("models"), false).unwrap();
     assert!(load_models(&dir.join("models")).is_ok());
     let traffic = Traffic::Generated(TrafficConfig { frames: 700, ..TrafficConfig::default() });
-    let md = evaluate_and_report(&dir.join("models"), &dir, 2, 1, &traffic).unwrap();
+    let md = evaluate_and_report(&dir.join("models"), &dir, 2, 1, &traffic, false).unwrap();
     for p in POLICIES {
         assert!(md.contains(p), "report lacks {p}");
     }

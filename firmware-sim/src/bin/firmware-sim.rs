@@ -70,7 +70,7 @@ enum Command {
 
 fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traffic<'_>) -> Result<()> {
     let start = Instant::now();
-    let md = evaluate_and_report(models, out, episodes, seed, traffic)?;
+    let md = evaluate_and_report(models, out, episodes, seed, traffic, true)?;
     println!("{md}");
     println!(
         "evaluation of 6 policies x 2 densities x {episodes} episodes in {:.1} s; report in {}",
@@ -93,7 +93,7 @@ fn main() -> ExitCode {
             };
             std::fs::create_dir_all(out)?;
             eprintln!("[1/3] expert demonstrations");
-            let (rows, stats) = demonstrations(&cfg);
+            let (rows, stats) = demonstrations(&cfg, true);
             eprintln!(
                 "      {} rows from {} episodes ({} discarded for a collision)",
                 stats.rows, stats.episodes, stats.discarded

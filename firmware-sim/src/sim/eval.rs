@@ -105,13 +105,15 @@ pub struct DensityResult {
 }
 
 /// Runs every policy on `episodes` episodes at each density, episodes in
-/// parallel; the same traffic and start frame for every policy.
+/// parallel; the same traffic and start frame for every policy. `bar`
+/// advances once per finished episode.
 pub fn evaluate(
     models: &Models,
     traffic: &Traffic<'_>,
     episodes: usize,
     densities: &[f64],
     seed: u64,
+    bar: &indicatif::ProgressBar,
 ) -> Vec<DensityResult> {
     // results[episode][density][policy]
     let results: Vec<Vec<Vec<EpisodeResult>>> = (0..episodes)
@@ -131,14 +133,16 @@ pub fn evaluate(
                     first + (span as u64 * (e / recs.len()) as u64 / (episodes / recs.len()).max(1) as u64) as u32
                 }
             };
-            densities
+            let per_density = densities
                 .iter()
                 .map(|&d| {
                     let rec = if d < 1.0 { thin(&base, d, seed.wrapping_add(e as u64)) } else { base.clone() };
                     let start = clear_start(&rec, start).unwrap_or(start);
                     (0..POLICIES.len()).map(|p| run(&rec, start, &mut *models.firmware(p), 40.0)).collect()
                 })
-                .collect()
+                .collect();
+            bar.inc(1);
+            per_density
         })
         .collect();
     densities

@@ -5,6 +5,7 @@ use crate::sim::eval::{evaluate, DensityResult, Models, Net, Traffic, POLICIES};
 use crate::sim::expert::{collect, Demo, DemoStats};
 use crate::sim::traffic::{generate, TrafficConfig};
 use anyhow::{anyhow, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::DMatrix;
 use serde_json::json;
 use std::io::Write;
@@ -53,8 +54,22 @@ impl PipelineConfig {
 /// Feature and target column names of the demonstration CSV.
 pub const DEMO_COLUMNS: [&str; 9] = ["dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB_R", "d_dev", "cos_theta", "sin_theta"];
 
-/// Demonstrations from the expert on generated traffic.
-pub fn demonstrations(cfg: &PipelineConfig) -> (Vec<Demo>, DemoStats) {
+/// A progress bar over `len` steps (hidden when `show` is false).
+pub fn progress_bar(len: usize, prefix: &str, show: bool) -> ProgressBar {
+    let bar = if show { ProgressBar::new(len as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix.to_string());
+    bar
+}
+
+/// Demonstrations from the expert on generated traffic (a progress bar
+/// over the recordings if `progress`).
+pub fn demonstrations(cfg: &PipelineConfig, progress: bool) -> (Vec<Demo>, DemoStats) {
+    let bar = progress_bar(cfg.demo_traffic, "demonstrations", progress);
     let mut rows = Vec::new();
     let mut stats = DemoStats { episodes: 0, discarded: 0, rows: 0 };
     for i in 0..cfg.demo_traffic {
@@ -64,7 +79,9 @@ pub fn demonstrations(cfg: &PipelineConfig) -> (Vec<Demo>, DemoStats) {
         rows.extend(r);
         stats.episodes += s.episodes;
         stats.discarded += s.discarded;
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     stats.rows = rows.len();
     (rows, stats)
 }
@@ -222,6 +239,7 @@ pub fn json(results: &[DensityResult]) -> serde_json::Value {
 
 /// Evaluates the models in `models_dir` on generated traffic and writes
 /// `report.md`, `report.json` and the figures to `out`; returns the markdown.
+/// Shows a progress bar over the episodes if `progress`.
 ///
 /// # Errors
 /// File or plotting errors.
@@ -231,12 +249,20 @@ pub fn evaluate_and_report(
     episodes: usize,
     seed: u64,
     traffic: &Traffic<'_>,
+    progress: bool,
 ) -> Result<String> {
     std::fs::create_dir_all(out)?;
     let models = load_models(models_dir)?;
-    let results = evaluate(&models, traffic, episodes, &[1.0, 0.8], seed);
+    let bar = progress_bar(episodes, "episodes", progress);
+    let results = evaluate(&models, traffic, episodes, &[1.0, 0.8], seed, &bar);
+    bar.finish_and_clear();
     let md = markdown(&results);
-    std::fs::write(out.join("report.md"), format!("# Driving evaluation\n{md}"))?;
+    let threshold = match models.mdn10.safe_threshold {
+        Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
+        None => "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into(),
+    };
+    let md = format!("{threshold}; UALfD2 at ln(unexplained variance) > -2.\n{md}");
+    std::fs::write(out.join("report.md"), format!("# Driving evaluation\n\n{md}"))?;
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&json(&results))?)?;
     if let Some(r) = results.first() {
         crate::sim::plot::trajectories(&out.join("trajectories.png"), &r.sample, &POLICIES)?;
