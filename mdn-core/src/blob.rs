@@ -33,8 +33,10 @@ use serde::{Deserialize, Serialize};
 
 /// The four bytes every blob starts with.
 pub const MAGIC: [u8; 4] = *b"MDNB";
-/// The format version this build writes and reads.
+/// The format version of f32 blobs.
 pub const FORMAT_VERSION: u16 = 1;
+/// The format version of fixed-point blobs ([`crate::fixed::blob`]).
+pub const FIXED_FORMAT_VERSION: u16 = 2;
 /// Largest accepted size of any one dimension.
 pub const MAX_DIM: u32 = 4096;
 /// Capacity of the free-form note, in bytes.
@@ -267,10 +269,10 @@ impl Header {
         Ok(())
     }
 
-    fn to_wire(self) -> WireHeader {
+    fn to_wire(self, version: u16) -> WireHeader {
         WireHeader {
             magic: MAGIC,
-            version: FORMAT_VERSION,
+            version,
             dims: self.dims,
             activation: 0,
             sigma_max: self.sigma_max,
@@ -305,6 +307,86 @@ impl Header {
     }
 }
 
+/// Checks the framing shared by every format version — magic, header,
+/// `version`, header fields, total length (`payload_bytes` of the decoded
+/// dimensions), CRC-32 — and returns the header and the payload bytes.
+pub(crate) fn parse_frame(
+    bytes: &[u8],
+    version: u16,
+    payload_bytes: impl Fn(&Dims) -> Option<usize>,
+) -> Result<(Header, &[u8]), BlobError> {
+    match bytes.get(..MAGIC.len()) {
+        Some(m) if m == MAGIC => {}
+        Some(_) => return Err(BlobError::BadMagic),
+        None if MAGIC.starts_with(bytes) => {
+            return Err(BlobError::Truncated { needed: MAGIC.len(), found: bytes.len() })
+        }
+        None => return Err(BlobError::BadMagic),
+    }
+    let (wire, rest) = match postcard::take_from_bytes::<WireHeader>(bytes) {
+        Ok(v) => v,
+        Err(postcard::Error::DeserializeUnexpectedEnd) => {
+            return Err(BlobError::Truncated { needed: bytes.len().saturating_add(1), found: bytes.len() })
+        }
+        Err(_) => return Err(BlobError::MalformedHeader),
+    };
+    if wire.version != version {
+        return Err(BlobError::UnsupportedVersion { found: wire.version });
+    }
+    let header = Header::from_wire(wire)?;
+    let header_len = bytes.len().saturating_sub(rest.len());
+    let payload_len = payload_bytes(&header.dims).ok_or(BlobError::InvalidField(Field::Dimension))?;
+    let needed = header_len.saturating_add(payload_len).saturating_add(CRC_LEN);
+    if bytes.len() < needed {
+        return Err(BlobError::Truncated { needed, found: bytes.len() });
+    }
+    if bytes.len() > needed {
+        return Err(BlobError::TrailingBytes { extra: bytes.len().saturating_sub(needed) });
+    }
+    let (body, crc_bytes) = bytes.split_at(needed.saturating_sub(CRC_LEN));
+    // (`crc_bytes` is exactly CRC_LEN long by the split above.)
+    let stored = u32::from_le_bytes(crc_bytes.try_into().map_err(|_| BlobError::MalformedHeader)?);
+    let computed = crc32(body);
+    if stored != computed {
+        return Err(BlobError::ChecksumMismatch { stored, computed });
+    }
+    let payload = body.get(header_len..).ok_or(BlobError::MalformedHeader)?;
+    Ok((header, payload))
+}
+
+/// Bytes of a blob with this header, format `version` and payload size.
+pub(crate) fn frame_len(header: &Header, version: u16, payload_bytes: usize) -> Result<usize, BlobError> {
+    let mut buf = [0u8; MAX_HEADER_LEN];
+    let head = postcard::to_slice(&header.to_wire(version), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
+    payload_bytes
+        .checked_add(head.len())
+        .and_then(|n| n.checked_add(CRC_LEN))
+        .ok_or(BlobError::InvalidField(Field::Dimension))
+}
+
+/// Writes header, a payload of `payload_bytes` bytes filled by `fill`, and
+/// the CRC into `out`; returns the bytes written.
+pub(crate) fn write_frame(
+    header: &Header,
+    version: u16,
+    payload_bytes: usize,
+    out: &mut [u8],
+    fill: impl FnOnce(&mut [u8]) -> Result<(), BlobError>,
+) -> Result<usize, BlobError> {
+    header.validate()?;
+    let needed = frame_len(header, version, payload_bytes)?;
+    let out = out.get_mut(..needed).ok_or(BlobError::BufferTooSmall { needed })?;
+    let head_len = postcard::to_slice(&header.to_wire(version), out).map_err(|_| BlobError::MalformedHeader)?.len();
+    let (_, rest) = out.split_at_mut(head_len);
+    let (payload, _) = rest.split_at_mut(rest.len().saturating_sub(CRC_LEN));
+    fill(payload)?;
+    let (body, crc) = out.split_at_mut(needed.saturating_sub(CRC_LEN));
+    for (d, s) in crc.iter_mut().zip(crc32(body).to_le_bytes()) {
+        *d = s;
+    }
+    Ok(needed)
+}
+
 /// A validated blob: header decoded, length, checksum and every payload value
 /// checked. Borrows the bytes (zero copy), so it works over flash.
 #[derive(Clone, Copy, Debug)]
@@ -323,46 +405,7 @@ impl<'a> Blob<'a> {
     /// # Errors
     /// The first failed check, as a [`BlobError`]. Never panics.
     pub fn parse(bytes: &'a [u8]) -> Result<Blob<'a>, BlobError> {
-        match bytes.get(..MAGIC.len()) {
-            Some(m) if m == MAGIC => {}
-            Some(_) => return Err(BlobError::BadMagic),
-            None if MAGIC.starts_with(bytes) => {
-                return Err(BlobError::Truncated { needed: MAGIC.len(), found: bytes.len() })
-            }
-            None => return Err(BlobError::BadMagic),
-        }
-        let (wire, rest) = match postcard::take_from_bytes::<WireHeader>(bytes) {
-            Ok(v) => v,
-            Err(postcard::Error::DeserializeUnexpectedEnd) => {
-                return Err(BlobError::Truncated { needed: bytes.len().saturating_add(1), found: bytes.len() })
-            }
-            Err(_) => return Err(BlobError::MalformedHeader),
-        };
-        if wire.version != FORMAT_VERSION {
-            return Err(BlobError::UnsupportedVersion { found: wire.version });
-        }
-        let header = Header::from_wire(wire)?;
-        let header_len = bytes.len().saturating_sub(rest.len());
-        let payload_bytes = header
-            .dims
-            .payload_len()
-            .and_then(|n| n.checked_mul(4))
-            .ok_or(BlobError::InvalidField(Field::Dimension))?;
-        let needed = header_len.saturating_add(payload_bytes).saturating_add(CRC_LEN);
-        if bytes.len() < needed {
-            return Err(BlobError::Truncated { needed, found: bytes.len() });
-        }
-        if bytes.len() > needed {
-            return Err(BlobError::TrailingBytes { extra: bytes.len().saturating_sub(needed) });
-        }
-        let (body, crc_bytes) = bytes.split_at(needed.saturating_sub(CRC_LEN));
-        let stored = u32::from_le_bytes(crc_bytes.try_into().map_err(|_| BlobError::MalformedHeader)?);
-        // (`crc_bytes` is exactly CRC_LEN long by the split above.)
-        let computed = crc32(body);
-        if stored != computed {
-            return Err(BlobError::ChecksumMismatch { stored, computed });
-        }
-        let payload = body.get(header_len..).ok_or(BlobError::MalformedHeader)?;
+        let (header, payload) = parse_frame(bytes, FORMAT_VERSION, |d| d.payload_len().and_then(|n| n.checked_mul(4)))?;
         let blob = Blob { header, payload };
         if let Some(index) = blob.values().position(|v| !v.is_finite()) {
             return Err(BlobError::NonFiniteWeight { index });
@@ -395,14 +438,9 @@ impl<'a> Blob<'a> {
 
 /// Bytes needed to encode a blob with this header.
 pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
-    let mut buf = [0u8; MAX_HEADER_LEN];
-    let head = postcard::to_slice(&header.to_wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
-    let payload = header.dims.payload_len().ok_or(BlobError::InvalidField(Field::Dimension))?;
-    payload
-        .checked_mul(4)
-        .and_then(|p| p.checked_add(head.len()))
-        .and_then(|n| n.checked_add(CRC_LEN))
-        .ok_or(BlobError::InvalidField(Field::Dimension))
+    let payload =
+        header.dims.payload_len().and_then(|n| n.checked_mul(4)).ok_or(BlobError::InvalidField(Field::Dimension))?;
+    frame_len(header, FORMAT_VERSION, payload)
 }
 
 /// Encodes `header` and `values` (the payload in [`SECTIONS`] order) into
@@ -415,31 +453,25 @@ pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
 /// [`BlobError::Truncated`] / [`BlobError::TrailingBytes`] if `values`
 /// yields fewer / more values than the dimensions require.
 pub fn write(header: &Header, values: impl IntoIterator<Item = f32>, out: &mut [u8]) -> Result<usize, BlobError> {
-    header.validate()?;
-    let needed = encoded_len(header)?;
-    let out = out.get_mut(..needed).ok_or(BlobError::BufferTooSmall { needed })?;
-    let head_len = postcard::to_slice(&header.to_wire(), out).map_err(|_| BlobError::MalformedHeader)?.len();
-    let (_, rest) = out.split_at_mut(head_len);
-    let (payload, _) = rest.split_at_mut(rest.len().saturating_sub(CRC_LEN));
-    let expected = payload.len() / 4;
-    let mut written = 0usize;
-    let mut chunks = payload.as_chunks_mut::<4>().0.iter_mut();
-    for v in values {
-        if !v.is_finite() {
-            return Err(BlobError::NonFiniteWeight { index: written });
+    let payload =
+        header.dims.payload_len().and_then(|n| n.checked_mul(4)).ok_or(BlobError::InvalidField(Field::Dimension))?;
+    write_frame(header, FORMAT_VERSION, payload, out, |payload| {
+        let expected = payload.len() / 4;
+        let mut written = 0usize;
+        let mut chunks = payload.as_chunks_mut::<4>().0.iter_mut();
+        for v in values {
+            if !v.is_finite() {
+                return Err(BlobError::NonFiniteWeight { index: written });
+            }
+            match chunks.next() {
+                Some(c) => *c = v.to_le_bytes(),
+                None => return Err(BlobError::TrailingBytes { extra: 4 }),
+            }
+            written = written.saturating_add(1);
         }
-        match chunks.next() {
-            Some(c) => *c = v.to_le_bytes(),
-            None => return Err(BlobError::TrailingBytes { extra: 4 }),
+        if written != expected {
+            return Err(BlobError::Truncated { needed: expected.saturating_mul(4), found: written.saturating_mul(4) });
         }
-        written = written.saturating_add(1);
-    }
-    if written != expected {
-        return Err(BlobError::Truncated { needed: expected.saturating_mul(4), found: written.saturating_mul(4) });
-    }
-    let (body, crc) = out.split_at_mut(needed.saturating_sub(CRC_LEN));
-    for (d, s) in crc.iter_mut().zip(crc32(body).to_le_bytes()) {
-        *d = s;
-    }
-    Ok(needed)
+        Ok(())
+    })
 }

@@ -84,6 +84,9 @@ pub enum Field {
     Dimension,
     /// A normalisation standard deviation (input or output) is not > 0.
     NormStd,
+    /// A fixed-point payload value is out of range (exponent, shift, scale,
+    /// flag), or a layer's weights and bias could overflow the accumulator.
+    FixedPoint,
 }
 
 /// Why a weight blob was rejected. Loading never panics and never changes the
@@ -147,7 +150,12 @@ impl fmt::Display for BlobError {
         match self {
             BlobError::BadMagic => write!(f, "not an MDN weight blob (bad magic)"),
             BlobError::UnsupportedVersion { found } => {
-                write!(f, "unsupported blob format version {found} (this build reads {})", crate::blob::FORMAT_VERSION)
+                write!(
+                    f,
+                    "unsupported blob format version {found} here (version {} is f32, {} fixed point)",
+                    crate::blob::FORMAT_VERSION,
+                    crate::blob::FIXED_FORMAT_VERSION
+                )
             }
             BlobError::Truncated { needed, found } => {
                 write!(f, "blob truncated: {found} bytes, needs {needed}")

@@ -87,6 +87,7 @@ pub mod codegen;
 pub mod crc32;
 mod dynamic;
 mod error;
+pub mod fixed;
 mod forward;
 pub mod kernel;
 pub mod mixture;

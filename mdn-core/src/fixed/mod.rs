@@ -1,0 +1,70 @@
+//! The integer-only path for FPU-less ECUs (Cortex-M0/M3, soft-float M4
+//! builds): the same network shape as [`crate::Network`], evaluated with
+//! `i16` weights and activations, `i32`/`i64` accumulators and integer
+//! activations, including the variance decomposition. No floating-point
+//! operation runs in [`QNetwork::evaluate`]; CI checks that its soft-float
+//! Cortex-M build calls no `__aeabi_f*`/`__aeabi_d*` routine.
+//!
+//! # Formats
+//!
+//! | quantity | type | format |
+//! |---|---|---|
+//! | raw input feature | `i32` | Q16.16 (value · 2^16) |
+//! | normalised input z | `i16` | Q3.12, saturated to ±8 |
+//! | weight of output i | `i16` | `round(w · 2^e_i)`, exponent `e_i` ∈ 0..=24 per output |
+//! | bias of output i | `i32` | Q(e_i + q_in): q_in = 12 (layer 1) or 15 |
+//! | accumulator | `i32` | Q(e_i + q_in); cannot overflow (below) |
+//! | hidden activation | `i16` | Q15, tanh in [−32767, 32767] |
+//! | logit | `i32` | Q12 |
+//! | mixture weight π | `u32` | Q15 (1.0 = 32768) |
+//! | component mean μ (normalised) | `i32` | Q16 |
+//! | variance (normalised and raw) | `u64` | Q32 |
+//! | outputs: μ, mean | `i32` | Q16.16 raw units |
+//! | outputs: Σ, explained, unexplained | `u64` | Q32 raw units² |
+//!
+//! Rounding: every right shift rounds half up ([`activation::round_shift`]);
+//! every narrowing saturates.
+//!
+//! # Overflow analysis
+//!
+//! * Dense layers: `|x| ≤ 2^15`; the loader admits a layer only if
+//!   `Σ_j |w_ij|·2^15 + |b_i| ≤ 2^31 − 1` for every output, so the `i32`
+//!   accumulator is exact ([`kernel`]).
+//! * Normalisation: `|x − offset| < 2^32`, `scale < 2^31`: the `i64` product
+//!   is exact; the result saturates to `i16`.
+//! * Softmax: `e_k ≤ 2^15` after rounding, `Σ e ≤ K·2^15 < 2^28`, and
+//!   `e_k · 2^15 ≤ 2^30` fits `u32`.
+//! * Mean: `π·μ < 2^46` per term, at most 4096 terms: `< 2^58` in `i64`.
+//! * Explained: `|Δ|` is capped at `2^31 − 1`, so `Δ² < 2^62`; `π·Δ²/2^15`
+//!   is computed as `(Δ² >> 15)·π + ((Δ² mod 2^15)·π >> 15)`, exact floor,
+//!   `< 2^62`; sums saturate.
+//! * Unexplained: `σ_max·sigmoid < 2^61` for σ_max < 2^15 (Q16 fits `i32`).
+//! * Raw variances: `v · std²` in `u128`, then saturated to `u64`.
+//!
+//! # Error against the f32 path
+//!
+//! Measured on the driving model and the synthetic study, with the commands,
+//! in the README ("Fixed-point path").
+//!
+//! ```
+//! use mdn_core::fixed::{QNetwork, QScratch};
+//! let mut net = QNetwork::<2, 4, 4, 2, 1>::zeroed();
+//! // Two components at y = −1 and +1 (Q16 means: e = 0, bias in Q15 → ±32768 is ±1.0).
+//! net.mean_b = [[-32768], [32768]];
+//! let p = net.evaluate(&[0, 0], &mut QScratch::new());
+//! assert_eq!(p.weights, [16384, 16384]);                 // ½, ½
+//! assert_eq!(p.mean, [0]);
+//! assert_eq!(p.explained, [1 << 32]);                   // 1.0 in Q32
+//! assert_eq!(p.unexplained, [(5u64 << 32) / 2]);        // σ_max · sigmoid(0) = 2.5
+//! ```
+
+pub mod activation;
+pub mod blob;
+pub mod kernel;
+mod network;
+
+pub use blob::QBlob;
+pub use network::{QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};
+
+/// The paper's network in fixed point.
+pub type QPaperNetwork = QNetwork<7, 256, 256, 10, 2>;

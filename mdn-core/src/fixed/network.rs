@@ -1,0 +1,445 @@
+//! The integer network type and its forward pass with the variance
+//! decomposition (formats in the [module docs](super)).
+
+use crate::blob::{Activation, Dims, Header, Metadata};
+use crate::fixed::activation::{
+    requantise, round_shift, saturate_i16, saturate_i32, sigmoid_q30, softmax_q15, tanh_q15, Q_IN,
+};
+use crate::fixed::blob::{self as qblob, QBlob};
+use crate::fixed::kernel::dense_q;
+use crate::{BlobError, Dim};
+
+/// Fraction bits of raw inputs and output means (Q16.16).
+pub const Q_RAW: u32 = 16;
+/// Fraction bits of the normalised network input (Q3.12, |z| ≤ 8).
+pub const Q_Z: u32 = 12;
+/// Fraction bits of hidden activations (Q15).
+pub const Q_HIDDEN: u32 = 15;
+/// Fraction bits of mixture weights (Q15: 1.0 = 32768).
+pub const Q_WEIGHT: u32 = 15;
+/// Fraction bits of variances (Q32, `u64`).
+pub const Q_VAR: u32 = 32;
+
+/// An integer-only MDN `IN → H1 → H2 → heads`, sizes fixed at compile time;
+/// the fixed-point twin of [`crate::Network`]. Load it with
+/// [`QNetwork::load_into`] from a fixed-point blob ([`crate::fixed::blob`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QNetwork<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> {
+    /// Raw feature means, Q16.16.
+    pub input_offset: [i32; IN],
+    /// Normalisation multipliers (> 0).
+    pub input_scale: [i32; IN],
+    /// Normalisation shifts (0..=62).
+    pub input_shift: [i32; IN],
+    /// Output means, Q16.16.
+    pub output_offset: [i32; D],
+    /// Output stds, Q16.16 (> 0).
+    pub output_scale: [i32; D],
+    /// First layer weights, pair-tiled.
+    pub w1: [[i16; H1]; IN],
+    /// First layer biases, Q(e + 12).
+    pub b1: [i32; H1],
+    /// First layer weight exponents.
+    pub e1: [i32; H1],
+    /// Second layer weights.
+    pub w2: [[i16; H2]; H1],
+    /// Second layer biases, Q(e + 15).
+    pub b2: [i32; H2],
+    /// Second layer exponents.
+    pub e2: [i32; H2],
+    /// Logit head weights.
+    pub logit_w: [[i16; K]; H2],
+    /// Logit head biases.
+    pub logit_b: [i32; K],
+    /// Logit head exponents.
+    pub logit_e: [i32; K],
+    /// Mean head weights (output k·D + d).
+    pub mean_w: [[[i16; D]; K]; H2],
+    /// Mean head biases.
+    pub mean_b: [[i32; D]; K],
+    /// Mean head exponents.
+    pub mean_e: [[i32; D]; K],
+    /// Raw-variance head weights.
+    pub var_w: [[[i16; D]; K]; H2],
+    /// Raw-variance head biases.
+    pub var_b: [[i32; D]; K],
+    /// Raw-variance head exponents.
+    pub var_e: [[i32; D]; K],
+    /// σ_max, Q16 (> 0).
+    pub sigma_max_q16: i32,
+    /// Calibrated safe-mode threshold on the summed explained variance,
+    /// Q32 raw units².
+    pub safe_threshold_q32: Option<u64>,
+    /// Provenance.
+    pub meta: Metadata,
+}
+
+/// Caller-owned memory of one evaluation: `6 · (H1 + H2)` bytes.
+#[derive(Clone, Debug)]
+pub struct QScratch<const H1: usize, const H2: usize> {
+    acc1: [i32; H1],
+    h1: [i16; H1],
+    acc2: [i32; H2],
+    h2: [i16; H2],
+}
+
+impl<const H1: usize, const H2: usize> QScratch<H1, H2> {
+    /// Size in bytes.
+    pub const SIZE_BYTES: usize = core::mem::size_of::<Self>();
+    /// Zeroed scratch.
+    pub const fn new() -> Self {
+        QScratch { acc1: [0; H1], h1: [0; H1], acc2: [0; H2], h2: [0; H2] }
+    }
+}
+
+impl<const H1: usize, const H2: usize> Default for QScratch<H1, H2> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One integer prediction, raw output units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QPrediction<const K: usize, const D: usize> {
+    /// π_k, Q15 (sum within ±K/2 + 1 of 32768).
+    pub weights: [u32; K],
+    /// μ_kd, Q16.16.
+    pub means: [[i32; D]; K],
+    /// Σ_kd, Q32 (`u64`).
+    pub variances: [[u64; D]; K],
+    /// Mixture mean, Q16.16.
+    pub mean: [i32; D],
+    /// Explained variance per dimension, Q32.
+    pub explained: [u64; D],
+    /// Unexplained variance per dimension, Q32.
+    pub unexplained: [u64; D],
+}
+
+impl<const K: usize, const D: usize> QPrediction<K, D> {
+    /// Explained variance summed over the outputs, Q32 (saturating).
+    pub fn explained_sum(&self) -> u64 {
+        self.explained.iter().fold(0u64, |a, &v| a.saturating_add(v))
+    }
+    /// Unexplained variance summed over the outputs, Q32.
+    pub fn unexplained_sum(&self) -> u64 {
+        self.unexplained.iter().fold(0u64, |a, &v| a.saturating_add(v))
+    }
+    /// Total variance summed, Q32.
+    pub fn total_sum(&self) -> u64 {
+        self.explained_sum().saturating_add(self.unexplained_sum())
+    }
+    /// The component with the largest weight (the first on ties).
+    pub fn map_component(&self) -> usize {
+        let mut best = 0usize;
+        let mut w = 0u32;
+        for (k, &p) in self.weights.iter().enumerate() {
+            if p > w {
+                best = k;
+                w = p;
+            }
+        }
+        best
+    }
+    /// μ of the MAP component, Q16.16.
+    pub fn map_prediction(&self) -> [i32; D] {
+        self.means.get(self.map_component()).copied().unwrap_or([0; D])
+    }
+}
+
+/// `floor(v · p / 2^15)` for `p ≤ 2^15`, without overflow for any `v`.
+#[inline(always)]
+fn mul_q15(v: u64, p: u32) -> u64 {
+    let p = u64::from(p.min(1 << 15));
+    (v >> 15).wrapping_mul(p).wrapping_add(((v & 0x7FFF).wrapping_mul(p)) >> 15)
+}
+
+fn widen(s: &[i16]) -> impl Iterator<Item = i32> + '_ {
+    s.iter().map(|&v| i32::from(v))
+}
+
+fn hidden(acc: &[i32], exps: &[i32], q_in: u32, out: &mut [i16]) {
+    for ((o, &a), &e) in out.iter_mut().zip(acc).zip(exps) {
+        let x = requantise(i64::from(a), (e as u32).saturating_add(q_in), Q_IN);
+        *o = tanh_q15(x) as i16;
+    }
+}
+
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> QNetwork<IN, H1, H2, K, D> {
+    /// Multiply-adds per pass (as [`crate::Network::MACS`]).
+    pub const MACS: usize = H1 * IN + H2 * H1 + (K + 2 * K * D) * H2;
+    /// The sizes as blob dimensions.
+    pub const DIMS: Dims =
+        Dims { input: IN as u32, hidden1: H1 as u32, hidden2: H2 as u32, mixtures: K as u32, outputs: D as u32 };
+
+    /// All-zero weights, identity normalisation (scale 1, shift 4 maps Q16 to
+    /// Q12), unit output std, σ_max = 5.
+    pub const fn zeroed() -> Self {
+        QNetwork {
+            input_offset: [0; IN],
+            input_scale: [1; IN],
+            input_shift: [4; IN],
+            output_offset: [0; D],
+            output_scale: [1 << 16; D],
+            w1: [[0; H1]; IN],
+            b1: [0; H1],
+            e1: [0; H1],
+            w2: [[0; H2]; H1],
+            b2: [0; H2],
+            e2: [0; H2],
+            logit_w: [[0; K]; H2],
+            logit_b: [0; K],
+            logit_e: [0; K],
+            mean_w: [[[0; D]; K]; H2],
+            mean_b: [[0; D]; K],
+            mean_e: [[0; D]; K],
+            var_w: [[[0; D]; K]; H2],
+            var_b: [[0; D]; K],
+            var_e: [[0; D]; K],
+            sigma_max_q16: 5 << 16,
+            safe_threshold_q32: None,
+            meta: Metadata::UNTRAINED,
+        }
+    }
+
+    fn sections_mut(&mut self) -> [&mut [i32]; 15] {
+        [
+            &mut self.input_offset,
+            &mut self.input_scale,
+            &mut self.input_shift,
+            &mut self.output_offset,
+            &mut self.output_scale,
+            &mut self.b1,
+            &mut self.e1,
+            &mut self.b2,
+            &mut self.e2,
+            &mut self.logit_b,
+            &mut self.logit_e,
+            self.mean_b.as_flattened_mut(),
+            self.mean_e.as_flattened_mut(),
+            self.var_b.as_flattened_mut(),
+            self.var_e.as_flattened_mut(),
+        ]
+    }
+
+    /// The payload in [`qblob::QSECTIONS`] order, widened to `i32` (what
+    /// [`qblob::write`] takes).
+    pub fn payload(&self) -> impl Iterator<Item = i32> + '_ {
+        let (flag, lo, hi) = match self.safe_threshold_q32 {
+            Some(t) => (1, t as u32 as i32, (t >> 32) as u32 as i32),
+            None => (0, 0, 0),
+        };
+        [self.sigma_max_q16, flag, lo, hi]
+            .into_iter()
+            .chain(self.input_offset.iter().copied())
+            .chain(self.input_scale.iter().copied())
+            .chain(self.input_shift.iter().copied())
+            .chain(self.output_offset.iter().copied())
+            .chain(self.output_scale.iter().copied())
+            .chain(widen(self.w1.as_flattened()))
+            .chain(self.b1.iter().copied())
+            .chain(self.e1.iter().copied())
+            .chain(widen(self.w2.as_flattened()))
+            .chain(self.b2.iter().copied())
+            .chain(self.e2.iter().copied())
+            .chain(widen(self.logit_w.as_flattened()))
+            .chain(self.logit_b.iter().copied())
+            .chain(self.logit_e.iter().copied())
+            .chain(widen(self.mean_w.as_flattened().as_flattened()))
+            .chain(self.mean_b.as_flattened().iter().copied())
+            .chain(self.mean_e.as_flattened().iter().copied())
+            .chain(widen(self.var_w.as_flattened().as_flattened()))
+            .chain(self.var_b.as_flattened().iter().copied())
+            .chain(self.var_e.as_flattened().iter().copied())
+    }
+
+    /// Validates a fixed-point blob and, only if it passes, overwrites `self`.
+    ///
+    /// # Errors
+    /// Any error of [`QBlob::parse`], or [`BlobError::ShapeMismatch`].
+    pub fn load_into(&mut self, bytes: &[u8]) -> Result<(), BlobError> {
+        let blob = QBlob::parse(bytes)?;
+        let found = blob.header().dims;
+        let want = Self::DIMS;
+        for (dim, expected, found) in [
+            (Dim::Input, want.input, found.input),
+            (Dim::Hidden1, want.hidden1, found.hidden1),
+            (Dim::Hidden2, want.hidden2, found.hidden2),
+            (Dim::Mixtures, want.mixtures, found.mixtures),
+            (Dim::Outputs, want.outputs, found.outputs),
+        ] {
+            if expected != found {
+                return Err(BlobError::ShapeMismatch { dim, expected, found });
+            }
+        }
+        let mut scalars = blob.section(0);
+        let sigma = scalars.next().unwrap_or(1);
+        let flag = scalars.next().unwrap_or(0);
+        let lo = scalars.next().unwrap_or(0) as u32;
+        let hi = scalars.next().unwrap_or(0) as u32;
+        // i32 sections: 1..=5 and the biases/exponents.
+        let i32_sections = [1usize, 2, 3, 4, 5, 7, 8, 10, 11, 13, 14, 16, 17, 19, 20];
+        for (dst, src) in self.sections_mut().into_iter().zip(i32_sections) {
+            for (d, v) in dst.iter_mut().zip(blob.section(src)) {
+                *d = v;
+            }
+        }
+        let weights: [(&mut [i16], usize); 5] = [
+            (self.w1.as_flattened_mut(), 6),
+            (self.w2.as_flattened_mut(), 9),
+            (self.logit_w.as_flattened_mut(), 12),
+            (self.mean_w.as_flattened_mut().as_flattened_mut(), 15),
+            (self.var_w.as_flattened_mut().as_flattened_mut(), 18),
+        ];
+        for (dst, src) in weights {
+            for (d, v) in dst.iter_mut().zip(blob.section(src)) {
+                *d = v as i16;
+            }
+        }
+        self.sigma_max_q16 = sigma;
+        self.safe_threshold_q32 = (flag == 1).then_some(u64::from(lo) | (u64::from(hi) << 32));
+        self.meta = blob.header().meta;
+        Ok(())
+    }
+
+    /// Header of this network as a fixed-point blob (σ_max and the threshold
+    /// in the header are not used by the integer path; they are left at 1
+    /// and none).
+    pub fn header(&self) -> Header {
+        Header { dims: Self::DIMS, activation: Activation::Tanh, sigma_max: 1.0, safe_threshold: None, meta: self.meta }
+    }
+
+    /// One integer forward pass and the variance decomposition. `x` holds raw
+    /// features in Q16.16. Every operation saturates or is exact, so there is
+    /// no error case and no input makes it panic; the same blob and input give
+    /// the same bits on every target.
+    pub fn evaluate(&self, x: &[i32; IN], scratch: &mut QScratch<H1, H2>) -> QPrediction<K, D> {
+        // z (Q12) = (x − offset)·scale / 2^shift.
+        let mut z = [0i16; IN];
+        for ((((zj, &xj), &o), &s), &sh) in
+            z.iter_mut().zip(x).zip(&self.input_offset).zip(&self.input_scale).zip(&self.input_shift)
+        {
+            let centred = i64::from(xj).wrapping_sub(i64::from(o)); // |·| < 2^32
+            *zj = saturate_i16(round_shift(centred.saturating_mul(i64::from(s)), sh as u32));
+        }
+        dense_q(self.w1.as_flattened(), &self.b1, &z, &mut scratch.acc1);
+        hidden(&scratch.acc1, &self.e1, Q_Z, &mut scratch.h1);
+        dense_q(self.w2.as_flattened(), &self.b2, &scratch.h1, &mut scratch.acc2);
+        hidden(&scratch.acc2, &self.e2, Q_HIDDEN, &mut scratch.h2);
+
+        let mut logits = [0i32; K];
+        dense_q(self.logit_w.as_flattened(), &self.logit_b, &scratch.h2, &mut logits);
+        for (l, &e) in logits.iter_mut().zip(&self.logit_e) {
+            *l = requantise(i64::from(*l), (e as u32).saturating_add(Q_HIDDEN), Q_IN);
+        }
+        let mut weights = [0u32; K];
+        softmax_q15(&logits, &mut weights);
+
+        let mut mu = [[0i32; D]; K]; // normalised, Q16
+        dense_q(
+            self.mean_w.as_flattened().as_flattened(),
+            self.mean_b.as_flattened(),
+            &scratch.h2,
+            mu.as_flattened_mut(),
+        );
+        for (m, &e) in mu.as_flattened_mut().iter_mut().zip(self.mean_e.as_flattened()) {
+            *m = requantise(i64::from(*m), (e as u32).saturating_add(Q_HIDDEN), Q_RAW);
+        }
+        let mut raw = [[0i32; D]; K];
+        dense_q(
+            self.var_w.as_flattened().as_flattened(),
+            self.var_b.as_flattened(),
+            &scratch.h2,
+            raw.as_flattened_mut(),
+        );
+        let sigma = u64::from(self.sigma_max_q16.unsigned_abs());
+        let mut var_n = [[0u64; D]; K]; // normalised, Q32
+        for ((v, &r), &e) in var_n.as_flattened_mut().iter_mut().zip(raw.as_flattened()).zip(self.var_e.as_flattened())
+        {
+            let r = requantise(i64::from(r), (e as u32).saturating_add(Q_HIDDEN), Q_IN);
+            // Q16 · Q30 = Q46 → Q32; σ_max < 2^15 keeps it below 2^61.
+            *v = sigma.wrapping_mul(u64::from(sigmoid_q30(r))) >> 14;
+        }
+
+        // Mixture mean and the decomposition in normalised units.
+        let mut mean_n = [0i32; D];
+        let mut explained_n = [0u64; D];
+        let mut unexplained_n = [0u64; D];
+        for d in 0..D {
+            let mut acc = 0i64;
+            for (&p, m) in weights.iter().zip(&mu) {
+                // π ≤ 2^15, |μ| < 2^31: each term < 2^46, K ≤ 4096 of them.
+                acc = acc.wrapping_add(i64::from(p).wrapping_mul(i64::from(m.get(d).copied().unwrap_or(0))));
+            }
+            let m_d = saturate_i32(round_shift(acc, Q_WEIGHT));
+            if let Some(slot) = mean_n.get_mut(d) {
+                *slot = m_d;
+            }
+            let (mut ex, mut un) = (0u64, 0u64);
+            for ((&p, m), v) in weights.iter().zip(&mu).zip(&var_n) {
+                let delta = i64::from(m.get(d).copied().unwrap_or(0)).wrapping_sub(i64::from(m_d)); // |Δ| < 2^32
+                let delta = delta.unsigned_abs().min(u64::from(u32::MAX >> 1)); // < 2^31
+                ex = ex.saturating_add(mul_q15(delta.wrapping_mul(delta), p)); // Q32
+                un = un.saturating_add(mul_q15(v.get(d).copied().unwrap_or(0), p));
+            }
+            if let (Some(e), Some(u)) = (explained_n.get_mut(d), unexplained_n.get_mut(d)) {
+                *e = ex;
+                *u = un;
+            }
+        }
+
+        // Back to raw units: μ·std + mean, variances · std².
+        let to_raw = |m: i32, d: usize| -> i32 {
+            let std = i64::from(self.output_scale.get(d).copied().unwrap_or(1 << 16));
+            let off = i64::from(self.output_offset.get(d).copied().unwrap_or(0));
+            saturate_i32(round_shift(i64::from(m).wrapping_mul(std), Q_RAW).saturating_add(off))
+        };
+        let var_raw = |v: u64, d: usize| -> u64 {
+            let std = u128::from(self.output_scale.get(d).copied().unwrap_or(1 << 16).unsigned_abs());
+            // Q32 · Q32 (std² from Q16·Q16) → Q32.
+            let r = (u128::from(v).wrapping_mul(std.wrapping_mul(std))) >> 32;
+            u64::try_from(r).unwrap_or(u64::MAX)
+        };
+        let mut p = QPrediction {
+            weights,
+            means: [[0; D]; K],
+            variances: [[0; D]; K],
+            mean: [0; D],
+            explained: [0; D],
+            unexplained: [0; D],
+        };
+        for ((pm, pv), (m, v)) in p.means.iter_mut().zip(p.variances.iter_mut()).zip(mu.iter().zip(&var_n)) {
+            for d in 0..D {
+                if let (Some(a), Some(b), Some(&mm), Some(&vv)) = (pm.get_mut(d), pv.get_mut(d), m.get(d), v.get(d)) {
+                    *a = to_raw(mm, d);
+                    *b = var_raw(vv, d);
+                }
+            }
+        }
+        for d in 0..D {
+            if let (Some(a), Some(&m)) = (p.mean.get_mut(d), mean_n.get(d)) {
+                *a = to_raw(m, d);
+            }
+            if let (Some(a), Some(&v)) = (p.explained.get_mut(d), explained_n.get(d)) {
+                *a = var_raw(v, d);
+            }
+            if let (Some(a), Some(&v)) = (p.unexplained.get_mut(d), unexplained_n.get(d)) {
+                *a = var_raw(v, d);
+            }
+        }
+        p
+    }
+
+    /// Bytes of this network as a fixed-point blob.
+    pub fn blob_len(&self) -> Result<usize, BlobError> {
+        let payload = qblob::payload_bytes(&Self::DIMS).ok_or(BlobError::InvalidField(crate::Field::Dimension))?;
+        crate::blob::frame_len(&self.header(), crate::blob::FIXED_FORMAT_VERSION, payload)
+    }
+
+    /// Encodes the network as a fixed-point blob into `out`.
+    ///
+    /// # Errors
+    /// See [`qblob::write`].
+    pub fn write_blob(&self, out: &mut [u8]) -> Result<usize, BlobError> {
+        qblob::write(&self.header(), self.payload(), out)
+    }
+}
