@@ -109,3 +109,34 @@ fn meta<W: Write>(w: &mut W, m: &Metadata) -> fmt::Result {
         m.seed, m.data_hash, m.note.len, m.note.bytes
     )
 }
+
+/// Writes a fixed-point network as a `::mdn_core::fixed::QNetwork { .. }`
+/// expression (integers print exactly), for a flash `static` like
+/// [`write_expr`].
+///
+/// # Errors
+/// Only those of the writer.
+pub fn write_qexpr<W: Write, const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(
+    net: &crate::fixed::QNetwork<IN, H1, H2, K, D>,
+    w: &mut W,
+) -> fmt::Result {
+    w.write_str("::mdn_core::fixed::QNetwork {\n")?;
+    writeln!(
+        w,
+        "input_offset: {:?},\ninput_scale: {:?},\ninput_shift: {:?},",
+        net.input_offset, net.input_scale, net.input_shift
+    )?;
+    writeln!(w, "output_offset: {:?},\noutput_scale: {:?},", net.output_offset, net.output_scale)?;
+    writeln!(w, "w1: {:?},\nb1: {:?},\ne1: {:?},", net.w1, net.b1, net.e1)?;
+    writeln!(w, "w2: {:?},\nb2: {:?},\ne2: {:?},", net.w2, net.b2, net.e2)?;
+    writeln!(w, "logit_w: {:?},\nlogit_b: {:?},\nlogit_e: {:?},", net.logit_w, net.logit_b, net.logit_e)?;
+    writeln!(w, "mean_w: {:?},\nmean_b: {:?},\nmean_e: {:?},", net.mean_w, net.mean_b, net.mean_e)?;
+    writeln!(w, "var_w: {:?},\nvar_b: {:?},\nvar_e: {:?},", net.var_w, net.var_b, net.var_e)?;
+    writeln!(w, "sigma_max_q16: {},", net.sigma_max_q16)?;
+    match net.safe_threshold_q32 {
+        Some(t) => writeln!(w, "safe_threshold_q32: Some({t}),")?,
+        None => w.write_str("safe_threshold_q32: None,\n")?,
+    }
+    meta(w, &net.meta)?;
+    w.write_str("}\n")
+}

@@ -22,17 +22,30 @@ pub const INPUT_WORDS: usize = 7;
 /// Output words per case.
 pub const OUTPUT_WORDS: usize = 56;
 
-/// One golden case.
+/// Output words per case of the fixed-point file: π (10), μ (20), Σ (20
+/// `u64` as low, high words: 40), mean (2), explained (2 × 2), unexplained
+/// (2 × 2).
+pub const FIXED_OUTPUT_WORDS: usize = 80;
+
+/// One golden case (`I` input words, `O` output words).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Case {
+pub struct Case<const I: usize = INPUT_WORDS, const O: usize = OUTPUT_WORDS> {
     /// Raw input bit patterns.
-    pub input: [u32; INPUT_WORDS],
+    pub input: [u32; I],
     /// Output bit patterns, or `None` when evaluation must fail.
-    pub output: Option<[u32; OUTPUT_WORDS]>,
+    pub output: Option<[u32; O]>,
 }
 
-/// Parses a golden file; the error names the line.
+/// A case of the fixed-point file: Q16.16 inputs, integer outputs.
+pub type FixedCase = Case<INPUT_WORDS, FIXED_OUTPUT_WORDS>;
+
+/// Parses an f32 golden file; the error names the line.
 pub fn parse(text: &str) -> Result<Vec<Case>, String> {
+    parse_words(text)
+}
+
+/// Parses a golden file with `I` input and `O` output words per case.
+pub fn parse_words<const I: usize, const O: usize>(text: &str) -> Result<Vec<Case<I, O>>, String> {
     let mut cases = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
@@ -41,10 +54,10 @@ pub fn parse(text: &str) -> Result<Vec<Case>, String> {
         }
         let err = |what: &str| format!("golden file line {}: {what}", n + 1);
         let (a, b) = line.split_once('|').ok_or_else(|| err("missing '|'"))?;
-        let input = words::<INPUT_WORDS>(a).ok_or_else(|| err("bad input words"))?;
+        let input = words::<I>(a).ok_or_else(|| err("bad input words"))?;
         let output = match b.trim() {
             "ERR" => None,
-            b => Some(words::<OUTPUT_WORDS>(b).ok_or_else(|| err("bad output words"))?),
+            b => Some(words::<O>(b).ok_or_else(|| err("bad output words"))?),
         };
         cases.push(Case { input, output });
     }
@@ -57,7 +70,7 @@ fn words<const N: usize>(s: &str) -> Option<[u32; N]> {
 }
 
 /// Formats cases as a golden file with a header comment.
-pub fn format(cases: &[Case], header: &str) -> String {
+pub fn format<const I: usize, const O: usize>(cases: &[Case<I, O>], header: &str) -> String {
     let mut s = String::new();
     for l in header.lines() {
         let _ = writeln!(s, "# {l}");

@@ -19,3 +19,23 @@ pub fn prediction_words(p: &mdn_core::Prediction<10, 2>) -> [u32; 56] {
     }
     out
 }
+
+/// π (10), μ (20), Σ (20 × 2 words, low first), mean (2), explained (2 × 2),
+/// unexplained (2 × 2) of a fixed-point prediction.
+pub fn fixed_prediction_words(p: &mdn_core::fixed::QPrediction<10, 2>) -> [u32; 80] {
+    let mut out = [0u32; 80];
+    let wide = |v: &u64| [*v as u32, (*v >> 32) as u32];
+    let words = p
+        .weights
+        .iter()
+        .copied()
+        .chain(p.means.as_flattened().iter().map(|&m| m as u32))
+        .chain(p.variances.as_flattened().iter().flat_map(wide))
+        .chain(p.mean.iter().map(|&m| m as u32))
+        .chain(p.explained.iter().flat_map(wide))
+        .chain(p.unexplained.iter().flat_map(wide));
+    for (o, w) in out.iter_mut().zip(words) {
+        *o = w;
+    }
+    out
+}

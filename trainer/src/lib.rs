@@ -13,6 +13,7 @@
 //! | [`train`] | Adam, minibatches, weight decay, validation, early stopping |
 //! | [`mc_dropout`] | Kendall & Gal's MC-dropout prediction |
 //! | [`export`] | blob and JSON export, blob → model import |
+//! | [`quantise`] | post-training quantisation into the fixed-point blob (format v2) |
 //! | [`predict`] | batch prediction through `mdn-core` (or MC dropout) |
 //!
 //! Every run is reproducible from its seed: the same seed and data give the
@@ -25,6 +26,7 @@ pub mod loss;
 pub mod mc_dropout;
 pub mod model;
 pub mod predict;
+pub mod quantise;
 pub mod scalar;
 pub mod study;
 pub mod train;

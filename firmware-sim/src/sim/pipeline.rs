@@ -259,7 +259,9 @@ pub fn evaluate_and_report(
     let md = markdown(&results);
     let threshold = match models.mdn10.safe_threshold {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
-        None => "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into(),
+        None => {
+            "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into()
+        }
     };
     let md = format!("{threshold}; UALfD2 at ln(unexplained variance) > -2.\n{md}");
     std::fs::write(out.join("report.md"), format!("# Driving evaluation\n\n{md}"))?;

@@ -1,8 +1,8 @@
 //! The fixed-point blob: format version 2 ([`FIXED_FORMAT_VERSION`]).
 //!
 //! Same framing as the f32 blob ([`crate::blob`]): postcard header (its
-//! `version` field is 2; σ_max and the threshold there are informative f32
-//! copies), payload, CRC-32 of everything before it. The payload is the
+//! `version` field is 2; its f32 σ_max is 1 and its threshold none — the
+//! integer ones are in the payload's `scalars`), payload, CRC-32 of everything before it. The payload is the
 //! [`QSECTIONS`] in order, each a little-endian array of `i16` (weights) or
 //! `i32` (everything else); lengths follow from the header's dimensions
 //! ([`section_lens`]). Weights are in the pair-tiled layout of

@@ -301,9 +301,8 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         Ok(())
     }
 
-    /// Header of this network as a fixed-point blob (σ_max and the threshold
-    /// in the header are not used by the integer path; they are left at 1
-    /// and none).
+    /// Header of this network as a fixed-point blob (its f32 σ_max is 1 and
+    /// its threshold none: the integer ones are in the payload).
     pub fn header(&self) -> Header {
         Header { dims: Self::DIMS, activation: Activation::Tanh, sigma_max: 1.0, safe_threshold: None, meta: self.meta }
     }

@@ -4,9 +4,10 @@
 //! Usage: `cargo run -p mdn-tests --bin gen-golden [OUT_DIR]` (default
 //! `tests/golden` relative to the workspace root).
 
+use mdn_core::fixed::{QPaperNetwork, QScratch};
 use mdn_core::Scratch;
-use mdn_tests::golden::{format, Case};
-use mdn_tests::golden_words::prediction_words;
+use mdn_tests::golden::{format, Case, FixedCase};
+use mdn_tests::golden_words::{fixed_prediction_words, prediction_words};
 use mdn_tests::paper_net::{golden_inputs, golden_network};
 use std::path::PathBuf;
 
@@ -34,5 +35,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                   input: 7 raw f32 bit patterns | output: pi[10] mu[10][2] var[10][2] mean[2] explained[2] unexplained[2], or ERR";
     std::fs::write(dir.join("paper_f32.txt"), format(&cases, header))?;
     println!("wrote paper_f32.blob ({} bytes) and {} cases to {}", blob.len(), cases.len(), dir.display());
+
+    // The fixed-point twin: the same network quantised by the trainer, the
+    // same inputs in Q16.16, the exact integer outputs.
+    let (qblob, _) = trainer::quantise::quantise(&blob, None)?;
+    std::fs::write(dir.join("paper_fixed.blob"), &qblob)?;
+    let mut qnet = Box::new(QPaperNetwork::zeroed());
+    qnet.load_into(&qblob)?;
+    let mut qscratch = QScratch::new();
+    let qcases: Vec<FixedCase> = golden_inputs()
+        .into_iter()
+        .map(|x| {
+            let xq = x.map(trainer::quantise::to_q16);
+            Case {
+                input: xq.map(|v| v as u32),
+                output: Some(fixed_prediction_words(&qnet.evaluate(&xq, &mut qscratch))),
+            }
+        })
+        .collect();
+    let header =
+        "fixed-point golden vectors of tests/golden/paper_fixed.blob (paper_f32.blob quantised by trainer::quantise)\n\
+                  regenerate: cargo run -p mdn-tests --bin gen-golden\n\
+                  input: 7 Q16.16 words (i32) | output: pi[10] (Q15) mu[10][2] (Q16.16) var[10][2] (Q32 u64: low high) \
+                  mean[2] explained[2] unexplained[2]";
+    std::fs::write(dir.join("paper_fixed.txt"), format(&qcases, header))?;
+    println!("wrote paper_fixed.blob ({} bytes) and {} cases", qblob.len(), qcases.len());
     Ok(())
 }
