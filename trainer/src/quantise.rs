@@ -103,10 +103,7 @@ pub fn quantise(f32_blob: &[u8], calibration: Option<&DMatrix<f32>>) -> Result<(
     if !(1.0..2f64.powi(31)).contains(&sigma) {
         bail!("sigma_max {} does not fit Q16", h.sigma_max);
     }
-    let threshold = match h.safe_threshold {
-        Some(t) => Some((f64::from(t).exp() * 2f64.powi(32)).round().min(u64::MAX as f64) as u64),
-        None => None,
-    };
+    let threshold = h.safe_threshold.map(|t| (f64::from(t).exp() * 2f64.powi(32)).round().min(u64::MAX as f64) as u64);
     let t = threshold.unwrap_or(0);
     values.extend([sigma as i32, i32::from(threshold.is_some()), t as u32 as i32, (t >> 32) as u32 as i32]);
     // Inputs: offset Q16.16, scale and shift.
