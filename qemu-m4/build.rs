@@ -25,6 +25,25 @@ fn main() {
     mdn_core::codegen::write_expr(&net, &mut src).unwrap();
     fs::write(out.join("paper_net.rs"), src).unwrap();
 
+    // The fixed-point twin.
+    let qblob_path = root.join("../tests/golden/paper_fixed.blob");
+    let qtext_path = root.join("../tests/golden/paper_fixed.txt");
+    println!("cargo:rerun-if-changed={}", qblob_path.display());
+    println!("cargo:rerun-if-changed={}", qtext_path.display());
+    let mut qnet = Box::new(mdn_core::fixed::QPaperNetwork::zeroed());
+    qnet.load_into(&fs::read(&qblob_path).expect("read fixed golden blob")).expect("fixed golden blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_qexpr(&qnet, &mut src).unwrap();
+    fs::write(out.join("paper_qnet.rs"), src).unwrap();
+    let qcases: Vec<golden::FixedCase> =
+        golden::parse_words(&fs::read_to_string(&qtext_path).unwrap()).expect("fixed golden file parses");
+    let mut g = String::from("&[\n");
+    for c in qcases {
+        g.push_str(&format!("({:?}, {:?}),\n", c.input, c.output.expect("fixed cases always have outputs")));
+    }
+    g.push(']');
+    fs::write(out.join("golden_fixed_cases.rs"), g).unwrap();
+
     let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
     let mut g = String::from("&[\n");
     for c in cases {

@@ -1,14 +1,26 @@
 #!/usr/bin/env bash
-# Builds the Cortex-M4F firmware and runs it under QEMU (mps2-an386, with
-# -icount shift=0 so instruction counts are exact), then prints its flash and
-# RAM use. Exits non-zero if any golden output differs or a check fails.
+# Builds the Cortex-M4 firmware twice — hard-float (thumbv7em-none-eabihf) and
+# soft-float (thumbv7em-none-eabi) — and runs each under QEMU (mps2-an386,
+# -icount shift=0 so instruction counts are exact), then prints flash and RAM
+# use and checks that the fixed-point inference calls no floating-point
+# routine. Exits non-zero if any golden output differs or a check fails.
 set -euo pipefail
 cd "$(dirname "$0")"
 unset RUSTFLAGS   # it would replace .cargo/config.toml's -Tlink.x
-cargo run --release "$@"
-elf=target/thumbv7em-none-eabihf/release/qemu-m4
-size -A "$elf" | awk '
-  $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 }
-  $1 == ".data" { flash += $2; ram += $2 }
-  $1 == ".bss" || $1 == ".uninit" { ram += $2 }
-  END { printf "binary: flash %d bytes, static RAM %d bytes (plus stack)\n", flash, ram }'
+for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
+  echo "== $target"
+  cargo run --release --target "$target" "$@"
+  elf=target/$target/release/qemu-m4
+  size -A "$elf" | awk '
+    $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 }
+    $1 == ".data" { flash += $2; ram += $2 }
+    $1 == ".bss" || $1 == ".uninit" { ram += $2 }
+    END { printf "binary: flash %d bytes, static RAM %d bytes (plus stack)\n", flash, ram }'
+done
+./check-no-float.sh target/thumbv7em-none-eabi/release/qemu-m4 infer_fixed
+# The check must be able to fail: the f32 inference does call soft-float routines.
+if ./check-no-float.sh target/thumbv7em-none-eabi/release/qemu-m4 infer >/dev/null 2>&1; then
+  echo "check-no-float found no float routine in the f32 inference: the check is broken" >&2
+  exit 1
+fi
+echo "check-no-float: (negative control) the f32 inference does call soft-float routines, as it must"

@@ -10,6 +10,7 @@
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
+use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use mdn_core::{kernel, PaperNetwork, Scratch};
 use panic_semihosting as _;
 
@@ -20,6 +21,12 @@ mod stack;
 static NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
 type GoldenCase = ([u32; 7], Option<[u32; 56]>);
 static CASES: &[GoldenCase] = include!(concat!(env!("OUT_DIR"), "/golden_cases.rs"));
+static QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_qnet.rs"));
+type FixedCase = ([u32; 7], [u32; 80]);
+static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_cases.rs"));
+
+/// The float ABI of this build: the same source runs hard- and soft-float.
+const TARGET: &str = if cfg!(target_abi = "eabihf") { "thumbv7em-none-eabihf (FPU)" } else { "thumbv7em-none-eabi (soft-float)" };
 
 /// With `-icount shift=0` QEMU runs one instruction per ns and the an386's
 /// 25 MHz SysTick decrements once per 40 instructions.
@@ -41,9 +48,32 @@ fn hundredths(a: u32, b: u32) -> u32 {
 }
 
 #[inline(never)]
-fn infer(x: &[f32; 7]) -> Result<mdn_core::Prediction<10, 2>, mdn_core::Error> {
+#[no_mangle]
+pub fn infer(x: &[f32; 7]) -> Result<mdn_core::Prediction<10, 2>, mdn_core::Error> {
     let mut scratch = Scratch::new();
     NET.evaluate(core::hint::black_box(x), &mut scratch)
+}
+
+/// The fixed-point forward pass: no floating-point operation inside (CI
+/// checks this function's soft-float build for `__aeabi_f*`/`__aeabi_d*`).
+#[inline(never)]
+#[no_mangle]
+pub fn infer_fixed(x: &[i32; 7], scratch: &mut QScratch<256, 256>) -> QPrediction<10, 2> {
+    QNET.evaluate(core::hint::black_box(x), scratch)
+}
+
+/// [`infer_fixed`] with its scratch on the stack (for the stack figure).
+#[inline(never)]
+fn infer_fixed_own_scratch(x: &[i32; 7]) -> QPrediction<10, 2> {
+    let mut scratch = QScratch::new();
+    infer_fixed(x, core::hint::black_box(&mut scratch))
+}
+
+/// Median (and min, max) of `counts`.
+fn spread(counts: &mut [u32]) -> (u32, u32, u32) {
+    counts.sort_unstable();
+    let n = counts.len();
+    (counts[n / 2], counts[0], counts[n - 1])
 }
 
 #[entry]
@@ -54,6 +84,7 @@ fn main() -> ! {
     cp.SYST.enable_counter();
     let syst = &mut cp.SYST;
 
+    hprintln!("target: {}", TARGET);
     // 1. Golden check, bit for bit.
     let mut failures = 0u32;
     for (i, (input, want)) in CASES.iter().enumerate() {
@@ -144,7 +175,49 @@ fn main() -> ! {
     let nan_ok = infer(&[f32::NAN; 7]).is_err() && infer(&[f32::INFINITY; 7]).is_err();
     hprintln!("non-finite inputs rejected: {}", nan_ok);
 
-    if failures == 0 && nan_ok && used <= 8192 {
+    // 6. The fixed-point path: golden vectors bit for bit, instructions, stack.
+    let mut qscratch = QScratch::new();
+    let mut qfailures = 0u32;
+    for (i, (input, want)) in QCASES.iter().enumerate() {
+        let got = golden_words::fixed_prediction_words(&infer_fixed(&input.map(|w| w as i32), &mut qscratch));
+        if got != *want {
+            qfailures += 1;
+            hprintln!("MISMATCH fixed golden case {}", i);
+        }
+    }
+    hprintln!("fixed golden: {}/{} cases bit-exact", QCASES.len() as u32 - qfailures, QCASES.len());
+    let mut qcounts = [0u32; 64];
+    let qn = QCASES.len().min(qcounts.len());
+    for (c, (input, _)) in qcounts.iter_mut().zip(QCASES.iter()) {
+        let x = input.map(|w| w as i32);
+        let (_, ticks) = instructions(syst, || infer_fixed(&x, &mut qscratch));
+        *c = ticks * INSTRUCTIONS_PER_TICK;
+    }
+    let (qmedian, qmin, qmax) = spread(&mut qcounts[..qn]);
+    hprintln!(
+        "fixed inference: median {} instructions (min {}, max {}) = {}.{:02} instructions/MAC",
+        qmedian,
+        qmin,
+        qmax,
+        hundredths(qmedian, macs) / 100,
+        hundredths(qmedian, macs) % 100
+    );
+    let zq = [1000i16; 7];
+    let mut acc = [0i32; 256];
+    let hq = [1000i16; 256];
+    let (_, k1) = instructions(syst, || {
+        mdn_core::fixed::kernel::dense_q(QNET.w2.as_flattened(), &QNET.b2, core::hint::black_box(&hq), &mut acc)
+    });
+    core::hint::black_box((&zq, &acc));
+    let (i, a, b) = per_mac(k1, 256 * 256);
+    hprintln!("fixed kernel 256x256 dense (i16 x i16 -> i32): {} instructions, {}.{:02}/MAC", i, a, b);
+    let qx = QCASES[0].0.map(|w| w as i32);
+    let qused = stack::measure(|| {
+        let _ = core::hint::black_box(infer_fixed_own_scratch(&qx));
+    });
+    hprintln!("fixed stack: {} bytes for one inference (scratch {} bytes inside)", qused, QScratch::<256, 256>::SIZE_BYTES);
+
+    if failures == 0 && qfailures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
         hprintln!("qemu-m4: PASS");
         debug::exit(debug::EXIT_SUCCESS);
     } else {

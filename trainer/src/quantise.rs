@@ -43,7 +43,7 @@ fn q(v: f64, frac_bits: i32) -> f64 {
 }
 
 /// Quantises one layer (`inputs × outputs` logical weights from the tiled
-/// f32 section) into pair-tiled `i16` weights, biases and exponents.
+/// f32 section) into output-major `i16` weights, biases and exponents.
 fn layer(
     w: &[f32],
     b: &[f32],

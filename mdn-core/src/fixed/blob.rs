@@ -5,7 +5,7 @@
 //! integer ones are in the payload's `scalars`), payload, CRC-32 of everything before it. The payload is the
 //! [`QSECTIONS`] in order, each a little-endian array of `i16` (weights) or
 //! `i32` (everything else); lengths follow from the header's dimensions
-//! ([`section_lens`]). Weights are in the pair-tiled layout of
+//! ([`section_lens`]). Weights are in the output-major layout of
 //! [`super::kernel`].
 //!
 //! [`QBlob::parse`] checks as strictly as the f32 loader: framing, length,
@@ -15,7 +15,6 @@
 //! evaluator overflow.
 
 use crate::blob::{parse_frame, write_frame, Dims, Header, FIXED_FORMAT_VERSION};
-use crate::fixed::kernel::{qtile_widths, QTILE};
 use crate::{BlobError, Field};
 
 /// Largest weight exponent (`w_q = round(w · 2^e)`).
@@ -44,7 +43,7 @@ pub const QSECTIONS: [(&str, Elem, &str); 21] = [
     ("input_shift", Elem::I32, "[input] 0..=62"),
     ("output_offset", Elem::I32, "[D] output mean, Q16.16 raw units"),
     ("output_scale", Elem::I32, "[D] output std, Q16.16, > 0"),
-    ("w1", Elem::I16, "input × hidden1, pair-tiled"),
+    ("w1", Elem::I16, "input × hidden1, output-major"),
     ("b1", Elem::I32, "[hidden1] Q(e + 12)"),
     ("e1", Elem::I32, "[hidden1] weight exponents 0..=24"),
     ("w2", Elem::I16, "hidden1 × hidden2"),
@@ -145,25 +144,14 @@ impl<'a> QBlob<'a> {
             if self.section(first.wrapping_add(2)).any(|e| !(0..=MAX_WEIGHT_EXP).contains(&e)) {
                 return bad;
             }
-            // Tile by tile (outputs of a tile are contiguous): each row's L1 norm.
-            let paired = inputs & !1;
+            // Output by output (each row's weights are contiguous): the L1 bound.
             let mut weights = self.section(first);
             let mut bias = self.section(first.wrapping_add(1));
-            for width in qtile_widths(outputs) {
-                let mut l1 = [0u64; QTILE];
-                let in_pairs = paired.saturating_mul(width);
-                for q in 0..inputs.saturating_mul(width) {
-                    let w = weights.next().unwrap_or(i32::MAX);
-                    let t = if q < in_pairs { q / 2 } else { q.saturating_sub(in_pairs) };
-                    if let Some(s) = t.checked_rem(width).and_then(|t| l1.get_mut(t)) {
-                        *s = s.saturating_add(u64::from(w.unsigned_abs()));
-                    }
-                }
-                for s in l1.iter().take(width) {
-                    let b = bias.next().unwrap_or(i32::MAX);
-                    if s.saturating_mul(1 << 15).saturating_add(u64::from(b.unsigned_abs())) > i32::MAX as u64 {
-                        return bad;
-                    }
+            for _ in 0..outputs {
+                let l1 = weights.by_ref().take(inputs).fold(0u64, |a, w| a.saturating_add(u64::from(w.unsigned_abs())));
+                let b = bias.next().unwrap_or(i32::MAX);
+                if l1.saturating_mul(1 << 15).saturating_add(u64::from(b.unsigned_abs())) > i32::MAX as u64 {
+                    return bad;
                 }
             }
         }

@@ -3,13 +3,12 @@
 //!
 //! # Layout (the fixed-point blob stores exactly this)
 //!
-//! Outputs are split into tiles of [`QTILE`] = 4 (then at most one tile each
-//! of 2 and 1, [`qtile_widths`]). Inside a tile of width `T`, inputs go in
-//! pairs `(2p, 2p + 1)`; for each pair, output after output, the two weights
-//! `w(2p, t), w(2p + 1, t)` side by side; an odd last input follows with its
-//! `T` weights. So one 32-bit load fetches the two weights a dual 16-bit
-//! multiply-accumulate (Cortex-M4 `SMLAD`) needs, and each input pair is
-//! loaded once per tile. [`qtiled_index`] maps `(input, output)` to a position.
+//! Output-major: the `N` weights of output 0 (input 0 first), then those of
+//! output 1, and so on — `w(j, i)` at `i·N + j` ([`qtiled_index`]). Inputs are
+//! consumed in pairs `(2p, 2p + 1)`, adjacent in memory in both `w` and `x`,
+//! so LLVM can load each pair with one 32-bit load and use the Cortex-M4
+//! dual 16-bit multiply-accumulate (`SMLAD`); two outputs are computed per
+//! pass so that each input pair is loaded once for both.
 //!
 //! # No overflow, by construction
 //!
@@ -18,77 +17,26 @@
 //! ([`row_fits`]); then no partial sum can leave the `i32` range, whatever the
 //! input, and the wrapping adds below are exact.
 
-/// Width of the full tiles.
-pub const QTILE: usize = 4;
-
-/// Widths of the tiles `outputs` outputs are split into, in storage order.
-///
-/// ```
-/// let w: Vec<usize> = mdn_core::fixed::kernel::qtile_widths(11).collect();
-/// assert_eq!(w, [4, 4, 2, 1]);
-/// ```
-pub fn qtile_widths(outputs: usize) -> impl Iterator<Item = usize> {
-    let full = outputs / QTILE;
-    let rest = outputs % QTILE;
-    core::iter::repeat_n(QTILE, full).chain([2, 1].into_iter().filter(move |&w| rest & w != 0))
-}
-
-/// Position of weight `(input, output)` of an `inputs × outputs` layer in the
-/// pair-tiled layout; `None` if out of range or on overflow.
+/// Position of weight `(input, output)` of an `inputs × outputs` layer;
+/// `None` if out of range or on overflow.
 ///
 /// ```
 /// use mdn_core::fixed::kernel::qtiled_index;
 /// assert_eq!(qtiled_index(3, 4, 0, 0), Some(0));
-/// assert_eq!(qtiled_index(3, 4, 1, 0), Some(1));  // same pair, same output
-/// assert_eq!(qtiled_index(3, 4, 0, 1), Some(2));  // next output
-/// assert_eq!(qtiled_index(3, 4, 2, 0), Some(8));  // the odd last input
+/// assert_eq!(qtiled_index(3, 4, 1, 0), Some(1));  // next input, same output
+/// assert_eq!(qtiled_index(3, 4, 0, 1), Some(3));  // next output
 /// ```
 pub fn qtiled_index(inputs: usize, outputs: usize, input: usize, output: usize) -> Option<usize> {
     if input >= inputs || output >= outputs {
         return None;
     }
-    let mut first = 0usize;
-    let mut offset = 0usize;
-    for width in qtile_widths(outputs) {
-        let end = first.checked_add(width)?;
-        if output < end {
-            let t = output.checked_sub(first)?;
-            let paired = inputs & !1;
-            let within = if input < paired {
-                // pair p = input / 2: 2·T weights per pair.
-                (input >> 1)
-                    .checked_mul(width.checked_mul(2)?)?
-                    .checked_add(t.checked_mul(2)?)?
-                    .checked_add(input & 1)?
-            } else {
-                paired.checked_mul(width)?.checked_add(t)?
-            };
-            return offset.checked_add(within);
-        }
-        first = end;
-        offset = offset.checked_add(inputs.checked_mul(width)?)?;
-    }
-    None
+    output.checked_mul(inputs)?.checked_add(input)
 }
 
-/// The `(input, output)` pair at each position of the pair-tiled layout, in
-/// storage order (the inverse of [`qtiled_index`]).
+/// The `(input, output)` pair at each position, in storage order (the
+/// inverse of [`qtiled_index`]).
 pub fn qtiled_order(inputs: usize, outputs: usize) -> impl Iterator<Item = (usize, usize)> {
-    let paired = inputs & !1;
-    qtile_widths(outputs)
-        .scan(0usize, |first, width| {
-            let start = *first;
-            *first = first.saturating_add(width);
-            Some((start, width))
-        })
-        .flat_map(move |(start, width)| {
-            let pairs = (0..paired >> 1).flat_map(move |p| {
-                (0..width)
-                    .flat_map(move |t| [(p << 1, start.saturating_add(t)), ((p << 1) | 1, start.saturating_add(t))])
-            });
-            let odd = (paired..inputs).flat_map(move |j| (0..width).map(move |t| (j, start.saturating_add(t))));
-            pairs.chain(odd)
-        })
+    (0..outputs).flat_map(move |i| (0..inputs).map(move |j| (j, i)))
 }
 
 /// Whether an output with these weights and bias can never overflow the
@@ -98,63 +46,67 @@ pub fn row_fits(weights: impl IntoIterator<Item = i16>, bias: i32) -> bool {
     l1.saturating_mul(1 << 15).saturating_add(u64::from(bias.unsigned_abs())) <= i32::MAX as u64
 }
 
-/// `out[i] = bias[i] + Σ_j w(j, i)·x[j]`, `w` in the pair-tiled layout of an
+/// `out[i] = bias[i] + Σ_j w(j, i)·x[j]`, `w` in the output-major layout of an
 /// `x.len() × bias.len()` layer. Like the f32 kernel, it stops at the first
-/// tile that does not fit the slices (never the case for a [`super::QNetwork`]).
+/// output whose weights do not fit the slices (never the case for a
+/// [`super::QNetwork`]).
 pub fn dense_q(w: &[i16], bias: &[i32], x: &[i16], out: &mut [i32]) {
-    let mut s = Stream { w, bias, out };
-    s.tiles::<QTILE>(x);
-    s.tiles::<2>(x);
-    s.tiles::<1>(x);
-}
-
-struct Stream<'a, 'o> {
-    w: &'a [i16],
-    bias: &'a [i32],
-    out: &'o mut [i32],
-}
-
-impl Stream<'_, '_> {
-    #[inline(always)]
-    fn tiles<const T: usize>(&mut self, x: &[i16]) {
-        let Some(tile_len) = T.checked_mul(x.len()) else { return };
-        loop {
-            let Some((bias, bias_rest)) = self.bias.split_first_chunk::<T>() else { return };
-            let Some((w, w_rest)) = self.w.split_at_checked(tile_len) else { return };
-            if self.out.len() < T {
-                return;
-            }
-            let Some((o, out_rest)) = core::mem::take(&mut self.out).split_first_chunk_mut::<T>() else { return };
-            *o = tile::<T>(w, bias, x);
-            self.bias = bias_rest;
-            self.w = w_rest;
-            self.out = out_rest;
-            if T < QTILE {
-                return;
-            }
+    if x.is_empty() {
+        for (o, &b) in out.iter_mut().zip(bias) {
+            *o = b;
+        }
+        return;
+    }
+    let n = x.len();
+    // Two outputs at a time share each load of an input pair.
+    let (out2, out_rest) = out.as_chunks_mut::<2>();
+    let (bias2, bias_rest) = bias.as_chunks::<2>();
+    let rows2 = w.chunks_exact(n.saturating_mul(2));
+    let done = out2.len().min(bias2.len()).min(rows2.len());
+    for ((o, b), rows) in out2.iter_mut().zip(bias2).zip(rows2) {
+        let (r0, r1) = rows.split_at_checked(n).unwrap_or((rows, &[]));
+        *o = dot2(r0, r1, x, *b);
+    }
+    let w_rest = w.get(done.saturating_mul(2).saturating_mul(n)..).unwrap_or(&[]);
+    if done == out2.len() {
+        for ((o, &b), row) in out_rest.iter_mut().zip(bias.get(done.saturating_mul(2)..).unwrap_or(bias_rest)).zip(w_rest.chunks_exact(n)) {
+            *o = dot(row, x, b);
         }
     }
 }
 
+/// Two outputs' [`dot`]s in one pass over `x`.
 #[inline(always)]
-fn tile<const T: usize>(w: &[i16], bias: &[i32; T], x: &[i16]) -> [i32; T] {
-    let mut acc = *bias;
+fn dot2(w0: &[i16], w1: &[i16], x: &[i16], bias: [i32; 2]) -> [i32; 2] {
+    let (a_pairs, a_rest) = w0.as_chunks::<2>();
+    let (b_pairs, b_rest) = w1.as_chunks::<2>();
     let (x_pairs, x_rest) = x.as_chunks::<2>();
-    let paired = w.len().min(x_pairs.len().saturating_mul(T.saturating_mul(2)));
-    let (w_pairs, w_rest) = w.split_at_checked(paired).unwrap_or((w, &[]));
-    let (w_pairs, _) = w_pairs.as_chunks::<2>();
-    for (row, &[x0, x1]) in w_pairs.chunks_exact(T).zip(x_pairs) {
+    let [mut acc0, mut acc1] = bias;
+    for ((&[a0, a1], &[b0, b1]), &[x0, x1]) in a_pairs.iter().zip(b_pairs).zip(x_pairs) {
         let (x0, x1) = (i32::from(x0), i32::from(x1));
-        for (a, &[w0, w1]) in acc.iter_mut().zip(row) {
-            // Two 16×16 products summed into 32 bits: one SMLAD on Cortex-M4.
-            *a = a.wrapping_add(i32::from(w0).wrapping_mul(x0).wrapping_add(i32::from(w1).wrapping_mul(x1)));
-        }
+        acc0 = acc0.wrapping_add(i32::from(a0).wrapping_mul(x0).wrapping_add(i32::from(a1).wrapping_mul(x1)));
+        acc1 = acc1.wrapping_add(i32::from(b0).wrapping_mul(x0).wrapping_add(i32::from(b1).wrapping_mul(x1)));
     }
-    for (row, &xj) in w_rest.chunks_exact(T).zip(x_rest) {
-        let xj = i32::from(xj);
-        for (a, &wv) in acc.iter_mut().zip(row) {
-            *a = a.wrapping_add(i32::from(wv).wrapping_mul(xj));
-        }
+    for ((&a, &b), &xj) in a_rest.iter().zip(b_rest).zip(x_rest) {
+        acc0 = acc0.wrapping_add(i32::from(a).wrapping_mul(i32::from(xj)));
+        acc1 = acc1.wrapping_add(i32::from(b).wrapping_mul(i32::from(xj)));
+    }
+    [acc0, acc1]
+}
+
+/// `bias + Σ_j w[j]·x[j]`, inputs in pairs: two 16×16 products summed into
+/// 32 bits per step, which LLVM turns into one `SMLAD` on Cortex-M4.
+#[inline(always)]
+fn dot(w: &[i16], x: &[i16], bias: i32) -> i32 {
+    let (w_pairs, w_rest) = w.as_chunks::<2>();
+    let (x_pairs, x_rest) = x.as_chunks::<2>();
+    let mut acc = bias;
+    for (&[w0, w1], &[x0, x1]) in w_pairs.iter().zip(x_pairs) {
+        let pair = i32::from(w0).wrapping_mul(i32::from(x0)).wrapping_add(i32::from(w1).wrapping_mul(i32::from(x1)));
+        acc = acc.wrapping_add(pair);
+    }
+    for (&wj, &xj) in w_rest.iter().zip(x_rest) {
+        acc = acc.wrapping_add(i32::from(wj).wrapping_mul(i32::from(xj)));
     }
     acc
 }

@@ -35,7 +35,7 @@ pub struct QNetwork<const IN: usize, const H1: usize, const H2: usize, const K: 
     pub output_offset: [i32; D],
     /// Output stds, Q16.16 (> 0).
     pub output_scale: [i32; D],
-    /// First layer weights, pair-tiled.
+    /// First layer weights, output-major ([`crate::fixed::kernel`]).
     pub w1: [[i16; H1]; IN],
     /// First layer biases, Q(e + 12).
     pub b1: [i32; H1],
