@@ -26,7 +26,8 @@ type FixedCase = ([u32; 7], [u32; 80]);
 static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_cases.rs"));
 
 /// The float ABI of this build: the same source runs hard- and soft-float.
-const TARGET: &str = if cfg!(target_abi = "eabihf") { "thumbv7em-none-eabihf (FPU)" } else { "thumbv7em-none-eabi (soft-float)" };
+const TARGET: &str =
+    if cfg!(target_abi = "eabihf") { "thumbv7em-none-eabihf (FPU)" } else { "thumbv7em-none-eabi (soft-float)" };
 
 /// With `-icount shift=0` QEMU runs one instruction per ns and the an386's
 /// 25 MHz SysTick decrements once per 40 instructions.
@@ -215,7 +216,11 @@ fn main() -> ! {
     let qused = stack::measure(|| {
         let _ = core::hint::black_box(infer_fixed_own_scratch(&qx));
     });
-    hprintln!("fixed stack: {} bytes for one inference (scratch {} bytes inside)", qused, QScratch::<256, 256>::SIZE_BYTES);
+    hprintln!(
+        "fixed stack: {} bytes for one inference (scratch {} bytes inside)",
+        qused,
+        QScratch::<256, 256>::SIZE_BYTES
+    );
 
     if failures == 0 && qfailures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
         hprintln!("qemu-m4: PASS");

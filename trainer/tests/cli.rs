@@ -191,3 +191,26 @@ fn a_calibrated_threshold_is_stored_and_shown() {
         assert!(!d.join("x.blob").exists());
     }
 }
+
+#[test]
+fn quantise_writes_a_fixed_point_blob_that_inspect_reads() {
+    let d = dir("quantise");
+    let data = d.join("train.csv");
+    write_data(&data, 120);
+    let blob = d.join("mdn.blob");
+    let base = ["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "8,8", "--epochs", "2", "--quiet"];
+    assert!(run(&[&base[..], &["--out", s(&blob), "--mixtures", "3"]].concat()).status.success());
+    let q = d.join("mdn.q.blob");
+    let out = run(&["quantise", s(&blob), "--out", s(&q), "--data", s(&data)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("weight exponents") && text.contains("calibration:"), "{text}");
+    let bytes = std::fs::read(&q).unwrap();
+    assert!(mdn_core::fixed::QBlob::parse(&bytes).is_ok());
+    let shown = String::from_utf8_lossy(&run(&["inspect", s(&q)]).stdout).to_string();
+    assert!(shown.contains("fixed-point blob v2, checksum OK") && shown.contains("2 -> 8 -> 8"), "{shown}");
+    // A fixed-point blob is not an f32 input to quantise; a corrupt one is named.
+    let out = run(&["quantise", s(&q), "--out", s(&d.join("x.blob"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unsupported blob format version 2"));
+}

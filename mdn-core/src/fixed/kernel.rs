@@ -69,7 +69,9 @@ pub fn dense_q(w: &[i16], bias: &[i32], x: &[i16], out: &mut [i32]) {
     }
     let w_rest = w.get(done.saturating_mul(2).saturating_mul(n)..).unwrap_or(&[]);
     if done == out2.len() {
-        for ((o, &b), row) in out_rest.iter_mut().zip(bias.get(done.saturating_mul(2)..).unwrap_or(bias_rest)).zip(w_rest.chunks_exact(n)) {
+        for ((o, &b), row) in
+            out_rest.iter_mut().zip(bias.get(done.saturating_mul(2)..).unwrap_or(bias_rest)).zip(w_rest.chunks_exact(n))
+        {
             *o = dot(row, x, b);
         }
     }

@@ -33,7 +33,8 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let out = std::env::args_os().nth(1).map(PathBuf::from).unwrap_or_else(|| root.join("docs/fixed-point/accuracy.md"));
+    let out =
+        std::env::args_os().nth(1).map(PathBuf::from).unwrap_or_else(|| root.join("docs/fixed-point/accuracy.md"));
     let mut md = String::from("# Fixed-point path: accuracy against f32\n\nRegenerate: `cargo run --release -p mdn-tests --bin fixed-accuracy`\n");
 
     // 1. Driving model on held-out demonstrations.
@@ -55,7 +56,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let threshold_q = q.safe_threshold_q32.unwrap_or(((-2.0f64).exp() * 2f64.powi(32)) as u64);
     let range: Vec<f64> = (0..2)
         .map(|d| {
-            let (lo, hi) = rows.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| (lo.min(r.1[d] as f64), hi.max(r.1[d] as f64)));
+            let (lo, hi) =
+                rows.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| (lo.min(r.1[d] as f64), hi.max(r.1[d] as f64)));
             hi - lo
         })
         .collect();
@@ -78,12 +80,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         agree_gate += usize::from((uf || gap) == (uq || gap));
     }
     let n = rows.len() as f64;
-    writeln!(md, "\n## Driving model (firmware-sim/models/mdn_k10.blob), {} held-out demonstration rows\n", rows.len())?;
-    writeln!(md, "Output ranges over these rows: cos θ {:.4}, sin θ {:.4}. Weight exponents per layer (min, max): {:?}.\n", range[0], range[1], report.exponents)?;
+    writeln!(
+        md,
+        "\n## Driving model (firmware-sim/models/mdn_k10.blob), {} held-out demonstration rows\n",
+        rows.len()
+    )?;
+    writeln!(
+        md,
+        "Output ranges over these rows: cos θ {:.4}, sin θ {:.4}. Weight exponents per layer (min, max): {:?}.\n",
+        range[0], range[1], report.exponents
+    )?;
     writeln!(md, "| measure | median | 99th percentile | max | goal |\n|---|---|---|---|---|")?;
     for (d, name) in ["cos θ", "sin θ"].iter().enumerate() {
-        let (a, b, c) = (percentile(&mut mean_err[d], 50.0), percentile(&mut mean_err[d], 99.0), percentile(&mut mean_err[d], 100.0));
-        writeln!(md, "| mixture-mean error, {name} [% of range] | {:.4} | {:.4} | {:.4} | ≤ 1 |", a * 100.0, b * 100.0, c * 100.0)?;
+        let (a, b, c) = (
+            percentile(&mut mean_err[d], 50.0),
+            percentile(&mut mean_err[d], 99.0),
+            percentile(&mut mean_err[d], 100.0),
+        );
+        writeln!(
+            md,
+            "| mixture-mean error, {name} [% of range] | {:.4} | {:.4} | {:.4} | ≤ 1 |",
+            a * 100.0,
+            b * 100.0,
+            c * 100.0
+        )?;
     }
     let (a, b, c) = (percentile(&mut ln_err, 50.0), percentile(&mut ln_err, 99.0), percentile(&mut ln_err, 100.0));
     writeln!(md, "| \\|ln explained variance error\\| | {a:.5} | {b:.5} | {c:.5} | ≤ 0.1 at p99 |")?;
@@ -100,8 +120,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cfg = StudyConfig::full(1);
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
     let data = scenario::generate(Scenario::Absence, cfg.samples, &mut rng);
-    let arch = Arch { input: 2, hidden: cfg.hidden, head: Head::Mixture { k: cfg.mixtures, d: 1, sigma_max: 5.0, epsilon: None } };
-    let tc = TrainConfig { epochs: cfg.epochs, patience: Some(cfg.patience), weight_decay: cfg.weight_decay, seed: cfg.seed + 1, ..TrainConfig::default() };
+    let arch = Arch {
+        input: 2,
+        hidden: cfg.hidden,
+        head: Head::Mixture { k: cfg.mixtures, d: 1, sigma_max: 5.0, epsilon: None },
+    };
+    let tc = TrainConfig {
+        epochs: cfg.epochs,
+        patience: Some(cfg.patience),
+        weight_decay: cfg.weight_decay,
+        seed: cfg.seed + 1,
+        ..TrainConfig::default()
+    };
     let t = train(arch, &data, &tc);
     let sblob = to_blob(&t, "absence", None)?;
     let (sq, _) = quantise(&sblob, Some(&data.x))?;

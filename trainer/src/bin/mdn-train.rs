@@ -41,6 +41,22 @@ enum Command {
         /// The weight blob.
         blob: PathBuf,
     },
+    /// Quantise an f32 blob into a fixed-point blob (format v2) for mdn-core's integer-only
+    /// evaluator: i16 weights with a per-output exponent chosen so the i32 accumulator can never
+    /// overflow, Q16.16 inputs and means, Q32 variances (formats in the README).
+    Quantise {
+        /// The f32 weight blob.
+        blob: PathBuf,
+        /// Output fixed-point blob.
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Calibration data (CSV with a header, the training inputs): reports the share of
+        /// normalised inputs that saturate the fixed-point input range.
+        #[arg(long)]
+        data: Option<PathBuf>,
+        #[command(flatten)]
+        columns: ColumnArgs,
+    },
     /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
     /// (layout in the README), enough to recompute the forward pass in numpy.
     Export {
@@ -335,8 +351,62 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
     Ok(())
 }
 
+fn cmd_quantise(path: &PathBuf, out: &PathBuf, data: Option<&PathBuf>, columns: &ColumnArgs) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let inputs = mdn_core::Blob::parse(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?
+        .header()
+        .dims
+        .input as usize;
+    let calibration = match data {
+        Some(d) => Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]))?.x),
+        None => None,
+    };
+    let (q, report) = trainer::quantise::quantise(&bytes, calibration.as_ref())?;
+    std::fs::write(out, &q).with_context(|| format!("cannot write {}", out.display()))?;
+    println!(
+        "wrote {} ({} bytes, {:.1} % of the f32 blob); weight exponents per layer (min, max): {:?}",
+        out.display(),
+        q.len(),
+        100.0 * q.len() as f64 / bytes.len() as f64,
+        report.exponents
+    );
+    if let Some(s) = report.saturated_inputs {
+        println!("calibration: {:.4} % of the normalised inputs saturate the Q3.12 range (|z| >= 8)", 100.0 * s);
+    }
+    Ok(())
+}
+
 fn cmd_inspect(path: &PathBuf) -> Result<()> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if let Ok(q) = mdn_core::fixed::QBlob::parse(&bytes) {
+        let h = q.header();
+        let d = h.dims;
+        println!("file:        {} ({} bytes)", path.display(), bytes.len());
+        println!("format:      mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION);
+        println!("kind:        {}", kind_name(h.meta.kind));
+        println!(
+            "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
+            d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
+        );
+        let mut scalars = q.section(0);
+        let (sigma, flag, lo, hi) = (
+            scalars.next().unwrap_or(0),
+            scalars.next().unwrap_or(0),
+            scalars.next().unwrap_or(0) as u32,
+            scalars.next().unwrap_or(0) as u32,
+        );
+        println!("sigma_max:   {} (Q16 {sigma})", sigma as f64 / 65536.0);
+        if flag == 1 {
+            let t = (u64::from(lo) | (u64::from(hi) << 32)) as f64 / 4294967296.0;
+            println!("threshold:   explained variance > {t:e} (ln {:.4})", t.ln());
+        } else {
+            println!("threshold:   none");
+        }
+        println!("seed:        {}", h.meta.seed);
+        println!("note:        {}", h.meta.note.as_str());
+        return Ok(());
+    }
     let blob =
         mdn_core::Blob::parse(&bytes).map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?;
     let h = blob.header();
@@ -404,6 +474,7 @@ fn main() -> ExitCode {
         Command::Predict(a) => cmd_predict(a),
         Command::Inspect { blob } => cmd_inspect(blob),
         Command::Export { blob, out } => cmd_export(blob, out),
+        Command::Quantise { blob, out, data, columns } => cmd_quantise(blob, out, data.as_ref(), columns),
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
     };
