@@ -7,7 +7,9 @@
 # operation is such a call.
 set -euo pipefail
 elf=$1; root=$2
-objdump=$(command -v llvm-objdump || command -v arm-none-eabi-objdump)
+# The rustup llvm-tools component (scripts/setup.sh installs it), else the system's.
+objdump=$(ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/llvm-objdump 2>/dev/null | head -n 1 || true)
+[[ -x $objdump ]] || objdump=$(command -v llvm-objdump || command -v arm-none-eabi-objdump)
 dis=$(mktemp); trap 'rm -f "$dis"' EXIT
 "$objdump" -d --no-show-raw-insn "$elf" > "$dis"
 declare -A seen=(); queue=("$root"); count=0

@@ -10,6 +10,8 @@ for t in "${targets[@]}"; do
 done
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
+# llvm-objdump, for qemu-m4/check-no-float.sh (the fixed-point path's no-float check).
+rustup component list --installed | grep -q '^llvm-tools' || rustup component add llvm-tools
 
 # Debian packages: QEMU for the Cortex-M runs; fontconfig, FreeType and a
 # font for the study's PNG figures (plotters' text rendering).
