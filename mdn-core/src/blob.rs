@@ -343,7 +343,7 @@ pub(crate) fn parse_frame(
     if bytes.len() > needed {
         return Err(BlobError::TrailingBytes { extra: bytes.len().saturating_sub(needed) });
     }
-    let (body, crc_bytes) = bytes.split_at(needed.saturating_sub(CRC_LEN));
+    let (body, crc_bytes) = bytes.split_at_checked(needed.saturating_sub(CRC_LEN)).ok_or(BlobError::MalformedHeader)?;
     // (`crc_bytes` is exactly CRC_LEN long by the split above.)
     let stored = u32::from_le_bytes(crc_bytes.try_into().map_err(|_| BlobError::MalformedHeader)?);
     let computed = crc32(body);
@@ -377,10 +377,12 @@ pub(crate) fn write_frame(
     let needed = frame_len(header, version, payload_bytes)?;
     let out = out.get_mut(..needed).ok_or(BlobError::BufferTooSmall { needed })?;
     let head_len = postcard::to_slice(&header.to_wire(version), out).map_err(|_| BlobError::MalformedHeader)?.len();
-    let (_, rest) = out.split_at_mut(head_len);
-    let (payload, _) = rest.split_at_mut(rest.len().saturating_sub(CRC_LEN));
+    let too_small = BlobError::BufferTooSmall { needed };
+    let (_, rest) = out.split_at_mut_checked(head_len).ok_or(too_small)?;
+    let payload_end = rest.len().saturating_sub(CRC_LEN);
+    let (payload, _) = rest.split_at_mut_checked(payload_end).ok_or(too_small)?;
     fill(payload)?;
-    let (body, crc) = out.split_at_mut(needed.saturating_sub(CRC_LEN));
+    let (body, crc) = out.split_at_mut_checked(needed.saturating_sub(CRC_LEN)).ok_or(too_small)?;
     for (d, s) in crc.iter_mut().zip(crc32(body).to_le_bytes()) {
         *d = s;
     }

@@ -120,8 +120,11 @@ impl<'a> DynNetwork<'a> {
                 return Err(Error::BufferLength { index, expected, found });
             }
         }
-        let (z, rest) = scratch.split_at_mut(i);
-        let (hidden1, hidden2) = rest.split_at_mut(h1);
+        // `scratch.len()` is `i + h1 + h2` by the checks above; the checked
+        // splits keep even that reasoning out of the panic paths.
+        let scratch_error = Error::BufferLength { index: 1, expected: self.scratch_len(), found: scratch.len() };
+        let (z, rest) = scratch.split_at_mut_checked(i).ok_or(scratch_error)?;
+        let (hidden1, hidden2) = rest.split_at_mut_checked(h1).ok_or(scratch_error)?;
         let params = Params { sections: self.sections, sigma_max: self.header.sigma_max };
         let buffers = Buffers {
             z,

@@ -1,0 +1,85 @@
+//! Panic freedom of mdn-core, shown by the linker.
+//!
+//! This binary calls every public loading and evaluation function of
+//! `mdn-core` — f32 and fixed point, typed and run-time sized — on data the
+//! optimiser cannot see through (`core::hint::black_box`). The panic handler
+//! calls `mdn_core_reached_a_panic`, a symbol defined nowhere. With LTO the
+//! compiler drops every panic path it can prove unreachable; if any panic
+//! were still reachable from these calls, the handler would be referenced and
+//! the link would fail with `undefined symbol: mdn_core_reached_a_panic`.
+//!
+//! `./run.sh` builds it (must link) and, as a negative control, builds it with
+//! one deliberate out-of-bounds index (`--features negative-control`), which
+//! must fail to link.
+#![no_std]
+#![no_main]
+
+use core::hint::black_box;
+use core::panic::PanicInfo;
+use cortex_m_rt::entry;
+use mdn_core::fixed::{QBlob, QPaperNetwork, QScratch};
+use mdn_core::{Blob, DynNetwork, DynPrediction, PaperNetwork, Scratch};
+
+extern "C" {
+    /// Defined nowhere: referencing it fails the link.
+    fn mdn_core_reached_a_panic() -> !;
+}
+
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    // SAFETY: never called — the point is that the link fails if this
+    // handler is reachable at all.
+    unsafe { mdn_core_reached_a_panic() }
+}
+
+static mut NET: PaperNetwork = PaperNetwork::zeroed();
+static mut QNET: QPaperNetwork = QPaperNetwork::zeroed();
+static BYTES: [u8; 4096] = [0; 4096];
+
+#[entry]
+fn main() -> ! {
+    // Opaque inputs: the optimiser must assume any bytes and any features.
+    let bytes: &[u8] = black_box(BYTES.get(..black_box(4096)).unwrap_or(&[]));
+    let x: [f32; 7] = black_box([0.0; 7]);
+    let xq: [i32; 7] = black_box([0; 7]);
+    // SAFETY: single-threaded entry point; the statics are only used here.
+    let (net, qnet) = unsafe { (&mut *core::ptr::addr_of_mut!(NET), &mut *core::ptr::addr_of_mut!(QNET)) };
+
+    let _ = black_box(Blob::parse(bytes).map(|b| b.values().count()));
+    let _ = black_box(net.load_into(bytes));
+    let mut scratch = Scratch::new();
+    let _ = black_box(net.evaluate(&x, &mut scratch));
+    let mut out = [0u8; 64];
+    let _ = black_box(net.write_blob(black_box(&mut out)));
+
+    let _ = black_box(QBlob::parse(bytes).map(|b| b.section(black_box(6)).count()));
+    let _ = black_box(qnet.load_into(bytes));
+    let mut qscratch = QScratch::new();
+    let _ = black_box(qnet.evaluate(&xq, &mut qscratch));
+
+    let values: [f32; 64] = black_box([0.0; 64]);
+    if let Ok(blob) = Blob::parse(bytes) {
+        if let Ok(dynet) = DynNetwork::new(blob.header(), &values) {
+            let (mut s, mut w, mut mu, mut var) = ([0.0f32; 64], [0.0f32; 4], [0.0f32; 8], [0.0f32; 8]);
+            let (mut m, mut e, mut u) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 2]);
+            let mut p = DynPrediction {
+                weights: &mut w,
+                means: &mut mu,
+                variances: &mut var,
+                mean: &mut m,
+                explained: &mut e,
+                unexplained: &mut u,
+            };
+            let _ = black_box(dynet.evaluate(x.get(..black_box(7)).unwrap_or(&[]), &mut s, &mut p));
+        }
+    }
+
+    #[cfg(feature = "negative-control")]
+    {
+        let i = black_box(5000usize);
+        black_box(BYTES[i]);
+    }
+    loop {
+        black_box(());
+    }
+}
