@@ -41,6 +41,6 @@ fn check(data: &[u8]) {
                 assert!(p.mixture.is_finite() && p.uncertainty.is_finite());
             }
         }
-        Err(_) => assert!(*net == before, "a failed load changed the destination"),
+        Err(_) => assert!(net == before, "a failed load changed the destination"),
     }
 }

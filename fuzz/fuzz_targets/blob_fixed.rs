@@ -38,6 +38,6 @@ fn check(data: &[u8]) {
             let p = net.evaluate(&[1 << 16, -(3 << 16)], &mut QScratch::new());
             assert!(p.explained_sum() <= p.total_sum());
         }
-        Err(_) => assert!(*net == before, "a failed load changed the destination"),
+        Err(_) => assert!(net == before, "a failed load changed the destination"),
     }
 }

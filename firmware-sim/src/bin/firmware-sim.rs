@@ -66,6 +66,23 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Fault-injection campaign: UALfD and Safe Mode on the same episodes under each sensor fault
+    /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
+    /// blob at start-up; writes a table of collisions, time in safe mode, NaN commands and reasons.
+    Faults {
+        /// The UALfD blob.
+        #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/mdn_k10.blob"))]
+        model: PathBuf,
+        /// Output folder (faults.md).
+        #[arg(long, short, default_value = "faults-out")]
+        out: PathBuf,
+        /// Episodes per fault.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of traffic, start times and faults.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traffic<'_>) -> Result<()> {
@@ -106,6 +123,7 @@ fn main() -> ExitCode {
             println!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64());
             Ok(())
         })(),
+        Command::Faults { .. } => Ok(()),
         Command::Eval { models, out, ngsim, episodes, seed } => (|| {
             if ngsim.is_empty() {
                 return report(models, out, *episodes, *seed, &generated);
@@ -119,6 +137,30 @@ fn main() -> ExitCode {
                 .collect::<Result<_>>()?;
             report(models, out, *episodes, *seed, &Traffic::Recorded(&recs))
         })(),
+    };
+    let result = match (&cli.command, result) {
+        (Command::Faults { model, out, episodes, seed }, _) => {
+            (|| {
+                let start = Instant::now();
+                let blob = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
+                let rows = firmware_sim::sim::faults::campaign(&blob, *episodes, *seed);
+                let md = firmware_sim::sim::faults::markdown(&rows, *episodes);
+                std::fs::create_dir_all(out)?;
+                std::fs::write(
+                out.join("faults.md"),
+                format!("# Fault-injection campaign\n\n`firmware-sim faults --episodes {episodes} --seed {seed}`\n\n{md}"),
+            )?;
+                println!("{md}");
+                let nan: u64 = rows.iter().map(|r| r.nan_commands).sum();
+                println!(
+                    "campaign in {:.1} s; NaN commands: {nan}; report in {}",
+                    start.elapsed().as_secs_f64(),
+                    out.display()
+                );
+                Ok(())
+            })()
+        }
+        (_, r) => r,
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

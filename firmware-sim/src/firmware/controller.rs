@@ -4,8 +4,8 @@
 
 use super::control::{heading_controller, safe_controller, Command};
 use super::frame::{FrameFault, SensorFrame};
+use super::policy::PolicyNet;
 use super::CRUISE_SPEED_M_S;
-use mdn_core::{Network, Scratch};
 
 /// When the learned policy hands over to the safe controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,11 +102,12 @@ pub struct Telemetry {
     pub command: Command,
 }
 
-/// The firmware's state: the network (borrowed, e.g. from flash), its
-/// scratch, the gate, and the last valid frame.
-pub struct Controller<'n, const H1: usize, const H2: usize, const K: usize> {
-    net: Option<&'n Network<7, H1, H2, K, 2>>,
-    scratch: Scratch<H1, H2>,
+/// The firmware's state: the network (borrowed, e.g. from flash; f32
+/// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
+/// gate, and the last valid frame.
+pub struct Controller<'n, N: PolicyNet> {
+    net: Option<&'n N>,
+    scratch: N::Scratch,
     gate: Gate,
     last_valid: Option<SensorFrame>,
 }
@@ -114,11 +115,11 @@ pub struct Controller<'n, const H1: usize, const H2: usize, const K: usize> {
 /// A stop: the command when nothing trustworthy is known.
 const STOP: Command = Command { v_m_s: 0.0, w_deg_s: 0.0 };
 
-impl<'n, const H1: usize, const H2: usize, const K: usize> Controller<'n, H1, H2, K> {
+impl<'n, N: PolicyNet> Controller<'n, N> {
     /// A controller for `net` (`None` when the blob was missing or invalid:
     /// every tick is then safe mode with [`Reason::NoNetwork`]).
-    pub fn new(net: Option<&'n Network<7, H1, H2, K, 2>>, gate: Gate) -> Self {
-        Controller { net, scratch: Scratch::new(), gate, last_valid: None }
+    pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
+        Controller { net, scratch: N::scratch(), gate, last_valid: None }
     }
 
     /// The gate in use.
@@ -144,25 +145,24 @@ impl<'n, const H1: usize, const H2: usize, const K: usize> Controller<'n, H1, H2
         }
         let safe =
             |reason, variances| Telemetry { mode: Mode::Safe, reason, variances, command: safe_controller(frame) };
-        let Some(net) = self.net else {
-            return safe(Reason::NoNetwork, None);
-        };
         if self.gate == Gate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }
-        let prediction = match net.evaluate(&frame.features(), &mut self.scratch) {
-            Ok(p) => p,
-            Err(_) => return safe(Reason::InferenceError, None),
+        let Some(net) = self.net else {
+            return safe(Reason::NoNetwork, None);
         };
-        let u = prediction.uncertainty;
-        let variances = Some([u.explained_sum(), u.unexplained_sum(), u.total_sum()]);
+        let Some(inference) = net.infer(&frame.features(), &mut self.scratch) else {
+            return safe(Reason::InferenceError, None);
+        };
+        let [explained, unexplained, _] = inference.variances;
+        let variances = Some(inference.variances);
         let front = frame.front_m[1];
         let reason = match self.gate {
             Gate::Explained { ln_threshold, min_front_gap_m } => {
-                gate_reason(u.explained_sum(), ln_threshold, front, min_front_gap_m)
+                gate_reason(explained, ln_threshold, front, min_front_gap_m)
             }
             Gate::Unexplained { ln_threshold, min_front_gap_m } => {
-                gate_reason(u.unexplained_sum(), ln_threshold, front, min_front_gap_m)
+                gate_reason(unexplained, ln_threshold, front, min_front_gap_m)
             }
             Gate::FrontGap { min_front_gap_m } if front < min_front_gap_m => Reason::FrontGap,
             Gate::FrontGap { .. } => Reason::Confident,
@@ -173,7 +173,7 @@ impl<'n, const H1: usize, const H2: usize, const K: usize> Controller<'n, H1, H2
         }
         // The MAP component's heading (paper Sec. III-B): with two equally
         // good manoeuvres it commits to one instead of averaging them.
-        let w = heading_controller(prediction.mixture.map_prediction(), frame.heading_dev_deg);
+        let w = heading_controller(inference.heading, frame.heading_dev_deg);
         Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: CRUISE_SPEED_M_S, w_deg_s: w } }
     }
 }
@@ -192,6 +192,8 @@ fn gate_reason(variance: f32, ln_threshold: f32, front_m: f32, min_front_gap_m: 
 mod tests {
     use super::*;
     use crate::firmware::W_MAX_DEG_S;
+
+    use mdn_core::Network;
 
     type Tiny = Network<7, 4, 4, 2, 2>;
 
@@ -293,7 +295,7 @@ mod tests {
 
     #[test]
     fn missing_or_broken_network_means_safe_mode() {
-        let mut c = Controller::<4, 4, 2>::new(None, Gate::UALFD);
+        let mut c = Controller::<Tiny>::new(None, Gate::UALFD);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NoNetwork));
         let mut broken = net(0.1, -20.0);

@@ -25,7 +25,7 @@ pub trait Firmware {
     fn tick(&mut self, frame: Option<&SensorFrame>) -> Telemetry;
 }
 
-impl<const H1: usize, const H2: usize, const K: usize> Firmware for Controller<'_, H1, H2, K> {
+impl<N: crate::firmware::PolicyNet> Firmware for Controller<'_, N> {
     fn tick(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
         Controller::tick(self, frame)
     }
@@ -91,9 +91,11 @@ pub fn clear_start(rec: &Recording, frame: u32) -> Option<u32> {
     (frame..=last).find(|&f| vehicles(rec, f).iter().all(|c| !c.occupies(START_LANE) || box_distance(&ego, c) > 10.0))
 }
 
-/// One tick of the episode, for figures.
+/// One tick of the episode, for figures and replays.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step {
+    /// The frame the firmware was given (`None`: a lost frame).
+    pub frame: Option<SensorFrame>,
     /// Ego state after the tick.
     pub ego: Ego,
     /// The firmware's telemetry.
@@ -125,6 +127,18 @@ pub struct EpisodeResult {
 
 /// Drives one episode from `start_frame` for at most `max_s` seconds.
 pub fn run(rec: &Recording, start_frame: u32, firmware: &mut dyn Firmware, max_s: f32) -> EpisodeResult {
+    run_with_sensors(rec, start_frame, firmware, max_s, &mut |f| Some(f))
+}
+
+/// [`run`] with the sensor frames passed through `sensors` before the
+/// firmware sees them (fault injection: it may alter a frame or drop it).
+pub fn run_with_sensors(
+    rec: &Recording,
+    start_frame: u32,
+    firmware: &mut dyn Firmware,
+    max_s: f32,
+    sensors: &mut dyn FnMut(SensorFrame) -> Option<SensorFrame>,
+) -> EpisodeResult {
     let mut ego = Ego::at_start();
     let mut steps = Vec::new();
     let (mut min_d, mut dev_m, mut dev_deg) = (f32::INFINITY, 0.0f32, 0.0f32);
@@ -135,8 +149,8 @@ pub fn run(rec: &Recording, start_frame: u32, firmware: &mut dyn Firmware, max_s
     let ticks = (max_s / TICK_S).round() as u32;
     for t in 0..ticks {
         let cars = vehicles(rec, start_frame + t);
-        let frame = sense(&ego, &cars);
-        let tel = firmware.tick(Some(&frame));
+        let frame = sensors(sense(&ego, &cars));
+        let tel = firmware.tick(frame.as_ref());
         let cmd = tel.command;
         if !(cmd.v_m_s.is_finite() && cmd.w_deg_s.is_finite()) {
             nan += 1;
@@ -154,7 +168,7 @@ pub fn run(rec: &Recording, start_frame: u32, firmware: &mut dyn Firmware, max_s
             changes += 1;
             lane = now;
         }
-        steps.push(Step { ego, telemetry: tel });
+        steps.push(Step { frame, ego, telemetry: tel });
         if collides(&ego, &next) {
             collided = true;
             break;
@@ -188,7 +202,7 @@ mod tests {
     fn safe_mode_drives_an_episode_on_generated_traffic() {
         let rec = generate(&TrafficConfig { frames: 500, ..TrafficConfig::default() });
         let start = clear_start(&rec, 0).expect("a clear start");
-        let mut fw = Controller::<4, 4, 1>::new(None, Gate::AlwaysSafe);
+        let mut fw = Controller::<mdn_core::Network<7, 4, 4, 1, 2>>::new(None, Gate::AlwaysSafe);
         let r = run(&rec, start, &mut fw, 45.0);
         assert_eq!(r.nan_commands, 0);
         assert_eq!(r.safe_share, 1.0);

@@ -37,7 +37,7 @@ impl Models {
             2 => Box::new(Controller::new(Some(&*self.mdn10), Gate::FRONT_GAP)),
             3 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
             4 => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
-            _ => Box::new(Controller::<256, 256, 1>::new(None, Gate::AlwaysSafe)),
+            _ => Box::new(Controller::<Net<1>>::new(None, Gate::AlwaysSafe)),
         }
     }
 }

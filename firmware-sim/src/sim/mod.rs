@@ -9,6 +9,7 @@
 pub mod episode;
 pub mod eval;
 pub mod expert;
+pub mod faults;
 pub mod ngsim;
 pub mod pipeline;
 pub mod plot;

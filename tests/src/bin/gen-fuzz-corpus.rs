@@ -14,7 +14,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let corpus = root.join("fuzz/corpus");
     let mut rng = SplitMix64(7);
     let mut net = Network::<2, 4, 4, 2, 1>::zeroed();
-    for w in net.w1.as_flattened_mut().iter_mut().chain(net.w2.as_flattened_mut()).chain(net.mean_w.as_flattened_mut().as_flattened_mut()) {
+    for w in net
+        .w1
+        .as_flattened_mut()
+        .iter_mut()
+        .chain(net.w2.as_flattened_mut())
+        .chain(net.mean_w.as_flattened_mut().as_flattened_mut())
+    {
         *w = rng.uniform(-0.8, 0.8);
     }
     net.mean_b = [[-1.0], [1.0]];
