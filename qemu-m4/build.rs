@@ -6,6 +6,9 @@ use std::{env, fs, path::PathBuf};
 #[path = "../tests/src/golden.rs"]
 #[allow(dead_code)]
 mod golden;
+#[path = "../tests/src/replay.rs"]
+#[allow(dead_code)]
+mod replay;
 
 fn main() {
     let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
@@ -43,6 +46,31 @@ fn main() {
     }
     g.push(']');
     fs::write(out.join("golden_fixed_cases.rs"), g).unwrap();
+
+    // The recorded drive and its two driving networks.
+    let drive_f32 = root.join("../firmware-sim/models/mdn_k10.blob");
+    let drive_fixed = root.join("../tests/golden/driving_mdn_k10_fixed.blob");
+    let replay_path = root.join("../tests/golden/replay.txt");
+    for p in [&drive_f32, &drive_fixed, &replay_path] {
+        println!("cargo:rerun-if-changed={}", p.display());
+    }
+    let mut dnet = Box::new(mdn_core::PaperNetwork::zeroed());
+    dnet.load_into(&fs::read(&drive_f32).unwrap()).expect("driving blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_expr(&dnet, &mut src).unwrap();
+    fs::write(out.join("drive_net.rs"), src).unwrap();
+    let mut dq = Box::new(mdn_core::fixed::QPaperNetwork::zeroed());
+    dq.load_into(&fs::read(&drive_fixed).unwrap()).expect("fixed driving blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_qexpr(&dq, &mut src).unwrap();
+    fs::write(out.join("drive_qnet.rs"), src).unwrap();
+    let ticks = replay::parse(&fs::read_to_string(&replay_path).unwrap()).expect("replay file parses");
+    let mut g = String::from("&[\n");
+    for t in ticks {
+        g.push_str(&format!("({:?}, {:?}, {:?}),\n", t.frame, t.f32, t.fixed));
+    }
+    g.push(']');
+    fs::write(out.join("replay_ticks.rs"), g).unwrap();
 
     let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
     let mut g = String::from("&[\n");

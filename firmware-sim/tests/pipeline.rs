@@ -63,3 +63,20 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
     assert!(err.contains("mdn_k1.blob") && err.contains("checksum"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_same_seed_gives_the_same_report_bytes_twice() {
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let traffic = Traffic::Generated(TrafficConfig { frames: 700, ..TrafficConfig::default() });
+    let read = |dir: &std::path::Path| {
+        ["report.md", "report.json", "trajectories.png"].map(|f| std::fs::read(dir.join(f)).unwrap())
+    };
+    let dirs: Vec<std::path::PathBuf> =
+        (0..2).map(|i| std::env::temp_dir().join(format!("fw-sim-determinism-{i}-{}", std::process::id()))).collect();
+    for d in &dirs {
+        evaluate_and_report(&models, d, 6, 42, &traffic, false).unwrap();
+    }
+    assert!(read(&dirs[0]) == read(&dirs[1]), "two runs with seed 42 wrote different bytes");
+    evaluate_and_report(&models, &dirs[1], 6, 43, &traffic, false).unwrap();
+    assert!(read(&dirs[0])[1] != read(&dirs[1])[1], "another seed must give another report");
+}

@@ -10,12 +10,16 @@
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
+use firmware_sim::firmware::{Controller, Gate, SensorFrame};
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use mdn_core::{kernel, PaperNetwork, Scratch};
 use panic_semihosting as _;
 
 #[path = "../../tests/src/golden_words.rs"]
 mod golden_words;
+#[path = "../../tests/src/replay_words.rs"]
+#[allow(dead_code)]
+mod replay_words;
 mod stack;
 
 static NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
@@ -24,6 +28,11 @@ static CASES: &[GoldenCase] = include!(concat!(env!("OUT_DIR"), "/golden_cases.r
 static QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_qnet.rs"));
 type FixedCase = ([u32; 7], [u32; 80]);
 static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_cases.rs"));
+
+static DRIVE_NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_net.rs"));
+static DRIVE_QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_qnet.rs"));
+type ReplayTick = (Option<[u32; 12]>, [u32; 4], [u32; 4]);
+static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/replay_ticks.rs"));
 
 /// The float ABI of this build: the same source runs hard- and soft-float.
 const TARGET: &str =
@@ -68,6 +77,85 @@ pub fn infer_fixed(x: &[i32; 7], scratch: &mut QScratch<256, 256>) -> QPredictio
 fn infer_fixed_own_scratch(x: &[i32; 7]) -> QPrediction<10, 2> {
     let mut scratch = QScratch::new();
     infer_fixed(x, core::hint::black_box(&mut scratch))
+}
+
+/// SplitMix64, for the WCET inputs.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [lo, hi).
+    fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * ((self.next() >> 40) as f32 / (1u64 << 24) as f32)
+    }
+}
+
+/// WCET input `i` of `n`: random valid frames, then edge values (every gap 0
+/// or at the range, extreme deviations), then invalid ones (NaN, ∞, out of
+/// range) and lost frames.
+fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
+    let mut f = SensorFrame {
+        front_m: [0.0; 3],
+        back_m: [0.0; 3],
+        lane_dev_m: 0.0,
+        heading_dev_deg: 0.0,
+        speed_front_m_s: None,
+        speed_back_m_s: None,
+    };
+    for g in f.front_m.iter_mut().chain(f.back_m.iter_mut()) {
+        *g = rng.uniform(0.0, 60.0);
+    }
+    f.lane_dev_m = rng.uniform(-2.0, 2.0);
+    f.heading_dev_deg = rng.uniform(-30.0, 30.0);
+    f.speed_front_m_s = (rng.next() & 1 == 0).then(|| rng.uniform(0.0, 30.0));
+    f.speed_back_m_s = (rng.next() & 1 == 0).then(|| rng.uniform(0.0, 30.0));
+    let edge = n * 8 / 10;
+    let invalid = n * 9 / 10;
+    if i >= edge && i < invalid {
+        let bits = rng.next();
+        for (k, g) in f.front_m.iter_mut().chain(f.back_m.iter_mut()).enumerate() {
+            *g = if bits >> k & 1 == 0 { 0.0 } else { 60.0 };
+        }
+        f.lane_dev_m = if bits >> 8 & 1 == 0 { -7.5 } else { 7.5 };
+        f.heading_dev_deg = if bits >> 9 & 1 == 0 { -90.0 } else { 90.0 };
+    } else if i >= invalid {
+        match i % 4 {
+            0 => f.front_m[1] = f32::NAN,
+            1 => f.lane_dev_m = f32::INFINITY,
+            2 => f.back_m[0] = -1.0,
+            _ => return None,
+        }
+    }
+    Some(f)
+}
+
+/// Instructions of one controller tick (inference, decomposition, gate,
+/// controller) for each WCET input: (min, max) over the frames that run the
+/// network, and the max over all.
+fn wcet<N: firmware_sim::firmware::PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> (u32, u32, u32, u32) {
+    const N_INPUTS: usize = 1200;
+    let mut rng = Rng(0x5EED);
+    let (mut lo, mut hi, mut all_hi, mut ran) = (u32::MAX, 0u32, 0u32, 0u32);
+    for i in 0..N_INPUTS {
+        let frame = wcet_frame(&mut rng, i, N_INPUTS);
+        // A fresh controller each time: the tick's cost does not depend on history.
+        let mut c = Controller::new(Some(net), gate);
+        let (t, ticks) = instructions(syst, || c.tick(core::hint::black_box(frame.as_ref())));
+        let n = ticks * INSTRUCTIONS_PER_TICK;
+        all_hi = all_hi.max(n);
+        if t.variances.is_some() {
+            lo = lo.min(n);
+            hi = hi.max(n);
+            ran += 1;
+        }
+    }
+    (lo, hi, all_hi, ran)
 }
 
 /// Median (and min, max) of `counts`.
@@ -222,7 +310,47 @@ fn main() -> ! {
         QScratch::<256, 256>::SIZE_BYTES
     );
 
-    if failures == 0 && qfailures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
+    // 7. Replay of a recorded drive through the controller firmware: every
+    //    command bit for bit, f32 and fixed point.
+    let gate = Gate::UALFD.with_threshold(DRIVE_NET.safe_threshold);
+    let mut cf = Controller::new(Some(&DRIVE_NET), gate);
+    let mut cq = Controller::new(Some(&DRIVE_QNET), gate);
+    let mut replay_failures = 0u32;
+    for (i, (frame, want_f32, want_fixed)) in REPLAY.iter().enumerate() {
+        let frame = frame.as_ref().map(replay_words::frame_of);
+        let a = replay_words::telemetry_words(&cf.tick(frame.as_ref()));
+        let b = replay_words::telemetry_words(&cq.tick(frame.as_ref()));
+        if a != *want_f32 || b != *want_fixed {
+            replay_failures += 1;
+            hprintln!("MISMATCH replay tick {} (f32 {}, fixed {})", i, a == *want_f32, b == *want_fixed);
+        }
+    }
+    hprintln!(
+        "replay: {}/{} ticks of the recorded drive give the host's commands bit for bit (f32 and fixed point)",
+        REPLAY.len() as u32 - replay_failures,
+        REPLAY.len()
+    );
+
+    // 8. Worst case of a whole controller tick over 1200 inputs.
+    let gate_always = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 }; // never switches: every valid frame runs the full learned path
+    for (name, (lo, hi, all_hi, ran)) in
+        [("f32", wcet(syst, &DRIVE_NET, gate_always)), ("fixed", wcet(syst, &DRIVE_QNET, gate_always))]
+    {
+        // (max − min) / min in hundredths of a percent.
+        let spread = ((hi - lo) as u64 * 10_000 / lo.max(1) as u64) as u32;
+        hprintln!(
+            "wcet {}: tick with inference over {} valid frames: min {} max {} instructions (spread {}.{:02} %); max over all 1200 inputs incl. NaN/out-of-range/lost: {}",
+            name,
+            ran,
+            lo,
+            hi,
+            spread / 100,
+            spread % 100,
+            all_hi
+        );
+    }
+
+    if failures == 0 && qfailures == 0 && replay_failures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
         hprintln!("qemu-m4: PASS");
         debug::exit(debug::EXIT_SUCCESS);
     } else {

@@ -9,3 +9,6 @@ pub mod golden;
 #[path = "golden_words.rs"]
 pub mod golden_words;
 pub mod paper_net;
+pub mod replay;
+#[path = "replay_words.rs"]
+pub mod replay_words;

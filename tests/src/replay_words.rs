@@ -1,0 +1,48 @@
+//! Frames and telemetry as replay-file words (see `replay.rs`). `no_std`-clean
+//! so the Cortex-M firmware includes this same file by path.
+
+use firmware_sim::firmware::{Command, Mode, SensorFrame, Telemetry};
+
+/// A frame as 12 words.
+pub fn frame_words(f: &SensorFrame) -> [u32; 12] {
+    let opt = |v: Option<f32>| match v {
+        Some(x) => [1, x.to_bits()],
+        None => [0, 0],
+    };
+    let [a, b] = opt(f.speed_front_m_s);
+    let [c, d] = opt(f.speed_back_m_s);
+    [
+        f.front_m[0].to_bits(),
+        f.front_m[1].to_bits(),
+        f.front_m[2].to_bits(),
+        f.back_m[0].to_bits(),
+        f.back_m[1].to_bits(),
+        f.back_m[2].to_bits(),
+        f.lane_dev_m.to_bits(),
+        f.heading_dev_deg.to_bits(),
+        a,
+        b,
+        c,
+        d,
+    ]
+}
+
+/// The frame of 12 words.
+pub fn frame_of(w: &[u32; 12]) -> SensorFrame {
+    let f = f32::from_bits;
+    let opt = |flag: u32, v: u32| (flag == 1).then_some(f32::from_bits(v));
+    SensorFrame {
+        front_m: [f(w[0]), f(w[1]), f(w[2])],
+        back_m: [f(w[3]), f(w[4]), f(w[5])],
+        lane_dev_m: f(w[6]),
+        heading_dev_deg: f(w[7]),
+        speed_front_m_s: opt(w[8], w[9]),
+        speed_back_m_s: opt(w[10], w[11]),
+    }
+}
+
+/// Mode, reason and command as 4 words.
+pub fn telemetry_words(t: &Telemetry) -> [u32; 4] {
+    let Command { v_m_s, w_deg_s } = t.command;
+    [u32::from(t.mode == Mode::Safe), t.reason as u32, v_m_s.to_bits(), w_deg_s.to_bits()]
+}
