@@ -9,7 +9,7 @@ seconds=${1:-30}; shift || true
 targets=("$@")
 ((${#targets[@]})) || targets=(blob_f32 blob_fixed evaluate ngsim csv)
 unset RUSTFLAGS
-cargo +nightly fuzz build -O "${targets[@]/#/}" >/dev/null 2>&1 || cargo +nightly fuzz build -O
+cargo +nightly fuzz build -O
 for t in "${targets[@]}"; do
   work=target/corpus-work/$t
   mkdir -p "$work"

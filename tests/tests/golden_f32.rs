@@ -92,3 +92,31 @@ fn run_time_sized_network_matches_the_typed_one_bit_for_bit() {
         Err(mdn_core::Error::BufferLength { index: 1, expected: 519, found: 3 })
     );
 }
+
+/// The paper-sized blob: every truncation, every single-bit flip of the
+/// header and of the first and last 512 payload bytes, and 2 000 flips spread
+/// over the rest — all rejected with a typed error, none panics, the
+/// destination untouched. (Every flip of a whole small blob is tested in
+/// mdn-core's blob_properties; CRC-32 detects every single-bit error, so the
+/// 2.6 million flips of this blob would all reach the same check.)
+#[test]
+fn the_paper_blob_rejects_truncations_and_bit_flips() {
+    let mut dest = Box::new(PaperNetwork::zeroed());
+    let before = dest.clone();
+    for n in 0..BLOB.len() {
+        assert!(mdn_core::Blob::parse(&BLOB[..n]).is_err(), "truncation to {n} bytes accepted");
+    }
+    let header_len = BLOB.len() - PaperNetwork::DIMS.payload_len().unwrap() * 4 - 4;
+    let mut bits: Vec<usize> = (0..(header_len + 512) * 8).collect();
+    bits.extend((BLOB.len() - 512) * 8..BLOB.len() * 8);
+    let mut rng = mdn_tests::paper_net::SplitMix64(99);
+    bits.extend((0..2000).map(|_| (rng.next_u64() % (BLOB.len() as u64 * 8)) as usize));
+    let mut bytes = BLOB.to_vec();
+    for bit in bits {
+        bytes[bit / 8] ^= 1 << (bit % 8);
+        assert!(dest.load_into(&bytes).is_err(), "flip of bit {bit} accepted");
+        bytes[bit / 8] ^= 1 << (bit % 8);
+    }
+    assert!(dest == before, "rejected blobs left the destination untouched");
+    assert!(dest.load_into(&bytes).is_ok());
+}
