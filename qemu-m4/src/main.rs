@@ -332,9 +332,9 @@ fn main() -> ! {
     );
 
     // 8. Worst case of a whole controller tick over 1200 inputs.
-    let gate_always = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 }; // never switches: every valid frame runs the full learned path
+    let never_switches = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 }; // never switches: every valid frame runs the full learned path
     for (name, (lo, hi, all_hi, ran)) in
-        [("f32", wcet(syst, &DRIVE_NET, gate_always)), ("fixed", wcet(syst, &DRIVE_QNET, gate_always))]
+        [("f32", wcet(syst, &DRIVE_NET, never_switches)), ("fixed", wcet(syst, &DRIVE_QNET, never_switches))]
     {
         // (max − min) / min in hundredths of a percent.
         let spread = ((hi - lo) as u64 * 10_000 / lo.max(1) as u64) as u32;

@@ -120,3 +120,25 @@ fn the_paper_blob_rejects_truncations_and_bit_flips() {
     assert!(dest == before, "rejected blobs left the destination untouched");
     assert!(dest.load_into(&bytes).is_ok());
 }
+
+/// Every one of the 2.6 million single-bit flips of the paper-sized blob
+/// (about 10 minutes on 2 cores in release; not in CI — run it with
+/// `cargo test --release -p mdn-tests --test golden_f32 -- --ignored`).
+#[test]
+#[ignore]
+fn every_bit_flip_of_the_paper_blob_is_rejected() {
+    let bits = BLOB.len() * 8;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|s| {
+        for t in 0..threads {
+            s.spawn(move || {
+                let mut bytes = BLOB.to_vec();
+                for bit in (t..bits).step_by(threads) {
+                    bytes[bit / 8] ^= 1 << (bit % 8);
+                    assert!(mdn_core::Blob::parse(&bytes).is_err(), "flip of bit {bit} accepted");
+                    bytes[bit / 8] ^= 1 << (bit % 8);
+                }
+            });
+        }
+    });
+}

@@ -31,7 +31,11 @@ fn the_host_replays_every_command_bit_for_bit() {
         assert_eq!(telemetry_words(&cq.tick(frame.as_ref())), t.fixed, "fixed-point tick {i}");
         same_mode += usize::from(t.f32[..2] == t.fixed[..2]);
     }
-    assert!(same_mode * 100 >= ticks.len() * 99, "f32 and fixed point disagree on the mode of {} ticks", ticks.len() - same_mode);
+    assert!(
+        same_mode * 100 >= ticks.len() * 99,
+        "f32 and fixed point disagree on the mode of {} ticks",
+        ticks.len() - same_mode
+    );
 }
 
 #[test]

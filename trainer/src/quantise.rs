@@ -20,7 +20,7 @@
 use crate::export::sections;
 use anyhow::{anyhow, bail, Result};
 use mdn_core::blob::{Header, SECTIONS};
-use mdn_core::fixed::kernel::qtiled_order;
+use mdn_core::fixed::kernel::qweight_order;
 use mdn_core::kernel::tiled_index;
 use mdn_core::Blob;
 use nalgebra::DMatrix;
@@ -75,7 +75,7 @@ fn layer(
         exps.push(e);
         biases.push(q(bias, e + q_in) as i32);
     }
-    let weights = qtiled_order(inputs, outputs).map(|(j, i)| q(weight(j, i), exps[i]) as i32).collect();
+    let weights = qweight_order(inputs, outputs).map(|(j, i)| q(weight(j, i), exps[i]) as i32).collect();
     Ok((weights, biases, exps))
 }
 

@@ -97,6 +97,20 @@ fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traff
     Ok(())
 }
 
+fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
+    let start = Instant::now();
+    let blob = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
+    let rows = firmware_sim::sim::faults::campaign(&blob, episodes, seed);
+    let md = firmware_sim::sim::faults::markdown(&rows, episodes);
+    std::fs::create_dir_all(out)?;
+    let title = format!("# Fault-injection campaign\n\n`firmware-sim faults --episodes {episodes} --seed {seed}`\n\n");
+    std::fs::write(out.join("faults.md"), title + &md)?;
+    println!("{md}");
+    let nan: u64 = rows.iter().map(|r| r.nan_commands).sum();
+    println!("campaign in {:.1} s; NaN commands: {nan}; report in {}", start.elapsed().as_secs_f64(), out.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let generated = Traffic::Generated(TrafficConfig { frames: 1500, ..TrafficConfig::default() });
@@ -123,7 +137,7 @@ fn main() -> ExitCode {
             println!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64());
             Ok(())
         })(),
-        Command::Faults { .. } => Ok(()),
+        Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
         Command::Eval { models, out, ngsim, episodes, seed } => (|| {
             if ngsim.is_empty() {
                 return report(models, out, *episodes, *seed, &generated);
@@ -137,30 +151,6 @@ fn main() -> ExitCode {
                 .collect::<Result<_>>()?;
             report(models, out, *episodes, *seed, &Traffic::Recorded(&recs))
         })(),
-    };
-    let result = match (&cli.command, result) {
-        (Command::Faults { model, out, episodes, seed }, _) => {
-            (|| {
-                let start = Instant::now();
-                let blob = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
-                let rows = firmware_sim::sim::faults::campaign(&blob, *episodes, *seed);
-                let md = firmware_sim::sim::faults::markdown(&rows, *episodes);
-                std::fs::create_dir_all(out)?;
-                std::fs::write(
-                out.join("faults.md"),
-                format!("# Fault-injection campaign\n\n`firmware-sim faults --episodes {episodes} --seed {seed}`\n\n{md}"),
-            )?;
-                println!("{md}");
-                let nan: u64 = rows.iter().map(|r| r.nan_commands).sum();
-                println!(
-                    "campaign in {:.1} s; NaN commands: {nan}; report in {}",
-                    start.elapsed().as_secs_f64(),
-                    out.display()
-                );
-                Ok(())
-            })()
-        }
-        (_, r) => r,
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

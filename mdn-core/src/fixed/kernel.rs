@@ -4,11 +4,12 @@
 //! # Layout (the fixed-point blob stores exactly this)
 //!
 //! Output-major: the `N` weights of output 0 (input 0 first), then those of
-//! output 1, and so on — `w(j, i)` at `i·N + j` ([`qtiled_index`]). Inputs are
+//! output 1, and so on — `w(j, i)` at `i·N + j` ([`qweight_index`]). Inputs are
 //! consumed in pairs `(2p, 2p + 1)`, adjacent in memory in both `w` and `x`,
-//! so LLVM can load each pair with one 32-bit load and use the Cortex-M4
-//! dual 16-bit multiply-accumulate (`SMLAD`); two outputs are computed per
-//! pass so that each input pair is loaded once for both.
+//! which is what the Cortex-M4 dual 16-bit multiply-accumulate (`SMLAD`)
+//! needs; two outputs are computed per pass so that each input pair is
+//! loaded once for both. (LLVM currently emits `SMLABB`, one 16 × 16
+//! multiply-accumulate, for this loop; the README has the measured cost.)
 //!
 //! # No overflow, by construction
 //!
@@ -21,12 +22,12 @@
 /// `None` if out of range or on overflow.
 ///
 /// ```
-/// use mdn_core::fixed::kernel::qtiled_index;
-/// assert_eq!(qtiled_index(3, 4, 0, 0), Some(0));
-/// assert_eq!(qtiled_index(3, 4, 1, 0), Some(1));  // next input, same output
-/// assert_eq!(qtiled_index(3, 4, 0, 1), Some(3));  // next output
+/// use mdn_core::fixed::kernel::qweight_index;
+/// assert_eq!(qweight_index(3, 4, 0, 0), Some(0));
+/// assert_eq!(qweight_index(3, 4, 1, 0), Some(1));  // next input, same output
+/// assert_eq!(qweight_index(3, 4, 0, 1), Some(3));  // next output
 /// ```
-pub fn qtiled_index(inputs: usize, outputs: usize, input: usize, output: usize) -> Option<usize> {
+pub fn qweight_index(inputs: usize, outputs: usize, input: usize, output: usize) -> Option<usize> {
     if input >= inputs || output >= outputs {
         return None;
     }
@@ -34,8 +35,8 @@ pub fn qtiled_index(inputs: usize, outputs: usize, input: usize, output: usize) 
 }
 
 /// The `(input, output)` pair at each position, in storage order (the
-/// inverse of [`qtiled_index`]).
-pub fn qtiled_order(inputs: usize, outputs: usize) -> impl Iterator<Item = (usize, usize)> {
+/// inverse of [`qweight_index`]).
+pub fn qweight_order(inputs: usize, outputs: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..outputs).flat_map(move |i| (0..inputs).map(move |j| (j, i)))
 }
 
@@ -118,23 +119,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn qtiled_index_is_a_bijection_and_order_is_its_inverse() {
+    fn qweight_index_is_a_bijection_and_order_is_its_inverse() {
         for (n, m) in [(7, 256), (256, 50), (3, 37), (1, 1), (5, 15), (2, 31), (256, 10), (4, 3)] {
             let mut seen = vec![false; n * m];
             for j in 0..n {
                 for i in 0..m {
-                    let p = qtiled_index(n, m, j, i).unwrap();
+                    let p = qweight_index(n, m, j, i).unwrap();
                     assert!(!seen[p], "({j},{i}) collides at {p}");
                     seen[p] = true;
                 }
             }
             assert!(seen.iter().all(|&s| s));
-            let order: Vec<(usize, usize)> = qtiled_order(n, m).collect();
+            let order: Vec<(usize, usize)> = qweight_order(n, m).collect();
             assert_eq!(order.len(), n * m);
             for (p, &(j, i)) in order.iter().enumerate() {
-                assert_eq!(qtiled_index(n, m, j, i), Some(p), "({j},{i})");
+                assert_eq!(qweight_index(n, m, j, i), Some(p), "({j},{i})");
             }
-            assert_eq!(qtiled_index(n, m, n, 0), None);
+            assert_eq!(qweight_index(n, m, n, 0), None);
         }
     }
 
@@ -150,7 +151,7 @@ mod tests {
                 }
             }
             let mut flat = vec![0i16; n * m];
-            for (p, (j, i)) in qtiled_order(n, m).enumerate() {
+            for (p, (j, i)) in qweight_order(n, m).enumerate() {
                 flat[p] = logical[j][i];
             }
             let bias: Vec<i32> = (0..m as i32).map(|i| i * 7 - 20).collect();

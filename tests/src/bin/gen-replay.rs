@@ -62,7 +62,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         std::fs::write(root.join("tests/golden/replay.txt"), format(&ticks, &header))?;
         let differ = ticks.iter().filter(|t| t.f32 != t.fixed).count();
-        println!("wrote replay.txt: seed {seed}, {} ticks ({differ} where the fixed-point command differs from f32)", ticks.len());
+        println!(
+            "wrote replay.txt: seed {seed}, {} ticks ({differ} where the fixed-point command differs from f32)",
+            ticks.len()
+        );
         return Ok(());
     }
     Err("no drive of 12 s found".into())
