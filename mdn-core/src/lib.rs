@@ -51,6 +51,14 @@
 //! * Every sum has a fixed order ([`kernel`]), so a given blob and input give
 //!   the same bits on the host and on Cortex-M.
 //!
+//! ## Fixed point
+//!
+//! [`fixed`] is the integer-only twin for FPU-less cores: `i16` weights with
+//! a per-output exponent, an `i32` accumulator that provably cannot overflow,
+//! integer tanh/exp/sigmoid/softmax, and the variance decomposition in Q
+//! formats (documented there), loaded from blob format version 2. No floating
+//! point runs in [`fixed::QNetwork::evaluate`].
+//!
 //! ## RAM
 //!
 //! An evaluation needs a [`Scratch`] (`4·(H1+H2)` bytes, 2 KiB for the paper's
