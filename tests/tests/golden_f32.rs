@@ -122,7 +122,7 @@ fn the_paper_blob_rejects_truncations_and_bit_flips() {
 }
 
 /// Every one of the 2.6 million single-bit flips of the paper-sized blob
-/// (about 10 minutes on 2 cores in release; not in CI — run it with
+/// (34 minutes on 2 threads of a shared machine in release; not in CI — run it with
 /// `cargo test --release -p mdn-tests --test golden_f32 -- --ignored`).
 #[test]
 #[ignore]
