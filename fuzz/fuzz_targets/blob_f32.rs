@@ -7,17 +7,9 @@ use mdn_core::{Blob, DynNetwork, Network, Scratch};
 
 type Small = Network<2, 4, 4, 2, 1>;
 
-/// The input with its last four bytes replaced by the CRC-32 of the rest, so
-/// that mutations also reach the checks behind the checksum.
-fn with_valid_crc(data: &[u8]) -> Vec<u8> {
-    let mut v = data.to_vec();
-    if v.len() >= 4 {
-        let n = v.len() - 4;
-        let crc = mdn_core::crc32::crc32(&v[..n]);
-        v[n..].copy_from_slice(&crc.to_le_bytes());
-    }
-    v
-}
+#[path = "crc_fixup.rs"]
+mod crc_fixup;
+use crc_fixup::with_valid_crc;
 
 fuzz_target!(|raw: &[u8]| {
     for data in [raw, &with_valid_crc(raw)[..]] {
