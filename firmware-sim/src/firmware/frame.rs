@@ -70,3 +70,17 @@ impl SensorFrame {
         }
     }
 }
+
+/// A valid frame in free-flowing traffic, shared by the unit tests: cars 30 m
+/// ahead and 20 m behind in the own lane, neighbouring lanes clear.
+#[cfg(test)]
+pub(crate) fn test_frame() -> SensorFrame {
+    SensorFrame {
+        front_m: [60.0, 30.0, 60.0],
+        back_m: [60.0, 20.0, 60.0],
+        lane_dev_m: 0.1,
+        heading_dev_deg: 0.0,
+        speed_front_m_s: Some(10.0),
+        speed_back_m_s: Some(12.0),
+    }
+}

@@ -266,16 +266,7 @@ mod tests {
     use super::*;
     use crate::firmware::Reason;
 
-    fn frame() -> SensorFrame {
-        SensorFrame {
-            front_m: [60.0, 30.0, 60.0],
-            back_m: [60.0, 20.0, 60.0],
-            lane_dev_m: 0.1,
-            heading_dev_deg: 0.0,
-            speed_front_m_s: Some(10.0),
-            speed_back_m_s: Some(12.0),
-        }
-    }
+    use crate::firmware::frame::test_frame as frame;
 
     #[test]
     fn each_fault_does_what_it_says() {
