@@ -179,9 +179,10 @@ pub fn quantise(f32_blob: &[u8], calibration: Option<&DMatrix<f32>>) -> Result<(
     Ok((bytes, QuantReport { exponents, saturated_inputs, bytes: n }))
 }
 
-/// A raw f32 value in Q16.16 (saturated), as the integer evaluator takes inputs.
+/// A raw f32 value in Q16.16, as the integer evaluator takes inputs
+/// ([`mdn_core::fixed::q16_from_f32`]).
 pub fn to_q16(v: f32) -> i32 {
-    (v as f64 * 65536.0).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+    mdn_core::fixed::q16_from_f32(v)
 }
 
 /// A Q16.16 value as f64.

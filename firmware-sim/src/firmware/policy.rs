@@ -1,7 +1,7 @@
 //! What the controller needs from its network each tick, for both of
 //! mdn-core's evaluators: the f32 [`Network`] and the integer [`QNetwork`].
 
-use mdn_core::fixed::{QNetwork, QScratch};
+use mdn_core::fixed::{q16_from_f32, QNetwork, QScratch};
 use mdn_core::{Network, Scratch};
 
 /// The network's answer for one tick.
@@ -40,19 +40,6 @@ impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for Network<7, 
     }
 }
 
-/// `v` [raw units] as Q16.16, saturated (NaN reads 0; the controller never
-/// passes one, it validates frames first).
-fn to_q16(v: f32) -> i32 {
-    let scaled = v * 65536.0;
-    if scaled >= 2_147_483_520.0 {
-        i32::MAX
-    } else if scaled <= -2_147_483_648.0 {
-        i32::MIN
-    } else {
-        scaled as i32
-    }
-}
-
 impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for QNetwork<7, H1, H2, K, 2> {
     type Scratch = QScratch<H1, H2>;
 
@@ -63,7 +50,7 @@ impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for QNetwork<7,
     /// The integer network between two conversions: features to Q16.16 in,
     /// heading (Q16.16) and variances (Q32) back to f32 out.
     fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference> {
-        let p = self.evaluate(&features.map(to_q16), scratch);
+        let p = self.evaluate(&features.map(q16_from_f32), scratch);
         let q16 = |v: i32| v as f32 / 65536.0;
         let q32 = |v: u64| v as f32 / 4_294_967_296.0;
         Some(Inference {

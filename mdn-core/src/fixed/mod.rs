@@ -66,5 +66,32 @@ mod network;
 pub use blob::QBlob;
 pub use network::{QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};
 
+/// A raw f32 value in Q16.16, the input format of [`QNetwork::evaluate`]:
+/// rounded to nearest (halves away from zero), saturated to `i32`, NaN
+/// reads 0. A float operation — it runs where the features are produced, not
+/// in the integer inference path.
+///
+/// ```
+/// use mdn_core::fixed::q16_from_f32;
+/// assert_eq!(q16_from_f32(1.5), 98_304);
+/// assert_eq!(q16_from_f32(-1.0 / 131072.0), -1, "half an LSB rounds away from zero");
+/// assert_eq!(q16_from_f32(1e30), i32::MAX);
+/// assert_eq!(q16_from_f32(f32::NAN), 0);
+/// ```
+pub fn q16_from_f32(v: f32) -> i32 {
+    // Scaling by 2^16 is exact (or overflows to ±∞), so rounding here equals
+    // rounding the exact product.
+    let scaled = libm::roundf(v * 65536.0);
+    if scaled.is_nan() {
+        0
+    } else if scaled >= 2_147_483_647.0 {
+        i32::MAX
+    } else if scaled <= -2_147_483_648.0 {
+        i32::MIN
+    } else {
+        scaled as i32
+    }
+}
+
 /// The paper's network in fixed point.
 pub type QPaperNetwork = QNetwork<7, 256, 256, 10, 2>;
