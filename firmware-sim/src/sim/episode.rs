@@ -83,12 +83,23 @@ pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// Clear road the start needs ahead of the ego in its lane [m]: at 90 km/h
+/// through 10–15 m/s traffic, 40 m is about 3 s to steer around the car ahead.
+pub const START_CLEAR_AHEAD_M: f32 = 40.0;
+/// Clear road the start needs behind the ego in its lane [m].
+pub const START_CLEAR_BEHIND_M: f32 = 10.0;
+
 /// The first frame at or after `frame` where the ego's start spot is clear:
-/// no vehicle in the start lane within 10 m of the ego's box.
+/// no vehicle in the start lane within [`START_CLEAR_AHEAD_M`] ahead of the
+/// ego's box or [`START_CLEAR_BEHIND_M`] behind it.
 pub fn clear_start(rec: &Recording, frame: u32) -> Option<u32> {
     let (_, last) = rec.frame_range()?;
     let ego = Ego::at_start();
-    (frame..=last).find(|&f| vehicles(rec, f).iter().all(|c| !c.occupies(START_LANE) || box_distance(&ego, c) > 10.0))
+    let clear = |c: &Vehicle| {
+        let room = if c.front_m > ego.x_m { START_CLEAR_AHEAD_M } else { START_CLEAR_BEHIND_M };
+        !c.occupies(START_LANE) || box_distance(&ego, c) > room
+    };
+    (frame..=last).find(|&f| vehicles(rec, f).iter().all(clear))
 }
 
 /// One tick of the episode, for figures and replays.

@@ -1,10 +1,18 @@
-//! The expert driver the learned policies imitate: 90 km/h whenever it can,
-//! a look-ahead planner over target lanes against constant-speed predictions
-//! of the traffic, and — unlike the learned policies — it slows down behind a
-//! car when no lane is free (the replayed traffic does not react to it).
-//! When passing on the left and on the right are about equally good, it
-//! flips a seeded coin, so the demonstrations are multimodal like human ones
-//! (design.md).
+//! The expert driver the learned policies imitate. Like them it drives at a
+//! fixed 90 km/h ([`CRUISE_SPEED_M_S`]) and only chooses a heading, so the
+//! demonstrations cover the regime the policies drive in (paper Sec. VI: the
+//! velocity is fixed and the policy maps features to a heading).
+//!
+//! It is a look-ahead planner over target lanes: for each of the
+//! [`LANES`] lanes it rolls the ego forward at cruise speed, steering for
+//! that lane, against constant-speed predictions of the traffic, and scores
+//! the lane by the time until the ego would first come within [`MARGIN_M`]
+//! of a car or leave the road (capped at [`HORIZON_S`]). It keeps its
+//! committed lane while that lane is within [`TIE_S`] of the best, else it
+//! moves to the nearest lane that is; when the nearest good lanes are one
+//! left and one right (pass left or right), it flips a seeded coin, so the
+//! demonstrations are multimodal like human ones (design.md). It never
+//! brakes: an episode it cannot finish without a collision is discarded.
 
 use crate::firmware::{heading_controller, CRUISE_SPEED_M_S, TICK_S};
 use crate::sim::episode::{box_distance, clear_start, vehicles};
@@ -14,30 +22,21 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 /// Planning horizon [s].
-pub const HORIZON_S: f32 = 4.0;
+pub const HORIZON_S: f32 = 5.0;
 /// Look-ahead distance of the lane-following heading [m].
 pub const LOOKAHEAD_M: f32 = 15.0;
 /// Largest desired heading [deg].
 pub const MAX_HEADING_DEG: f32 = 15.0;
 /// Safety margin of the planner's conflict test [m].
 pub const MARGIN_M: f32 = 1.0;
-/// Two lanes whose progress over the horizon differs by less than this [m]
-/// are "about equally good".
-pub const TIE_M: f32 = 3.0;
-/// Time gap the expert keeps to the car ahead when it has to follow [s].
-pub const FOLLOW_GAP_S: f32 = 1.5;
-/// Standstill gap [m].
-pub const FOLLOW_MIN_M: f32 = 8.0;
-/// Braking the expert plans with [m/s²].
-pub const BRAKE_M_S2: f32 = 4.0;
-/// Braking it uses when a car cuts in [m/s²].
-pub const EMERGENCY_BRAKE_M_S2: f32 = 8.0;
+/// Two lanes whose times to conflict differ by less than this are "about
+/// equally good" [s].
+pub const TIE_S: f32 = 0.3;
 
-/// The expert's state: its seeded coin, its committed target lane, its speed.
+/// The expert's state: its seeded coin and its committed target lane.
 pub struct Expert {
     rng: StdRng,
     target: Option<u8>,
-    speed_m_s: f32,
 }
 
 /// Desired heading [deg] towards the centre of `lane` from `ego`.
@@ -51,102 +50,56 @@ fn yaw_rate(desired_deg: f32, heading_deg: f32) -> f32 {
     heading_controller([r.cos(), r.sin()], heading_deg)
 }
 
-/// The speed the expert allows itself behind a leader `gap_m` ahead moving
-/// at `lead_m_s`: cruise, or what keeps [`FOLLOW_GAP_S`] and [`FOLLOW_MIN_M`].
-fn follow_speed(gap_m: f32, lead_m_s: f32) -> f32 {
-    let room = (gap_m - FOLLOW_MIN_M).max(0.0);
-    // Keep the time gap, and never more than what 4 m/s² of braking can shed
-    // before the standstill gap: v² = v_lead² + 2·b·room.
-    let by_gap = lead_m_s + room / FOLLOW_GAP_S;
-    let by_braking = (lead_m_s * lead_m_s + 2.0 * BRAKE_M_S2 * room).sqrt();
-    by_gap.min(by_braking).clamp(0.0, CRUISE_SPEED_M_S)
-}
-
-/// Nearest car ahead of `ego` in any of `lanes`: (box distance, speed).
-fn leader(ego: &Ego, cars: &[Vehicle], lanes: [u8; 2], t: f32) -> Option<(f32, f32)> {
-    cars.iter()
-        .filter(|c| lanes.iter().any(|&l| c.occupies(l)))
-        .map(|c| Vehicle { front_m: c.front_m + c.speed_m_s * t, ..*c })
-        .filter(|c| c.rear_m() > ego.x_m)
-        .map(|c| (box_distance(ego, &c), c.speed_m_s))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-}
-
-/// Distance [m] the ego makes over the horizon steering for `lane` with the
-/// following law against constant-speed predictions; `None` if it would come
-/// within [`MARGIN_M`] of any car, or leave the road.
-fn progress(ego: &Ego, speed_m_s: f32, cars: &[Vehicle], lane: u8) -> Option<f32> {
-    let here = lane_of(ego.y_m)?;
+/// Time [s] until the ego, driving at cruise speed and steering for `lane`,
+/// first comes within [`MARGIN_M`] of a constant-speed prediction of a car
+/// or leaves the road; [`HORIZON_S`] if neither happens within the horizon.
+pub fn time_to_conflict(ego: &Ego, cars: &[Vehicle], lane: u8) -> f32 {
     let mut e = *ego;
-    let mut v = speed_m_s;
     let steps = (HORIZON_S / TICK_S).round() as u32;
     for s in 1..=steps {
         let t = s as f32 * TICK_S;
-        let target = match lane_of(e.y_m) {
-            Some(l) => [l, lane],
-            None => [here, lane],
-        };
-        let limit = leader(&e, cars, target, t).map_or(CRUISE_SPEED_M_S, |(g, lv)| follow_speed(g, lv));
-        // At most 4 m/s² of braking and 2 m/s² of acceleration.
-        v = limit.clamp(v - BRAKE_M_S2 * TICK_S, v + 2.0 * TICK_S).max(0.0);
-        e.step(v, yaw_rate(heading_to_lane(&e, lane), e.heading_deg), TICK_S);
+        e.step(CRUISE_SPEED_M_S, yaw_rate(heading_to_lane(&e, lane), e.heading_deg), TICK_S);
         let too_close =
             cars.iter().any(|c| box_distance(&e, &Vehicle { front_m: c.front_m + c.speed_m_s * t, ..*c }) < MARGIN_M);
         if too_close || collides(&e, &[]) {
-            return None;
+            return t - TICK_S;
         }
     }
-    Some(e.x_m - ego.x_m)
+    HORIZON_S
 }
 
 impl Expert {
-    /// A fresh expert with its own coin, at cruise speed.
+    /// A fresh expert with its own coin.
     pub fn new(seed: u64) -> Expert {
-        Expert { rng: StdRng::seed_from_u64(seed), target: None, speed_m_s: CRUISE_SPEED_M_S }
+        Expert { rng: StdRng::seed_from_u64(seed), target: None }
     }
 
-    /// Speed [m/s] chosen by the last decision.
-    pub fn speed_m_s(&self) -> f32 {
-        self.speed_m_s
-    }
-
-    /// The desired heading [deg] for this tick (and the speed, see
-    /// [`Self::speed_m_s`]): steer for the lane that makes the most progress
-    /// over the horizon; keep a committed target unless another lane gains
-    /// more than [`TIE_M`]; on a left/right tie flip the coin.
+    /// The desired heading [deg] for this tick (see the module docs).
     pub fn decide(&mut self, ego: &Ego, cars: &[Vehicle]) -> f32 {
         let Some(lane) = lane_of(ego.y_m) else { return 0.0 };
-        let keep = self.target.filter(|t| t.abs_diff(lane) <= 1).unwrap_or(lane);
-        let options: Vec<(u8, f32)> = [lane.wrapping_sub(1), lane, lane + 1]
-            .into_iter()
-            .filter(|l| (1..=LANES).contains(l))
-            .filter_map(|l| progress(ego, self.speed_m_s, cars, l).map(|p| (l, p)))
-            .collect();
-        let of = |l: u8| options.iter().find(|o| o.0 == l).map(|o| o.1);
-        let best = options.iter().map(|o| o.1).fold(f32::NEG_INFINITY, f32::max);
-        let target = match of(keep) {
-            Some(p) if p + TIE_M >= best => keep,
-            _ => {
-                let good: Vec<u8> =
-                    options.iter().filter(|o| o.1 + TIE_M >= best && o.0 != keep).map(|o| o.0).collect();
-                match good.as_slice() {
-                    [only] => *only,
-                    [a, b] => {
-                        if self.rng.random_bool(0.5) {
-                            *a
-                        } else {
-                            *b
-                        }
+        let keep = self.target.unwrap_or(lane);
+        let ttc: Vec<(u8, f32)> = (1..=LANES).map(|l| (l, time_to_conflict(ego, cars, l))).collect();
+        let best = ttc.iter().map(|o| o.1).fold(f32::NEG_INFINITY, f32::max);
+        let good = |l: u8| ttc.iter().any(|o| o.0 == l && o.1 + TIE_S >= best);
+        let target = if good(keep) {
+            keep
+        } else {
+            let nearest = ttc.iter().filter(|o| good(o.0)).map(|o| o.0.abs_diff(lane)).min().unwrap_or(0);
+            let (left, right) = (lane.checked_sub(nearest), lane + nearest);
+            match (left.filter(|&l| l >= 1 && good(l)), (right <= LANES && good(right)).then_some(right)) {
+                (Some(a), Some(b)) if a != b => {
+                    if self.rng.random_bool(0.5) {
+                        a
+                    } else {
+                        b
                     }
-                    _ => keep,
                 }
+                (Some(a), _) => a,
+                (None, Some(b)) => b,
+                (None, None) => lane,
             }
         };
         self.target = Some(target);
-        let limit = leader(ego, cars, [lane, target], 0.0).map_or(CRUISE_SPEED_M_S, |(g, v)| follow_speed(g, v));
-        // Plans assume 4 m/s² of braking; a car cutting in may need up to 8.
-        self.speed_m_s =
-            limit.clamp(self.speed_m_s - EMERGENCY_BRAKE_M_S2 * TICK_S, self.speed_m_s + 2.0 * TICK_S).max(0.0);
         heading_to_lane(ego, target)
     }
 }
@@ -159,17 +112,13 @@ pub type Demo = ([f32; 7], [f32; 2]);
 pub fn demonstrate(rec: &Recording, start_frame: u32, seed: u64, max_s: f32) -> Option<Vec<Demo>> {
     let mut ego = Ego::at_start();
     let mut expert = Expert::new(seed);
-    // Start no faster than the car ahead allows.
-    let lane = lane_of(ego.y_m).unwrap_or(0);
-    expert.speed_m_s = leader(&ego, &vehicles(rec, start_frame), [lane, lane], 0.0)
-        .map_or(CRUISE_SPEED_M_S, |(g, v)| follow_speed(g, v));
     let mut rows = Vec::new();
     for t in 0..(max_s / TICK_S).round() as u32 {
         let cars = vehicles(rec, start_frame + t);
         let desired = expert.decide(&ego, &cars);
         let r = desired.to_radians();
         rows.push((sense(&ego, &cars).features(), [r.cos(), r.sin()]));
-        ego.step(expert.speed_m_s(), yaw_rate(desired, ego.heading_deg), TICK_S);
+        ego.step(CRUISE_SPEED_M_S, yaw_rate(desired, ego.heading_deg), TICK_S);
         if collides(&ego, &vehicles(rec, start_frame + t + 1)) {
             return None;
         }

@@ -47,8 +47,8 @@ impl Default for TrafficConfig {
             seed: 1,
             frames: 600,
             warmup_s: 30.0,
-            desired_speed_m_s: 12.0,
-            density_per_km: 45.0,
+            desired_speed_m_s: 16.0,
+            density_per_km: 15.0,
             trucks: 0.05,
         }
     }
