@@ -41,7 +41,7 @@ impl PipelineConfig {
     pub fn full(seed: u64) -> Self {
         PipelineConfig {
             seed,
-            demo_traffic: 30,
+            demo_traffic: 60,
             demo_episodes: 8,
             epochs: 60,
             hidden: [256, 256],
