@@ -39,8 +39,8 @@ enum Command {
         /// Seed of everything.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Evaluation episodes per density.
-        #[arg(long, default_value_t = 100)]
+        /// Evaluation episodes per density (500: one collision is 0.2 %; the paper ran 53 and 86).
+        #[arg(long, default_value_t = 500)]
         episodes: usize,
         /// UALfD's threshold: this percentile (0-100) of ln(explained variance) on the MDN's
         /// validation rows, stored in mdn_k10.blob.
@@ -59,8 +59,8 @@ enum Command {
         /// NGSIM trajectory files (text or CSV layout); default: built-in traffic.
         #[arg(long)]
         ngsim: Vec<PathBuf>,
-        /// Episodes per density.
-        #[arg(long, default_value_t = 100)]
+        /// Episodes per density (500: one collision is 0.2 %; the paper ran 53 and 86).
+        #[arg(long, default_value_t = 500)]
         episodes: usize,
         /// Seed of traffic and start times.
         #[arg(long, default_value_t = 1)]

@@ -1,11 +1,22 @@
 //! One 10 Hz tick: validate the frame, run the network, choose the mode, and
 //! command the car. Everything lives in the [`Controller`] value, so its RAM
 //! is fixed at compile time (scratch included).
+//!
+//! Leaving safe mode is debounced: after any safe tick the learned policy
+//! takes over again only once the gate has been clear for
+//! [`SAFE_HOLD_TICKS`] ticks in a row; the ticks in between are safe with
+//! [`Reason::Hold`]. The paper says when to hand over, not when to hand
+//! back; without the hold a gap gate lets the car leave safe mode at
+//! exactly the gate's gap and cover it at 90 km/h in the next tick.
 
 use super::control::{heading_controller, safe_controller, Command};
 use super::frame::{FrameFault, SensorFrame};
 use super::policy::PolicyNet;
-use super::CRUISE_SPEED_M_S;
+use super::{CRUISE_SPEED_M_S, SENSING_RANGE_M, TICK_S};
+
+/// Ticks the gate must stay clear after a safe tick before the learned
+/// policy drives again (0.5 s at 10 Hz).
+pub const SAFE_HOLD_TICKS: u8 = 5;
 
 /// When the learned policy hands over to the safe controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,6 +97,9 @@ pub enum Reason {
     LostFrame = 7,
     /// The policy is Safe Mode.
     SafePolicy = 8,
+    /// The gate is clear, but has not been for [`SAFE_HOLD_TICKS`] ticks
+    /// since the last safe tick.
+    Hold = 9,
 }
 
 /// The fixed-size record every tick reports.
@@ -110,6 +124,8 @@ pub struct Controller<'n, N: PolicyNet> {
     scratch: N::Scratch,
     gate: Gate,
     last_valid: Option<SensorFrame>,
+    /// Clear ticks still needed before the learned policy drives again.
+    hold: u8,
 }
 
 /// A stop: the command when nothing trustworthy is known.
@@ -119,7 +135,7 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     /// A controller for `net` (`None` when the blob was missing or invalid:
     /// every tick is then safe mode with [`Reason::NoNetwork`]).
     pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
-        Controller { net, scratch: N::scratch(), gate, last_valid: None }
+        Controller { net, scratch: N::scratch(), gate, last_valid: None, hold: 0 }
     }
 
     /// The gate in use.
@@ -129,6 +145,16 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
 
     /// One tick. `frame` is `None` when no new sensor data arrived.
     pub fn tick(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
+        let telemetry = self.decide(frame);
+        self.hold = match (telemetry.mode, telemetry.reason) {
+            (Mode::Safe, Reason::Hold) => self.hold.saturating_sub(1),
+            (Mode::Safe, _) => SAFE_HOLD_TICKS,
+            (Mode::Learned, _) => 0,
+        };
+        telemetry
+    }
+
+    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
         let safe_on_last = |last: &Option<SensorFrame>, reason| Telemetry {
             mode: Mode::Safe,
             reason,
@@ -156,7 +182,7 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
-        let front = frame.front_m[1];
+        let front = gap_after_cruise_tick(frame);
         let reason = match self.gate {
             Gate::Explained { ln_threshold, min_front_gap_m } => {
                 gate_reason(explained, ln_threshold, front, min_front_gap_m)
@@ -171,10 +197,25 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         if reason != Reason::Confident {
             return safe(reason, variances);
         }
+        if self.hold > 0 {
+            return safe(Reason::Hold, variances);
+        }
         // The MAP component's heading (paper Sec. III-B): with two equally
         // good manoeuvres it commits to one instead of averaging them.
         let w = heading_controller(inference.heading, frame.heading_dev_deg);
         Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: CRUISE_SPEED_M_S, w_deg_s: w } }
+    }
+}
+
+/// The gap ahead [m] that one tick at cruise speed would leave, against the
+/// measured speed of the car ahead (the gap itself when none is in range).
+/// The gates test this rather than the gap now: at 90 km/h behind a 10 m/s
+/// car the gap shrinks 1.5 m per tick, as much as UALfD's whole 1.5 m.
+pub fn gap_after_cruise_tick(frame: &SensorFrame) -> f32 {
+    let front = frame.front_m[1];
+    match frame.speed_front_m_s {
+        Some(v) if front < SENSING_RANGE_M => front - (CRUISE_SPEED_M_S - v).max(0.0) * TICK_S,
+        _ => front,
     }
 }
 
@@ -239,16 +280,48 @@ mod tests {
     }
 
     #[test]
-    fn front_gap_gates() {
+    fn front_gap_gates_test_the_gap_one_cruise_tick_leaves() {
         let n = net(0.1, -20.0);
         let mut f = frame();
+        // A car ahead at the cruise speed: the gap stays what it is.
+        f.speed_front_m_s = Some(CRUISE_SPEED_M_S);
         f.front_m[1] = 2.0;
         assert_eq!(Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f)).reason, Reason::FrontGap);
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident, "2.0 m ≥ 1.5 m");
         f.front_m[1] = 1.0;
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::FrontGap);
+        // A car ahead at 10 m/s: one tick at 25 m/s closes 1.5 m, so 2.9 m
+        // (→ 1.4 m) hands over and 3.1 m (→ 1.6 m) does not.
+        f.speed_front_m_s = Some(10.0);
+        f.front_m[1] = 2.9;
+        assert!((gap_after_cruise_tick(&f) - 1.4).abs() < 1e-5);
+        assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::FrontGap);
+        f.front_m[1] = 3.1;
+        assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident);
+        // No car in range: the gap is the range.
+        f.front_m[1] = SENSING_RANGE_M;
+        assert_eq!(gap_after_cruise_tick(&f), SENSING_RANGE_M);
         let t = Controller::new(Some(&n), Gate::AlwaysSafe).tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::SafePolicy));
+    }
+
+    #[test]
+    fn safe_mode_is_held_until_the_gate_has_been_clear_for_the_hold() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        let mut close = frame();
+        close.front_m[1] = 1.0;
+        assert_eq!(c.tick(Some(&close)).reason, Reason::FrontGap);
+        for i in 0..SAFE_HOLD_TICKS {
+            let t = c.tick(Some(&frame()));
+            assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Hold), "clear tick {i}");
+            assert!(t.variances.is_some(), "the network still runs");
+            assert_eq!(t.command, safe_controller(&frame()));
+        }
+        assert_eq!(c.tick(Some(&frame())).mode, Mode::Learned);
+        // Any safe tick restarts the hold, a lost frame too.
+        assert_eq!(c.tick(None).reason, Reason::LostFrame);
+        assert_eq!(c.tick(Some(&frame())).reason, Reason::Hold);
     }
 
     #[test]

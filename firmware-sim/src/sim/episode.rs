@@ -3,6 +3,7 @@
 //!
 //! Metrics of an episode (the evaluation averages them over episodes):
 //! * **collision**: the ego rectangle overlapped a vehicle or left the road;
+//!   each is blamed on the ego or on the replayed traffic ([`blame`]);
 //! * **min distance to cars** [m]: the smallest distance, over the episode,
 //!   between the ego's bounding box and any vehicle's box (0 when touching);
 //! * **lane deviation** [mm] and [deg]: the mean over ticks of |lateral
@@ -13,7 +14,7 @@
 
 use crate::firmware::{Controller, Mode, SensorFrame, Telemetry, TICK_S};
 use crate::sim::ngsim::Recording;
-use crate::sim::world::{collides, lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_LANE};
+use crate::sim::world::{blame, lane_of, sense, Blame, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_LANE};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -118,6 +119,8 @@ pub struct Step {
 pub struct EpisodeResult {
     /// The ego collided (with a vehicle or the road edge).
     pub collided: bool,
+    /// Who caused the collision, if there was one.
+    pub blame: Option<Blame>,
     /// Time to the goal [s], if reached.
     pub elapsed_s: Option<f32>,
     /// Smallest box distance to any vehicle [m].
@@ -155,7 +158,7 @@ pub fn run_with_sensors(
     let (mut min_d, mut dev_m, mut dev_deg) = (f32::INFINITY, 0.0f32, 0.0f32);
     let (mut changes, mut safe, mut nan) = (0u32, 0u32, 0u32);
     let mut lane = lane_of(ego.y_m);
-    let mut collided = false;
+    let mut collision = None;
     let mut elapsed = None;
     let ticks = (max_s / TICK_S).round() as u32;
     for t in 0..ticks {
@@ -169,6 +172,7 @@ pub fn run_with_sensors(
         if tel.mode == Mode::Safe {
             safe += 1;
         }
+        let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
         let next = vehicles(rec, start_frame + t + 1);
         min_d = next.iter().map(|c| box_distance(&ego, c)).fold(min_d, f32::min);
@@ -180,8 +184,8 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        if collides(&ego, &next) {
-            collided = true;
+        collision = blame(&before, &ego, &cars, &next);
+        if collision.is_some() {
             break;
         }
         if ego.x_m + EGO_LENGTH_M / 2.0 >= GOAL_X_M {
@@ -191,7 +195,8 @@ pub fn run_with_sensors(
     }
     let n = steps.len().max(1) as f32;
     EpisodeResult {
-        collided,
+        collided: collision.is_some(),
+        blame: collision,
         elapsed_s: elapsed,
         min_distance_m: min_d,
         lane_dev_mm: dev_m / n * 1000.0,

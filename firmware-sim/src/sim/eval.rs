@@ -5,6 +5,7 @@ use crate::firmware::{Controller, Gate};
 use crate::sim::episode::{clear_start, run, thin, EpisodeResult, Firmware};
 use crate::sim::ngsim::Recording;
 use crate::sim::traffic::{generate, TrafficConfig};
+use crate::sim::world::Blame;
 use mdn_core::Network;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -59,6 +60,9 @@ pub struct Row {
     pub episodes: usize,
     /// Share of episodes with a collision [%].
     pub collision_pct: f64,
+    /// Share of episodes with a collision the ego caused [%] (the rest were
+    /// replayed cars driving into it; see [`crate::sim::world::blame`]).
+    pub ego_caused_pct: f64,
     /// Mean of the per-episode minimum distance to cars [m].
     pub min_distance_m: f64,
     /// Mean lateral deviation from the lane centre [mm].
@@ -83,6 +87,7 @@ fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
         policy,
         episodes: rs.len(),
         collision_pct: 100.0 * rs.iter().filter(|r| r.collided).count() as f64 / n,
+        ego_caused_pct: 100.0 * rs.iter().filter(|r| r.blame == Some(Blame::Ego)).count() as f64 / n,
         min_distance_m: mean(&|r| r.min_distance_m as f64),
         lane_dev_mm: mean(&|r| r.lane_dev_mm as f64),
         lane_dev_deg: mean(&|r| r.lane_dev_deg as f64),

@@ -45,7 +45,7 @@ impl PipelineConfig {
             demo_episodes: 8,
             epochs: 60,
             hidden: [256, 256],
-            eval_episodes: 100,
+            eval_episodes: 500,
             threshold_percentile: 99.0,
         }
     }
@@ -195,11 +195,11 @@ pub fn markdown(results: &[DensityResult]) -> String {
             (r.density * 100.0).round(),
             r.rows.first().map_or(0, |x| x.episodes)
         );
-        s += "| policy | collision ratio [%] | min. dist. to cars [m] | lane dev. [mm] | lane dev. [deg] | elapsed time [s] | lane changes | time in safe mode | NaN commands |\n|---|---|---|---|---|---|---|---|---|\n";
+        s += "| policy | collision ratio [%] | min. dist. to cars [m] | lane dev. [mm] | lane dev. [deg] | elapsed time [s] | lane changes | caused by the ego [%] | time in safe mode | NaN commands |\n|---|---|---|---|---|---|---|---|---|---|\n";
         for (p, row) in r.rows.iter().enumerate() {
             let pp = paper.and_then(|t| t.get(p)).copied().unwrap_or([f64::NAN; 6]);
             s += &format!(
-                "| {} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} % | {} |\n",
+                "| {} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} | {:.0} % | {} |\n",
                 row.policy,
                 row.collision_pct,
                 pp[0],
@@ -213,6 +213,7 @@ pub fn markdown(results: &[DensityResult]) -> String {
                 pp[4],
                 row.lane_changes,
                 pp[5],
+                row.ego_caused_pct,
                 row.safe_share * 100.0,
                 row.nan_commands
             );
@@ -229,6 +230,7 @@ pub fn json(results: &[DensityResult]) -> serde_json::Value {
             "density": r.density,
             "rows": r.rows.iter().map(|x| json!({
                 "policy": x.policy, "episodes": x.episodes, "collision_pct": x.collision_pct,
+                "ego_caused_collision_pct": x.ego_caused_pct,
                 "min_distance_m": x.min_distance_m, "lane_dev_mm": x.lane_dev_mm, "lane_dev_deg": x.lane_dev_deg,
                 "elapsed_s": if x.elapsed_s.is_finite() { json!(x.elapsed_s) } else { json!(null) },
                 "lane_changes": x.lane_changes, "safe_share": x.safe_share, "nan_commands": x.nan_commands,
@@ -268,7 +270,8 @@ pub fn evaluate_and_report(
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&json(&results))?)?;
     if let Some(r) = results.first() {
         crate::sim::plot::trajectories(&out.join("trajectories.png"), &r.sample, &POLICIES)?;
-        crate::sim::plot::variance_along_road(&out.join("variance_along_road.png"), &r.sample[0])?;
+        let ln_threshold = models.mdn10.safe_threshold.unwrap_or(-2.0);
+        crate::sim::plot::variance_along_road(&out.join("variance_along_road.png"), &r.sample[0], ln_threshold)?;
     }
     Ok(md)
 }

@@ -55,8 +55,9 @@ pub fn trajectories(path: &Path, episodes: &[EpisodeResult], names: &[&str]) -> 
 }
 
 /// Explained, unexplained and total variance (log scale) along the road for
-/// one episode, with the UALfD threshold e^−2 and the safe-mode ticks shaded.
-pub fn variance_along_road(path: &Path, ep: &EpisodeResult) -> Result<()> {
+/// one episode, with UALfD's threshold `ln_threshold` (natural log) and the
+/// safe-mode ticks shaded.
+pub fn variance_along_road(path: &Path, ep: &EpisodeResult, ln_threshold: f32) -> Result<()> {
     let root = BitMapBackend::new(path, (1200, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let series: Vec<(f32, [f32; 3], Mode)> =
@@ -65,7 +66,10 @@ pub fn variance_along_road(path: &Path, ep: &EpisodeResult) -> Result<()> {
         series.iter().flat_map(|s| s.1).filter(|v| *v > 0.0).fold(f32::INFINITY, f32::min).max(1e-8).log10().floor();
     let hi = series.iter().flat_map(|s| s.1).fold(f32::NEG_INFINITY, f32::max).max(1e-6).log10().ceil().max(lo + 1.0);
     let mut chart = ChartBuilder::on(&root)
-        .caption("UALfD: variances of the MDN (K = 10) along the road; threshold ln V = -2", ("sans-serif", 20))
+        .caption(
+            format!("UALfD: variances of the MDN (K = 10) along the road; threshold ln V = {ln_threshold:.2}"),
+            ("sans-serif", 20),
+        )
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(60)
@@ -79,7 +83,8 @@ pub fn variance_along_road(path: &Path, ep: &EpisodeResult) -> Result<()> {
                 .map_err(err)?;
         }
     }
-    for (i, (name, colour)) in [("explained", BLUE), ("unexplained", GREEN), ("total", BLACK)].into_iter().enumerate() {
+    // Total first, so the explained variance (often nearly all of it) stays visible on top.
+    for (i, (name, colour)) in [(2, ("total", BLACK)), (0, ("explained", BLUE)), (1, ("unexplained", GREEN))] {
         let pts = series.iter().map(|s| (s.0, s.1[i].max(1e-12).log10()));
         chart
             .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
@@ -87,7 +92,7 @@ pub fn variance_along_road(path: &Path, ep: &EpisodeResult) -> Result<()> {
             .label(name)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
     }
-    let t = (-2.0f32).exp().log10();
+    let t = ln_threshold / std::f32::consts::LN_10;
     chart
         .draw_series(LineSeries::new([(START_X_M, t), (GOAL_X_M, t)], RED.stroke_width(1)))
         .map_err(err)?

@@ -185,6 +185,62 @@ pub fn collides(ego: &Ego, cars: &[Vehicle]) -> bool {
     ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) || cars.iter().any(|c| overlaps(ego, c))
 }
 
+/// Who closed the gap in a collision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Blame {
+    /// The ego drove into a car (or off the road): its policy is at fault.
+    Ego,
+    /// A replayed car, which cannot see the ego, drove into it: from behind,
+    /// or sideways while changing lanes.
+    Traffic,
+}
+
+/// Who caused the collision of the step from (`ego_before`, `cars_before`)
+/// to (`ego`, `cars`); `None` if `ego` collides with nothing.
+///
+/// Leaving the road is the ego's fault. For each car it overlaps: if the two
+/// overlapped laterally before the step, the contact is along the road and
+/// the one behind is at fault (the ego if the car's centre is ahead of the
+/// ego's); otherwise the contact is sideways and the one that moved further
+/// towards the other across the road in the step is at fault (a tie is the
+/// ego's). A car that was not there before is traffic's. Any contact that is
+/// the ego's makes the collision the ego's.
+pub fn blame(ego_before: &Ego, ego: &Ego, cars_before: &[Vehicle], cars: &[Vehicle]) -> Option<Blame> {
+    let road = f32::from(LANES) * LANE_WIDTH_M;
+    if ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) {
+        return Some(Blame::Ego);
+    }
+    let mut hit = None;
+    for car in cars.iter().filter(|c| overlaps(ego, c)) {
+        let who = match cars_before.iter().find(|b| b.id == car.id) {
+            None => Blame::Traffic,
+            Some(before) if (before.y_m - ego_before.y_m).abs() < (before.width_m + EGO_WIDTH_M) / 2.0 => {
+                let car_centre = before.front_m - before.length_m / 2.0;
+                if car_centre > ego_before.x_m {
+                    Blame::Ego
+                } else {
+                    Blame::Traffic
+                }
+            }
+            Some(before) => {
+                let towards_car = (car.y_m - ego.y_m).signum();
+                let ego_moved = (ego.y_m - ego_before.y_m) * towards_car;
+                let car_moved = (before.y_m - car.y_m) * towards_car;
+                if ego_moved >= car_moved {
+                    Blame::Ego
+                } else {
+                    Blame::Traffic
+                }
+            }
+        };
+        if who == Blame::Ego {
+            return Some(Blame::Ego);
+        }
+        hit = Some(who);
+    }
+    hit
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -275,6 +331,33 @@ mod tests {
         assert!(collides(&Ego { y_m: 0.5, ..ego }, &[]));
         assert!(collides(&Ego { y_m: 5.0 * LANE_WIDTH_M - 0.5, ..ego }, &[]));
         assert!(!collides(&ego_in(1), &[]) && !collides(&ego_in(5), &[]));
+    }
+
+    #[test]
+    fn collisions_are_blamed_on_whoever_closed_the_gap() {
+        let before = ego_in(3); // x 300, front bumper at 302.25
+        let mut after = before;
+        after.step(25.0, 0.0, 0.1); // 2.5 m ahead
+        // Into the back of a slow car ahead: the ego's fault.
+        let slow = [car(1, 3, 306.5, 10.0)];
+        let slow_after = [Vehicle { front_m: 307.5, ..slow[0] }];
+        assert_eq!(blame(&before, &after, &slow, &slow_after), Some(Blame::Ego));
+        // A fast car from behind into the ego's back: traffic's.
+        let fast = [car(2, 3, 297.0, 40.0)];
+        let fast_after = [Vehicle { front_m: 301.0, ..fast[0] }];
+        assert_eq!(blame(&before, &after, &fast, &fast_after), Some(Blame::Traffic));
+        // A car beside that moves into the ego's lane: traffic's.
+        let beside = [Vehicle { y_m: lane_centre_m(3) + 2.2, ..car(3, 4, 304.0, 25.0) }];
+        let cutting = [Vehicle { y_m: lane_centre_m(3) + 1.5, front_m: 306.5, ..beside[0] }];
+        assert_eq!(blame(&before, &after, &beside, &cutting), Some(Blame::Traffic));
+        // The ego steering into a car beside that keeps its lane: the ego's.
+        let side = [Vehicle { front_m: 304.0, y_m: lane_centre_m(3) + 1.9, ..car(4, 4, 0.0, 25.0) }];
+        let side_after = [Vehicle { front_m: 306.5, ..side[0] }];
+        let steered = Ego { y_m: before.y_m + 0.3, ..after };
+        assert_eq!(blame(&before, &steered, &side, &side_after), Some(Blame::Ego));
+        // No contact, no blame; off the road is the ego's.
+        assert_eq!(blame(&before, &after, &[], &[]), None);
+        assert_eq!(blame(&before, &Ego { y_m: -0.5, ..after }, &[], &[]), Some(Blame::Ego));
     }
 
     #[test]
