@@ -10,9 +10,13 @@ use mdn_core::Network;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
+use trainer::study::metrics::auroc;
 
 /// The paper's driving network sizes.
 pub type Net<const K: usize> = Network<7, 256, 256, K, 2>;
+
+/// Index of the MDN (K = 10) policy in [`POLICIES`].
+pub const MDN_K10: usize = 2;
 
 /// The six policies of the paper's tables, in their order.
 pub const POLICIES: [&str; 6] = ["UALfD (K=10)", "UALfD2 (K=10)", "MDN (K=10)", "MDN (K=1)", "RegNet", "Safe Mode"];
@@ -98,6 +102,53 @@ fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
     }
 }
 
+/// Ticks before a collision that count as its warning period (1 s).
+pub const WARNING_TICKS: usize = 10;
+
+/// Does a variance rise before a collision? Over the ticks of the MDN
+/// (K = 10) policy, whose gate ignores the variances: the AUROC of each
+/// variance for telling the last [`WARNING_TICKS`] ticks before a collision
+/// from the ticks of episodes without one (0.5 is chance). The paper's claim
+/// is that the explained variance is high where the policy is about to fail.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollisionWarning {
+    /// Collisions of the MDN (K = 10) policy.
+    pub collisions: usize,
+    /// Ticks in the warning periods.
+    pub positive_ticks: usize,
+    /// Ticks of episodes without a collision.
+    pub negative_ticks: usize,
+    /// AUROC of the explained, unexplained and total variance.
+    pub auroc: [f64; 3],
+}
+
+fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
+    let mut scores: [Vec<f64>; 3] = Default::default();
+    let mut positive = Vec::new();
+    for r in rs {
+        let n = r.steps.len();
+        for (i, step) in r.steps.iter().enumerate() {
+            let Some(v) = step.telemetry.variances else { continue };
+            let label = match r.collided {
+                true if i + WARNING_TICKS >= n => true,
+                true => continue,
+                false => false,
+            };
+            positive.push(label);
+            for (s, v) in scores.iter_mut().zip(v) {
+                s.push(f64::from(v));
+            }
+        }
+    }
+    let positive_ticks = positive.iter().filter(|&&p| p).count();
+    CollisionWarning {
+        collisions: rs.iter().filter(|r| r.collided).count(),
+        positive_ticks,
+        negative_ticks: positive.len() - positive_ticks,
+        auroc: scores.map(|s| auroc(&s, &positive)),
+    }
+}
+
 /// Results of one density: a row per policy, and one episode of every
 /// policy kept whole for the figures.
 pub struct DensityResult {
@@ -105,6 +156,8 @@ pub struct DensityResult {
     pub density: f64,
     /// One row per policy.
     pub rows: Vec<Row>,
+    /// How well the variances warn of the MDN (K = 10) policy's collisions.
+    pub warning: CollisionWarning,
     /// The first episode of every policy, every tick.
     pub sample: Vec<EpisodeResult>,
 }
@@ -160,7 +213,60 @@ pub fn evaluate(
                 .enumerate()
                 .map(|(p, name)| summarise(name, &results.iter().map(|r| r[di][p].clone()).collect::<Vec<_>>()))
                 .collect(),
+            warning: collision_warning(&results.iter().map(|r| r[di][MDN_K10].clone()).collect::<Vec<_>>()),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::firmware::{Command, Mode, Reason, Telemetry};
+    use crate::sim::episode::Step;
+    use crate::sim::world::Ego;
+
+    /// An episode of `n` ticks whose explained variance is `v(i)` at tick `i`.
+    fn episode(n: usize, collided: bool, v: impl Fn(usize) -> f32) -> EpisodeResult {
+        let steps = (0..n)
+            .map(|i| Step {
+                frame: None,
+                ego: Ego::at_start(),
+                telemetry: Telemetry {
+                    mode: Mode::Learned,
+                    reason: Reason::Confident,
+                    variances: Some([v(i), 1e-6, v(i) + 1e-6]),
+                    command: Command { v_m_s: 25.0, w_deg_s: 0.0 },
+                },
+            })
+            .collect();
+        EpisodeResult {
+            collided,
+            blame: None,
+            elapsed_s: None,
+            min_distance_m: 0.0,
+            lane_dev_mm: 0.0,
+            lane_dev_deg: 0.0,
+            lane_changes: 0,
+            safe_share: 0.0,
+            nan_commands: 0,
+            steps,
+        }
+    }
+
+    #[test]
+    fn the_warning_auroc_scores_the_last_second_before_a_collision() {
+        // The variance rises over the last second before the collision: a perfect warning.
+        let crash = episode(50, true, |i| if i >= 40 { 0.5 } else { 0.01 });
+        let calm = episode(50, false, |_| 0.01);
+        let w = collision_warning(&[crash.clone(), calm.clone()]);
+        assert_eq!((w.collisions, w.positive_ticks, w.negative_ticks), (1, WARNING_TICKS, 50));
+        assert_eq!(w.auroc[0], 1.0);
+        assert_eq!(w.auroc[1], 0.5, "the unexplained variance is constant: chance");
+        // High variance everywhere but before the collision: worse than chance.
+        let misleading = episode(50, false, |_| 0.9);
+        assert_eq!(collision_warning(&[crash, misleading]).auroc[0], 0.0);
+        // No collision at all: chance, not a division by zero.
+        assert_eq!(collision_warning(&[calm]).auroc, [0.5; 3]);
+    }
 }

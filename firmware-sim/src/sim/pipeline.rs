@@ -1,7 +1,7 @@
 //! From nothing to the driving tables: demonstrations → training (through
 //! the trainer library) → blobs → evaluation → report.
 
-use crate::sim::eval::{evaluate, DensityResult, Models, Net, Traffic, POLICIES};
+use crate::sim::eval::{evaluate, DensityResult, Models, Net, Traffic, MDN_K10, POLICIES, WARNING_TICKS};
 use crate::sim::expert::{collect, Demo, DemoStats};
 use crate::sim::traffic::{generate, TrafficConfig};
 use anyhow::{anyhow, Context, Result};
@@ -218,6 +218,19 @@ pub fn markdown(results: &[DensityResult]) -> String {
                 row.nan_commands
             );
         }
+        let w = &r.warning;
+        s += &format!(
+            "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
+             variance for the last {} ticks before one ({} ticks) against the ticks of episodes without one ({}): \
+             {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
+            w.collisions,
+            WARNING_TICKS,
+            w.positive_ticks,
+            w.negative_ticks,
+            w.auroc[0],
+            w.auroc[1],
+            w.auroc[2]
+        );
     }
     s
 }
@@ -235,6 +248,13 @@ pub fn json(results: &[DensityResult]) -> serde_json::Value {
                 "elapsed_s": if x.elapsed_s.is_finite() { json!(x.elapsed_s) } else { json!(null) },
                 "lane_changes": x.lane_changes, "safe_share": x.safe_share, "nan_commands": x.nan_commands,
             })).collect::<Vec<_>>(),
+            "collision_warning": {
+                "policy": POLICIES[MDN_K10], "collisions": r.warning.collisions,
+                "warning_ticks": WARNING_TICKS, "positive_ticks": r.warning.positive_ticks,
+                "negative_ticks": r.warning.negative_ticks,
+                "auroc_explained": r.warning.auroc[0], "auroc_unexplained": r.warning.auroc[1],
+                "auroc_total": r.warning.auroc[2],
+            },
         }))
         .collect::<Vec<_>>())
 }
