@@ -223,13 +223,7 @@ pub fn markdown(results: &[DensityResult]) -> String {
             "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
              variance for the last {} ticks before one ({} ticks) against the ticks of episodes without one ({}): \
              {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
-            w.collisions,
-            WARNING_TICKS,
-            w.positive_ticks,
-            w.negative_ticks,
-            w.auroc[0],
-            w.auroc[1],
-            w.auroc[2]
+            w.collisions, WARNING_TICKS, w.positive_ticks, w.negative_ticks, w.auroc[0], w.auroc[1], w.auroc[2]
         );
     }
     s

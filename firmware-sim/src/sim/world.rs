@@ -338,7 +338,7 @@ mod tests {
         let before = ego_in(3); // x 300, front bumper at 302.25
         let mut after = before;
         after.step(25.0, 0.0, 0.1); // 2.5 m ahead
-        // Into the back of a slow car ahead: the ego's fault.
+                                    // Into the back of a slow car ahead: the ego's fault.
         let slow = [car(1, 3, 306.5, 10.0)];
         let slow_after = [Vehicle { front_m: 307.5, ..slow[0] }];
         assert_eq!(blame(&before, &after, &slow, &slow_after), Some(Blame::Ego));
