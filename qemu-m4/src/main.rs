@@ -31,7 +31,7 @@ static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_c
 
 static DRIVE_NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_net.rs"));
 static DRIVE_QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_qnet.rs"));
-type ReplayTick = (Option<[u32; 12]>, [u32; 4], [u32; 4]);
+type ReplayTick = (Option<[u32; 13]>, [u32; 4], [u32; 4]);
 static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/replay_ticks.rs"));
 
 /// The float ABI of this build: the same source runs hard- and soft-float.
@@ -107,6 +107,7 @@ fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
         heading_dev_deg: 0.0,
         speed_front_m_s: None,
         speed_back_m_s: None,
+        counter: 0,
     };
     for g in f.front_m.iter_mut().chain(f.back_m.iter_mut()) {
         *g = rng.uniform(0.0, 60.0);

@@ -6,18 +6,18 @@
 //! One tick per line (`#` starts a comment):
 //!
 //! ```text
-//! <frame: 12 words, or LOST> | <f32 telemetry: 4 words> | <fixed telemetry: 4 words>
+//! <frame: 13 words, or LOST> | <f32 telemetry: 4 words> | <fixed telemetry: 4 words>
 //! ```
 //!
 //! Frame words: front gaps (3), back gaps (3), lateral deviation, heading,
 //! speed-ahead flag and value, speed-behind flag and value (f32 bits; flag 1
-//! = present). Telemetry words: mode (0 learned, 1 safe), reason code,
+//! = present), alive counter. Telemetry words: mode (0 learned, 1 safe), reason code,
 //! speed and yaw-rate command (f32 bits).
 
 use std::fmt::Write as _;
 
 /// Words of a frame.
-pub const FRAME_WORDS: usize = 12;
+pub const FRAME_WORDS: usize = 13;
 /// Words of a telemetry record.
 pub const TELEMETRY_WORDS: usize = 4;
 

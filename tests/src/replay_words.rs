@@ -3,8 +3,8 @@
 
 use firmware_sim::firmware::{Command, Mode, SensorFrame, Telemetry};
 
-/// A frame as 12 words.
-pub fn frame_words(f: &SensorFrame) -> [u32; 12] {
+/// A frame as 13 words.
+pub fn frame_words(f: &SensorFrame) -> [u32; 13] {
     let opt = |v: Option<f32>| match v {
         Some(x) => [1, x.to_bits()],
         None => [0, 0],
@@ -24,11 +24,12 @@ pub fn frame_words(f: &SensorFrame) -> [u32; 12] {
         b,
         c,
         d,
+        u32::from(f.counter),
     ]
 }
 
-/// The frame of 12 words.
-pub fn frame_of(w: &[u32; 12]) -> SensorFrame {
+/// The frame of 13 words.
+pub fn frame_of(w: &[u32; 13]) -> SensorFrame {
     let f = f32::from_bits;
     let opt = |flag: u32, v: u32| (flag == 1).then_some(f32::from_bits(v));
     SensorFrame {
@@ -38,6 +39,7 @@ pub fn frame_of(w: &[u32; 12]) -> SensorFrame {
         heading_dev_deg: f(w[7]),
         speed_front_m_s: opt(w[8], w[9]),
         speed_back_m_s: opt(w[10], w[11]),
+        counter: w[12] as u8,
     }
 }
 

@@ -74,6 +74,7 @@ mod tests {
             heading_dev_deg: 0.0,
             speed_front_m_s: Some(12.0),
             speed_back_m_s: Some(8.0),
+            counter: 0,
         }
     }
 

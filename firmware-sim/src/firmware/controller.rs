@@ -2,6 +2,11 @@
 //! command the car. Everything lives in the [`Controller`] value, so its RAM
 //! is fixed at compile time (scratch included).
 //!
+//! A frame that is lost, non-finite, out of range or stale (it repeats the
+//! previous frame's alive counter) puts the tick in safe mode on the last
+//! valid frame, which is dead-reckoned by each such tick's command
+//! ([`dead_reckon`]), so a sensor outage does not freeze the yaw rate.
+//!
 //! Leaving safe mode is debounced: after any safe tick the learned policy
 //! takes over again only once the gate has been clear for
 //! [`SAFE_HOLD_TICKS`] ticks in a row; the ticks in between are safe with
@@ -100,6 +105,9 @@ pub enum Reason {
     /// The gate is clear, but has not been for [`SAFE_HOLD_TICKS`] ticks
     /// since the last safe tick.
     Hold = 9,
+    /// The frame repeats the previous frame's alive counter: the sensor is
+    /// frozen (the last valid frame drives the safe controller).
+    StaleFrame = 10,
 }
 
 /// The fixed-size record every tick reports.
@@ -154,19 +162,31 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         telemetry
     }
 
-    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
-        let safe_on_last = |last: &Option<SensorFrame>, reason| Telemetry {
-            mode: Mode::Safe,
-            reason,
-            variances: None,
-            command: last.as_ref().map_or(STOP, safe_controller),
+    /// Safe mode without a fresh frame: the safe controller on the last valid
+    /// frame, which is then dead-reckoned by the command (see
+    /// [`dead_reckon`]); a stop if there has been none.
+    fn safe_on_last(&mut self, reason: Reason) -> Telemetry {
+        let command = match self.last_valid.as_mut() {
+            Some(last) => {
+                let command = safe_controller(last);
+                dead_reckon(last, command);
+                command
+            }
+            None => STOP,
         };
+        Telemetry { mode: Mode::Safe, reason, variances: None, command }
+    }
+
+    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
         let Some(frame) = frame else {
-            return safe_on_last(&self.last_valid, Reason::LostFrame);
+            return self.safe_on_last(Reason::LostFrame);
         };
         match frame.validate() {
-            Err(FrameFault::NonFinite) => return safe_on_last(&self.last_valid, Reason::NonFiniteSensor),
-            Err(FrameFault::OutOfRange) => return safe_on_last(&self.last_valid, Reason::OutOfRangeSensor),
+            Err(FrameFault::NonFinite) => return self.safe_on_last(Reason::NonFiniteSensor),
+            Err(FrameFault::OutOfRange) => return self.safe_on_last(Reason::OutOfRangeSensor),
+            Ok(()) if self.last_valid.is_some_and(|last| last.counter == frame.counter) => {
+                return self.safe_on_last(Reason::StaleFrame)
+            }
             Ok(()) => self.last_valid = Some(*frame),
         }
         let safe =
@@ -205,6 +225,15 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         let w = heading_controller(inference.heading, frame.heading_dev_deg);
         Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: CRUISE_SPEED_M_S, w_deg_s: w } }
     }
+}
+
+/// Advances `frame` by one tick of `command`: the ego's own heading and
+/// lateral deviation move as the unicycle does; the gaps and speeds stay as
+/// last seen. Without it, the safe controller would apply the same yaw rate
+/// for as long as the sensors are out and turn the car off the road.
+pub fn dead_reckon(frame: &mut SensorFrame, command: Command) {
+    frame.heading_dev_deg += command.w_deg_s * TICK_S;
+    frame.lane_dev_m -= command.v_m_s * libm::sinf(frame.heading_dev_deg.to_radians()) * TICK_S;
 }
 
 /// The gap ahead [m] that one tick at cruise speed would leave, against the
@@ -305,23 +334,46 @@ mod tests {
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::SafePolicy));
     }
 
+    /// `frame()` with alive counter `n`.
+    fn frame_no(n: u8) -> SensorFrame {
+        SensorFrame { counter: n, ..frame() }
+    }
+
     #[test]
     fn safe_mode_is_held_until_the_gate_has_been_clear_for_the_hold() {
         let n = net(0.1, -20.0);
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
-        let mut close = frame();
-        close.front_m[1] = 1.0;
+        let close = SensorFrame { front_m: [60.0, 1.0, 60.0], ..frame_no(0) };
         assert_eq!(c.tick(Some(&close)).reason, Reason::FrontGap);
-        for i in 0..SAFE_HOLD_TICKS {
-            let t = c.tick(Some(&frame()));
+        for i in 1..=SAFE_HOLD_TICKS {
+            let t = c.tick(Some(&frame_no(i)));
             assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Hold), "clear tick {i}");
             assert!(t.variances.is_some(), "the network still runs");
             assert_eq!(t.command, safe_controller(&frame()));
         }
-        assert_eq!(c.tick(Some(&frame())).mode, Mode::Learned);
+        assert_eq!(c.tick(Some(&frame_no(SAFE_HOLD_TICKS + 1))).mode, Mode::Learned);
         // Any safe tick restarts the hold, a lost frame too.
         assert_eq!(c.tick(None).reason, Reason::LostFrame);
-        assert_eq!(c.tick(Some(&frame())).reason, Reason::Hold);
+        assert_eq!(c.tick(Some(&frame_no(SAFE_HOLD_TICKS + 2))).reason, Reason::Hold);
+    }
+
+    #[test]
+    fn a_frame_that_repeats_the_alive_counter_is_stale() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        assert_eq!(c.tick(Some(&frame_no(7))).mode, Mode::Learned);
+        // A frozen sensor repeats its last frame, counter included.
+        let moved = SensorFrame { front_m: [60.0, 12.0, 60.0], ..frame_no(8) };
+        assert_eq!(c.tick(Some(&moved)).mode, Mode::Learned);
+        let t = c.tick(Some(&moved));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::StaleFrame));
+        assert_eq!(t.variances, None, "a stale frame is not evaluated");
+        assert_eq!(t.command, safe_controller(&moved), "the last valid frame drives the safe controller");
+        assert_eq!(c.tick(Some(&frame_no(9))).reason, Reason::Hold, "then the hold");
+        // The counter wraps: 255 → 0 is a new frame.
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        c.tick(Some(&frame_no(255)));
+        assert_eq!(c.tick(Some(&frame_no(0))).mode, Mode::Learned);
     }
 
     #[test]
@@ -330,6 +382,8 @@ mod tests {
         let mut c = Controller::new(Some(&n), Gate::UALFD);
         let good = frame();
         c.tick(Some(&good));
+        // The last valid frame drives the safe controller, dead-reckoned by each command.
+        let mut reckoned = good;
         for (i, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY].into_iter().enumerate() {
             let mut f = good;
             match i {
@@ -339,7 +393,8 @@ mod tests {
             }
             let t = c.tick(Some(&f));
             assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NonFiniteSensor));
-            assert_eq!(t.command, safe_controller(&good), "the last valid frame drives the safe controller");
+            assert_eq!(t.command, safe_controller(&reckoned), "tick {i}");
+            dead_reckon(&mut reckoned, t.command);
         }
         let mut f = good;
         f.back_m[2] = -1.0;
@@ -355,6 +410,26 @@ mod tests {
         f.back_m[1] = f32::NAN;
         assert_eq!(fresh.tick(Some(&f)).command, STOP);
         assert_eq!(fresh.tick(None).command, STOP);
+    }
+
+    #[test]
+    fn dead_reckoning_moves_heading_and_deviation_like_the_car() {
+        // Off centre to the right and straight: the safe controller turns left…
+        let mut f = SensorFrame { lane_dev_m: 0.5, heading_dev_deg: 0.0, ..frame() };
+        let cmd = safe_controller(&f);
+        assert_eq!(cmd.w_deg_s, 25.0);
+        dead_reckon(&mut f, cmd);
+        // …by 2.5° in the tick, which moves the car left (smaller deviation).
+        assert!((f.heading_dev_deg - 2.5).abs() < 1e-5);
+        let expected = 0.5 - cmd.v_m_s * 2.5f32.to_radians().sin() * TICK_S;
+        assert!((f.lane_dev_m - expected).abs() < 1e-6, "{}", f.lane_dev_m);
+        // Ticks without sensors converge back to the lane centre instead of
+        // turning the car around with a frozen yaw rate.
+        for _ in 0..100 {
+            let cmd = safe_controller(&f);
+            dead_reckon(&mut f, cmd);
+        }
+        assert!(f.lane_dev_m.abs() < 0.05 && f.heading_dev_deg.abs() < 1.0, "{f:?}");
     }
 
     #[test]

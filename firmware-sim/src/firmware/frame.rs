@@ -28,6 +28,10 @@ pub struct SensorFrame {
     pub speed_front_m_s: Option<f32>,
     /// Speed of the closest car behind in the own lane [m/s], `None` if none in range.
     pub speed_back_m_s: Option<f32>,
+    /// Alive counter: the sensor increments it (wrapping) with every new
+    /// frame. A frame that repeats the previous frame's counter is stale (a
+    /// frozen sensor), however plausible its values.
+    pub counter: u8,
 }
 
 /// Why a frame was rejected.
@@ -82,5 +86,6 @@ pub(crate) fn test_frame() -> SensorFrame {
         heading_dev_deg: 0.0,
         speed_front_m_s: Some(10.0),
         speed_back_m_s: Some(12.0),
+        counter: 0,
     }
 }

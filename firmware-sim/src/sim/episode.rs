@@ -163,7 +163,8 @@ pub fn run_with_sensors(
     let ticks = (max_s / TICK_S).round() as u32;
     for t in 0..ticks {
         let cars = vehicles(rec, start_frame + t);
-        let frame = sensors(sense(&ego, &cars));
+        // The sensor's alive counter advances with every new frame.
+        let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
         let tel = firmware.tick(frame.as_ref());
         let cmd = tel.command;
         if !(cmd.v_m_s.is_finite() && cmd.w_deg_s.is_finite()) {

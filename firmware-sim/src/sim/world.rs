@@ -117,7 +117,8 @@ impl Ego {
     }
 }
 
-/// The seven features and the safe controller's inputs for `ego` among `cars`.
+/// The seven features and the safe controller's inputs for `ego` among `cars`
+/// (alive counter 0: the episode stamps each tick's frame).
 pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
     let lane = lane_of(ego.y_m);
     let (front, rear) = ego.front_rear();
@@ -156,6 +157,7 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
         heading_dev_deg: ego.heading_deg,
         speed_front_m_s: speeds[0].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
         speed_back_m_s: speeds[1].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
+        counter: 0,
     }
 }
 

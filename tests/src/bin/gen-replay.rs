@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "replay of one UALfD drive: traffic seed {seed}, start frame {start}, {} ticks, 5 % NaN dropout and 5 % lost frames\n\
              networks: firmware-sim/models/mdn_k10.blob (f32) and tests/golden/driving_mdn_k10_fixed.blob (its quantisation)\n\
              regenerate: cargo run --release -p mdn-tests --bin gen-replay\n\
-             frame (12 words) or LOST | f32 telemetry: mode reason v w | fixed telemetry: mode reason v w",
+             frame (13 words) or LOST | f32 telemetry: mode reason v w | fixed telemetry: mode reason v w",
             ticks.len()
         );
         std::fs::write(root.join("tests/golden/replay.txt"), format(&ticks, &header))?;
