@@ -136,27 +136,63 @@ fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
     Some(f)
 }
 
-/// Instructions of one controller tick (inference, decomposition, gate,
-/// controller) for each WCET input: (min, max) over the frames that run the
-/// network, and the max over all.
-fn wcet<N: firmware_sim::firmware::PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> (u32, u32, u32, u32) {
+/// (min, max) of the instructions of one stage over the WCET inputs.
+#[derive(Clone, Copy)]
+struct Span {
+    lo: u32,
+    hi: u32,
+}
+
+impl Span {
+    const EMPTY: Span = Span { lo: u32::MAX, hi: 0 };
+
+    fn add(&mut self, n: u32) {
+        self.lo = self.lo.min(n);
+        self.hi = self.hi.max(n);
+    }
+
+    /// (max − min) / min in hundredths of a percent.
+    fn spread(self) -> u32 {
+        ((self.hi.saturating_sub(self.lo)) as u64 * 10_000 / self.lo.max(1) as u64) as u32
+    }
+}
+
+/// WCET of the controller tick over the WCET inputs, and of its parts.
+struct Wcet {
+    /// Whole tick (frame check, inference, decomposition, gate, controller)
+    /// over the frames that run the network.
+    tick: Span,
+    /// `PolicyNet::infer` alone (with its f32 conversions) over the same frames.
+    infer: Span,
+    /// Max of the whole tick over all inputs.
+    all_hi: u32,
+    /// Frames that ran the network.
+    ran: u32,
+}
+
+/// Instructions of one controller tick for each WCET input, and of the
+/// network call inside it.
+fn wcet<N: firmware_sim::firmware::PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
     const N_INPUTS: usize = 1200;
     let mut rng = Rng(0x5EED);
-    let (mut lo, mut hi, mut all_hi, mut ran) = (u32::MAX, 0u32, 0u32, 0u32);
+    let mut w = Wcet { tick: Span::EMPTY, infer: Span::EMPTY, all_hi: 0, ran: 0 };
+    let mut scratch = N::scratch();
     for i in 0..N_INPUTS {
         let frame = wcet_frame(&mut rng, i, N_INPUTS);
         // A fresh controller each time: the tick's cost does not depend on history.
         let mut c = Controller::new(Some(net), gate);
         let (t, ticks) = instructions(syst, || c.tick(core::hint::black_box(frame.as_ref())));
         let n = ticks * INSTRUCTIONS_PER_TICK;
-        all_hi = all_hi.max(n);
-        if t.variances.is_some() {
-            lo = lo.min(n);
-            hi = hi.max(n);
-            ran += 1;
+        w.all_hi = w.all_hi.max(n);
+        if let (Some(_), Some(f)) = (t.variances, frame) {
+            w.tick.add(n);
+            w.ran += 1;
+            let features = f.features();
+            let (_, ticks) = instructions(syst, || net.infer(core::hint::black_box(&features), &mut scratch));
+            w.infer.add(ticks * INSTRUCTIONS_PER_TICK);
         }
     }
-    (lo, hi, all_hi, ran)
+    w
 }
 
 /// Median (and min, max) of `counts`.
@@ -334,22 +370,42 @@ fn main() -> ! {
 
     // 8. Worst case of a whole controller tick over 1200 inputs.
     let never_switches = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 }; // never switches: every valid frame runs the full learned path
-    for (name, (lo, hi, all_hi, ran)) in
+    for (name, w) in
         [("f32", wcet(syst, &DRIVE_NET, never_switches)), ("fixed", wcet(syst, &DRIVE_QNET, never_switches))]
     {
-        // (max − min) / min in hundredths of a percent.
-        let spread = ((hi - lo) as u64 * 10_000 / lo.max(1) as u64) as u32;
         hprintln!(
-            "wcet {}: tick with inference over {} valid frames: min {} max {} instructions (spread {}.{:02} %); max over all 1200 inputs incl. NaN/out-of-range/lost: {}",
+            "wcet {}: tick with inference over {} valid frames: min {} max {} instructions (spread {}.{:02} %); max over all 1200 inputs incl. NaN/out-of-range/lost: {}; of which the network call (PolicyNet::infer): min {} max {} (spread {}.{:02} %)",
             name,
-            ran,
-            lo,
-            hi,
-            spread / 100,
-            spread % 100,
-            all_hi
+            w.ran,
+            w.tick.lo,
+            w.tick.hi,
+            w.tick.spread() / 100,
+            w.tick.spread() % 100,
+            w.all_hi,
+            w.infer.lo,
+            w.infer.hi,
+            w.infer.spread() / 100,
+            w.infer.spread() % 100
         );
     }
+    // The integer network alone on the same valid frames (Q16.16 inputs).
+    let mut rng = Rng(0x5EED);
+    let mut qscratch = QScratch::new();
+    let mut span = Span::EMPTY;
+    for i in 0..1200 {
+        if let Some(f) = wcet_frame(&mut rng, i, 1200).filter(|f| f.validate().is_ok()) {
+            let x = f.features().map(mdn_core::fixed::q16_from_f32);
+            let (_, ticks) = instructions(syst, || DRIVE_QNET.evaluate(core::hint::black_box(&x), &mut qscratch));
+            span.add(ticks * INSTRUCTIONS_PER_TICK);
+        }
+    }
+    hprintln!(
+        "wcet fixed: integer evaluate alone over the same frames: min {} max {} (spread {}.{:02} %)",
+        span.lo,
+        span.hi,
+        span.spread() / 100,
+        span.spread() % 100
+    );
 
     if failures == 0 && qfailures == 0 && replay_failures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
         hprintln!("qemu-m4: PASS");
