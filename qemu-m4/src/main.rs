@@ -10,7 +10,7 @@
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use firmware_sim::firmware::{Controller, Gate, SensorFrame};
+use firmware_sim::firmware::{heading_controller, Controller, Gate, PolicyNet, SensorFrame};
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use mdn_core::{kernel, PaperNetwork, Scratch};
 use panic_semihosting as _;
@@ -172,7 +172,7 @@ struct Wcet {
 
 /// Instructions of one controller tick for each WCET input, and of the
 /// network call inside it.
-fn wcet<N: firmware_sim::firmware::PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
+fn wcet<N: PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
     const N_INPUTS: usize = 1200;
     let mut rng = Rng(0x5EED);
     let mut w = Wcet { tick: Span::EMPTY, infer: Span::EMPTY, all_hi: 0, ran: 0 };
@@ -388,23 +388,38 @@ fn main() -> ! {
             w.infer.spread() % 100
         );
     }
-    // The integer network alone on the same valid frames (Q16.16 inputs).
+    // The integer network alone on the same valid frames (Q16.16 inputs),
+    // and the heading controller alone on its MAP heading.
     let mut rng = Rng(0x5EED);
     let mut qscratch = QScratch::new();
-    let mut span = Span::EMPTY;
+    let mut scratch = <QPaperNetwork as PolicyNet>::scratch();
+    let (mut evaluate, mut heading) = (Span::EMPTY, Span::EMPTY);
     for i in 0..1200 {
         if let Some(f) = wcet_frame(&mut rng, i, 1200).filter(|f| f.validate().is_ok()) {
             let x = f.features().map(mdn_core::fixed::q16_from_f32);
-            let (_, ticks) = instructions(syst, || DRIVE_QNET.evaluate(core::hint::black_box(&x), &mut qscratch));
-            span.add(ticks * INSTRUCTIONS_PER_TICK);
+            let (p, ticks) = instructions(syst, || DRIVE_QNET.evaluate(core::hint::black_box(&x), &mut qscratch));
+            core::hint::black_box(p);
+            evaluate.add(ticks * INSTRUCTIONS_PER_TICK);
+            if let Some(inference) = DRIVE_QNET.infer(&f.features(), &mut scratch) {
+                let (w, ticks) = instructions(syst, || {
+                    heading_controller(
+                        core::hint::black_box(inference.heading),
+                        core::hint::black_box(f.heading_dev_deg),
+                    )
+                });
+                core::hint::black_box(w);
+                heading.add(ticks * INSTRUCTIONS_PER_TICK);
+            }
         }
     }
     hprintln!(
-        "wcet fixed: integer evaluate alone over the same frames: min {} max {} (spread {}.{:02} %)",
-        span.lo,
-        span.hi,
-        span.spread() / 100,
-        span.spread() % 100
+        "wcet fixed: integer evaluate alone over the same frames: min {} max {} (spread {}.{:02} %); heading controller alone: min {} max {}",
+        evaluate.lo,
+        evaluate.hi,
+        evaluate.spread() / 100,
+        evaluate.spread() % 100,
+        heading.lo,
+        heading.hi
     );
 
     if failures == 0 && qfailures == 0 && replay_failures == 0 && nan_ok && used <= 8192 && qused <= 8192 {
