@@ -208,8 +208,8 @@ pub enum Blame {
 /// ego's). A car that was not there before is traffic's. Any contact that is
 /// the ego's makes the collision the ego's.
 pub fn blame(ego_before: &Ego, ego: &Ego, cars_before: &[Vehicle], cars: &[Vehicle]) -> Option<Blame> {
-    let road = f32::from(LANES) * LANE_WIDTH_M;
-    if ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) {
+    // Off the road (the road-edge part of `collides`).
+    if collides(ego, &[]) {
         return Some(Blame::Ego);
     }
     let mut hit = None;
