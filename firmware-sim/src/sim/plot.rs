@@ -528,7 +528,8 @@ mod tests {
         nan[4].ego.y_m = f32::NAN;
         let mut nan_car = traffic.clone();
         nan_car[2][1].front_m = f32::INFINITY;
-        let cases: [(&[Step], &[Vec<Vehicle>], &str); 5] = [
+        type Case<'a> = (&'a [Step], &'a [Vec<Vehicle>], &'a str);
+        let cases: [Case; 5] = [
             (&[], &[], "no steps"),
             (&steps, &traffic[..9], "10 steps but 9 traffic frames"),
             (&steps[..3], &traffic, "3 steps but 10 traffic frames"),
