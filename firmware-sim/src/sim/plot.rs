@@ -125,6 +125,9 @@ const ROAD: RGBColor = RGBColor(205, 205, 205);
 const WINDOW_M: (f32, f32) = (40.0, 80.0);
 /// Panels of [`episode_snapshots`].
 const SNAPSHOTS: usize = 4;
+/// Frame size of [`episode_gif`] [pixels]: encoding (a palette fitted to
+/// every frame) costs in proportion to the pixels.
+const GIF_SIZE: (u32, u32) = (760, 270);
 /// Ticks per frame of [`episode_gif`] (shown in real time: 0.3 s a frame).
 const GIF_TICKS: usize = 3;
 
@@ -371,7 +374,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 pub fn episode_gif(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], title: &str) -> Result<()> {
     check_episode(steps, traffic)?;
     let n = steps.len();
-    let (w, h) = (760u32, 270u32);
+    let (w, h) = GIF_SIZE;
     let (head_px, bar_px) = (50, 22);
     let delay_ms = (GIF_TICKS as f32 * TICK_S * 1000.0).round() as u32;
     let root = BitMapBackend::gif(path, (w, h), delay_ms).map_err(err)?.into_drawing_area();
@@ -483,10 +486,9 @@ mod tests {
         }
     }
 
+    /// A fresh path in the temporary directory, unique to this test run.
     fn out(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("firmware-sim-plot-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join(name);
+        let p = std::env::temp_dir().join(format!("firmware-sim-plot-{}-{name}", std::process::id()));
         let _ = std::fs::remove_file(&p);
         p
     }
@@ -508,7 +510,7 @@ mod tests {
         let bytes = std::fs::read(&gif).unwrap();
         assert!(bytes.starts_with(b"GIF89a"), "not a GIF");
         let le = |at: usize| u16::from_le_bytes([bytes[at], bytes[at + 1]]);
-        assert_eq!((le(6), le(8)), (900, 300), "logical screen size");
+        assert_eq!((u32::from(le(6)), u32::from(le(8))), GIF_SIZE, "logical screen size");
         // 28 frames: every third of the 80 ticks (0, 3, …, 78) and the last.
         assert_eq!(gif_frames(&bytes), 28);
         assert!(bytes.len() > 28 * 2_000, "{} bytes", bytes.len());
@@ -516,7 +518,12 @@ mod tests {
         // A one-step episode has one panel.
         let one = out("one.png");
         episode_snapshots(&one, &steps[..1], &traffic[..1], "one").unwrap();
-        assert!(std::fs::read(&one).unwrap().starts_with(b"\x89PNG"));
+        let bytes = std::fs::read(&one).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"));
+        assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 40 + 215, "one panel");
+        for p in [png, gif, one] {
+            std::fs::remove_file(p).unwrap();
+        }
     }
 
     #[test]
