@@ -1,11 +1,25 @@
 //! The driving pipeline end to end on small settings: demonstrations →
 //! training → blobs → every policy on short episodes → report.
 
-use firmware_sim::sim::eval::{Traffic, POLICIES};
+use firmware_sim::sim::eval::{EvalConfig, Traffic, POLICIES};
 use firmware_sim::sim::pipeline::{
-    demonstrations, evaluate_and_report, load_models, train_models, write_demos, PipelineConfig,
+    demonstrations, evaluate_and_report, load_models, train_models, write_demos, PipelineConfig, Run,
 };
 use firmware_sim::sim::traffic::TrafficConfig;
+
+fn sparse(frames: u32, reactive: bool) -> Run<'static> {
+    Run {
+        traffic: Traffic::Generated {
+            name: "sparse".into(),
+            cfg: TrafficConfig { frames, ..TrafficConfig::default() },
+        },
+        reactive,
+    }
+}
+
+fn eval_cfg(episodes: usize, seed: u64) -> EvalConfig {
+    EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false }
+}
 
 #[test]
 fn small_pipeline_runs_every_policy_and_writes_the_report() {
@@ -29,28 +43,43 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
 
     train_models(&rows, &cfg, &dir.join("models"), false).unwrap();
     assert!(load_models(&dir.join("models")).is_ok());
-    let traffic = Traffic::Generated(TrafficConfig { frames: 700, ..TrafficConfig::default() });
-    let md = evaluate_and_report(&dir.join("models"), &dir, 2, 1, &traffic, false).unwrap();
+    let runs = [sparse(900, false), sparse(900, true)];
+    let md = evaluate_and_report(&dir.join("models"), &dir, &runs, &eval_cfg(2, 1), false).unwrap();
     for p in POLICIES {
         assert!(md.contains(p), "report lacks {p}");
     }
     assert!(md.contains("Table 3") && md.contains("Table 4"));
+    assert!(md.contains("non-reactive replay") && md.contains("sparse, reactive replay"));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    let densities = json.as_array().unwrap();
-    assert_eq!(densities.len(), 2);
-    for d in densities {
-        let rows = d["rows"].as_array().unwrap();
-        assert_eq!(rows.len(), 6);
-        for r in rows {
-            assert_eq!(r["nan_commands"], 0, "{r}");
-            assert_eq!(r["episodes"], 2);
-            let c = r["collision_pct"].as_f64().unwrap();
-            assert!((0.0..=100.0).contains(&c));
+    let runs = json.as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for run in runs {
+        let st = &run["starts"];
+        assert_eq!(
+            (st["requested"].as_u64(), st["used"].as_u64(), st["distinct"].as_u64()),
+            (Some(2), Some(2), Some(2))
+        );
+        assert!(run["time_limit_s"].as_f64().unwrap() >= 60.0);
+        let densities = run["densities"].as_array().unwrap();
+        assert_eq!(densities.len(), 2);
+        for d in densities {
+            let rows = d["rows"].as_array().unwrap();
+            assert_eq!(rows.len(), 6);
+            for r in rows {
+                assert_eq!(r["nan_commands"], 0, "{r}");
+                assert_eq!(r["first_tick_collisions"], 0, "{r}");
+                assert_eq!(r["episodes"], 2);
+                let c = r["collision_pct"].as_f64().unwrap();
+                assert!((0.0..=100.0).contains(&c));
+                let done = r["completed_pct"].as_f64().unwrap() + r["timeout_pct"].as_f64().unwrap();
+                assert!(done <= 100.0 + 1e-9 && done + c >= 100.0 - 1e-9, "every episode ends one way: {r}");
+            }
+            assert_eq!(rows[5]["safe_share"], 1.0, "Safe Mode is always safe");
+            assert_eq!(rows[5]["ego_caused_collision_pct"], 0.0, "Safe Mode causes no collision");
         }
-        assert_eq!(rows[5]["safe_share"], 1.0, "Safe Mode is always safe");
     }
-    for f in ["trajectories.png", "variance_along_road.png"] {
+    for f in ["trajectories_sparse.png", "trajectories_sparse-reactive.png", "variance_along_road.png"] {
         let b = std::fs::read(dir.join(f)).unwrap();
         assert!(b.starts_with(b"\x89PNG") && b.len() > 5000, "{f}");
     }
@@ -67,16 +96,16 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
 #[test]
 fn the_same_seed_gives_the_same_report_bytes_twice() {
     let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    let traffic = Traffic::Generated(TrafficConfig { frames: 700, ..TrafficConfig::default() });
+    let runs = [sparse(900, false)];
     let read = |dir: &std::path::Path| {
-        ["report.md", "report.json", "trajectories.png"].map(|f| std::fs::read(dir.join(f)).unwrap())
+        ["report.md", "report.json", "trajectories_sparse.png"].map(|f| std::fs::read(dir.join(f)).unwrap())
     };
     let dirs: Vec<std::path::PathBuf> =
         (0..2).map(|i| std::env::temp_dir().join(format!("fw-sim-determinism-{i}-{}", std::process::id()))).collect();
     for d in &dirs {
-        evaluate_and_report(&models, d, 6, 42, &traffic, false).unwrap();
+        evaluate_and_report(&models, d, &runs, &eval_cfg(6, 42), false).unwrap();
     }
     assert!(read(&dirs[0]) == read(&dirs[1]), "two runs with seed 42 wrote different bytes");
-    evaluate_and_report(&models, &dirs[1], 6, 43, &traffic, false).unwrap();
+    evaluate_and_report(&models, &dirs[1], &runs, &eval_cfg(6, 43), false).unwrap();
     assert!(read(&dirs[0])[1] != read(&dirs[1])[1], "another seed must give another report");
 }

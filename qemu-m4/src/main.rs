@@ -31,7 +31,7 @@ static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_c
 
 static DRIVE_NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_net.rs"));
 static DRIVE_QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_qnet.rs"));
-type ReplayTick = (Option<[u32; 13]>, [u32; 4], [u32; 4]);
+type ReplayTick = (Option<[u32; 14]>, [u32; 4], [u32; 4]);
 static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/replay_ticks.rs"));
 
 /// The float ABI of this build: the same source runs hard- and soft-float.
@@ -107,6 +107,7 @@ fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
         heading_dev_deg: 0.0,
         speed_front_m_s: None,
         speed_back_m_s: None,
+        ego_speed_m_s: 0.0,
         counter: 0,
     };
     for g in f.front_m.iter_mut().chain(f.back_m.iter_mut()) {
@@ -116,6 +117,7 @@ fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
     f.heading_dev_deg = rng.uniform(-30.0, 30.0);
     f.speed_front_m_s = (rng.next() & 1 == 0).then(|| rng.uniform(0.0, 30.0));
     f.speed_back_m_s = (rng.next() & 1 == 0).then(|| rng.uniform(0.0, 30.0));
+    f.ego_speed_m_s = rng.uniform(0.0, 30.0);
     let edge = n * 8 / 10;
     let invalid = n * 9 / 10;
     if i >= edge && i < invalid {
@@ -125,6 +127,7 @@ fn wcet_frame(rng: &mut Rng, i: usize, n: usize) -> Option<SensorFrame> {
         }
         f.lane_dev_m = if bits >> 8 & 1 == 0 { -7.5 } else { 7.5 };
         f.heading_dev_deg = if bits >> 9 & 1 == 0 { -90.0 } else { 90.0 };
+        f.ego_speed_m_s = if bits >> 10 & 1 == 0 { 0.0 } else { 60.0 };
     } else if i >= invalid {
         match i % 4 {
             0 => f.front_m[1] = f32::NAN,

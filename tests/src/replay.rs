@@ -6,7 +6,7 @@
 //! One tick per line (`#` starts a comment):
 //!
 //! ```text
-//! <frame: 13 words, or LOST> | <f32 telemetry: 4 words> | <fixed telemetry: 4 words>
+//! <frame: 14 words, or LOST> | <f32 telemetry: 4 words> | <fixed telemetry: 4 words>
 //! ```
 //!
 //! Frame words: front gaps (3), back gaps (3), lateral deviation, heading,
@@ -17,7 +17,7 @@
 use std::fmt::Write as _;
 
 /// Words of a frame.
-pub const FRAME_WORDS: usize = 13;
+pub const FRAME_WORDS: usize = 14;
 /// Words of a telemetry record.
 pub const TELEMETRY_WORDS: usize = 4;
 

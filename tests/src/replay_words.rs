@@ -3,8 +3,8 @@
 
 use firmware_sim::firmware::{Command, Mode, SensorFrame, Telemetry};
 
-/// A frame as 13 words.
-pub fn frame_words(f: &SensorFrame) -> [u32; 13] {
+/// A frame as 14 words.
+pub fn frame_words(f: &SensorFrame) -> [u32; 14] {
     let opt = |v: Option<f32>| match v {
         Some(x) => [1, x.to_bits()],
         None => [0, 0],
@@ -24,12 +24,13 @@ pub fn frame_words(f: &SensorFrame) -> [u32; 13] {
         b,
         c,
         d,
+        f.ego_speed_m_s.to_bits(),
         u32::from(f.counter),
     ]
 }
 
-/// The frame of 13 words.
-pub fn frame_of(w: &[u32; 13]) -> SensorFrame {
+/// The frame of 14 words.
+pub fn frame_of(w: &[u32; 14]) -> SensorFrame {
     let f = f32::from_bits;
     let opt = |flag: u32, v: u32| (flag == 1).then_some(f32::from_bits(v));
     SensorFrame {
@@ -39,7 +40,8 @@ pub fn frame_of(w: &[u32; 13]) -> SensorFrame {
         heading_dev_deg: f(w[7]),
         speed_front_m_s: opt(w[8], w[9]),
         speed_back_m_s: opt(w[10], w[11]),
-        counter: w[12] as u8,
+        ego_speed_m_s: f(w[12]),
+        counter: w[13] as u8,
     }
 }
 

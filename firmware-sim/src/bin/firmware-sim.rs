@@ -2,11 +2,39 @@
 //! nothing; `eval` evaluates given models, on built-in traffic or NGSIM files.
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
-use firmware_sim::sim::eval::Traffic;
+use clap::{Parser, Subcommand, ValueEnum};
+use firmware_sim::sim::eval::{EvalConfig, NamedRecording, Traffic};
 use firmware_sim::sim::ngsim::Recording;
-use firmware_sim::sim::pipeline::{demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig};
+use firmware_sim::sim::pipeline::{
+    demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig, Run,
+};
 use firmware_sim::sim::traffic::TrafficConfig;
+// TEMPORARY until the presets land.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TrafficPreset {
+    Sparse,
+}
+impl TrafficPreset {
+    const ALL: [TrafficPreset; 1] = [TrafficPreset::Sparse];
+    fn config(self, seed: u64, frames: u32) -> TrafficConfig {
+        TrafficConfig { seed, frames, ..TrafficConfig::default() }
+    }
+}
+impl std::fmt::Display for TrafficPreset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("sparse")
+    }
+}
+impl std::str::FromStr for TrafficPreset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "sparse" {
+            Ok(TrafficPreset::Sparse)
+        } else {
+            Err(format!("unknown preset '{s}' (valid: sparse)"))
+        }
+    }
+}
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -29,6 +57,31 @@ struct Cli {
     command: Command,
 }
 
+/// How the replayed traffic treats the ego.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Replay {
+    /// The paper's: replayed cars drive as recorded and cannot see the ego.
+    NonReactive,
+    /// A replayed car becomes IDM-controlled once its gap to the ego (or to
+    /// an already switched car) falls below IDM's desired gap.
+    Reactive,
+    /// Both, one after the other, in one report.
+    Both,
+}
+
+impl Replay {
+    fn modes(self) -> &'static [bool] {
+        match self {
+            Replay::NonReactive => &[false],
+            Replay::Reactive => &[true],
+            Replay::Both => &[false, true],
+        }
+    }
+}
+
+/// Frames of a generated recording (150 s at 10 Hz).
+const GENERATED_FRAMES: u32 = 1500;
+
 #[derive(Subcommand)]
 enum Command {
     /// From nothing: expert demonstrations -> train MDN K=10, MDN K=1, RegNet -> evaluate -> report.
@@ -49,16 +102,30 @@ enum Command {
     },
     /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob); by default the
     /// shipped ones, made by `firmware-sim pipeline --seed 1` (see firmware-sim/models/README.md).
+    ///
+    /// Every episode starts by vehicle replacement: a recorded car crossing the start line is
+    /// removed and the ego takes its place, speed and heading; starts that overlap a car or
+    /// cannot brake behind the car ahead are skipped and counted. The report states requested,
+    /// valid, skipped and distinct episodes, the time limit (3 x the segment at the traffic's
+    /// mean speed, at least 60 s), completion and time-outs, and blames every collision.
     Eval {
         /// Folder with the three blobs.
         #[arg(long, default_value = SHIPPED_MODELS)]
         models: PathBuf,
-        /// Output folder of the report.
+        /// Output folder of the report (written only when everything succeeded).
         #[arg(long, short, default_value = "eval-out")]
         out: PathBuf,
-        /// NGSIM trajectory files (text or CSV layout); default: built-in traffic.
+        /// NGSIM trajectory files (text or CSV layout); they replace the built-in traffic.
         #[arg(long)]
         ngsim: Vec<PathBuf>,
+        /// Built-in traffic presets, comma-separated: sparse (13.8 vehicles/km/lane, the
+        /// first study's), us101-0750 and us101-0805 (the two NGSIM US-101 periods' density
+        /// and speed), or all.
+        #[arg(long, default_value = "sparse", value_delimiter = ',')]
+        traffic: Vec<String>,
+        /// Replay mode of the traffic.
+        #[arg(long, value_enum, default_value_t = Replay::NonReactive)]
+        replay: Replay,
         /// Episodes per density (500: one collision is 0.2 %; the paper ran 53 and 86).
         #[arg(long, default_value_t = 500)]
         episodes: usize,
@@ -85,12 +152,38 @@ enum Command {
     },
 }
 
-fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traffic<'_>) -> Result<()> {
+/// The presets named on the command line (`all` for every one).
+fn presets(names: &[String]) -> Result<Vec<TrafficPreset>> {
+    let mut out = Vec::new();
+    for n in names {
+        if n == "all" {
+            out.extend(TrafficPreset::ALL);
+        } else {
+            out.push(n.parse::<TrafficPreset>().map_err(|e| anyhow::anyhow!("--traffic: {e}"))?);
+        }
+    }
+    out.dedup();
+    Ok(out)
+}
+
+fn read_ngsim(p: &Path) -> Result<NamedRecording> {
+    let f = std::fs::File::open(p).with_context(|| format!("cannot open {}", p.display()))?;
+    let rec = Recording::from_reader(std::io::BufReader::new(f)).with_context(|| p.display().to_string())?;
+    Ok(NamedRecording {
+        name: p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into()),
+        rec,
+    })
+}
+
+fn report(models: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig) -> Result<()> {
     let start = Instant::now();
-    let md = evaluate_and_report(models, out, episodes, seed, traffic, true)?;
+    let md = evaluate_and_report(models, out, runs, cfg, true)?;
     println!("{md}");
     println!(
-        "evaluation of 6 policies x 2 densities x {episodes} episodes in {:.1} s; report in {}",
+        "evaluation of 6 policies x {} densities x {} episodes x {} run(s) in {:.1} s; report in {}",
+        cfg.densities.len(),
+        cfg.episodes,
+        runs.len(),
         start.elapsed().as_secs_f64(),
         out.display()
     );
@@ -98,12 +191,19 @@ fn report(models: &Path, out: &Path, episodes: usize, seed: u64, traffic: &Traff
 }
 
 fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
+    if episodes == 0 {
+        anyhow::bail!("--episodes must be at least 1 (got 0)");
+    }
     let start = Instant::now();
     let blob = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
-    let rows = firmware_sim::sim::faults::campaign(&blob, episodes, seed);
-    let md = firmware_sim::sim::faults::markdown(&rows, episodes);
-    std::fs::create_dir_all(out)?;
-    let title = format!("# Fault-injection campaign\n\n`firmware-sim faults --episodes {episodes} --seed {seed}`\n\n");
+    let (rows, skipped) = firmware_sim::sim::faults::campaign(&blob, episodes, seed);
+    let md = firmware_sim::sim::faults::markdown(&rows);
+    let title = format!(
+        "# Fault-injection campaign\n\n`firmware-sim faults --episodes {episodes} --seed {seed}`: {} episodes run, \
+         {skipped} recordings without a valid start skipped.\n\n",
+        episodes - skipped
+    );
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     std::fs::write(out.join("faults.md"), title + &md)?;
     println!("{md}");
     let nan: u64 = rows.iter().map(|r| r.nan_commands).sum();
@@ -113,9 +213,17 @@ fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let generated = Traffic::Generated(TrafficConfig { frames: 1500, ..TrafficConfig::default() });
+    let eval_cfg =
+        |episodes: usize, seed: u64| EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false };
+    let generated = |p: TrafficPreset, reactive: bool| Run {
+        traffic: Traffic::Generated { name: p.to_string(), cfg: p.config(1, GENERATED_FRAMES) },
+        reactive,
+    };
     let result = match &cli.command {
         Command::Pipeline { out, seed, episodes, percentile } => (|| {
+            if *episodes == 0 {
+                anyhow::bail!("--episodes must be at least 1 (got 0)");
+            }
             let start = Instant::now();
             let cfg = PipelineConfig {
                 eval_episodes: *episodes,
@@ -133,23 +241,27 @@ fn main() -> ExitCode {
             eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
             train_models(&rows, &cfg, &out.join("models"), true)?;
             eprintln!("[3/3] evaluation ({:.0} s so far)", start.elapsed().as_secs_f64());
-            report(&out.join("models"), out, cfg.eval_episodes, *seed, &generated)?;
+            let runs = [generated(TrafficPreset::Sparse, false)];
+            report(&out.join("models"), out, &runs, &eval_cfg(cfg.eval_episodes, *seed))?;
             println!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64());
             Ok(())
         })(),
         Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
-        Command::Eval { models, out, ngsim, episodes, seed } => (|| {
-            if ngsim.is_empty() {
-                return report(models, out, *episodes, *seed, &generated);
+        Command::Eval { models, out, ngsim, traffic, replay, episodes, seed } => (|| {
+            let cfg = eval_cfg(*episodes, *seed);
+            if cfg.episodes == 0 {
+                anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
-            let recs: Vec<Recording> = ngsim
-                .iter()
-                .map(|p| {
-                    let f = std::fs::File::open(p).with_context(|| format!("cannot open {}", p.display()))?;
-                    Recording::from_reader(std::io::BufReader::new(f)).with_context(|| p.display().to_string())
-                })
-                .collect::<Result<_>>()?;
-            report(models, out, *episodes, *seed, &Traffic::Recorded(&recs))
+            let recs: Vec<NamedRecording> = ngsim.iter().map(|p| read_ngsim(p)).collect::<Result<_>>()?;
+            let mut runs = Vec::new();
+            if recs.is_empty() {
+                for p in presets(traffic)? {
+                    runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
+                }
+            } else {
+                runs.extend(replay.modes().iter().map(|&reactive| Run { traffic: Traffic::Recorded(&recs), reactive }));
+            }
+            report(models, out, &runs, &cfg)
         })(),
     };
     match result {

@@ -2,7 +2,9 @@
 //! the paper's rule-based safe controller.
 
 use super::frame::SensorFrame;
-use super::{SENSING_RANGE_M, W_MAX_DEG_S};
+use super::{
+    max_closing_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S,
+};
 
 /// A drive command.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -13,11 +15,11 @@ pub struct Command {
     pub w_deg_s: f32,
 }
 
-/// Gap below which the safe controller reacts to the car ahead or behind [m].
+/// Gap below which the safe controller reacts to the car ahead or behind [m];
+/// also the gap its comfortable-braking cap keeps to the car ahead.
 pub const SAFE_GAP_M: f32 = 3.0;
-/// Assumed speed of a car that is not in range, for the safe controller
-/// [m/s]: the typical congested US-101 morning speed.
-pub const UNSEEN_CAR_SPEED_M_S: f32 = 10.0;
+/// Gap its emergency-braking cap keeps to the car ahead [m].
+pub const EMERGENCY_GAP_M: f32 = 1.0;
 
 /// Wraps an angle [deg] to `(−180, 180]`.
 pub fn wrap_deg(a: f32) -> f32 {
@@ -45,21 +47,42 @@ pub fn heading_controller(cos_sin: [f32; 2], heading_dev_deg: f32) -> f32 {
     }
 }
 
-/// The paper's safe controller (see the module docs of [`super`]).
-pub fn safe_controller(f: &SensorFrame) -> Command {
+/// The paper's safe controller with the car's limits (see the module docs
+/// of [`super`]). `lane_speed_m_s` [m/s] stands in for the speed of a car
+/// ahead that is not in range (the [`super::Controller`] keeps it as a
+/// running estimate of the own lane's speed).
+///
+/// Speed, in order:
+/// 1. the paper's rule: `vF_C − 5` if `dF_C < 3 m`, `vB_C + 3` if
+///    `dB_C < 3 m`, else `(vF_C + vB_C)/2`;
+/// 2. capped so that, braking at [`DECEL_COMFORT_M_S2`], the car stops
+///    behind the car ahead [`SAFE_GAP_M`] short of it;
+/// 3. braking no harder than comfortable towards that speed…
+/// 4. …unless the emergency cap (braking at [`DECEL_MAX_M_S2`], stopping
+///    [`EMERGENCY_GAP_M`] short) needs more;
+/// 5. what the car reaches in one tick ([`reachable_speed`]).
+///
+/// Steering: `w = −5·θ_dev + 50·d_dev` [deg/s], clamped to `±W_MAX_DEG_S`.
+pub fn safe_controller(f: &SensorFrame, lane_speed_m_s: f32) -> Command {
     let front = f.front_m[1];
     let back = f.back_m[1];
-    let v_front = f.speed_front_m_s.filter(|_| front < SENSING_RANGE_M).unwrap_or(UNSEEN_CAR_SPEED_M_S);
+    let ahead = f.speed_front_m_s.filter(|_| front < SENSING_RANGE_M);
+    let v_front = ahead.unwrap_or(lane_speed_m_s);
     let v_back = f.speed_back_m_s.filter(|_| back < SENSING_RANGE_M).unwrap_or(v_front);
-    let v = if front < SAFE_GAP_M {
+    let rule = if front < SAFE_GAP_M {
         v_front - 5.0
     } else if back < SAFE_GAP_M {
         v_back + 3.0
     } else {
         0.5 * (v_front + v_back)
     };
+    let cap = |gap_m: f32, decel: f32| ahead.map_or(f32::INFINITY, |v| v + max_closing_speed(front - gap_m, decel));
+    let v = rule
+        .min(cap(SAFE_GAP_M, DECEL_COMFORT_M_S2))
+        .max(f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S)
+        .min(cap(EMERGENCY_GAP_M, DECEL_MAX_M_S2));
     let w = -5.0 * f.heading_dev_deg + 50.0 * f.lane_dev_m;
-    Command { v_m_s: v.max(0.0), w_deg_s: w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S) }
+    Command { v_m_s: reachable_speed(v, f.ego_speed_m_s), w_deg_s: w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S) }
 }
 
 #[cfg(test)]
@@ -74,45 +97,78 @@ mod tests {
             heading_dev_deg: 0.0,
             speed_front_m_s: Some(12.0),
             speed_back_m_s: Some(8.0),
+            ego_speed_m_s: 10.0,
             counter: 0,
         }
+    }
+
+    /// The paper's rule alone: the car already at the target, far from the caps.
+    fn rule_speed(f: &SensorFrame) -> f32 {
+        let mut f = *f;
+        for _ in 0..200 {
+            f.ego_speed_m_s = safe_controller(&f, 10.0).v_m_s;
+        }
+        f.ego_speed_m_s
     }
 
     #[test]
     fn safe_controller_three_branches() {
         let mut f = frame();
-        assert_eq!(safe_controller(&f).v_m_s, 10.0, "between cars: mean of their speeds");
+        assert_eq!(safe_controller(&f, 10.0).v_m_s, 10.0, "between cars: mean of their speeds");
         f.front_m[1] = 2.0;
-        assert_eq!(safe_controller(&f).v_m_s, 7.0, "close ahead: vF_C − 5");
+        // close ahead: vF_C − 5 = 7, and 7 m/s is below both caps (12 m/s ahead)
+        assert!((rule_speed(&f) - 7.0).abs() < 1e-4, "{}", rule_speed(&f));
         f.front_m[1] = 20.0;
         f.back_m[1] = 2.5;
-        assert_eq!(safe_controller(&f).v_m_s, 11.0, "close behind: vB_C + 3");
+        assert!((rule_speed(&f) - 11.0).abs() < 1e-4, "close behind: vB_C + 3");
         f.front_m[1] = 1.0;
-        assert_eq!(safe_controller(&f).v_m_s, 7.0, "ahead wins when both are close");
+        assert!((rule_speed(&f) - 7.0).abs() < 1e-4, "ahead wins when both are close");
         f.speed_front_m_s = Some(3.0);
-        assert_eq!(safe_controller(&f).v_m_s, 0.0, "never negative");
+        assert_eq!(rule_speed(&f), 0.0, "never negative");
     }
 
     #[test]
-    fn safe_controller_steers_back_to_the_centre() {
+    fn safe_controller_commands_only_reachable_speeds() {
         let mut f = frame();
-        f.lane_dev_m = 0.2; // right of centre → turn left (w > 0)
-        assert_eq!(safe_controller(&f).w_deg_s, 10.0);
-        f.lane_dev_m = 0.0;
-        f.heading_dev_deg = 2.0; // turned left → turn right
-        assert_eq!(safe_controller(&f).w_deg_s, -10.0);
-        f.heading_dev_deg = -40.0;
-        assert_eq!(safe_controller(&f).w_deg_s, W_MAX_DEG_S, "clamped");
+        f.ego_speed_m_s = 25.0; // fast, the rule wants 10
+        let v = safe_controller(&f, 10.0).v_m_s;
+        assert!((v - (25.0 - DECEL_COMFORT_M_S2 * TICK_S)).abs() < 1e-5, "comfortable braking: {v}");
+        f.ego_speed_m_s = 2.0; // slow, the rule wants 10
+        assert!((safe_controller(&f, 10.0).v_m_s - 2.3).abs() < 1e-5, "+3 m/s² at most");
     }
 
     #[test]
-    fn safe_controller_without_cars_in_range() {
-        let mut f = frame();
-        f.front_m[1] = SENSING_RANGE_M;
-        f.back_m[1] = SENSING_RANGE_M;
-        f.speed_front_m_s = None;
-        f.speed_back_m_s = None;
-        assert_eq!(safe_controller(&f).v_m_s, UNSEEN_CAR_SPEED_M_S);
+    fn safe_controller_brakes_hard_only_when_the_emergency_cap_needs_it() {
+        // 25 m/s, 8 m behind a car at 10 m/s: comfortable braking cannot make it.
+        let f = SensorFrame {
+            front_m: [60.0, 8.0, 60.0],
+            back_m: [60.0; 3],
+            speed_front_m_s: Some(10.0),
+            speed_back_m_s: None,
+            ego_speed_m_s: 25.0,
+            ..frame()
+        };
+        let v = safe_controller(&f, 10.0).v_m_s;
+        assert!((v - (25.0 - DECEL_MAX_M_S2 * TICK_S)).abs() < 1e-5, "emergency braking: {v}");
+        // The cap keeps the car able to stop: simulate it against the car ahead.
+        let (mut gap, mut ego) = (30.0f32, 25.0f32);
+        for _ in 0..300 {
+            let f = SensorFrame { front_m: [60.0, gap, 60.0], speed_front_m_s: Some(10.0), ego_speed_m_s: ego, ..f };
+            ego = safe_controller(&f, 10.0).v_m_s;
+            gap -= (ego - 10.0) * TICK_S;
+            assert!(gap > EMERGENCY_GAP_M - 0.01, "gap {gap}");
+        }
+        assert!((ego - 10.0).abs() < 0.5, "follows at the car's speed: {ego}");
+    }
+
+    #[test]
+    fn closing_speed_root() {
+        // dv·0.1 + dv²/16 = room, checked by substitution.
+        for room in [0.5f32, 3.0, 14.0, 40.0] {
+            let dv = max_closing_speed(room, 8.0);
+            assert!((dv * TICK_S + dv * dv / 16.0 - room).abs() < 1e-3, "{room}: {dv}");
+        }
+        assert_eq!(max_closing_speed(-1.0, 8.0), 0.0);
     }
 
     #[test]

@@ -17,11 +17,13 @@
 use super::control::{heading_controller, safe_controller, Command};
 use super::frame::{FrameFault, SensorFrame};
 use super::policy::PolicyNet;
-use super::{CRUISE_SPEED_M_S, SENSING_RANGE_M, TICK_S};
+use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
 
 /// Ticks the gate must stay clear after a safe tick before the learned
 /// policy drives again (0.5 s at 10 Hz).
 pub const SAFE_HOLD_TICKS: u8 = 5;
+/// Time constant of the lane-speed estimate [s] (see [`Controller`]).
+pub const LANE_SPEED_TAU_S: f32 = 2.0;
 
 /// When the learned policy hands over to the safe controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,7 +128,14 @@ pub struct Telemetry {
 
 /// The firmware's state: the network (borrowed, e.g. from flash; f32
 /// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
-/// gate, and the last valid frame.
+/// gate, the last valid frame, and the lane-speed estimate.
+///
+/// The lane-speed estimate [m/s] is what the safe controller assumes for a
+/// car ahead that is not in range: a first-order filter (time constant
+/// [`LANE_SPEED_TAU_S`]) over the speeds of the cars sensed ahead and behind
+/// in the own lane, started at the ego's own speed. A fixed guess (we had
+/// 10 m/s) makes the car crawl on an empty lane and be tailgated by the
+/// replayed traffic, or race into a jam.
 pub struct Controller<'n, N: PolicyNet> {
     net: Option<&'n N>,
     scratch: N::Scratch,
@@ -134,6 +143,7 @@ pub struct Controller<'n, N: PolicyNet> {
     last_valid: Option<SensorFrame>,
     /// Clear ticks still needed before the learned policy drives again.
     hold: u8,
+    lane_speed_m_s: Option<f32>,
 }
 
 /// A stop: the command when nothing trustworthy is known.
@@ -143,7 +153,23 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     /// A controller for `net` (`None` when the blob was missing or invalid:
     /// every tick is then safe mode with [`Reason::NoNetwork`]).
     pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
-        Controller { net, scratch: N::scratch(), gate, last_valid: None, hold: 0 }
+        Controller { net, scratch: N::scratch(), gate, last_valid: None, hold: 0, lane_speed_m_s: None }
+    }
+
+    /// The lane-speed estimate [m/s] (`None` before the first valid frame).
+    pub fn lane_speed_m_s(&self) -> Option<f32> {
+        self.lane_speed_m_s
+    }
+
+    fn update_lane_speed(&mut self, f: &SensorFrame) {
+        let front = f.speed_front_m_s.filter(|_| f.front_m[1] < SENSING_RANGE_M);
+        let back = f.speed_back_m_s.filter(|_| f.back_m[1] < SENSING_RANGE_M);
+        let seen = match (front, back) {
+            (Some(a), Some(b)) => Some(0.5 * (a + b)),
+            (a, b) => a.or(b),
+        };
+        let estimate = self.lane_speed_m_s.unwrap_or(f.ego_speed_m_s);
+        self.lane_speed_m_s = Some(seen.map_or(estimate, |v| estimate + (TICK_S / LANE_SPEED_TAU_S) * (v - estimate)));
     }
 
     /// The gate in use.
@@ -166,9 +192,10 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     /// frame, which is then dead-reckoned by the command (see
     /// [`dead_reckon`]); a stop if there has been none.
     fn safe_on_last(&mut self, reason: Reason) -> Telemetry {
+        let lane_speed = self.lane_speed_m_s;
         let command = match self.last_valid.as_mut() {
             Some(last) => {
-                let command = safe_controller(last);
+                let command = safe_controller(last, lane_speed.unwrap_or(last.ego_speed_m_s));
                 dead_reckon(last, command);
                 command
             }
@@ -189,8 +216,9 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             }
             Ok(()) => self.last_valid = Some(*frame),
         }
-        let safe =
-            |reason, variances| Telemetry { mode: Mode::Safe, reason, variances, command: safe_controller(frame) };
+        self.update_lane_speed(frame);
+        let safe_command = safe_controller(frame, self.lane_speed_m_s.unwrap_or(frame.ego_speed_m_s));
+        let safe = |reason, variances| Telemetry { mode: Mode::Safe, reason, variances, command: safe_command };
         if self.gate == Gate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }
@@ -202,7 +230,8 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
-        let front = gap_after_cruise_tick(frame);
+        let cruise = reachable_speed(CRUISE_SPEED_M_S, frame.ego_speed_m_s);
+        let front = stopping_gap(frame, cruise);
         let reason = match self.gate {
             Gate::Explained { ln_threshold, min_front_gap_m } => {
                 gate_reason(explained, ln_threshold, front, min_front_gap_m)
@@ -223,27 +252,35 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         // The MAP component's heading (paper Sec. III-B): with two equally
         // good manoeuvres it commits to one instead of averaging them.
         let w = heading_controller(inference.heading, frame.heading_dev_deg);
-        Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: CRUISE_SPEED_M_S, w_deg_s: w } }
+        Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: cruise, w_deg_s: w } }
     }
 }
 
-/// Advances `frame` by one tick of `command`: the ego's own heading and
-/// lateral deviation move as the unicycle does; the gaps and speeds stay as
-/// last seen. Without it, the safe controller would apply the same yaw rate
-/// for as long as the sensors are out and turn the car off the road.
+/// Advances `frame` by one tick of `command`: the ego's own heading, lateral
+/// deviation and speed move as the unicycle does; the gaps and the other
+/// cars' speeds stay as last seen. Without it, the safe controller would
+/// apply the same yaw rate for as long as the sensors are out and turn the
+/// car off the road.
 pub fn dead_reckon(frame: &mut SensorFrame, command: Command) {
+    frame.ego_speed_m_s = command.v_m_s;
     frame.heading_dev_deg += command.w_deg_s * TICK_S;
     frame.lane_dev_m -= command.v_m_s * libm::sinf(frame.heading_dev_deg.to_radians()) * TICK_S;
 }
 
-/// The gap ahead [m] that one tick at cruise speed would leave, against the
-/// measured speed of the car ahead (the gap itself when none is in range).
-/// The gates test this rather than the gap now: at 90 km/h behind a 10 m/s
-/// car the gap shrinks 1.5 m per tick, as much as UALfD's whole 1.5 m.
-pub fn gap_after_cruise_tick(frame: &SensorFrame) -> f32 {
+/// The gap ahead [m] that would be left if the car drove one more tick at
+/// `v_next_m_s` and then braked at [`DECEL_MAX_M_S2`] to the speed of the
+/// car ahead, which is assumed to keep its measured speed (the gap itself
+/// when no car is in range). The gates test this rather than the gap now:
+/// at 25 m/s behind a 10 m/s car one tick closes 1.5 m, UALfD's whole
+/// margin, and braking to 10 m/s takes another 14 m. With unlimited braking
+/// it is the gap one tick leaves.
+pub fn stopping_gap(frame: &SensorFrame, v_next_m_s: f32) -> f32 {
     let front = frame.front_m[1];
     match frame.speed_front_m_s {
-        Some(v) if front < SENSING_RANGE_M => front - (CRUISE_SPEED_M_S - v).max(0.0) * TICK_S,
+        Some(v) if front < SENSING_RANGE_M => {
+            let closing = (v_next_m_s - v).max(0.0);
+            front - closing * TICK_S - closing * closing / (2.0 * DECEL_MAX_M_S2)
+        }
         _ => front,
     }
 }
@@ -286,14 +323,14 @@ mod tests {
         let mut c = Controller::new(Some(&confident), Gate::UALFD);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
-        assert_eq!(t.command.v_m_s, 25.0);
+        assert_eq!(t.command.v_m_s, reachable_speed(CRUISE_SPEED_M_S, frame().ego_speed_m_s), "accelerating");
         assert!(t.command.w_deg_s > 0.0, "MAP heading is to the left");
         let ex = t.variances.unwrap()[0];
         assert!((ex.ln() - (-4.6)).abs() < 0.1, "{ex}");
         let mut c = Controller::new(Some(&unsure), Gate::UALFD);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Uncertain));
-        assert_eq!(t.command, safe_controller(&frame()));
+        assert_eq!(t.command, safe_controller(&frame(), 11.0));
         // A calibrated threshold from the blob moves the switch.
         let mut c = Controller::new(Some(&unsure), Gate::UALFD.with_threshold(Some(0.0)));
         assert_eq!(c.tick(Some(&frame())).mode, Mode::Learned);
@@ -309,9 +346,10 @@ mod tests {
     }
 
     #[test]
-    fn front_gap_gates_test_the_gap_one_cruise_tick_leaves() {
+    fn front_gap_gates_test_the_gap_left_after_a_tick_and_an_emergency_stop() {
         let n = net(0.1, -20.0);
-        let mut f = frame();
+        // At 24.7 m/s the next learned tick is at the cruise speed.
+        let mut f = SensorFrame { ego_speed_m_s: 24.7, ..frame() };
         // A car ahead at the cruise speed: the gap stays what it is.
         f.speed_front_m_s = Some(CRUISE_SPEED_M_S);
         f.front_m[1] = 2.0;
@@ -319,19 +357,50 @@ mod tests {
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident, "2.0 m ≥ 1.5 m");
         f.front_m[1] = 1.0;
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::FrontGap);
-        // A car ahead at 10 m/s: one tick at 25 m/s closes 1.5 m, so 2.9 m
-        // (→ 1.4 m) hands over and 3.1 m (→ 1.6 m) does not.
+        // A car ahead at 10 m/s: one tick at 25 m/s closes 1.5 m and braking
+        // at 8 m/s² from 25 to 10 m/s another 15²/16 = 14.06 m, so 16.9 m
+        // (→ 1.34 m) hands over and 17.1 m (→ 1.54 m) does not.
         f.speed_front_m_s = Some(10.0);
-        f.front_m[1] = 2.9;
-        assert!((gap_after_cruise_tick(&f) - 1.4).abs() < 1e-5);
+        f.front_m[1] = 16.9;
+        assert!((stopping_gap(&f, CRUISE_SPEED_M_S) - 1.3375).abs() < 1e-4);
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::FrontGap);
-        f.front_m[1] = 3.1;
+        f.front_m[1] = 17.1;
+        assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident);
+        // A slow ego closes less: at 10 m/s (next tick 10.3) the same car is no threat.
+        f.ego_speed_m_s = 10.0;
+        f.front_m[1] = 2.0;
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident);
         // No car in range: the gap is the range.
         f.front_m[1] = SENSING_RANGE_M;
-        assert_eq!(gap_after_cruise_tick(&f), SENSING_RANGE_M);
+        assert_eq!(stopping_gap(&f, CRUISE_SPEED_M_S), SENSING_RANGE_M);
         let t = Controller::new(Some(&n), Gate::AlwaysSafe).tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::SafePolicy));
+    }
+
+    #[test]
+    fn the_lane_speed_estimate_follows_the_sensed_cars() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::AlwaysSafe);
+        // Empty lane: the estimate starts at the ego's own speed and stays.
+        let empty = SensorFrame {
+            front_m: [60.0; 3],
+            back_m: [60.0; 3],
+            speed_front_m_s: None,
+            speed_back_m_s: None,
+            ego_speed_m_s: 14.0,
+            ..frame()
+        };
+        let t = c.tick(Some(&empty));
+        assert_eq!(c.lane_speed_m_s(), Some(14.0));
+        assert_eq!(t.command.v_m_s, 14.0, "no car ahead: drive at the lane's speed");
+        // Cars at 20 m/s around: the estimate moves towards them.
+        let busy = SensorFrame { speed_front_m_s: Some(20.0), speed_back_m_s: Some(20.0), counter: 1, ..frame() };
+        let busy = SensorFrame { front_m: [60.0, 40.0, 60.0], back_m: [60.0, 40.0, 60.0], ..busy };
+        for i in 0..50u8 {
+            c.tick(Some(&SensorFrame { counter: i + 1, ..busy }));
+        }
+        let est = c.lane_speed_m_s().unwrap();
+        assert!((19.0..20.0).contains(&est), "{est}");
     }
 
     /// `frame()` with alive counter `n`.
@@ -349,7 +418,7 @@ mod tests {
             let t = c.tick(Some(&frame_no(i)));
             assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Hold), "clear tick {i}");
             assert!(t.variances.is_some(), "the network still runs");
-            assert_eq!(t.command, safe_controller(&frame()));
+            assert_eq!(t.command, safe_controller(&frame(), 11.0));
         }
         assert_eq!(c.tick(Some(&frame_no(SAFE_HOLD_TICKS + 1))).mode, Mode::Learned);
         // Any safe tick restarts the hold, a lost frame too.
@@ -368,7 +437,7 @@ mod tests {
         let t = c.tick(Some(&moved));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::StaleFrame));
         assert_eq!(t.variances, None, "a stale frame is not evaluated");
-        assert_eq!(t.command, safe_controller(&moved), "the last valid frame drives the safe controller");
+        assert_eq!(t.command, safe_controller(&moved, 11.0), "the last valid frame drives the safe controller");
         assert_eq!(c.tick(Some(&frame_no(9))).reason, Reason::Hold, "then the hold");
         // The counter wraps: 255 → 0 is a new frame.
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
@@ -393,7 +462,7 @@ mod tests {
             }
             let t = c.tick(Some(&f));
             assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NonFiniteSensor));
-            assert_eq!(t.command, safe_controller(&reckoned), "tick {i}");
+            assert_eq!(t.command, safe_controller(&reckoned, 11.0), "tick {i}");
             dead_reckon(&mut reckoned, t.command);
         }
         let mut f = good;
@@ -402,6 +471,11 @@ mod tests {
         f = good;
         f.heading_dev_deg = 120.0;
         assert_eq!(c.tick(Some(&f)).reason, Reason::OutOfRangeSensor);
+        f = good;
+        f.ego_speed_m_s = -0.5;
+        assert_eq!(c.tick(Some(&f)).reason, Reason::OutOfRangeSensor, "the ego's own speed is checked too");
+        f.ego_speed_m_s = f32::NAN;
+        assert_eq!(c.tick(Some(&f)).reason, Reason::NonFiniteSensor);
         let t = c.tick(None);
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::LostFrame));
         // With no valid frame ever seen, the car stops.
@@ -416,7 +490,7 @@ mod tests {
     fn dead_reckoning_moves_heading_and_deviation_like_the_car() {
         // Off centre to the right and straight: the safe controller turns left…
         let mut f = SensorFrame { lane_dev_m: 0.5, heading_dev_deg: 0.0, ..frame() };
-        let cmd = safe_controller(&f);
+        let cmd = safe_controller(&f, 11.0);
         assert_eq!(cmd.w_deg_s, 25.0);
         dead_reckon(&mut f, cmd);
         // …by 2.5° in the tick, which moves the car left (smaller deviation).
@@ -426,7 +500,7 @@ mod tests {
         // Ticks without sensors converge back to the lane centre instead of
         // turning the car around with a frozen yaw rate.
         for _ in 0..100 {
-            let cmd = safe_controller(&f);
+            let cmd = safe_controller(&f, 11.0);
             dead_reckon(&mut f, cmd);
         }
         assert!(f.lane_dev_m.abs() < 0.05 && f.heading_dev_deg.abs() < 1.0, "{f:?}");

@@ -10,7 +10,7 @@ pub const FEATURES: usize = 7;
 pub const MAX_LANE_DEV_M: f32 = 7.5;
 /// Largest plausible |heading deviation| [deg].
 pub const MAX_HEADING_DEV_DEG: f32 = 90.0;
-/// Largest plausible speed of a neighbouring car [m/s].
+/// Largest plausible speed of the ego or a neighbouring car [m/s].
 pub const MAX_SPEED_M_S: f32 = 60.0;
 
 /// What the sensors report at one tick.
@@ -28,6 +28,8 @@ pub struct SensorFrame {
     pub speed_front_m_s: Option<f32>,
     /// Speed of the closest car behind in the own lane [m/s], `None` if none in range.
     pub speed_back_m_s: Option<f32>,
+    /// The ego car's own speed [m/s], `0..=MAX_SPEED_M_S` (wheel speed).
+    pub ego_speed_m_s: f32,
     /// Alive counter: the sensor increments it (wrapping) with every new
     /// frame. A frame that repeats the previous frame's counter is stale (a
     /// frozen sensor), however plausible its values.
@@ -57,12 +59,13 @@ impl SensorFrame {
     /// The first [`FrameFault`] found.
     pub fn validate(&self) -> Result<(), FrameFault> {
         let speeds = [self.speed_front_m_s, self.speed_back_m_s];
-        let all = self.features().into_iter().chain([self.heading_dev_deg]).chain(speeds.into_iter().flatten());
-        if all.clone().any(|v| !v.is_finite()) {
+        let all = self.features().into_iter().chain([self.heading_dev_deg, self.ego_speed_m_s]);
+        if all.chain(speeds.into_iter().flatten()).any(|v| !v.is_finite()) {
             return Err(FrameFault::NonFinite);
         }
         let gaps_ok = self.front_m.iter().chain(&self.back_m).all(|g| (0.0..=SENSING_RANGE_M).contains(g));
-        let speeds_ok = speeds.into_iter().flatten().all(|v| (0.0..=MAX_SPEED_M_S).contains(&v));
+        let speeds_ok =
+            speeds.into_iter().flatten().chain([self.ego_speed_m_s]).all(|v| (0.0..=MAX_SPEED_M_S).contains(&v));
         if gaps_ok
             && speeds_ok
             && self.lane_dev_m.abs() <= MAX_LANE_DEV_M
@@ -86,6 +89,7 @@ pub(crate) fn test_frame() -> SensorFrame {
         heading_dev_deg: 0.0,
         speed_front_m_s: Some(10.0),
         speed_back_m_s: Some(12.0),
+        ego_speed_m_s: 11.0,
         counter: 0,
     }
 }

@@ -10,7 +10,13 @@
 //!   `w = clamp(2 · sign(θdiff) · θdiff², ±W_MAX_DEG_S)` [deg/s].
 //! * Safe controller (paper): `v = vF_C − 5` if `dF_C < 3 m`, `vB_C + 3` if
 //!   `dB_C < 3 m`, else `(vF_C + vB_C)/2`; `w = −5·θ_dev + 50·d_dev` [deg/s],
-//!   also clamped to `±W_MAX_DEG_S`.
+//!   also clamped to `±W_MAX_DEG_S`. Our additions, because a real car has
+//!   finite acceleration ([`ACCEL_MAX_M_S2`], [`DECEL_MAX_M_S2`]): the speed
+//!   is capped so the car can still stop behind the car ahead, braking is
+//!   comfortable ([`DECEL_COMFORT_M_S2`]) unless that cap needs more, every
+//!   speed command is one the car can reach in one tick, and a lane without a
+//!   car in range ahead is assumed to move at the controller's lane-speed
+//!   estimate (see [`control::safe_controller`]).
 
 pub mod control;
 pub mod controller;
@@ -30,3 +36,34 @@ pub const W_MAX_DEG_S: f32 = 30.0;
 pub const CRUISE_SPEED_M_S: f32 = 25.0;
 /// Control period [s] (10 Hz).
 pub const TICK_S: f32 = 0.1;
+/// Largest acceleration of the car [m/s²]: a passenger car's full throttle at
+/// highway speed (0–100 km/h in about 9 s). Both controllers command speeds
+/// reachable within it, and the simulated car is limited to it.
+pub const ACCEL_MAX_M_S2: f32 = 3.0;
+/// Largest deceleration of the car [m/s²]: an emergency stop on dry asphalt
+/// (about 0.8 g). The gates plan with it; the simulated car is limited to it.
+pub const DECEL_MAX_M_S2: f32 = 8.0;
+/// Comfortable deceleration [m/s²] (IDM's usual comfortable braking): the
+/// safe controller brakes harder only when its stopping cap needs it, and
+/// the simulator's blame counts harder braking as the ego's doing.
+pub const DECEL_COMFORT_M_S2: f32 = 3.0;
+
+/// `target` [m/s] limited to what the car reaches in one tick from
+/// `current` [m/s]: within `−DECEL_MAX_M_S2 … +ACCEL_MAX_M_S2`, never below 0.
+pub fn reachable_speed(target: f32, current: f32) -> f32 {
+    let lo = (current - DECEL_MAX_M_S2 * TICK_S).max(0.0);
+    let hi = current + ACCEL_MAX_M_S2 * TICK_S;
+    // max/min rather than clamp: no panic even if `current` is not finite.
+    target.max(lo).min(hi).max(0.0)
+}
+
+/// The highest closing speed [m/s] at which the car, after one more tick at
+/// that speed, can still brake at `decel_m_s2` to the speed of the car ahead
+/// within `room_m` [m]: the positive root of `dv·TICK_S + dv²/(2·decel) = room`
+/// (0 when `room_m ≤ 0`).
+pub fn max_closing_speed(room_m: f32, decel_m_s2: f32) -> f32 {
+    if room_m <= 0.0 {
+        return 0.0;
+    }
+    decel_m_s2 * (libm::sqrtf(TICK_S * TICK_S + 2.0 * room_m / decel_m_s2) - TICK_S)
+}

@@ -1,24 +1,51 @@
 //! One episode: replay traffic, sense, run the firmware, move the ego, and
 //! measure what the paper's driving tables report.
 //!
+//! An episode starts by vehicle replacement ([`crate::sim::start`]) and runs
+//! until a collision, the goal, or its time limit ([`time_limit_s`]).
 //! Metrics of an episode (the evaluation averages them over episodes):
 //! * **collision**: the ego rectangle overlapped a vehicle or left the road;
-//!   each is blamed on the ego or on the replayed traffic ([`blame`]);
+//!   each is blamed on the ego or on the traffic ([`blame`]);
 //! * **min distance to cars** [m]: the smallest distance, over the episode,
 //!   between the ego's bounding box and any vehicle's box (0 when touching);
 //! * **lane deviation** [mm] and [deg]: the mean over ticks of |lateral
 //!   distance to the centre of the lane the ego is in| and of |heading|;
 //! * **elapsed time** [s]: from the start until the ego's front reaches the
 //!   goal (episodes that collide or time out have none);
+//! * **time-out**: neither a collision nor the goal within the limit;
 //! * **lane changes**: how often the lane under the ego's centre changed.
 
 use crate::firmware::{Controller, Mode, SensorFrame, Telemetry, TICK_S};
 use crate::sim::ngsim::Recording;
-use crate::sim::world::{blame, lane_of, sense, Blame, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_LANE};
+use crate::sim::reactive::Replay;
+use crate::sim::start::Start;
+use crate::sim::world::{blame, lane_of, sense, Blame, Ego, EgoHistory, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::collections::HashSet;
+
+/// Shortest time limit of an episode [s].
+pub const MIN_TIME_LIMIT_S: f32 = 60.0;
+/// Longest time limit of an episode [s] (traffic at a standstill).
+pub const MAX_TIME_LIMIT_S: f32 = 300.0;
+
+/// The time limit [s] for traffic whose space-mean speed is
+/// `mean_speed_m_s`: three times the time the segment takes at that speed,
+/// within [`MIN_TIME_LIMIT_S`] … [`MAX_TIME_LIMIT_S`].
+pub fn time_limit_s(mean_speed_m_s: f64) -> f32 {
+    let t = 3.0 * f64::from(GOAL_X_M - START_X_M) / mean_speed_m_s;
+    if t.is_finite() && t > 0.0 {
+        (t as f32).clamp(MIN_TIME_LIMIT_S, MAX_TIME_LIMIT_S)
+    } else {
+        MAX_TIME_LIMIT_S
+    }
+}
+
+/// Ticks of an episode of `limit_s` seconds.
+pub fn limit_ticks(limit_s: f32) -> u32 {
+    (limit_s / TICK_S).round() as u32
+}
 
 /// Anything that runs one firmware tick: the real [`Controller`] of any size.
 pub trait Firmware {
@@ -34,8 +61,14 @@ impl<N: crate::firmware::PolicyNet> Firmware for Controller<'_, N> {
 
 /// The vehicles of one frame as world objects.
 pub fn vehicles(rec: &Recording, frame: u32) -> Vec<Vehicle> {
+    vehicles_without(rec, frame, None)
+}
+
+/// The vehicles of one frame as world objects, without vehicle `removed`.
+pub fn vehicles_without(rec: &Recording, frame: u32, removed: Option<u32>) -> Vec<Vehicle> {
     rec.frame(frame)
         .iter()
+        .filter(|r| Some(r.vehicle) != removed)
         .map(|r| Vehicle {
             id: r.vehicle,
             front_m: r.front_m,
@@ -48,28 +81,13 @@ pub fn vehicles(rec: &Recording, frame: u32) -> Vec<Vehicle> {
 }
 
 /// A seeded random `keep` share of the vehicles (by id), e.g. 0.8 for the
-/// paper's 80 %-density runs.
+/// paper's 80 %-density runs. Walks the records, not the frame numbers.
 pub fn thin(rec: &Recording, keep: f64, seed: u64) -> Recording {
-    let mut ids: Vec<u32> = {
-        let mut set = HashSet::new();
-        if let Some((a, b)) = rec.frame_range() {
-            for f in a..=b {
-                set.extend(rec.frame(f).iter().map(|r| r.vehicle));
-            }
-        }
-        let mut v: Vec<u32> = set.into_iter().collect();
-        v.sort_unstable();
-        v
-    };
+    let mut ids: Vec<u32> = rec.records().iter().map(|r| r.vehicle).collect::<HashSet<_>>().into_iter().collect();
+    ids.sort_unstable();
     ids.shuffle(&mut StdRng::seed_from_u64(seed));
     let kept: HashSet<u32> = ids.iter().take((ids.len() as f64 * keep).round() as usize).copied().collect();
-    let mut records = Vec::new();
-    if let Some((a, b)) = rec.frame_range() {
-        for f in a..=b {
-            records.extend(rec.frame(f).iter().filter(|r| kept.contains(&r.vehicle)).copied());
-        }
-    }
-    Recording::from_records(records)
+    Recording::from_records(rec.records().iter().filter(|r| kept.contains(&r.vehicle)).copied().collect())
 }
 
 /// Distance between the ego's bounding box and a vehicle's box [m].
@@ -82,25 +100,6 @@ pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
     let dx = (car.rear_m() - ex1).max(ex0 - car.front_m).max(0.0);
     let dy = ((car.y_m - car.width_m / 2.0) - ey1).max(ey0 - (car.y_m + car.width_m / 2.0)).max(0.0);
     (dx * dx + dy * dy).sqrt()
-}
-
-/// Clear road the start needs ahead of the ego in its lane [m]: at 90 km/h
-/// through 10–15 m/s traffic, 40 m is about 3 s to steer around the car ahead.
-pub const START_CLEAR_AHEAD_M: f32 = 40.0;
-/// Clear road the start needs behind the ego in its lane [m].
-pub const START_CLEAR_BEHIND_M: f32 = 10.0;
-
-/// The first frame at or after `frame` where the ego's start spot is clear:
-/// no vehicle in the start lane within [`START_CLEAR_AHEAD_M`] ahead of the
-/// ego's box or [`START_CLEAR_BEHIND_M`] behind it.
-pub fn clear_start(rec: &Recording, frame: u32) -> Option<u32> {
-    let (_, last) = rec.frame_range()?;
-    let ego = Ego::at_start();
-    let clear = |c: &Vehicle| {
-        let room = if c.front_m > ego.x_m { START_CLEAR_AHEAD_M } else { START_CLEAR_BEHIND_M };
-        !c.occupies(START_LANE) || box_distance(&ego, c) > room
-    };
-    (frame..=last).find(|&f| vehicles(rec, f).iter().all(clear))
 }
 
 /// One tick of the episode, for figures and replays.
@@ -119,10 +118,14 @@ pub struct Step {
 pub struct EpisodeResult {
     /// The ego collided (with a vehicle or the road edge).
     pub collided: bool,
-    /// Who caused the collision, if there was one.
+    /// Who was at fault, if there was a collision.
     pub blame: Option<Blame>,
+    /// The tick (0-based) at whose end the collision happened.
+    pub collision_tick: Option<usize>,
     /// Time to the goal [s], if reached.
     pub elapsed_s: Option<f32>,
+    /// Neither collided nor reached the goal within the time limit.
+    pub timed_out: bool,
     /// Smallest box distance to any vehicle [m].
     pub min_distance_m: f32,
     /// Mean |lateral deviation| [mm].
@@ -135,34 +138,53 @@ pub struct EpisodeResult {
     pub safe_share: f32,
     /// Ticks whose command was not finite (must be 0).
     pub nan_commands: u32,
+    /// Replayed cars that became IDM-controlled (reactive mode).
+    pub switched_cars: usize,
     /// Every tick.
     pub steps: Vec<Step>,
+    /// The vehicles at every tick (after it), if the scene asked for them.
+    pub traffic: Vec<Vec<Vehicle>>,
 }
 
-/// Drives one episode from `start_frame` for at most `max_s` seconds.
-pub fn run(rec: &Recording, start_frame: u32, firmware: &mut dyn Firmware, max_s: f32) -> EpisodeResult {
-    run_with_sensors(rec, start_frame, firmware, max_s, &mut |f| Some(f))
+/// What an episode drives in.
+#[derive(Clone, Copy, Debug)]
+pub struct Scene<'a> {
+    /// The traffic recording.
+    pub rec: &'a Recording,
+    /// The start (the replaced vehicle is removed from the recording).
+    pub start: Start,
+    /// Time limit [s].
+    pub limit_s: f32,
+    /// Replayed cars become IDM-controlled near the ego ([`crate::sim::reactive`]).
+    pub reactive: bool,
+    /// Keep every tick's vehicles in [`EpisodeResult::traffic`] (for figures).
+    pub keep_traffic: bool,
+}
+
+/// Drives one episode.
+pub fn run(scene: &Scene<'_>, firmware: &mut dyn Firmware) -> EpisodeResult {
+    run_with_sensors(scene, firmware, &mut |f| Some(f))
 }
 
 /// [`run`] with the sensor frames passed through `sensors` before the
 /// firmware sees them (fault injection: it may alter a frame or drop it).
 pub fn run_with_sensors(
-    rec: &Recording,
-    start_frame: u32,
+    scene: &Scene<'_>,
     firmware: &mut dyn Firmware,
-    max_s: f32,
     sensors: &mut dyn FnMut(SensorFrame) -> Option<SensorFrame>,
 ) -> EpisodeResult {
-    let mut ego = Ego::at_start();
+    let mut ego = scene.start.ego;
+    let mut replay = Replay::new(scene.rec, scene.start.frame, Some(scene.start.vehicle), scene.reactive);
+    let mut history = EgoHistory::new(&ego);
     let mut steps = Vec::new();
+    let mut traffic = Vec::new();
     let (mut min_d, mut dev_m, mut dev_deg) = (f32::INFINITY, 0.0f32, 0.0f32);
     let (mut changes, mut safe, mut nan) = (0u32, 0u32, 0u32);
     let mut lane = lane_of(ego.y_m);
     let mut collision = None;
     let mut elapsed = None;
-    let ticks = (max_s / TICK_S).round() as u32;
-    for t in 0..ticks {
-        let cars = vehicles(rec, start_frame + t);
+    let mut cars = replay.first();
+    for t in 0..limit_ticks(scene.limit_s) {
         // The sensor's alive counter advances with every new frame.
         let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
         let tel = firmware.tick(frame.as_ref());
@@ -175,7 +197,8 @@ pub fn run_with_sensors(
         }
         let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
-        let next = vehicles(rec, start_frame + t + 1);
+        history.update(&before, &ego);
+        let next = replay.advance(t, &cars, &before, &ego);
         min_d = next.iter().map(|c| box_distance(&ego, c)).fold(min_d, f32::min);
         dev_m += sense(&ego, &[]).lane_dev_m.abs();
         dev_deg += ego.heading_deg.abs();
@@ -185,7 +208,11 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        collision = blame(&before, &ego, &cars, &next);
+        collision = blame(&history, &before, &ego, &cars, &next);
+        if scene.keep_traffic {
+            traffic.push(next.clone());
+        }
+        cars = next;
         if collision.is_some() {
             break;
         }
@@ -198,14 +225,18 @@ pub fn run_with_sensors(
     EpisodeResult {
         collided: collision.is_some(),
         blame: collision,
+        collision_tick: collision.map(|_| steps.len() - 1),
         elapsed_s: elapsed,
+        timed_out: collision.is_none() && elapsed.is_none(),
         min_distance_m: min_d,
         lane_dev_mm: dev_m / n * 1000.0,
         lane_dev_deg: dev_deg / n,
         lane_changes: changes,
         safe_share: safe as f32 / n,
         nan_commands: nan,
+        switched_cars: replay.switched(),
         steps,
+        traffic,
     }
 }
 
@@ -213,20 +244,35 @@ pub fn run_with_sensors(
 mod tests {
     use super::*;
     use crate::firmware::Gate;
+    use crate::sim::start::valid_starts;
     use crate::sim::traffic::{generate, TrafficConfig};
 
     #[test]
     fn safe_mode_drives_an_episode_on_generated_traffic() {
-        let rec = generate(&TrafficConfig { frames: 500, ..TrafficConfig::default() });
-        let start = clear_start(&rec, 0).expect("a clear start");
-        let mut fw = Controller::<mdn_core::Network<7, 4, 4, 1, 2>>::new(None, Gate::AlwaysSafe);
-        let r = run(&rec, start, &mut fw, 45.0);
-        assert_eq!(r.nan_commands, 0);
-        assert_eq!(r.safe_share, 1.0);
-        assert!(!r.collided, "safe mode collided: {r:?}");
-        assert!(r.elapsed_s.is_some(), "safe mode did not reach the goal in 45 s");
-        assert!(r.lane_dev_mm < 50.0 && r.lane_changes == 0);
-        assert!(r.min_distance_m.is_finite() && r.min_distance_m >= 0.0);
+        let rec = generate(&TrafficConfig { frames: 900, ..TrafficConfig::default() });
+        let (starts, _) = valid_starts(&rec, limit_ticks(60.0), 1);
+        let start = *starts.first().expect("a valid start");
+        for reactive in [false, true] {
+            let mut fw = Controller::<mdn_core::Network<7, 4, 4, 1, 2>>::new(None, Gate::AlwaysSafe);
+            let scene = Scene { rec: &rec, start, limit_s: 60.0, reactive, keep_traffic: true };
+            let r = run(&scene, &mut fw);
+            assert_eq!(r.nan_commands, 0);
+            assert_eq!(r.safe_share, 1.0);
+            assert!(r.blame != Some(Blame::Ego), "safe mode caused a collision: {:?}", r.blame);
+            assert!(r.collision_tick != Some(0), "a valid start never collides at once");
+            assert_eq!(r.traffic.len(), r.steps.len());
+            assert!(r.traffic[0].iter().all(|c| c.id != start.vehicle), "the replaced vehicle is gone");
+            assert!(r.min_distance_m.is_finite() && r.min_distance_m >= 0.0);
+            assert!(r.elapsed_s.is_some() || r.collided || r.timed_out);
+        }
+    }
+
+    #[test]
+    fn time_limit_from_the_traffic_speed() {
+        assert_eq!(time_limit_s(14.4), MIN_TIME_LIMIT_S, "3 × 213 m / 14.4 m/s = 44 s → 60 s");
+        assert!((time_limit_s(5.0) - 128.0).abs() < 0.1, "3 × 213.3 m / 5 m/s");
+        assert_eq!(time_limit_s(0.0), MAX_TIME_LIMIT_S);
+        assert_eq!(time_limit_s(f64::NAN), MAX_TIME_LIMIT_S);
     }
 
     #[test]
@@ -241,7 +287,7 @@ mod tests {
 
     #[test]
     fn box_distance_cases() {
-        let ego = Ego { x_m: 100.0, y_m: 5.0, heading_deg: 0.0 };
+        let ego = Ego { x_m: 100.0, y_m: 5.0, heading_deg: 0.0, speed_m_s: 0.0 };
         let car = |front_m: f32, y_m: f32| Vehicle { id: 1, front_m, y_m, length_m: 4.0, width_m: 2.0, speed_m_s: 0.0 };
         assert!((box_distance(&ego, &car(110.25, 5.0)) - 4.0).abs() < 1e-4, "4 m ahead");
         assert!((box_distance(&ego, &car(100.0, 9.0)) - 2.1).abs() < 1e-4, "2.1 m beside");

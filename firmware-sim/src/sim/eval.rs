@@ -1,16 +1,29 @@
 //! The paper's driving evaluation: every policy on the same episodes, at
-//! 100 % and 80 % density, and the metrics of Tables 3–4.
+//! 100 % and 80 % density, and the metrics of Tables 3–4, with the validity
+//! counts of the starts ([`crate::sim::start`]).
+//!
+//! Built-in traffic: one generated recording per [`STARTS_PER_RECORDING`]
+//! episodes; their starts are spread over the recording's valid ones. A
+//! recording that supplies fewer is made up by further recordings (up to
+//! [`MAX_RECORDING_FACTOR`] times as many). NGSIM files: the valid starts of
+//! all files, spread evenly; when they cannot supply the requested count,
+//! all of them run and the report says so.
 
 use crate::firmware::{Controller, Gate};
-use crate::sim::episode::{clear_start, run, thin, EpisodeResult, Firmware};
+use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, Scene};
 use crate::sim::ngsim::Recording;
+use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
-use crate::sim::world::Blame;
+use crate::sim::world::{Blame, ROAD_LENGTH_M};
 use mdn_core::Network;
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use trainer::study::metrics::auroc;
+
+/// Episodes drawn from one generated recording.
+pub const STARTS_PER_RECORDING: usize = 5;
+/// At most this many times the planned recordings are generated to supply
+/// the requested episodes.
+pub const MAX_RECORDING_FACTOR: usize = 4;
 
 /// The paper's driving network sizes.
 pub type Net<const K: usize> = Network<7, 256, 256, K, 2>;
@@ -47,12 +60,72 @@ impl Models {
     }
 }
 
+/// An NGSIM file's recording and the name the report gives it.
+#[derive(Clone, Debug)]
+pub struct NamedRecording {
+    /// The file name.
+    pub name: String,
+    /// Its vehicles.
+    pub rec: Recording,
+}
+
 /// Where the episodes' traffic comes from.
 pub enum Traffic<'a> {
-    /// The built-in generator, one seed per episode.
-    Generated(TrafficConfig),
-    /// NGSIM recordings; episodes start at times spread over them.
-    Recorded(&'a [Recording]),
+    /// The built-in generator: `cfg` with one seed per recording.
+    Generated {
+        /// The preset's name, for the report.
+        name: String,
+        /// Generator settings (the seed is replaced per recording).
+        cfg: TrafficConfig,
+    },
+    /// NGSIM recordings.
+    Recorded(&'a [NamedRecording]),
+}
+
+/// Why an evaluation cannot run.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum EvalError {
+    /// No episodes requested.
+    #[error("--episodes must be at least 1 (got 0)")]
+    NoEpisodes,
+    /// A density outside (0, 1].
+    #[error("density {0} is not in (0, 1]")]
+    BadDensity(f64),
+    /// No NGSIM file given.
+    #[error("no NGSIM recording given")]
+    NoRecordings,
+    /// A recording too short for one episode of the time limit.
+    #[error("{name}: {frames} frames cannot hold one episode of {limit_s:.0} s ({ticks} ticks)")]
+    TooShort {
+        /// Recording name.
+        name: String,
+        /// Its frames.
+        frames: usize,
+        /// The time limit [s].
+        limit_s: f32,
+        /// Ticks of an episode.
+        ticks: u32,
+    },
+    /// Not one valid start anywhere.
+    #[error("no valid start in {name}: {summary}")]
+    NoValidStart {
+        /// Where.
+        name: String,
+        /// The start search's counts.
+        summary: String,
+    },
+}
+
+/// Space-mean speed [m/s] of the vehicles in the study area: the mean of
+/// their speeds over the vehicle-frames whose front is in it (Edie's
+/// definition at a fixed frame rate); NaN if there are none.
+pub fn study_area_speed_m_s(rec: &Recording) -> f64 {
+    let (sum, n) = rec
+        .records()
+        .iter()
+        .filter(|r| (0.0..ROAD_LENGTH_M).contains(&r.front_m) && (1..=5).contains(&r.lane))
+        .fold((0.0f64, 0usize), |(s, n), r| (s + f64::from(r.speed_m_s), n + 1));
+    sum / n as f64
 }
 
 /// One policy's averages over the episodes of one density.
@@ -64,6 +137,14 @@ pub struct Row {
     pub episodes: usize,
     /// Share of episodes with a collision [%].
     pub collision_pct: f64,
+    /// Collisions at the first tick (must be 0 with valid starts).
+    pub first_tick_collisions: usize,
+    /// Share of episodes that reached the goal [%].
+    pub completed_pct: f64,
+    /// Share of episodes that timed out [%].
+    pub timeout_pct: f64,
+    /// Mean replayed cars switched to IDM per episode (reactive mode).
+    pub switched_cars: f64,
     /// Share of episodes with a collision the ego caused [%] (the rest were
     /// replayed cars driving into it; see [`crate::sim::world::blame`]).
     pub ego_caused_pct: f64,
@@ -73,7 +154,8 @@ pub struct Row {
     pub lane_dev_mm: f64,
     /// Mean |heading| relative to the road [deg].
     pub lane_dev_deg: f64,
-    /// Mean time to the goal over episodes that reached it [s].
+    /// Mean time to the goal over episodes that reached it [s] (NaN if none;
+    /// read it with [`Row::completed_pct`]).
     pub elapsed_s: f64,
     /// Mean number of lane changes.
     pub lane_changes: f64,
@@ -91,6 +173,10 @@ fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
         policy,
         episodes: rs.len(),
         collision_pct: 100.0 * rs.iter().filter(|r| r.collided).count() as f64 / n,
+        first_tick_collisions: rs.iter().filter(|r| r.collision_tick == Some(0)).count(),
+        completed_pct: 100.0 * reached.len() as f64 / n,
+        timeout_pct: 100.0 * rs.iter().filter(|r| r.timed_out).count() as f64 / n,
+        switched_cars: mean(&|r| r.switched_cars as f64),
         ego_caused_pct: 100.0 * rs.iter().filter(|r| r.blame == Some(Blame::Ego)).count() as f64 / n,
         min_distance_m: mean(&|r| r.min_distance_m as f64),
         lane_dev_mm: mean(&|r| r.lane_dev_mm as f64),
@@ -162,48 +248,135 @@ pub struct DensityResult {
     pub sample: Vec<EpisodeResult>,
 }
 
-/// Runs every policy on `episodes` episodes at each density, episodes in
-/// parallel; the same traffic and start frame for every policy. `bar`
-/// advances once per finished episode.
-pub fn evaluate(
+/// The first episode's scene, kept to draw it (full density).
+pub struct SampleScene {
+    /// Its recording.
+    pub rec: Recording,
+    /// Its start.
+    pub start: Start,
+}
+
+/// A whole evaluation.
+pub struct Evaluation {
+    /// Per density.
+    pub densities: Vec<DensityResult>,
+    /// What the start search found (over all recordings searched).
+    pub starts: StartReport,
+    /// Time limit of every episode [s].
+    pub limit_s: f32,
+    /// Space-mean speed of the traffic that set it [m/s].
+    pub traffic_speed_m_s: f64,
+    /// Non-reactive or reactive replay.
+    pub reactive: bool,
+    /// The traffic's name (preset or files).
+    pub traffic: String,
+    /// The first episode's scene.
+    pub sample: Option<SampleScene>,
+}
+
+/// Settings of an evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvalConfig {
+    /// Episodes per density (≥ 1).
+    pub episodes: usize,
+    /// Shares of vehicles kept, each in (0, 1].
+    pub densities: Vec<f64>,
+    /// Seed of the traffic and the thinning.
+    pub seed: u64,
+    /// Reactive replay ([`crate::sim::reactive`]).
+    pub reactive: bool,
+}
+
+/// One start's episodes: `[density][policy]`.
+type StartResults = Vec<Vec<EpisodeResult>>;
+
+/// Runs every policy from every start at each density. Keeps the steps only
+/// where they are used: the MDN (K = 10) policy (warning AUROC) and the
+/// first start (figures, `keep_all`).
+fn run_starts(
     models: &Models,
-    traffic: &Traffic<'_>,
-    episodes: usize,
-    densities: &[f64],
-    seed: u64,
+    by_density: &[Recording],
+    starts: &[Start],
+    limit_s: f32,
+    reactive: bool,
+    keep_first: bool,
     bar: &indicatif::ProgressBar,
-) -> Vec<DensityResult> {
-    // results[episode][density][policy]
-    let results: Vec<Vec<Vec<EpisodeResult>>> = (0..episodes)
-        .into_par_iter()
-        .map(|e| {
-            let mut rng = StdRng::seed_from_u64(seed ^ (e as u64).wrapping_mul(0x9E37_79B9));
-            let base = match traffic {
-                Traffic::Generated(cfg) => generate(&TrafficConfig { seed: seed.wrapping_add(e as u64), ..*cfg }),
-                Traffic::Recorded(recs) => recs[e % recs.len()].clone(),
-            };
-            let (first, last) = base.frame_range().unwrap_or((0, 0));
-            let start = match traffic {
-                Traffic::Generated(_) => rng.random_range(first..=last.saturating_sub(400).max(first)),
-                // Spread over the recording.
-                Traffic::Recorded(recs) => {
-                    let span = last.saturating_sub(400).saturating_sub(first);
-                    first + (span as u64 * (e / recs.len()) as u64 / (episodes / recs.len()).max(1) as u64) as u32
-                }
-            };
-            let per_density = densities
+) -> Vec<StartResults> {
+    starts
+        .iter()
+        .enumerate()
+        .map(|(i, &start)| {
+            let per_density = by_density
                 .iter()
-                .map(|&d| {
-                    let rec = if d < 1.0 { thin(&base, d, seed.wrapping_add(e as u64)) } else { base.clone() };
-                    let start = clear_start(&rec, start).unwrap_or(start);
-                    (0..POLICIES.len()).map(|p| run(&rec, start, &mut *models.firmware(p), 40.0)).collect()
+                .map(|rec| {
+                    let scene = Scene { rec, start, limit_s, reactive, keep_traffic: false };
+                    (0..POLICIES.len())
+                        .map(|p| {
+                            let mut r = run(&scene, &mut *models.firmware(p));
+                            if p != MDN_K10 && !(keep_first && i == 0) {
+                                r.steps = Vec::new();
+                            }
+                            r
+                        })
+                        .collect()
                 })
                 .collect();
             bar.inc(1);
             per_density
         })
-        .collect();
-    densities
+        .collect()
+}
+
+/// The recording at each density: thinned with `seed` below 1.
+fn at_densities(rec: &Recording, densities: &[f64], seed: u64) -> Vec<Recording> {
+    densities.iter().map(|&d| if d < 1.0 { thin(rec, d, seed) } else { rec.clone() }).collect()
+}
+
+/// Runs every policy on `cfg.episodes` episodes at each density, the same
+/// starts for every policy and density; `bar` advances once per start.
+///
+/// # Errors
+/// [`EvalError`]: no episodes, a bad density, no recording, a recording too
+/// short for the time limit, or no valid start at all.
+pub fn evaluate(
+    models: &Models,
+    traffic: &Traffic<'_>,
+    cfg: &EvalConfig,
+    bar: &indicatif::ProgressBar,
+) -> Result<Evaluation, EvalError> {
+    if cfg.episodes == 0 {
+        return Err(EvalError::NoEpisodes);
+    }
+    if let Some(&d) = cfg.densities.iter().find(|&&d| !(d > 0.0 && d <= 1.0)) {
+        return Err(EvalError::BadDensity(d));
+    }
+    let (results, starts, limit_s, speed, name, sample) = match traffic {
+        Traffic::Generated { name, cfg: tc } => {
+            let pilot = generate(&TrafficConfig { seed: cfg.seed, ..*tc });
+            let speed = study_area_speed_m_s(&pilot);
+            let limit_s = time_limit_s(speed);
+            let ticks = limit_ticks(limit_s);
+            if (tc.frames as usize) <= ticks as usize {
+                let frames = tc.frames as usize;
+                return Err(EvalError::TooShort { name: name.clone(), frames, limit_s, ticks });
+            }
+            let (results, report, sample) = run_generated(models, tc, cfg, limit_s, bar);
+            (results, report, limit_s, speed, name.clone(), sample)
+        }
+        Traffic::Recorded(recs) => {
+            if recs.is_empty() {
+                return Err(EvalError::NoRecordings);
+            }
+            let (results, report, limit_s, speed, sample) = run_recorded(models, recs, cfg, bar)?;
+            let names: Vec<&str> = recs.iter().map(|r| r.name.as_str()).collect();
+            (results, report, limit_s, speed, names.join(", "), sample)
+        }
+    };
+    if results.is_empty() {
+        return Err(EvalError::NoValidStart { name, summary: starts.summary() });
+    }
+    let densities = cfg
+        .densities
         .iter()
         .enumerate()
         .map(|(di, &density)| DensityResult {
@@ -216,7 +389,110 @@ pub fn evaluate(
             warning: collision_warning(&results.iter().map(|r| r[di][MDN_K10].clone()).collect::<Vec<_>>()),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
         })
-        .collect()
+        .collect();
+    Ok(Evaluation {
+        densities,
+        starts,
+        limit_s,
+        traffic_speed_m_s: speed,
+        reactive: cfg.reactive,
+        traffic: name,
+        sample,
+    })
+}
+
+/// Built-in traffic: batches of recordings in parallel until the episodes
+/// are supplied or [`MAX_RECORDING_FACTOR`] times the planned recordings are
+/// used.
+fn run_generated(
+    models: &Models,
+    tc: &TrafficConfig,
+    cfg: &EvalConfig,
+    limit_s: f32,
+    bar: &indicatif::ProgressBar,
+) -> (Vec<StartResults>, StartReport, Option<SampleScene>) {
+    let ticks = limit_ticks(limit_s);
+    let planned = cfg.episodes.div_ceil(STARTS_PER_RECORDING);
+    let mut report = StartReport { requested: cfg.episodes, ..StartReport::default() };
+    let mut results: Vec<StartResults> = Vec::new();
+    let mut sample = None;
+    let mut next = 0usize;
+    while results.len() < cfg.episodes && next < planned * MAX_RECORDING_FACTOR {
+        let missing = cfg.episodes - results.len();
+        let groups = missing.div_ceil(STARTS_PER_RECORDING).min(planned * MAX_RECORDING_FACTOR - next);
+        let batch: Vec<(StartReport, Vec<StartResults>, Option<SampleScene>)> = (next..next + groups)
+            .into_par_iter()
+            .map(|g| {
+                let quota = STARTS_PER_RECORDING.min(missing - (g - next) * STARTS_PER_RECORDING);
+                let seed = cfg.seed.wrapping_add(g as u64);
+                let rec = generate(&TrafficConfig { seed, ..*tc });
+                let (valid, mut rep) = valid_starts(&rec, ticks, quota);
+                let chosen = spread(&valid, quota);
+                rep.used = chosen.len();
+                let by_density = at_densities(&rec, &cfg.densities, seed);
+                let res = run_starts(models, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
+                let sample = (g == 0).then(|| chosen.first().map(|&start| SampleScene { rec, start })).flatten();
+                (rep, res, sample)
+            })
+            .collect();
+        next += groups;
+        for (rep, res, s) in batch {
+            report.merge(&rep);
+            results.extend(res);
+            sample = sample.or(s);
+        }
+    }
+    results.truncate(cfg.episodes);
+    report.used = results.len();
+    // Each start is its own recording and replaced vehicle: distinct by construction.
+    report.distinct = results.len();
+    (results, report, sample)
+}
+
+type RecordedRun = (Vec<StartResults>, StartReport, f32, f64, Option<SampleScene>);
+
+/// NGSIM files: the valid starts of all files, spread over `cfg.episodes`.
+fn run_recorded(
+    models: &Models,
+    recs: &[NamedRecording],
+    cfg: &EvalConfig,
+    bar: &indicatif::ProgressBar,
+) -> Result<RecordedRun, EvalError> {
+    // One time limit for all files, from their pooled speed.
+    let speeds: Vec<f64> = recs.iter().map(|r| study_area_speed_m_s(&r.rec)).filter(|v| v.is_finite()).collect();
+    let speed = speeds.iter().sum::<f64>() / speeds.len() as f64;
+    let limit_s = time_limit_s(speed);
+    let ticks = limit_ticks(limit_s);
+    let per_file = cfg.episodes.div_ceil(recs.len());
+    let mut report = StartReport { requested: cfg.episodes, ..StartReport::default() };
+    let mut pool: Vec<(usize, Start)> = Vec::new();
+    for (i, r) in recs.iter().enumerate() {
+        let frames = r.rec.frame_count();
+        if frames <= ticks as usize {
+            return Err(EvalError::TooShort { name: r.name.clone(), frames, limit_s, ticks });
+        }
+        let (valid, rep) = valid_starts(&r.rec, ticks, per_file);
+        report.merge(&rep);
+        pool.extend(valid.into_iter().map(|s| (i, s)));
+    }
+    let chosen = spread(&pool, cfg.episodes);
+    let mut keys: Vec<(usize, u32, u32)> = chosen.iter().map(|(i, s)| (*i, s.vehicle, s.frame)).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    report.used = chosen.len();
+    report.distinct = keys.len();
+    let by_density: Vec<Vec<Recording>> = recs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| at_densities(&r.rec, &cfg.densities, cfg.seed.wrapping_add(i as u64)))
+        .collect();
+    let results: Vec<StartResults> = chosen
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(k, (i, s))| run_starts(models, &by_density[*i], &[*s], limit_s, cfg.reactive, k == 0, bar))
+        .collect();
+    let sample = chosen.first().map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
+    Ok((results, report, limit_s, speed, sample))
 }
 
 #[cfg(test)]
@@ -243,7 +519,11 @@ mod tests {
         EpisodeResult {
             collided,
             blame: None,
+            collision_tick: None,
             elapsed_s: None,
+            timed_out: false,
+            switched_cars: 0,
+            traffic: Vec::new(),
             min_distance_m: 0.0,
             lane_dev_mm: 0.0,
             lane_dev_deg: 0.0,

@@ -15,8 +15,9 @@
 //! brakes: an episode it cannot finish without a collision is discarded.
 
 use crate::firmware::{heading_controller, CRUISE_SPEED_M_S, TICK_S};
-use crate::sim::episode::{box_distance, clear_start, vehicles};
+use crate::sim::episode::{box_distance, limit_ticks, vehicles_without};
 use crate::sim::ngsim::Recording;
+use crate::sim::start::{spread, valid_starts, Start};
 use crate::sim::world::{collides, lane_centre_m, lane_of, sense, Ego, Vehicle, GOAL_X_M, LANES};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -107,19 +108,22 @@ impl Expert {
 /// One demonstration row: the 7 features and `(cos θ, sin θ)` of the desired heading.
 pub type Demo = ([f32; 7], [f32; 2]);
 
-/// One expert episode from `start_frame`; the rows if it reached the goal
-/// without a collision within `max_s`, `None` otherwise.
-pub fn demonstrate(rec: &Recording, start_frame: u32, seed: u64, max_s: f32) -> Option<Vec<Demo>> {
-    let mut ego = Ego::at_start();
+/// One expert episode from `start` (its vehicle replaced by the ego); the
+/// rows if it reached the goal without a collision within `max_s`, `None`
+/// otherwise. The car accelerates from the replaced vehicle's speed to the
+/// cruise speed within its limits ([`Ego::step`]).
+pub fn demonstrate(rec: &Recording, start: &Start, seed: u64, max_s: f32) -> Option<Vec<Demo>> {
+    let mut ego = start.ego;
     let mut expert = Expert::new(seed);
     let mut rows = Vec::new();
-    for t in 0..(max_s / TICK_S).round() as u32 {
-        let cars = vehicles(rec, start_frame + t);
+    let at = |t: u32| vehicles_without(rec, start.frame + t, Some(start.vehicle));
+    for t in 0..limit_ticks(max_s) {
+        let cars = at(t);
         let desired = expert.decide(&ego, &cars);
         let r = desired.to_radians();
         rows.push((sense(&ego, &cars).features(), [r.cos(), r.sin()]));
         ego.step(CRUISE_SPEED_M_S, yaw_rate(desired, ego.heading_deg), TICK_S);
-        if collides(&ego, &vehicles(rec, start_frame + t + 1)) {
+        if collides(&ego, &at(t + 1)) {
             return None;
         }
         if ego.x_m >= GOAL_X_M {
@@ -140,23 +144,26 @@ pub struct DemoStats {
     pub rows: usize,
 }
 
-/// Demonstrations from `episodes` expert runs on `rec`, at seeded start
-/// frames spread over the recording.
+/// Longest expert episode [s].
+pub const DEMO_LIMIT_S: f32 = 35.0;
+
+/// Demonstrations from up to `episodes` expert runs on `rec`, from valid
+/// starts by vehicle replacement spread over the recording
+/// ([`crate::sim::start`]); a recording with fewer valid starts gives fewer
+/// episodes.
 pub fn collect(rec: &Recording, episodes: usize, seed: u64) -> (Vec<Demo>, DemoStats) {
-    let mut rng = StdRng::seed_from_u64(seed);
-    let (first, last) = rec.frame_range().unwrap_or((0, 0));
-    let latest = last.saturating_sub(400).max(first);
+    let (valid, _) = valid_starts(rec, limit_ticks(DEMO_LIMIT_S), episodes);
+    let starts = spread(&valid, episodes);
     let mut rows = Vec::new();
     let mut discarded = 0;
-    for e in 0..episodes {
-        let start = rng.random_range(first..=latest);
-        match clear_start(rec, start).and_then(|s| demonstrate(rec, s, seed ^ e as u64, 35.0)) {
+    for (e, start) in starts.iter().enumerate() {
+        match demonstrate(rec, start, seed ^ e as u64, DEMO_LIMIT_S) {
             Some(r) => rows.extend(r),
             None => discarded += 1,
         }
     }
     let n = rows.len();
-    (rows, DemoStats { episodes, discarded, rows: n })
+    (rows, DemoStats { episodes: starts.len(), discarded, rows: n })
 }
 
 #[cfg(test)]

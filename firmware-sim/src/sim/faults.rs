@@ -5,9 +5,11 @@
 //! Every fault is seeded. Rates are per tick.
 
 use crate::firmware::{Controller, Gate, SensorFrame, SENSING_RANGE_M};
-use crate::sim::episode::{clear_start, run_with_sensors, EpisodeResult, Firmware};
-use crate::sim::eval::Net;
+use crate::sim::episode::{limit_ticks, run_with_sensors, time_limit_s, EpisodeResult, Firmware, Scene};
+use crate::sim::eval::{study_area_speed_m_s, Net};
+use crate::sim::start::valid_starts;
 use crate::sim::traffic::{generate, TrafficConfig};
+use crate::sim::world::Blame;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -180,8 +182,12 @@ pub struct FaultRow {
     pub fault: &'static str,
     /// Policy name.
     pub policy: &'static str,
+    /// Episodes run.
+    pub episodes: usize,
     /// Episodes with a collision [%].
     pub collision_pct: f64,
+    /// Episodes with a collision the ego caused [%].
+    pub ego_caused_pct: f64,
     /// Mean share of ticks in safe mode.
     pub safe_share: f64,
     /// Non-finite commands (must be 0).
@@ -191,36 +197,48 @@ pub struct FaultRow {
 }
 
 /// Runs UALfD (with `blob`'s network and threshold) and Safe Mode over
-/// `episodes` generated episodes under every fault of [`CAMPAIGN`].
-pub fn campaign(blob: &[u8], episodes: usize, seed: u64) -> Vec<FaultRow> {
+/// `episodes` generated episodes under every fault of [`CAMPAIGN`]: one
+/// recording per episode (seed `seed + e`), its first valid start by vehicle
+/// replacement, the time limit from the traffic's speed ([`time_limit_s`]).
+/// A recording without a valid start is skipped; the second value counts them.
+pub fn campaign(blob: &[u8], episodes: usize, seed: u64) -> (Vec<FaultRow>, usize) {
+    let traffic = |s: u64| generate(&TrafficConfig { seed: s, frames: 1500, ..TrafficConfig::default() });
+    let limit_s = time_limit_s(study_area_speed_m_s(&traffic(seed)));
+    let nets: Vec<Option<Box<Net<10>>>> = CAMPAIGN.iter().map(|&(_, f)| load_at_startup(blob, f)).collect();
+    // per_episode[e][fault] = [UALfD, Safe Mode]; None when the recording has no valid start.
+    let per_episode: Vec<Option<Vec<[EpisodeResult; 2]>>> = (0..episodes)
+        .into_par_iter()
+        .map(|e| {
+            let rec = traffic(seed.wrapping_add(e as u64));
+            let start = *valid_starts(&rec, limit_ticks(limit_s), 1).0.first()?;
+            let scene = Scene { rec: &rec, start, limit_s, reactive: false, keep_traffic: false };
+            let rows = CAMPAIGN
+                .iter()
+                .zip(&nets)
+                .enumerate()
+                .map(|(fi, (&(_, fault), net))| {
+                    let threshold = net.as_ref().and_then(|n| n.safe_threshold);
+                    let fault_seed = seed ^ ((fi as u64) << 32) ^ e as u64;
+                    let mut ualfd = Controller::new(net.as_deref(), Gate::UALFD.with_threshold(threshold));
+                    let mut safe = Controller::<Net<1>>::new(None, Gate::AlwaysSafe);
+                    let run = |fw: &mut dyn Firmware| {
+                        let mut inj = Injector::new(fault, fault_seed);
+                        let mut r = run_with_sensors(&scene, fw, &mut |f| inj.apply(f));
+                        r.traffic = Vec::new();
+                        r
+                    };
+                    [run(&mut ualfd), run(&mut safe)]
+                })
+                .collect();
+            Some(rows)
+        })
+        .collect();
+    let skipped = per_episode.iter().filter(|e| e.is_none()).count();
+    let ran: Vec<&Vec<[EpisodeResult; 2]>> = per_episode.iter().flatten().collect();
     let mut rows = Vec::new();
-    for (fi, &(name, fault)) in CAMPAIGN.iter().enumerate() {
-        let net = load_at_startup(blob, fault);
-        let threshold = net.as_ref().and_then(|n| n.safe_threshold);
-        let results: Vec<[EpisodeResult; 2]> = (0..episodes)
-            .into_par_iter()
-            .map(|e| {
-                let rec = generate(&TrafficConfig {
-                    seed: seed.wrapping_add(e as u64),
-                    frames: 1500,
-                    ..TrafficConfig::default()
-                });
-                let mut rng = StdRng::seed_from_u64(seed ^ (e as u64).wrapping_mul(0x9E37_79B9));
-                let (first, last) = rec.frame_range().unwrap_or((0, 0));
-                let start = rng.random_range(first..=last.saturating_sub(400).max(first));
-                let start = clear_start(&rec, start).unwrap_or(start);
-                let fault_seed = seed ^ ((fi as u64) << 32) ^ e as u64;
-                let mut ualfd = Controller::new(net.as_deref(), Gate::UALFD.with_threshold(threshold));
-                let mut safe = Controller::<Net<1>>::new(None, Gate::AlwaysSafe);
-                let run = |fw: &mut dyn Firmware| {
-                    let mut inj = Injector::new(fault, fault_seed);
-                    run_with_sensors(&rec, start, fw, 40.0, &mut |f| inj.apply(f))
-                };
-                [run(&mut ualfd), run(&mut safe)]
-            })
-            .collect();
+    for (fi, &(name, _)) in CAMPAIGN.iter().enumerate() {
         for (p, policy) in ["UALfD (K=10)", "Safe Mode"].into_iter().enumerate() {
-            let rs: Vec<&EpisodeResult> = results.iter().map(|r| &r[p]).collect();
+            let rs: Vec<&EpisodeResult> = ran.iter().filter_map(|e| e.get(fi)).map(|r| &r[p]).collect();
             let n = rs.len().max(1) as f64;
             let mut reasons = BTreeMap::new();
             for r in &rs {
@@ -231,28 +249,32 @@ pub fn campaign(blob: &[u8], episodes: usize, seed: u64) -> Vec<FaultRow> {
             rows.push(FaultRow {
                 fault: name,
                 policy,
+                episodes: rs.len(),
                 collision_pct: 100.0 * rs.iter().filter(|r| r.collided).count() as f64 / n,
+                ego_caused_pct: 100.0 * rs.iter().filter(|r| r.blame == Some(Blame::Ego)).count() as f64 / n,
                 safe_share: rs.iter().map(|r| r.safe_share as f64).sum::<f64>() / n,
                 nan_commands: rs.iter().map(|r| u64::from(r.nan_commands)).sum(),
                 reasons,
             });
         }
     }
-    rows
+    (rows, skipped)
 }
 
 /// The campaign as a markdown table.
-pub fn markdown(rows: &[FaultRow], episodes: usize) -> String {
-    let mut s = format!(
-        "| fault | policy | collisions [%] ({episodes} episodes) | time in safe mode | NaN commands | ticks by reason |\n|---|---|---|---|---|---|\n"
+pub fn markdown(rows: &[FaultRow]) -> String {
+    let mut s = String::from(
+        "| fault | policy | episodes | collisions [%] | caused by the ego [%] | time in safe mode | NaN commands | ticks by reason |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let reasons: Vec<String> = r.reasons.iter().map(|(k, v)| format!("{k} {v}")).collect();
         s += &format!(
-            "| {} | {} | {:.1} | {:.0} % | {} | {} |\n",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.0} % | {} | {} |\n",
             r.fault,
             r.policy,
+            r.episodes,
             r.collision_pct,
+            r.ego_caused_pct,
             100.0 * r.safe_share,
             r.nan_commands,
             reasons.join(", ")

@@ -13,5 +13,7 @@ pub mod faults;
 pub mod ngsim;
 pub mod pipeline;
 pub mod plot;
+pub mod reactive;
+pub mod start;
 pub mod traffic;
 pub mod world;

@@ -1,11 +1,16 @@
 //! From nothing to the driving tables: demonstrations → training (through
 //! the trainer library) → blobs → evaluation → report.
 
-use crate::sim::eval::{evaluate, DensityResult, Models, Net, Traffic, MDN_K10, POLICIES, WARNING_TICKS};
+use crate::firmware::PolicyNet;
+use crate::sim::episode::{run, Scene};
+use crate::sim::eval::{
+    evaluate, DensityResult, EvalConfig, Evaluation, Models, Net, Traffic, MDN_K10, POLICIES, WARNING_TICKS,
+};
 use crate::sim::expert::{collect, Demo, DemoStats};
 use crate::sim::traffic::{generate, TrafficConfig};
 use anyhow::{anyhow, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use mdn_core::blob::ModelKind;
 use nalgebra::DMatrix;
 use serde_json::json;
 use std::io::Write;
@@ -145,21 +150,54 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
     Ok(())
 }
 
-/// Loads the three blobs written by [`train_models`].
+/// The model kinds each blob of the driving study may hold.
+const KINDS: [(&str, &[ModelKind]); 3] = [
+    ("mdn_k10.blob", &[ModelKind::Mdn]),
+    ("mdn_k1.blob", &[ModelKind::DensityNet, ModelKind::Mdn]),
+    ("regnet.blob", &[ModelKind::RegNet]),
+];
+
+/// Loads one blob of the driving study: the file must exist and load as
+/// `Net<K>` (format, checksum, sizes), hold one of the model kinds `kinds`,
+/// and give finite outputs on probe inputs (the blob's own input mean, an
+/// open road, and a car close ahead), or the firmware would spend every tick
+/// in safe mode with an inference error.
 ///
 /// # Errors
-/// A missing or invalid blob, named.
-pub fn load_models(dir: &Path) -> Result<Models> {
-    fn load<const K: usize>(path: &Path) -> Result<Box<Net<K>>> {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let mut net = Box::new(Net::<K>::zeroed());
-        net.load_into(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-        Ok(net)
+/// Each of these, naming the file and the value found.
+pub fn load_model<const K: usize>(path: &Path, kinds: &[ModelKind]) -> Result<Box<Net<K>>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut net = Box::new(Net::<K>::zeroed());
+    net.load_into(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    if !kinds.contains(&net.meta.kind) {
+        return Err(anyhow!(
+            "{}: the blob holds a {:?} model, expected {}",
+            path.display(),
+            net.meta.kind,
+            kinds.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(" or ")
+        ));
     }
+    let probes = [net.input_mean, [60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0], [60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2]];
+    let mut scratch = <Net<K> as PolicyNet>::scratch();
+    for x in probes {
+        let ok =
+            net.infer(&x, &mut scratch).is_some_and(|i| i.heading.iter().chain(&i.variances).all(|v| v.is_finite()));
+        if !ok {
+            return Err(anyhow!("{}: the network gives no finite output for the input {x:?}", path.display()));
+        }
+    }
+    Ok(net)
+}
+
+/// Loads and checks the three blobs written by [`train_models`] ([`load_model`]).
+///
+/// # Errors
+/// A missing, invalid or wrong blob, named.
+pub fn load_models(dir: &Path) -> Result<Models> {
     Ok(Models {
-        mdn10: load(&dir.join("mdn_k10.blob"))?,
-        mdn1: load(&dir.join("mdn_k1.blob"))?,
-        regnet: load(&dir.join("regnet.blob"))?,
+        mdn10: load_model(&dir.join(KINDS[0].0), KINDS[0].1)?,
+        mdn1: load_model(&dir.join(KINDS[1].0), KINDS[1].1)?,
+        regnet: load_model(&dir.join(KINDS[2].0), KINDS[2].1)?,
     })
 }
 
@@ -184,40 +222,99 @@ pub const PAPER: [[[f64; 6]; 6]; 2] = [
     ],
 ];
 
-/// Markdown tables laid out like the paper's Tables 3 and 4, ours and theirs.
-pub fn markdown(results: &[DensityResult]) -> String {
-    let mut s = String::new();
-    for (i, r) in results.iter().enumerate() {
+/// The paper's ordering by collisions, RegNet ≥ MDN (K=1) ≥ MDN (K=10) ≥
+/// UALfD, checked on the ego-caused collisions of one density: the sentence
+/// for the report.
+pub fn ordering(r: &DensityResult) -> String {
+    let by = |name: &str| r.rows.iter().find(|x| x.policy.starts_with(name)).map_or(f64::NAN, |x| x.ego_caused_pct);
+    let v = [by("RegNet"), by("MDN (K=1)"), by("MDN (K=10)"), by("UALfD (K=10)")];
+    let holds = v.windows(2).all(|w| w[0] >= w[1]);
+    format!(
+        "Paper's ordering by ego-caused collisions, RegNet ≥ MDN (K=1) ≥ MDN (K=10) ≥ UALfD: {} ({:.1} / {:.1} / {:.1} / {:.1} %).",
+        if holds { "holds" } else { "does not hold" },
+        v[0],
+        v[1],
+        v[2],
+        v[3]
+    )
+}
+
+/// A heading for one evaluation: traffic, replay mode, starts, time limit.
+pub fn run_title(e: &Evaluation) -> String {
+    format!("{}, {} replay", e.traffic, if e.reactive { "reactive" } else { "non-reactive" })
+}
+
+/// Markdown of one evaluation: its starts and time limit, then per density
+/// a table laid out like the paper's Tables 3 and 4 (theirs in brackets),
+/// with the validity and completion columns, the ordering and the warning
+/// AUROC.
+pub fn markdown(e: &Evaluation) -> String {
+    let mut s = format!(
+        "## {}
+
+",
+        run_title(e)
+    );
+    let st = &e.starts;
+    s += &format!(
+        "- Starts by vehicle replacement: {}.
+",
+        st.summary()
+    );
+    if st.used < st.requested {
+        s += &format!(
+            "- **Warning: the traffic supplies only {} valid starts of the {} requested**; all of them ran.
+",
+            st.used, st.requested
+        );
+    }
+    s += &format!(
+        "- Time limit {:.1} s: three times the {:.0} m segment at the traffic's space-mean speed of {:.2} m/s, at least {:.0} s.
+",
+        e.limit_s,
+        crate::sim::world::GOAL_X_M - crate::sim::world::START_X_M,
+        e.traffic_speed_m_s,
+        crate::sim::episode::MIN_TIME_LIMIT_S
+    );
+    for (i, r) in e.densities.iter().enumerate() {
         let paper = PAPER.get(i);
         s += &format!(
-            "\n### Table {}: {} % density, {} episodes per policy (paper's numbers in brackets)\n\n",
-            3 + i,
+            "\n### {} % density, {} episodes per policy (paper's Table {} in brackets)\n\n",
             (r.density * 100.0).round(),
-            r.rows.first().map_or(0, |x| x.episodes)
+            r.rows.first().map_or(0, |x| x.episodes),
+            3 + i
         );
-        s += "| policy | collision ratio [%] | min. dist. to cars [m] | lane dev. [mm] | lane dev. [deg] | elapsed time [s] | lane changes | caused by the ego [%] | time in safe mode | NaN commands |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        s += "| policy | collisions [%] | caused by the ego [%] | completed [%] | timed out [%] | elapsed, completed [s] | min. dist. [m] | lane dev. [mm] | lane dev. [deg] | lane changes | time in safe mode | first-tick collisions | NaN commands |";
+        s += if e.reactive { " IDM cars per episode |\n" } else { "\n" };
+        s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+        s += if e.reactive { "---|\n" } else { "\n" };
         for (p, row) in r.rows.iter().enumerate() {
             let pp = paper.and_then(|t| t.get(p)).copied().unwrap_or([f64::NAN; 6]);
             s += &format!(
-                "| {} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} | {:.0} % | {} |\n",
+                "| {} | {:.2} ({:.2}) | {:.2} | {:.1} | {:.1} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} % | {} | {} |",
                 row.policy,
                 row.collision_pct,
                 pp[0],
+                row.ego_caused_pct,
+                row.completed_pct,
+                row.timeout_pct,
+                row.elapsed_s,
+                pp[4],
                 row.min_distance_m,
                 pp[1],
                 row.lane_dev_mm,
                 pp[2],
                 row.lane_dev_deg,
                 pp[3],
-                row.elapsed_s,
-                pp[4],
                 row.lane_changes,
                 pp[5],
-                row.ego_caused_pct,
                 row.safe_share * 100.0,
+                row.first_tick_collisions,
                 row.nan_commands
             );
+            s += &if e.reactive { format!(" {:.1} |\n", row.switched_cars) } else { "\n".to_string() };
         }
+        s += &format!("\n{}\n", ordering(r));
         let w = &r.warning;
         s += &format!(
             "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
@@ -229,19 +326,33 @@ pub fn markdown(results: &[DensityResult]) -> String {
     s
 }
 
-/// The report as JSON.
-pub fn json(results: &[DensityResult]) -> serde_json::Value {
-    json!(results
-        .iter()
-        .map(|r| json!({
+/// The report of one evaluation as JSON.
+pub fn json(e: &Evaluation) -> serde_json::Value {
+    let st = &e.starts;
+    json!({
+        "traffic": e.traffic,
+        "reactive": e.reactive,
+        "time_limit_s": e.limit_s,
+        "traffic_speed_m_s": e.traffic_speed_m_s,
+        "starts": {
+            "requested": st.requested, "used": st.used, "distinct": st.distinct,
+            "candidates": st.candidates, "valid": st.valid, "skipped": st.skipped_total(),
+            "skipped_by_reason": st.skipped.iter().map(|(k, v)| (k.name().to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
+            "lanes": st.lanes, "recordings": st.recordings,
+        },
+        "densities": e.densities.iter().map(|r| json!({
             "density": r.density,
             "rows": r.rows.iter().map(|x| json!({
                 "policy": x.policy, "episodes": x.episodes, "collision_pct": x.collision_pct,
                 "ego_caused_collision_pct": x.ego_caused_pct,
+                "first_tick_collisions": x.first_tick_collisions,
+                "completed_pct": x.completed_pct, "timeout_pct": x.timeout_pct,
                 "min_distance_m": x.min_distance_m, "lane_dev_mm": x.lane_dev_mm, "lane_dev_deg": x.lane_dev_deg,
                 "elapsed_s": if x.elapsed_s.is_finite() { json!(x.elapsed_s) } else { json!(null) },
                 "lane_changes": x.lane_changes, "safe_share": x.safe_share, "nan_commands": x.nan_commands,
+                "switched_cars": x.switched_cars,
             })).collect::<Vec<_>>(),
+            "ordering": ordering(r),
             "collision_warning": {
                 "policy": POLICIES[MDN_K10], "collisions": r.warning.collisions,
                 "warning_ticks": WARNING_TICKS, "positive_ticks": r.warning.positive_ticks,
@@ -249,43 +360,128 @@ pub fn json(results: &[DensityResult]) -> serde_json::Value {
                 "auroc_explained": r.warning.auroc[0], "auroc_unexplained": r.warning.auroc[1],
                 "auroc_total": r.warning.auroc[2],
             },
-        }))
-        .collect::<Vec<_>>())
+        })).collect::<Vec<_>>(),
+    })
 }
 
-/// Evaluates the models in `models_dir` on generated traffic and writes
-/// `report.md`, `report.json` and the figures to `out`; returns the markdown.
-/// Shows a progress bar over the episodes if `progress`.
+/// One evaluation the report holds: the traffic and the replay mode.
+pub struct Run<'a> {
+    /// Where the traffic comes from.
+    pub traffic: Traffic<'a>,
+    /// Reactive replay.
+    pub reactive: bool,
+}
+
+/// A file name part for a run: the traffic's name, `-reactive` if so.
+fn slug(e: &Evaluation) -> String {
+    let base: String =
+        e.traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
+    if e.reactive {
+        format!("{base}-reactive")
+    } else {
+        base
+    }
+}
+
+/// Evaluates the models in `models_dir` on every run and writes `report.md`,
+/// `report.json` and the figures to `out`; returns the markdown. Shows a
+/// progress bar over the episodes if `progress`.
+///
+/// Nothing is written unless everything succeeds: the models are loaded and
+/// checked and every evaluation runs before any output; the files are
+/// written to a staging folder beside `out` and moved into `out` at the end.
 ///
 /// # Errors
-/// File or plotting errors.
+/// Model, evaluation, file or plotting errors.
 pub fn evaluate_and_report(
     models_dir: &Path,
     out: &Path,
-    episodes: usize,
-    seed: u64,
-    traffic: &Traffic<'_>,
+    runs: &[Run<'_>],
+    cfg: &EvalConfig,
     progress: bool,
 ) -> Result<String> {
-    std::fs::create_dir_all(out)?;
     let models = load_models(models_dir)?;
-    let bar = progress_bar(episodes, "episodes", progress);
-    let results = evaluate(&models, traffic, episodes, &[1.0, 0.8], seed, &bar);
-    bar.finish_and_clear();
-    let md = markdown(&results);
+    let mut evaluations = Vec::new();
+    for run in runs {
+        let bar = progress_bar(cfg.episodes, "episodes", progress);
+        let e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
+        bar.finish_and_clear();
+        evaluations.push(e);
+    }
     let threshold = match models.mdn10.safe_threshold {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
         None => {
             "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into()
         }
     };
-    let md = format!("{threshold}; UALfD2 at ln(unexplained variance) > -2.\n{md}");
-    std::fs::write(out.join("report.md"), format!("# Driving evaluation\n\n{md}"))?;
-    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&json(&results))?)?;
-    if let Some(r) = results.first() {
-        crate::sim::plot::trajectories(&out.join("trajectories.png"), &r.sample, &POLICIES)?;
-        let ln_threshold = models.mdn10.safe_threshold.unwrap_or(-2.0);
-        crate::sim::plot::variance_along_road(&out.join("variance_along_road.png"), &r.sample[0], ln_threshold)?;
+    let mut md = format!("{threshold}; UALfD2 at ln(unexplained variance) > -2. Seed {}.\n\n", cfg.seed);
+    for e in &evaluations {
+        md += &markdown(e);
+        md += "\n";
     }
+    let staging = out.with_file_name(format!(
+        ".{}.partial-{}",
+        out.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned()),
+        std::process::id()
+    ));
+    let written = write_report(&staging, &md, &evaluations, &models);
+    let moved = written.and_then(|files| {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        for f in files {
+            std::fs::rename(staging.join(&f), out.join(&f))
+                .with_context(|| format!("cannot move {f} into {}", out.display()))?;
+        }
+        Ok(())
+    });
+    std::fs::remove_dir_all(&staging).ok();
+    moved?;
     Ok(md)
+}
+
+/// Writes the report files into `dir` (created); returns their names.
+fn write_report(dir: &Path, md: &str, evaluations: &[Evaluation], models: &Models) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut files = vec!["report.md".to_string(), "report.json".to_string()];
+    std::fs::write(dir.join("report.md"), format!("# Driving evaluation\n\n{md}"))?;
+    let all = serde_json::Value::Array(evaluations.iter().map(json).collect());
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&all)?)?;
+    for (i, e) in evaluations.iter().enumerate() {
+        let Some(r) = e.densities.first() else { continue };
+        let name = format!("trajectories_{}.png", slug(e));
+        crate::sim::plot::trajectories(&dir.join(&name), &r.sample, &POLICIES)?;
+        files.push(name);
+        if let Some(sample) = &e.sample {
+            // UALfD's first episode again, with the traffic kept, for the pictures.
+            let scene = Scene {
+                rec: &sample.rec,
+                start: sample.start,
+                limit_s: e.limit_s,
+                reactive: e.reactive,
+                keep_traffic: true,
+            };
+            let ep = run(&scene, &mut *models.firmware(0));
+            let title = format!(
+                "{}: {}, vehicle {} replaced at frame {}",
+                POLICIES[0],
+                run_title(e),
+                sample.start.vehicle,
+                sample.start.frame
+            );
+            let name = format!("snapshots_{}.png", slug(e));
+            crate::sim::plot::episode_snapshots(&dir.join(&name), &ep.steps, &ep.traffic, &title)?;
+            files.push(name);
+            if i == 0 {
+                crate::sim::plot::episode_gif(&dir.join("episode.gif"), &ep.steps, &ep.traffic, &title)?;
+                files.push("episode.gif".into());
+            }
+        }
+        if i == 0 {
+            let ln_threshold = models.mdn10.safe_threshold.unwrap_or(-2.0);
+            if let Some(first) = r.sample.first() {
+                crate::sim::plot::variance_along_road(&dir.join("variance_along_road.png"), first, ln_threshold)?;
+                files.push("variance_along_road.png".into());
+            }
+        }
+    }
+    Ok(files)
 }

@@ -10,7 +10,9 @@
 //! starts at the start of the third lane of the second segment
 //! ([`START_X_M`]); its goal is the start of the third ([`GOAL_X_M`]).
 
-use crate::firmware::{SensorFrame, SENSING_RANGE_M};
+use crate::firmware::{
+    SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S,
+};
 
 /// Lane width: 12 ft [m].
 pub const LANE_WIDTH_M: f32 = 12.0 * crate::sim::ngsim::FT_TO_M;
@@ -76,7 +78,8 @@ impl Vehicle {
     }
 }
 
-/// The ego car: a unicycle whose reference point is its centre.
+/// The ego car: a unicycle whose reference point is its centre, with a
+/// speed that follows the command within the car's limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ego {
     /// Longitudinal position of the centre [m].
@@ -85,21 +88,53 @@ pub struct Ego {
     pub y_m: f32,
     /// Heading relative to the road [deg], positive = left.
     pub heading_deg: f32,
+    /// Speed [m/s], ≥ 0.
+    pub speed_m_s: f32,
 }
 
 impl Ego {
-    /// At the start: centre of lane 3, rear on the segment start, straight.
+    /// The nominal start (tests, figures): centre of lane 3, rear on the
+    /// segment start, straight, at the cruise speed. Episodes start by
+    /// vehicle replacement instead ([`crate::sim::start`]).
     pub fn at_start() -> Ego {
-        Ego { x_m: START_X_M + EGO_LENGTH_M / 2.0, y_m: lane_centre_m(START_LANE), heading_deg: 0.0 }
+        Ego {
+            x_m: START_X_M + EGO_LENGTH_M / 2.0,
+            y_m: lane_centre_m(START_LANE),
+            heading_deg: 0.0,
+            speed_m_s: CRUISE_SPEED_M_S,
+        }
     }
 
-    /// Integrates `v` [m/s] and `w` [deg/s] over `dt` [s] (explicit Euler on
-    /// the heading, then the position, as a 10 Hz unicycle).
+    /// Integrates the command `v` [m/s] and `w` [deg/s] over `dt` [s]: the
+    /// speed moves towards `v` by at most [`ACCEL_MAX_M_S2`]·dt up and
+    /// [`DECEL_MAX_M_S2`]·dt down (never below 0), then explicit Euler on the
+    /// heading and the position, as a 10 Hz unicycle.
     pub fn step(&mut self, v_m_s: f32, w_deg_s: f32, dt_s: f32) {
+        let lo = (self.speed_m_s - DECEL_MAX_M_S2 * dt_s).max(0.0);
+        let hi = self.speed_m_s + ACCEL_MAX_M_S2 * dt_s;
+        self.speed_m_s = if v_m_s.is_finite() { v_m_s.clamp(lo, hi) } else { lo };
         self.heading_deg += w_deg_s * dt_s;
         let th = self.heading_deg.to_radians();
-        self.x_m += v_m_s * th.cos() * dt_s;
-        self.y_m -= v_m_s * th.sin() * dt_s;
+        self.x_m += self.speed_m_s * th.cos() * dt_s;
+        self.y_m -= self.speed_m_s * th.sin() * dt_s;
+    }
+
+    /// Lateral extent of the body [m]: smallest and largest `y` of its corners.
+    pub fn y_extent(&self) -> (f32, f32) {
+        self.corners().iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(_, y)| (lo.min(y), hi.max(y)))
+    }
+
+    /// Whether its body reaches more than [`INTRUSION_M`] into `lane`, by
+    /// the same rule as [`Vehicle::occupies`].
+    pub fn occupies(&self, lane: u8) -> bool {
+        let (lo, hi) = self.y_extent();
+        let (l0, l1) = ((f32::from(lane) - 1.0) * LANE_WIDTH_M, f32::from(lane) * LANE_WIDTH_M);
+        (1..=LANES).contains(&lane) && hi.min(l1) - lo.max(l0) > INTRUSION_M
+    }
+
+    /// Whether its body is in more than one lane.
+    pub fn straddles(&self) -> bool {
+        (1..=LANES).filter(|&l| self.occupies(l)).count() > 1
     }
 
     /// Front and rear bumper `x` [m] (along the road, ignoring the small heading).
@@ -119,12 +154,20 @@ impl Ego {
 
 /// The seven features and the safe controller's inputs for `ego` among `cars`
 /// (alive counter 0: the episode stamps each tick's frame).
+///
+/// The own-lane gaps (`dF_C`, `dB_C`) and the speeds of those cars cover
+/// every lane the ego's body occupies ([`Ego::occupies`]), so a car in the
+/// lane the ego is moving into is sensed before the ego's centre crosses
+/// the marking. The left and right gaps are of the lanes beside the lane
+/// under the ego's centre. A car counts as ahead when its front is ahead of
+/// the ego's front.
 pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
     let lane = lane_of(ego.y_m);
     let (front, rear) = ego.front_rear();
     let mut front_m = [SENSING_RANGE_M; 3];
     let mut back_m = [SENSING_RANGE_M; 3];
     let mut speeds: [Option<(f32, f32)>; 2] = [None, None];
+    let own: Vec<u8> = (1..=LANES).filter(|&l| ego.occupies(l) || Some(l) == lane).collect();
     for (slot, offset) in [-1i8, 0, 1].into_iter().enumerate() {
         let target = lane.and_then(|l| l.checked_add_signed(offset)).filter(|&l| (1..=LANES).contains(&l));
         let Some(target) = target else {
@@ -132,7 +175,8 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
             back_m[slot] = 0.0;
             continue;
         };
-        for car in cars.iter().filter(|c| c.occupies(target)) {
+        let in_slot = |c: &Vehicle| if offset == 0 { own.iter().any(|&l| c.occupies(l)) } else { c.occupies(target) };
+        for car in cars.iter().filter(|c| in_slot(c)) {
             let ahead = car.rear_m() - front;
             let behind = rear - car.front_m;
             if car.front_m > front && ahead < front_m[slot] {
@@ -157,6 +201,7 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
         heading_dev_deg: ego.heading_deg,
         speed_front_m_s: speeds[0].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
         speed_back_m_s: speeds[1].filter(|(g, _)| *g < SENSING_RANGE_M).map(|(_, v)| v),
+        ego_speed_m_s: ego.speed_m_s,
         counter: 0,
     }
 }
@@ -187,27 +232,96 @@ pub fn collides(ego: &Ego, cars: &[Vehicle]) -> bool {
     ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) || cars.iter().any(|c| overlaps(ego, c))
 }
 
-/// Who closed the gap in a collision.
+/// Who is at fault for a collision.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Blame {
-    /// The ego drove into a car (or off the road): its policy is at fault.
+    /// The ego: its policy is at fault.
     Ego,
-    /// A replayed car, which cannot see the ego, drove into it: from behind,
-    /// or sideways while changing lanes.
+    /// A replayed car, which cannot see the ego (or, in reactive mode, could
+    /// not stop within its limits), drove into it.
     Traffic,
 }
 
-/// Who caused the collision of the step from (`ego_before`, `cars_before`)
-/// to (`ego`, `cars`); `None` if `ego` collides with nothing.
+/// After entering a lane or braking harder than comfortable, the ego is at
+/// fault for being hit from behind for this long [s].
+pub const BLAME_WINDOW_S: f32 = 2.0;
+/// A heading beyond this [deg] counts as changing lanes for the blame.
+pub const LANE_CHANGE_HEADING_DEG: f32 = 2.0;
+/// Below this speed [m/s] the ego counts as stopped.
+pub const STOPPED_M_S: f32 = 0.1;
+
+/// What the blame needs of the ego's past: when it last entered each lane
+/// and when it last braked harder than [`DECEL_COMFORT_M_S2`] (in ticks).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EgoHistory {
+    tick: u32,
+    occupied: [bool; LANES as usize],
+    entered: [Option<u32>; LANES as usize],
+    hard_brake: Option<u32>,
+}
+
+impl EgoHistory {
+    /// The history at the start: the lanes the ego is placed in count as
+    /// held, not entered.
+    pub fn new(ego: &Ego) -> EgoHistory {
+        let mut occupied = [false; LANES as usize];
+        for (l, o) in (1..=LANES).zip(occupied.iter_mut()) {
+            *o = ego.occupies(l);
+        }
+        EgoHistory { tick: 0, occupied, entered: [None; LANES as usize], hard_brake: None }
+    }
+
+    /// Records one tick from `before` to `after`.
+    pub fn update(&mut self, before: &Ego, after: &Ego) {
+        self.tick += 1;
+        for ((l, o), e) in (1..=LANES).zip(self.occupied.iter_mut()).zip(self.entered.iter_mut()) {
+            let now = after.occupies(l);
+            if now && !*o {
+                *e = Some(self.tick);
+            }
+            *o = now;
+        }
+        if before.speed_m_s - after.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S + 1e-4 {
+            self.hard_brake = Some(self.tick);
+        }
+    }
+
+    fn recent(&self, at: Option<u32>) -> bool {
+        at.is_some_and(|t| (self.tick - t) as f32 * TICK_S <= BLAME_WINDOW_S)
+    }
+
+    /// Whether the ego entered one of `lanes` or braked hard within
+    /// [`BLAME_WINDOW_S`].
+    fn cut_in_or_brake_check(&self, car: &Vehicle) -> bool {
+        let entered = (1..=LANES).zip(&self.entered).any(|(l, &e)| car.occupies(l) && self.recent(e));
+        entered || self.recent(self.hard_brake)
+    }
+}
+
+/// Who is at fault for the collision of the tick from (`ego_before`,
+/// `cars_before`) to (`ego`, `cars`); `None` if `ego` collides with nothing.
+/// `history` must already include this tick ([`EgoHistory::update`]).
 ///
-/// Leaving the road is the ego's fault. For each car it overlaps: if the two
-/// overlapped laterally before the step, the contact is along the road and
-/// the one behind is at fault (the ego if the car's centre is ahead of the
-/// ego's); otherwise the contact is sideways and the one that moved further
-/// towards the other across the road in the step is at fault (a tie is the
-/// ego's). A car that was not there before is traffic's. Any contact that is
-/// the ego's makes the collision the ego's.
-pub fn blame(ego_before: &Ego, ego: &Ego, cars_before: &[Vehicle], cars: &[Vehicle]) -> Option<Blame> {
+/// At-fault rules in the spirit of nuPlan's `no_ego_at_fault_collisions`:
+/// * leaving the road is the ego's fault;
+/// * a contact along the road (the two overlapped laterally before the
+///   tick): hitting a car whose centre is ahead of the ego's is the ego's
+///   fault; being hit from behind is traffic's, unless the ego entered that
+///   car's lane or braked harder than [`DECEL_COMFORT_M_S2`] within the last
+///   [`BLAME_WINDOW_S`] (a cut-in or a brake check);
+/// * a sideways contact is the ego's fault while it straddles two lanes or
+///   is turned more than [`LANE_CHANGE_HEADING_DEG`] from the road (it is
+///   changing lanes), unless it is stopped; otherwise traffic's;
+/// * a car that was not there before the tick is traffic's.
+///
+/// Any contact that is the ego's makes the collision the ego's.
+pub fn blame(
+    history: &EgoHistory,
+    ego_before: &Ego,
+    ego: &Ego,
+    cars_before: &[Vehicle],
+    cars: &[Vehicle],
+) -> Option<Blame> {
     // Off the road (the road-edge part of `collides`).
     if collides(ego, &[]) {
         return Some(Blame::Ego);
@@ -218,17 +332,15 @@ pub fn blame(ego_before: &Ego, ego: &Ego, cars_before: &[Vehicle], cars: &[Vehic
             None => Blame::Traffic,
             Some(before) if (before.y_m - ego_before.y_m).abs() < (before.width_m + EGO_WIDTH_M) / 2.0 => {
                 let car_centre = before.front_m - before.length_m / 2.0;
-                if car_centre > ego_before.x_m {
+                if car_centre > ego_before.x_m || history.cut_in_or_brake_check(car) {
                     Blame::Ego
                 } else {
                     Blame::Traffic
                 }
             }
-            Some(before) => {
-                let towards_car = (car.y_m - ego.y_m).signum();
-                let ego_moved = (ego.y_m - ego_before.y_m) * towards_car;
-                let car_moved = (before.y_m - car.y_m) * towards_car;
-                if ego_moved >= car_moved {
+            Some(_) => {
+                let manoeuvring = ego.straddles() || ego.heading_deg.abs() > LANE_CHANGE_HEADING_DEG;
+                if manoeuvring && ego.speed_m_s >= STOPPED_M_S {
                     Blame::Ego
                 } else {
                     Blame::Traffic
@@ -252,7 +364,7 @@ mod tests {
     }
 
     fn ego_in(lane: u8) -> Ego {
-        Ego { x_m: 300.0, y_m: lane_centre_m(lane), heading_deg: 0.0 }
+        Ego { x_m: 300.0, y_m: lane_centre_m(lane), heading_deg: 0.0, speed_m_s: 25.0 }
     }
 
     #[test]
@@ -335,31 +447,86 @@ mod tests {
         assert!(!collides(&ego_in(1), &[]) && !collides(&ego_in(5), &[]));
     }
 
+    /// The history after one tick from `before` to `after`, with no earlier lane entry.
+    fn one_tick(before: &Ego, after: &Ego) -> EgoHistory {
+        let mut h = EgoHistory::new(before);
+        h.update(before, after);
+        h
+    }
+
     #[test]
-    fn collisions_are_blamed_on_whoever_closed_the_gap() {
-        let before = ego_in(3); // x 300, front bumper at 302.25
+    fn collisions_are_blamed_by_the_at_fault_rules() {
+        let before = ego_in(3); // x 300, front bumper at 302.25, 25 m/s
         let mut after = before;
         after.step(25.0, 0.0, 0.1); // 2.5 m ahead
-                                    // Into the back of a slow car ahead: the ego's fault.
+        let h = one_tick(&before, &after);
+        // Into the back of a slow car ahead: the ego's fault.
         let slow = [car(1, 3, 306.5, 10.0)];
         let slow_after = [Vehicle { front_m: 307.5, ..slow[0] }];
-        assert_eq!(blame(&before, &after, &slow, &slow_after), Some(Blame::Ego));
-        // A fast car from behind into the ego's back: traffic's.
+        assert_eq!(blame(&h, &before, &after, &slow, &slow_after), Some(Blame::Ego));
+        // A fast car from behind into the ego's back: traffic's…
         let fast = [car(2, 3, 297.0, 40.0)];
         let fast_after = [Vehicle { front_m: 301.0, ..fast[0] }];
-        assert_eq!(blame(&before, &after, &fast, &fast_after), Some(Blame::Traffic));
-        // A car beside that moves into the ego's lane: traffic's.
+        assert_eq!(blame(&h, &before, &after, &fast, &fast_after), Some(Blame::Traffic));
+        // …unless the ego braked harder than comfortable (a brake check)…
+        let mut braked = before;
+        braked.step(0.0, 0.0, 0.1);
+        assert!((braked.speed_m_s - (25.0 - DECEL_MAX_M_S2 * 0.1)).abs() < 1e-5, "rate-limited");
+        let hb = one_tick(&before, &braked);
+        assert_eq!(blame(&hb, &before, &braked, &fast, &fast_after), Some(Blame::Ego));
+        // …or entered that car's lane within the last 2 s (a cut-in).
+        let from_left = ego_in(2);
+        let mut hc = one_tick(&from_left, &before);
+        assert_eq!(blame(&hc, &before, &after, &fast, &fast_after), Some(Blame::Ego), "just entered lane 3");
+        for _ in 0..21 {
+            hc.update(&before, &before);
+        }
+        assert_eq!(blame(&hc, &before, &after, &fast, &fast_after), Some(Blame::Traffic), "2.1 s later");
+        // A car beside that moves into the ego's lane while the ego keeps it: traffic's.
         let beside = [Vehicle { y_m: lane_centre_m(3) + 2.2, ..car(3, 4, 304.0, 25.0) }];
         let cutting = [Vehicle { y_m: lane_centre_m(3) + 1.5, front_m: 306.5, ..beside[0] }];
-        assert_eq!(blame(&before, &after, &beside, &cutting), Some(Blame::Traffic));
-        // The ego steering into a car beside that keeps its lane: the ego's.
+        assert_eq!(blame(&h, &before, &after, &beside, &cutting), Some(Blame::Traffic));
+        // The ego turned towards a car beside it (changing lanes): the ego's…
         let side = [Vehicle { front_m: 304.0, y_m: lane_centre_m(3) + 1.9, ..car(4, 4, 0.0, 25.0) }];
         let side_after = [Vehicle { front_m: 306.5, ..side[0] }];
-        let steered = Ego { y_m: before.y_m + 0.3, ..after };
-        assert_eq!(blame(&before, &steered, &side, &side_after), Some(Blame::Ego));
+        let steered = Ego { y_m: before.y_m + 0.3, heading_deg: -5.0, ..after };
+        assert_eq!(blame(&h, &before, &steered, &side, &side_after), Some(Blame::Ego));
+        // …and straddling the marking too, even when straight…
+        let straddling = Ego { y_m: lane_centre_m(3) + 1.5, heading_deg: 0.0, ..after };
+        assert!(straddling.straddles() && !after.straddles());
+        assert_eq!(blame(&h, &before, &straddling, &side, &side_after), Some(Blame::Ego));
+        // …but not when it is stopped.
+        let stopped = Ego { speed_m_s: 0.0, ..steered };
+        assert_eq!(blame(&h, &before, &stopped, &side, &side_after), Some(Blame::Traffic));
         // No contact, no blame; off the road is the ego's.
-        assert_eq!(blame(&before, &after, &[], &[]), None);
-        assert_eq!(blame(&before, &Ego { y_m: -0.5, ..after }, &[], &[]), Some(Blame::Ego));
+        assert_eq!(blame(&h, &before, &after, &[], &[]), None);
+        assert_eq!(blame(&h, &before, &Ego { y_m: -0.5, ..after }, &[], &[]), Some(Blame::Ego));
+    }
+
+    #[test]
+    fn the_car_accelerates_and_brakes_within_its_limits() {
+        let mut e = Ego { speed_m_s: 10.0, ..ego_in(3) };
+        e.step(25.0, 0.0, 0.1);
+        assert!((e.speed_m_s - 10.3).abs() < 1e-5);
+        e.step(0.0, 0.0, 0.1);
+        assert!((e.speed_m_s - 9.5).abs() < 1e-5);
+        e.step(f32::NAN, 0.0, 0.1);
+        assert!((e.speed_m_s - 8.7).abs() < 1e-5, "a non-finite command brakes");
+        let mut slow = Ego { speed_m_s: 0.3, ..ego_in(3) };
+        slow.step(0.0, 0.0, 0.1);
+        assert_eq!(slow.speed_m_s, 0.0, "never backwards");
+    }
+
+    #[test]
+    fn cars_are_sensed_in_every_lane_the_body_occupies() {
+        // 0.57 m into lane 4, centre still in lane 3.
+        let ego = Ego { y_m: lane_centre_m(3) + 1.5, ..ego_in(3) };
+        assert!(ego.occupies(3) && ego.occupies(4) && !ego.occupies(2));
+        let in_4 = [car(1, 4, 297.0, 20.0)]; // 0.75 m behind the ego's rear, in lane 4
+        let f = sense(&ego, &in_4);
+        assert!((f.back_m[1] - 0.75).abs() < 1e-4, "the follower in lane 4 is the own-lane follower: {f:?}");
+        assert_eq!(f.speed_back_m_s, Some(20.0));
+        assert!((sense(&ego_in(3), &in_4).back_m[1] - SENSING_RANGE_M).abs() < 1e-6, "centred: not sensed");
     }
 
     #[test]

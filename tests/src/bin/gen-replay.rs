@@ -8,14 +8,18 @@
 //! Usage: `cargo run --release -p mdn-tests --bin gen-replay`
 
 use firmware_sim::firmware::{Controller, Gate};
-use firmware_sim::sim::episode::{clear_start, run_with_sensors};
+use firmware_sim::sim::episode::{limit_ticks, run_with_sensors, Scene};
 use firmware_sim::sim::faults::{Fault, Injector};
+use firmware_sim::sim::start::valid_starts;
 use firmware_sim::sim::traffic::{generate, TrafficConfig};
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;
 use mdn_tests::replay::{format, Tick};
 use mdn_tests::replay_words::{frame_words, telemetry_words};
 use std::path::PathBuf;
+
+/// Time limit of the recorded drive [s].
+const LIMIT_S: f32 = 60.0;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -30,11 +34,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The first seed whose drive lasts at least 12 s.
     for seed in 1..200u64 {
         let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
-        let Some(start) = clear_start(&rec, 200) else { continue };
+        let Some(&start) = valid_starts(&rec, limit_ticks(LIMIT_S), 1).0.first() else { continue };
         let mut dropout = Injector::new(Fault::Dropout { rate: 0.05 }, seed);
         let mut lost = Injector::new(Fault::LostFrame { rate: 0.05 }, seed + 1);
         let mut fw = Controller::new(Some(&*f), gate);
-        let r = run_with_sensors(&rec, start, &mut fw, 40.0, &mut |fr| dropout.apply(fr).and_then(|fr| lost.apply(fr)));
+        let scene = Scene { rec: &rec, start, limit_s: LIMIT_S, reactive: false, keep_traffic: false };
+        let r = run_with_sensors(&scene, &mut fw, &mut |fr| dropout.apply(fr).and_then(|fr| lost.apply(fr)));
         if r.steps.len() < 120 {
             continue;
         }
@@ -54,10 +59,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect();
         let header = format!(
-            "replay of one UALfD drive: traffic seed {seed}, start frame {start}, {} ticks, 5 % NaN dropout and 5 % lost frames\n\
+            "replay of one UALfD drive: traffic seed {seed}, vehicle {} replaced at frame {}, {} ticks, 5 % NaN dropout and 5 % lost frames\n\
              networks: firmware-sim/models/mdn_k10.blob (f32) and tests/golden/driving_mdn_k10_fixed.blob (its quantisation)\n\
              regenerate: cargo run --release -p mdn-tests --bin gen-replay\n\
-             frame (13 words) or LOST | f32 telemetry: mode reason v w | fixed telemetry: mode reason v w",
+             frame (14 words) or LOST | f32 telemetry: mode reason v w | fixed telemetry: mode reason v w",
+            start.vehicle,
+            start.frame,
             ticks.len()
         );
         std::fs::write(root.join("tests/golden/replay.txt"), format(&ticks, &header))?;

@@ -1,0 +1,135 @@
+//! Bad input to `firmware-sim eval`, each case found by trying it: a clear
+//! error naming the file and the value (exit 1), never a panic (exit 101),
+//! and no output folder left behind.
+
+use mdn_core::blob::ModelKind;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_firmware-sim");
+const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fw-bad-input-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `firmware-sim eval ARGS --out OUT`; returns (exit code, stderr).
+fn eval(args: &[&str], out: &Path) -> (i32, String) {
+    let o = Command::new(BIN).arg("eval").args(args).arg("--out").arg(out).output().expect("run firmware-sim");
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// Asserts a clean failure: exit 1, stderr containing every `needle`, no output folder.
+fn fails_cleanly(args: &[&str], dir: &Path, needles: &[&str]) {
+    let out = dir.join("out");
+    let (code, err) = eval(args, &out);
+    assert_eq!(code, 1, "exit code for {args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr for {args:?} lacks '{n}': {err}");
+    }
+    assert!(!out.exists(), "{args:?} left an output folder");
+    let leftovers: Vec<_> = std::fs::read_dir(dir).unwrap().flatten().filter(|e| e.file_name() != "in").collect();
+    assert!(
+        leftovers.iter().all(|e| !e.file_name().to_string_lossy().contains("partial")),
+        "a staging folder was left"
+    );
+}
+
+#[test]
+fn zero_episodes_is_an_error_and_writes_nothing() {
+    let d = temp("zero");
+    fails_cleanly(&["--episodes", "0"], &d, &["--episodes", "0"]);
+}
+
+#[test]
+fn unknown_traffic_preset_lists_the_valid_ones() {
+    let d = temp("preset");
+    fails_cleanly(&["--traffic", "us101-0900", "--episodes", "1"], &d, &["us101-0900", "sparse"]);
+}
+
+#[test]
+fn bad_ngsim_files_are_named_errors() {
+    let d = temp("ngsim");
+    let header = "Vehicle_ID,Frame_ID,Total_Frames,Global_Time,Local_X,Local_Y,Global_X,Global_Y,v_Length,v_Width,v_Class,v_Vel,v_Acc,Lane_ID,Preceding,Following,Space_Headway,Time_Headway";
+    let row = |frame: &str, y: &str, vel: &str| format!("1 {frame} 1 0 18.0 {y} 0 0 15 6 2 {vel} 0 3 0 0 0 0");
+    let cases: [(&str, String, &[&str]); 6] = [
+        ("empty.txt", String::new(), &["empty.txt", "no vehicle records"]),
+        ("blank.txt", "\n  \n\n".into(), &["blank.txt", "no vehicle records"]),
+        ("header.csv", format!("{header}\n"), &["header.csv", "no vehicle records"]),
+        // One row with the largest frame number: refused at once, not after hours.
+        ("one_row.txt", row("4294967295", "100", "30"), &["one_row.txt", "frames"]),
+        ("huge_y.txt", row("1", "1e40", "30"), &["huge_y.txt", "Local_Y"]),
+        ("huge_v.txt", row("1", "100", "1e40"), &["huge_v.txt", "v_Vel"]),
+    ];
+    for (name, text, needles) in cases {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        let t0 = std::time::Instant::now();
+        fails_cleanly(&["--ngsim", p.to_str().unwrap(), "--episodes", "2"], &d, needles);
+        assert!(t0.elapsed().as_secs() < 60, "{name} took {:?}", t0.elapsed());
+        std::fs::remove_file(&p).unwrap();
+    }
+}
+
+#[test]
+fn a_csv_with_a_byte_order_mark_is_read() {
+    let d = temp("bom");
+    let csv = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/us101_sample.csv")).unwrap();
+    let p = d.join("bom.csv");
+    std::fs::write(&p, format!("\u{feff}{csv}")).unwrap();
+    // It reads; its 3 frames are then too short for an episode, which is the error.
+    fails_cleanly(&["--ngsim", p.to_str().unwrap(), "--episodes", "2"], &d, &["bom.csv", "3 frames cannot hold"]);
+}
+
+/// The shipped blobs copied into a fresh folder, with `edit` applied.
+fn models_with(dir: &Path, edit: impl FnOnce(&Path)) -> PathBuf {
+    let m = dir.join("models");
+    std::fs::create_dir_all(&m).unwrap();
+    for f in ["mdn_k10.blob", "mdn_k1.blob", "regnet.blob"] {
+        std::fs::copy(Path::new(SHIPPED).join(f), m.join(f)).unwrap();
+    }
+    edit(&m);
+    m
+}
+
+/// The shipped MDN (K = 10) blob rewritten with `change` applied to its network.
+fn rewritten_mdn(change: impl FnOnce(&mut mdn_core::Network<7, 256, 256, 10, 2>)) -> Vec<u8> {
+    let mut net = Box::new(mdn_core::Network::<7, 256, 256, 10, 2>::zeroed());
+    net.load_into(&std::fs::read(Path::new(SHIPPED).join("mdn_k10.blob")).unwrap()).unwrap();
+    change(&mut net);
+    let mut out = vec![0u8; net.blob_len().unwrap()];
+    let n = net.write_blob(&mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
+#[test]
+fn blobs_of_the_wrong_kind_or_without_finite_outputs_are_refused() {
+    let d = temp("models");
+    // A RegNet where the density network belongs.
+    let m = models_with(&d, |m| {
+        std::fs::copy(m.join("regnet.blob"), m.join("mdn_k1.blob")).unwrap();
+    });
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k1.blob", "RegNet"]);
+    // An untrained blob as the MDN.
+    std::fs::write(m.join("mdn_k10.blob"), rewritten_mdn(|n| n.meta.kind = ModelKind::Untrained)).unwrap();
+    std::fs::copy(Path::new(SHIPPED).join("mdn_k1.blob"), m.join("mdn_k1.blob")).unwrap();
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k10.blob", "Untrained"]);
+    // A valid MDN whose every output overflows.
+    let broken = rewritten_mdn(|n| {
+        for row in n.mean_w.iter_mut() {
+            for w in row.iter_mut() {
+                *w = [3.0e38; 2];
+            }
+        }
+    });
+    std::fs::write(m.join("mdn_k10.blob"), broken).unwrap();
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k10.blob", "no finite output"]);
+    // A missing blob.
+    std::fs::copy(Path::new(SHIPPED).join("mdn_k10.blob"), m.join("mdn_k10.blob")).unwrap();
+    std::fs::remove_file(m.join("regnet.blob")).unwrap();
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["regnet.blob"]);
+}
