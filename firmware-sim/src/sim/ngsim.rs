@@ -115,8 +115,8 @@ pub enum NgsimError {
         column: &'static str,
         /// The value as written in the file.
         text: String,
-        /// The accepted bounds, with their unit.
-        bounds: &'static str,
+        /// The accepted bounds, with their unit (from the `MAX_*` constants).
+        bounds: String,
     },
     /// The file holds no vehicle record (empty, blank, or a header alone).
     #[error("no vehicle records (the file is empty, blank or a header alone)")]
@@ -165,13 +165,13 @@ impl Layout {
 }
 
 /// Plausible bounds of the measured fields, by index in [`COLUMNS`]:
-/// (lowest, highest, whether the lowest is excluded, description).
+/// (lowest, highest, whether the lowest is excluded, unit).
 fn bounds(col: usize) -> Option<(f64, f64, bool, &'static str)> {
     match col {
-        4 | 5 => Some((-MAX_ABS_POSITION_FT, MAX_ABS_POSITION_FT, false, "-100000 ..= 100000 ft")),
-        8 => Some((0.0, MAX_LENGTH_FT, true, "0 (excluded) ..= 250 ft")),
-        9 => Some((0.0, MAX_WIDTH_FT, true, "0 (excluded) ..= 50 ft")),
-        11 => Some((0.0, MAX_SPEED_FT_S, false, "0 ..= 300 ft/s")),
+        4 | 5 => Some((-MAX_ABS_POSITION_FT, MAX_ABS_POSITION_FT, false, "ft")),
+        8 => Some((0.0, MAX_LENGTH_FT, true, "ft")),
+        9 => Some((0.0, MAX_WIDTH_FT, true, "ft")),
+        11 => Some((0.0, MAX_SPEED_FT_S, false, "ft/s")),
         _ => None,
     }
 }
@@ -190,14 +190,14 @@ fn parse_row(line: &str, layout: &Layout, line_no: u64) -> Result<Record, NgsimE
         if !out.is_finite() {
             return Err(bad(format!("{} = '{text}' is not finite", COLUMNS[col])));
         }
-        if let Some((lo, hi, open, range)) = bounds(col) {
+        if let Some((lo, hi, open, unit)) = bounds(col) {
             let x = *out;
             if x > hi || x < lo || (open && x == lo) {
                 return Err(NgsimError::OutOfRange {
                     line: line_no,
                     column: COLUMNS[col],
                     text: text.into(),
-                    bounds: range,
+                    bounds: format!("{lo} {}..= {hi} {unit}", if open { "(excluded) " } else { "" }),
                 });
             }
             if !((x * f64::from(FT_TO_M)) as f32).is_finite() {
@@ -523,6 +523,12 @@ mod tests {
                 );
             }
         }
+        let e = Recording::from_reader(CSV.replacen("35.381", "1e40", 1).as_bytes()).unwrap_err().to_string();
+        assert_eq!(e, "line 2: Local_Y = 1e40 is outside -100000 ..= 100000 ft");
+        let e = Recording::from_reader(CSV.replacen(",13.00,", ",0,", 1).as_bytes()).unwrap_err().to_string();
+        assert_eq!(e, "line 2: v_Length = 0 is outside 0 (excluded) ..= 250 ft");
+        let e = Recording::from_reader(TEXT.replacen("40.00", "1e40", 1).as_bytes()).unwrap_err().to_string();
+        assert_eq!(e, "line 1: v_Vel = 1e40 is outside 0 ..= 300 ft/s");
         // The bounds themselves are accepted.
         let edge = CSV.replacen("35.381", "-100000", 1).replacen(",40.00,", ",300,", 1).replacen(",13.00,", ",250,", 1);
         let v = Recording::from_reader(edge.as_bytes()).unwrap().frame(12)[0];

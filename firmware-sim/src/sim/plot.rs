@@ -177,32 +177,47 @@ fn check_episode(steps: &[Step], traffic: &[Vec<Vehicle>]) -> Result<()> {
     Ok(())
 }
 
-/// The title and the legend (path and ego colours by mode, the traffic) in a
-/// strip of `area`, with `status` below the title.
+/// The title and, below it, `status` in a strip of `area`.
 fn header<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, status: &str) -> Result<()> {
-    let (w, _) = area.dim_in_pixel();
-    area.draw(&Text::new(title.to_string(), (10, 6), ("sans-serif", 18).into_font())).map_err(err)?;
+    area.draw(&Text::new(title.to_string(), (10, 5), ("sans-serif", 18).into_font())).map_err(err)?;
     if !status.is_empty() {
-        area.draw(&Text::new(status.to_string(), (10, 29), ("sans-serif", 15).into_font())).map_err(err)?;
-    }
-    let items: [(&str, RGBColor, bool); 4] = [
-        ("learned mode", LEARNED, false),
-        ("safe mode", SAFE, false),
-        ("ego (mode colour)", LEARNED, true),
-        ("traffic", TRAFFIC, true),
-    ];
-    let mut x = w as i32 - 520;
-    let y = 16;
-    for (label, colour, boxed) in items {
-        if boxed {
-            area.draw(&Rectangle::new([(x, y - 5), (x + 22, y + 5)], colour.filled())).map_err(err)?;
-        } else {
-            area.draw(&PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3))).map_err(err)?;
-        }
-        area.draw(&Text::new(label.to_string(), (x + 28, y - 8), ("sans-serif", 14).into_font())).map_err(err)?;
-        x += 28 + 7 * label.len() as i32 + 22;
+        area.draw(&Text::new(status.to_string(), (10, 27), ("sans-serif", 15).into_font())).map_err(err)?;
     }
     Ok(())
+}
+
+/// The legend (path colours by mode, the ego, the traffic), right-aligned
+/// in `area` with its middle at pixel row `y`; `short`: one-word labels.
+/// Returns its left edge.
+fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y: i32, short: bool) -> Result<i32> {
+    let items: [(&str, &str, RGBColor, bool); 4] = [
+        ("learned mode", "learned", LEARNED, false),
+        ("safe mode", "safe", SAFE, false),
+        ("ego (mode colour)", "ego", LEARNED, true),
+        ("traffic", "traffic", TRAFFIC, true),
+    ];
+    let font = TextStyle::from(("sans-serif", 14).into_font());
+    let (swatch, gap) = (22, 16);
+    let widths: Vec<i32> = items
+        .iter()
+        .map(|&(long, one, ..)| {
+            let label = if short { one } else { long };
+            area.estimate_text_size(label, &font).map(|(w, _)| swatch + 6 + w as i32 + gap).map_err(err)
+        })
+        .collect::<Result<_>>()?;
+    let left = area.dim_in_pixel().0 as i32 - widths.iter().sum::<i32>() - 10 + gap;
+    let mut x = left;
+    for (&(long, one, colour, boxed), w) in items.iter().zip(widths) {
+        if boxed {
+            area.draw(&Rectangle::new([(x, y - 5), (x + swatch, y + 5)], colour.filled())).map_err(err)?;
+        } else {
+            area.draw(&PathElement::new(vec![(x, y), (x + swatch, y)], colour.stroke_width(3))).map_err(err)?;
+        }
+        let label = if short { one } else { long };
+        area.draw(&Text::new(label, (x + swatch + 6, y - 8), font.clone())).map_err(err)?;
+        x += w;
+    }
+    Ok(left)
 }
 
 /// A top view of the road over `x0..x1` (lane 1 at the top) at step `i`:
@@ -353,6 +368,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
     root.fill(&WHITE).map_err(err)?;
     let (head, body) = root.split_vertically(head_px);
     header(&head, title, "")?;
+    legend(&head, 16, false)?;
     for (k, area) in body.split_evenly((panels, 1)).iter().enumerate() {
         let i = ((k + 1) * n).div_ceil(panels) - 1;
         let x = steps[i].ego.x_m;
@@ -382,14 +398,15 @@ pub fn episode_gif(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], title:
     if frames.last() != Some(&(n - 1)) {
         frames.push(n - 1);
     }
-    // The timeline: one pixel column per share of the episode.
-    let (bar_x0, bar_w) = (55i32, w as i32 - 65);
-    let column = |i: usize| bar_x0 + (i as i64 * i64::from(bar_w) / n as i64) as i32;
     for i in frames {
         root.fill(&WHITE).map_err(err)?;
         let (head, rest) = root.split_vertically(head_px);
         let (view, bar) = rest.split_vertically(h - head_px - bar_px);
         header(&head, title, &short_status(steps, i))?;
+        // Below the road: a timeline of the modes so far, and the legend.
+        let bar_x0 = 55;
+        let bar_w = legend(&bar, 10, true)? - 20 - bar_x0;
+        let column = |i: usize| bar_x0 + (i as i64 * i64::from(bar_w) / n as i64) as i32;
         let x = steps[i].ego.x_m;
         road_view(&view, steps, &traffic[i], i, (x - WINDOW_M.0, x + WINDOW_M.1), None)?;
         bar.draw(&Rectangle::new([(bar_x0, 4), (bar_x0 + bar_w, 16)], RGBColor(230, 230, 230).filled()))
@@ -419,14 +436,25 @@ mod tests {
     use crate::sim::world::{lane_centre_m, Ego, EGO_LENGTH_M};
 
     /// A straight drive at `v` m/s for `ticks` ticks in lane 3, a lane change
-    /// to lane 2 from 2 s to 5 s with safe mode from 3 s to 4.5 s, among four
-    /// cars that keep their lanes.
+    /// to lane 2 from 2 s to 5 s with safe mode from 3 s to 4.5 s, among ten
+    /// cars that keep their lanes at 0.8–1.1 times the ego's speed.
     // `..Ego::at_start()` fills the fields a test does not set (a speed is
     // being added to `Ego`); until then it updates nothing.
     #[allow(clippy::needless_update)]
     fn synthetic(ticks: usize, v: f32) -> (Vec<Step>, Vec<Vec<Vehicle>>) {
-        let cars =
-            [(1, 40.0, 2, 14.0, 4.5), (2, 70.0, 3, 16.0, 4.8), (3, -5.0, 4, 15.0, 14.0), (4, 20.0, 1, 18.0, 4.2)];
+        // (id, front ahead of the start [m], lane, speed / ego speed, length [m])
+        let cars = [
+            (1, 40.0, 2, 0.85, 4.5),
+            (2, 70.0, 3, 0.95, 4.8),
+            (3, -5.0, 4, 0.9, 14.0),
+            (4, 20.0, 1, 1.05, 4.2),
+            (5, 10.0, 5, 0.8, 4.6),
+            (6, 100.0, 1, 0.9, 4.4),
+            (7, 55.0, 4, 1.0, 4.7),
+            (8, -30.0, 3, 1.1, 4.5),
+            (9, 120.0, 5, 0.95, 12.0),
+            (10, 90.0, 2, 1.0, 4.3),
+        ];
         let (from, to) = (lane_centre_m(3), lane_centre_m(2));
         (0..ticks)
             .map(|i| {
@@ -449,13 +477,13 @@ mod tests {
                 };
                 let traffic = cars
                     .iter()
-                    .map(|&(id, x, lane, speed, length)| Vehicle {
+                    .map(|&(id, x, lane, share, length)| Vehicle {
                         id,
-                        front_m: START_X_M + x + speed * t,
+                        front_m: START_X_M + x + share * v * t,
                         y_m: lane_centre_m(lane),
                         length_m: length,
                         width_m: if length > 10.0 { 2.5 } else { 1.8 },
-                        speed_m_s: speed,
+                        speed_m_s: share * v,
                     })
                     .collect();
                 (Step { frame: None, ego, telemetry }, traffic)
