@@ -5,7 +5,7 @@
 
 use crate::firmware::{Mode, TICK_S};
 use crate::sim::episode::{EpisodeResult, Step};
-use crate::sim::world::{lane_of, Vehicle, GOAL_X_M, LANES, LANE_WIDTH_M, START_X_M};
+use crate::sim::world::{lane_of, Vehicle, GOAL_X_M, LANES, LANE_WIDTH_M, ROAD_LENGTH_M, START_X_M};
 use anyhow::{anyhow, bail, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -208,7 +208,11 @@ fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y: i32, short: bool
     let left = area.dim_in_pixel().0 as i32 - widths.iter().sum::<i32>() - 10 + gap;
     let mut x = left;
     for (&(long, one, colour, boxed), w) in items.iter().zip(widths) {
-        if boxed {
+        if boxed && colour == LEARNED {
+            // The ego takes the colour of its mode: half a swatch of each.
+            area.draw(&Rectangle::new([(x, y - 5), (x + swatch / 2, y + 5)], LEARNED.filled())).map_err(err)?;
+            area.draw(&Rectangle::new([(x + swatch / 2, y - 5), (x + swatch, y + 5)], SAFE.filled())).map_err(err)?;
+        } else if boxed {
             area.draw(&Rectangle::new([(x, y - 5), (x + swatch, y + 5)], colour.filled())).map_err(err)?;
         } else {
             area.draw(&PathElement::new(vec![(x, y), (x + swatch, y)], colour.stroke_width(3))).map_err(err)?;
@@ -267,9 +271,14 @@ fn road_view<DB: DrawingBackend>(
     for y in [0.0, road] {
         chart.draw_series(LineSeries::new([(x0, y), (x1, y)], BLACK.stroke_width(2))).map_err(err)?;
     }
-    for (x, name) in [(START_X_M, "start"), (GOAL_X_M, "goal")] {
+    for (x, name, colour) in [
+        (START_X_M, "start", GREEN),
+        (GOAL_X_M, "goal", GREEN),
+        (0.0, "road start", BLACK),
+        (ROAD_LENGTH_M, "road end", BLACK),
+    ] {
         if (x0..=x1).contains(&x) {
-            chart.draw_series(LineSeries::new([(x, 0.0), (x, road)], GREEN.stroke_width(2))).map_err(err)?;
+            chart.draw_series(LineSeries::new([(x, 0.0), (x, road)], colour.stroke_width(2))).map_err(err)?;
             chart
                 .draw_series(std::iter::once(Text::new(name, (x + 0.5, 0.3), ("sans-serif", 12).into_font())))
                 .map_err(err)?;
@@ -383,7 +392,9 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 /// and the last tick, played in real time, with the time, place and mode
 /// above and a timeline of the modes so far below.
 ///
-/// A 60 s episode (200 frames of 900 x 300 pixels) is about 1–2 MB.
+/// A 60 s episode (201 frames of 760 x 270 pixels) is about 2.2 MB, written
+/// in about 3 s in release (test `sixty_second_episode_pictures`); most of
+/// the time is plotters fitting a palette to every frame.
 ///
 /// # Errors
 /// As [`episode_snapshots`].
