@@ -259,10 +259,12 @@ fn road_view<DB: DrawingBackend>(
         .map_err(err)?;
     chart.draw_series(std::iter::once(Rectangle::new([(x0, 0.0), (x1, road)], ROAD.filled()))).map_err(err)?;
     // Dashed lane markings (3 m dash, 9 m gap, fixed to the road so they move past the ego).
+    // Counted, not walked until x1: far from the road, x + 12 may equal x in f32.
     let first = (x0 / 12.0).floor() * 12.0;
+    let count = ((x1 - first) / 12.0).ceil().clamp(0.0, 100.0) as usize;
     let dashes = (1..LANES).flat_map(|l| {
         let y = f32::from(l) * LANE_WIDTH_M;
-        (0..).map(move |k| first + 12.0 * k as f32).take_while(move |&a| a < x1).filter_map(move |a| {
+        (0..count).map(move |k| first + 12.0 * k as f32).filter_map(move |a| {
             let (a, b) = (a.max(x0), (a + 3.0).min(x1));
             (a < b).then(|| PathElement::new(vec![(a, y), (b, y)], WHITE.stroke_width(2)))
         })
@@ -393,7 +395,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 /// above and a timeline of the modes so far below.
 ///
 /// A 60 s episode (201 frames of 760 x 270 pixels) is about 2.2 MB, written
-/// in about 3 s in release (test `sixty_second_episode_pictures`); most of
+/// in 3–4 s in release (test `sixty_second_episode_pictures`); most of
 /// the time is plotters fitting a palette to every frame.
 ///
 /// # Errors
@@ -554,6 +556,12 @@ mod tests {
         assert_eq!(gif_frames(&bytes), 28);
         assert!(bytes.len() > 28 * 2_000, "{} bytes", bytes.len());
 
+        // Far from the road (where x + 12 m == x in f32) the pictures are still drawn.
+        let mut far = steps[..2].to_vec();
+        far.iter_mut().for_each(|s| s.ego.x_m = 1e12);
+        let far_png = out("far.png");
+        episode_snapshots(&far_png, &far, &traffic[..2], "far").unwrap();
+        std::fs::remove_file(far_png).unwrap();
         // A one-step episode has one panel.
         let one = out("one.png");
         episode_snapshots(&one, &steps[..1], &traffic[..1], "one").unwrap();
