@@ -5,7 +5,7 @@
 //! until a collision, the goal, or its time limit ([`time_limit_s`]).
 //! Metrics of an episode (the evaluation averages them over episodes):
 //! * **collision**: the ego rectangle overlapped a vehicle or left the road;
-//!   each is blamed on the ego or on the traffic ([`blame`]);
+//!   each is blamed on the ego or on the traffic ([`contact`]);
 //! * **min distance to cars** [m]: the smallest distance, over the episode,
 //!   between the ego's bounding box and any vehicle's box (0 when touching);
 //! * **lane deviation** [mm] and [deg]: the mean over ticks of |lateral
@@ -19,11 +19,15 @@ use crate::firmware::{Controller, Mode, SensorFrame, Telemetry, TICK_S};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
-use crate::sim::world::{blame, lane_of, sense, Blame, Ego, EgoHistory, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
+use crate::sim::world::{
+    contact, lane_of, sense, Blame, Contact, Ego, EgoHistory, TrafficTick, Vehicle, BLAME_WINDOW_S, EGO_LENGTH_M,
+    GOAL_X_M, START_X_M,
+};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::collections::HashSet;
+use std::collections::VecDeque;
 
 /// Shortest time limit of an episode [s].
 pub const MIN_TIME_LIMIT_S: f32 = 60.0;
@@ -120,6 +124,8 @@ pub struct EpisodeResult {
     pub collided: bool,
     /// Who was at fault, if there was a collision.
     pub blame: Option<Blame>,
+    /// What kind of contact it was.
+    pub contact: Option<Contact>,
     /// The tick (0-based) at whose end the collision happened.
     pub collision_tick: Option<usize>,
     /// Time to the goal [s], if reached.
@@ -184,6 +190,9 @@ pub fn run_with_sensors(
     let mut collision = None;
     let mut elapsed = None;
     let mut cars = replay.first();
+    // The traffic of the last BLAME_WINDOW_S, oldest first, for the blame.
+    let window = limit_ticks(BLAME_WINDOW_S) as usize;
+    let mut past: VecDeque<Vec<Vehicle>> = VecDeque::with_capacity(window + 1);
     for t in 0..limit_ticks(scene.limit_s) {
         // The sensor's alive counter advances with every new frame.
         let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
@@ -208,7 +217,12 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        collision = blame(&history, &before, &ego, &cars, &next);
+        if past.len() > window {
+            past.pop_front();
+        }
+        past.push_back(cars.clone());
+        let earlier = past.front().map_or(&cars[..], |v| &v[..]);
+        collision = contact(&history, &before, &ego, &TrafficTick { earlier, before: &cars, after: &next });
         if scene.keep_traffic {
             traffic.push(next.clone());
         }
@@ -224,7 +238,8 @@ pub fn run_with_sensors(
     let n = steps.len().max(1) as f32;
     EpisodeResult {
         collided: collision.is_some(),
-        blame: collision,
+        blame: collision.map(Contact::blame),
+        contact: collision,
         collision_tick: collision.map(|_| steps.len() - 1),
         elapsed_s: elapsed,
         timed_out: collision.is_none() && elapsed.is_none(),

@@ -14,9 +14,10 @@ use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, F
 use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
-use crate::sim::world::{Blame, ROAD_LENGTH_M};
+use crate::sim::world::{Blame, Contact, ROAD_LENGTH_M};
 use mdn_core::Network;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use trainer::study::metrics::auroc;
 
 /// Episodes drawn from one generated recording.
@@ -163,6 +164,8 @@ pub struct Row {
     pub safe_share: f64,
     /// Commands that were not finite (must be 0).
     pub nan_commands: u64,
+    /// Collisions by kind of contact.
+    pub contacts: BTreeMap<Contact, usize>,
 }
 
 fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
@@ -185,6 +188,10 @@ fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
         lane_changes: mean(&|r| r.lane_changes as f64),
         safe_share: mean(&|r| r.safe_share as f64),
         nan_commands: rs.iter().map(|r| u64::from(r.nan_commands)).sum(),
+        contacts: rs.iter().filter_map(|r| r.contact).fold(BTreeMap::new(), |mut m, c| {
+            *m.entry(c).or_insert(0) += 1;
+            m
+        }),
     }
 }
 
@@ -248,7 +255,8 @@ pub struct DensityResult {
     pub sample: Vec<EpisodeResult>,
 }
 
-/// The first episode's scene, kept to draw it (full density).
+/// The scene of the episode the report draws (full density): the first in
+/// which UALfD drove in both modes ([`pick_sample`]).
 pub struct SampleScene {
     /// Its recording.
     pub rec: Recording,
@@ -325,6 +333,15 @@ fn run_starts(
             per_density
         })
         .collect()
+}
+
+/// The index of the first start at which UALfD spent 10–90 % of the ticks
+/// of the first density in safe mode (a picture of both modes), else 0.
+pub fn pick_sample(results: &[StartResults]) -> usize {
+    results
+        .iter()
+        .position(|r| r.first().and_then(|d| d.first()).is_some_and(|u| (0.1..=0.9).contains(&u.safe_share)))
+        .unwrap_or(0)
 }
 
 /// The recording at each density: thinned with `seed` below 1.
@@ -431,7 +448,8 @@ fn run_generated(
                 rep.used = chosen.len();
                 let by_density = at_densities(&rec, &cfg.densities, seed);
                 let res = run_starts(models, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
-                let sample = (g == 0).then(|| chosen.first().map(|&start| SampleScene { rec, start })).flatten();
+                let sample =
+                    (g == 0).then(|| chosen.get(pick_sample(&res)).map(|&start| SampleScene { rec, start })).flatten();
                 (rep, res, sample)
             })
             .collect();
@@ -491,7 +509,7 @@ fn run_recorded(
         .enumerate()
         .flat_map_iter(|(k, (i, s))| run_starts(models, &by_density[*i], &[*s], limit_s, cfg.reactive, k == 0, bar))
         .collect();
-    let sample = chosen.first().map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
+    let sample = chosen.get(pick_sample(&results)).map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
     Ok((results, report, limit_s, speed, sample))
 }
 
@@ -519,6 +537,7 @@ mod tests {
         EpisodeResult {
             collided,
             blame: None,
+            contact: None,
             collision_tick: None,
             elapsed_s: None,
             timed_out: false,

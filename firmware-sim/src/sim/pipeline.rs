@@ -315,6 +315,7 @@ pub fn markdown(e: &Evaluation) -> String {
             s += &if e.reactive { format!(" {:.1} |\n", row.switched_cars) } else { "\n".to_string() };
         }
         s += &format!("\n{}\n", ordering(r));
+        s += &contacts_table(r);
         let w = &r.warning;
         s += &format!(
             "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
@@ -322,6 +323,23 @@ pub fn markdown(e: &Evaluation) -> String {
              {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
             w.collisions, WARNING_TICKS, w.positive_ticks, w.negative_ticks, w.auroc[0], w.auroc[1], w.auroc[2]
         );
+    }
+    s
+}
+
+/// Collisions of each policy by kind of contact ([`Contact`]): the rule
+/// that blamed them.
+fn contacts_table(r: &DensityResult) -> String {
+    use crate::sim::world::Contact::*;
+    let kinds =
+        [HitAhead, CutIn, BrakeCheck, SideWhileManoeuvring, OffRoad, CutInAhead, RearEnded, SideSwiped, Appeared];
+    let mut s = String::from(
+        "\nCollisions by kind (ego's fault: hit ahead, cut-in, brake check, sideways while changing lanes, off road; \
+         traffic's: cut in ahead of the ego, rear-ended, side-swiped, appeared):\n\n| policy | hit ahead | cut-in | brake check | sideways, manoeuvring | off road | cut in ahead | rear-ended | side-swiped | appeared |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for row in &r.rows {
+        let cells: Vec<String> = kinds.iter().map(|k| row.contacts.get(k).copied().unwrap_or(0).to_string()).collect();
+        s += &format!("| {} | {} |\n", row.policy, cells.join(" | "));
     }
     s
 }
@@ -351,6 +369,7 @@ pub fn json(e: &Evaluation) -> serde_json::Value {
                 "elapsed_s": if x.elapsed_s.is_finite() { json!(x.elapsed_s) } else { json!(null) },
                 "lane_changes": x.lane_changes, "safe_share": x.safe_share, "nan_commands": x.nan_commands,
                 "switched_cars": x.switched_cars,
+                "collisions_by_kind": x.contacts.iter().map(|(k, v)| (format!("{k:?}"), json!(v))).collect::<serde_json::Map<_, _>>(),
             })).collect::<Vec<_>>(),
             "ordering": ordering(r),
             "collision_warning": {

@@ -290,67 +290,131 @@ impl EgoHistory {
         at.is_some_and(|t| (self.tick - t) as f32 * TICK_S <= BLAME_WINDOW_S)
     }
 
-    /// Whether the ego entered one of `lanes` or braked hard within
-    /// [`BLAME_WINDOW_S`].
-    fn cut_in_or_brake_check(&self, car: &Vehicle) -> bool {
-        let entered = (1..=LANES).zip(&self.entered).any(|(l, &e)| car.occupies(l) && self.recent(e));
-        entered || self.recent(self.hard_brake)
+    /// Whether the ego entered a lane `car` occupies within [`BLAME_WINDOW_S`].
+    fn entered_recently(&self, car: &Vehicle) -> bool {
+        (1..=LANES).zip(&self.entered).any(|(l, &e)| car.occupies(l) && self.recent(e))
+    }
+
+    /// Whether the ego braked harder than [`DECEL_COMFORT_M_S2`] within [`BLAME_WINDOW_S`].
+    fn braked_recently(&self) -> bool {
+        self.recent(self.hard_brake)
     }
 }
 
-/// Who is at fault for the collision of the tick from (`ego_before`,
-/// `cars_before`) to (`ego`, `cars`); `None` if `ego` collides with nothing.
-/// `history` must already include this tick ([`EgoHistory::update`]).
-///
-/// At-fault rules in the spirit of nuPlan's `no_ego_at_fault_collisions`:
+/// What kind of contact a collision was (the rule that blamed it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Contact {
+    /// A corner left the paved lanes (the ego's).
+    OffRoad,
+    /// The ego drove into a car ahead (the ego's).
+    HitAhead,
+    /// The ego drove into a car that had entered its lane ahead of it within
+    /// the last 2 s (the traffic's: a cut-in by the car).
+    CutInAhead,
+    /// A car behind drove into the ego within 2 s of the ego entering its lane (the ego's).
+    CutIn,
+    /// A car behind drove into the ego within 2 s of the ego braking hard (the ego's).
+    BrakeCheck,
+    /// A car behind drove into the ego otherwise (the traffic's).
+    RearEnded,
+    /// A sideways contact while the ego changed lanes or straddled two (the ego's).
+    SideWhileManoeuvring,
+    /// A sideways contact while the ego kept its lane or stood still (the traffic's).
+    SideSwiped,
+    /// A car that was not there before the tick (the traffic's).
+    Appeared,
+}
+
+impl Contact {
+    /// Who is at fault for this kind of contact.
+    pub fn blame(self) -> Blame {
+        match self {
+            Contact::OffRoad
+            | Contact::HitAhead
+            | Contact::CutIn
+            | Contact::BrakeCheck
+            | Contact::SideWhileManoeuvring => Blame::Ego,
+            Contact::CutInAhead | Contact::RearEnded | Contact::SideSwiped | Contact::Appeared => Blame::Traffic,
+        }
+    }
+}
+
+/// The cars around the ego over one tick, for the blame: before the tick,
+/// after it, and [`BLAME_WINDOW_S`] before it (or as early as known).
+#[derive(Clone, Copy, Debug)]
+pub struct TrafficTick<'a> {
+    /// The vehicles [`BLAME_WINDOW_S`] before the tick.
+    pub earlier: &'a [Vehicle],
+    /// The vehicles before the tick.
+    pub before: &'a [Vehicle],
+    /// The vehicles after the tick.
+    pub after: &'a [Vehicle],
+}
+
+/// Who is at fault for the collision of the tick from `ego_before` to `ego`
+/// among `cars`; `None` if `ego` collides with nothing. `history` must
+/// already include this tick ([`EgoHistory::update`]). See [`contact`] for
+/// the rules.
+pub fn blame(history: &EgoHistory, ego_before: &Ego, ego: &Ego, cars: &TrafficTick<'_>) -> Option<Blame> {
+    contact(history, ego_before, ego, cars).map(Contact::blame)
+}
+
+/// The kind of the collision of the tick (as [`blame`]), by at-fault rules
+/// in the spirit of nuPlan's `no_ego_at_fault_collisions`:
 /// * leaving the road is the ego's fault;
 /// * a contact along the road (the two overlapped laterally before the
 ///   tick): hitting a car whose centre is ahead of the ego's is the ego's
-///   fault; being hit from behind is traffic's, unless the ego entered that
-///   car's lane or braked harder than [`DECEL_COMFORT_M_S2`] within the last
-///   [`BLAME_WINDOW_S`] (a cut-in or a brake check);
+///   fault, unless that car entered a lane the ego is in within the last
+///   [`BLAME_WINDOW_S`] (it cut in); being hit from behind is traffic's,
+///   unless the ego entered that car's lane or braked harder than
+///   [`DECEL_COMFORT_M_S2`] within the last [`BLAME_WINDOW_S`] (a cut-in or
+///   a brake check);
 /// * a sideways contact is the ego's fault while it straddles two lanes or
 ///   is turned more than [`LANE_CHANGE_HEADING_DEG`] from the road (it is
 ///   changing lanes), unless it is stopped; otherwise traffic's;
 /// * a car that was not there before the tick is traffic's.
 ///
-/// Any contact that is the ego's makes the collision the ego's.
-pub fn blame(
-    history: &EgoHistory,
-    ego_before: &Ego,
-    ego: &Ego,
-    cars_before: &[Vehicle],
-    cars: &[Vehicle],
-) -> Option<Blame> {
+/// With several cars in contact, one that is the ego's fault wins.
+pub fn contact(history: &EgoHistory, ego_before: &Ego, ego: &Ego, cars: &TrafficTick<'_>) -> Option<Contact> {
     // Off the road (the road-edge part of `collides`).
     if collides(ego, &[]) {
-        return Some(Blame::Ego);
+        return Some(Contact::OffRoad);
     }
     let mut hit = None;
-    for car in cars.iter().filter(|c| overlaps(ego, c)) {
-        let who = match cars_before.iter().find(|b| b.id == car.id) {
-            None => Blame::Traffic,
+    let in_ego_lanes = |c: &Vehicle| (1..=LANES).any(|l| ego.occupies(l) && c.occupies(l));
+    for car in cars.after.iter().filter(|c| overlaps(ego, c)) {
+        let kind = match cars.before.iter().find(|b| b.id == car.id) {
+            None => Contact::Appeared,
             Some(before) if (before.y_m - ego_before.y_m).abs() < (before.width_m + EGO_WIDTH_M) / 2.0 => {
                 let car_centre = before.front_m - before.length_m / 2.0;
-                if car_centre > ego_before.x_m || history.cut_in_or_brake_check(car) {
-                    Blame::Ego
+                if car_centre > ego_before.x_m {
+                    let earlier = cars.earlier.iter().find(|b| b.id == car.id);
+                    if earlier.is_none_or(|e| !in_ego_lanes(e)) {
+                        Contact::CutInAhead
+                    } else {
+                        Contact::HitAhead
+                    }
+                } else if history.entered_recently(car) {
+                    Contact::CutIn
+                } else if history.braked_recently() {
+                    Contact::BrakeCheck
                 } else {
-                    Blame::Traffic
+                    Contact::RearEnded
                 }
             }
             Some(_) => {
                 let manoeuvring = ego.straddles() || ego.heading_deg.abs() > LANE_CHANGE_HEADING_DEG;
                 if manoeuvring && ego.speed_m_s >= STOPPED_M_S {
-                    Blame::Ego
+                    Contact::SideWhileManoeuvring
                 } else {
-                    Blame::Traffic
+                    Contact::SideSwiped
                 }
             }
         };
-        if who == Blame::Ego {
-            return Some(Blame::Ego);
+        if kind.blame() == Blame::Ego {
+            return Some(kind);
         }
-        hit = Some(who);
+        hit = Some(kind);
     }
     hit
 }
@@ -447,6 +511,11 @@ mod tests {
         assert!(!collides(&ego_in(1), &[]) && !collides(&ego_in(5), &[]));
     }
 
+    /// The cars of a tick, `before` also 2 s earlier.
+    fn tt<'a>(before: &'a [Vehicle], after: &'a [Vehicle]) -> TrafficTick<'a> {
+        TrafficTick { earlier: before, before, after }
+    }
+
     /// The history after one tick from `before` to `after`, with no earlier lane entry.
     fn one_tick(before: &Ego, after: &Ego) -> EgoHistory {
         let mut h = EgoHistory::new(before);
@@ -463,44 +532,49 @@ mod tests {
         // Into the back of a slow car ahead: the ego's fault.
         let slow = [car(1, 3, 306.5, 10.0)];
         let slow_after = [Vehicle { front_m: 307.5, ..slow[0] }];
-        assert_eq!(blame(&h, &before, &after, &slow, &slow_after), Some(Blame::Ego));
+        assert_eq!(blame(&h, &before, &after, &tt(&slow, &slow_after)), Some(Blame::Ego));
+        // The slow car had just cut in from the next lane: its fault.
+        let was_beside = [Vehicle { y_m: lane_centre_m(4), ..slow[0] }];
+        let t = TrafficTick { earlier: &was_beside, before: &slow, after: &slow_after };
+        assert_eq!(contact(&h, &before, &after, &t), Some(Contact::CutInAhead));
+        assert_eq!(blame(&h, &before, &after, &t), Some(Blame::Traffic));
         // A fast car from behind into the ego's back: traffic's…
         let fast = [car(2, 3, 297.0, 40.0)];
         let fast_after = [Vehicle { front_m: 301.0, ..fast[0] }];
-        assert_eq!(blame(&h, &before, &after, &fast, &fast_after), Some(Blame::Traffic));
+        assert_eq!(blame(&h, &before, &after, &tt(&fast, &fast_after)), Some(Blame::Traffic));
         // …unless the ego braked harder than comfortable (a brake check)…
         let mut braked = before;
         braked.step(0.0, 0.0, 0.1);
         assert!((braked.speed_m_s - (25.0 - DECEL_MAX_M_S2 * 0.1)).abs() < 1e-5, "rate-limited");
         let hb = one_tick(&before, &braked);
-        assert_eq!(blame(&hb, &before, &braked, &fast, &fast_after), Some(Blame::Ego));
+        assert_eq!(contact(&hb, &before, &braked, &tt(&fast, &fast_after)), Some(Contact::BrakeCheck));
         // …or entered that car's lane within the last 2 s (a cut-in).
         let from_left = ego_in(2);
         let mut hc = one_tick(&from_left, &before);
-        assert_eq!(blame(&hc, &before, &after, &fast, &fast_after), Some(Blame::Ego), "just entered lane 3");
+        assert_eq!(contact(&hc, &before, &after, &tt(&fast, &fast_after)), Some(Contact::CutIn), "just entered lane 3");
         for _ in 0..21 {
             hc.update(&before, &before);
         }
-        assert_eq!(blame(&hc, &before, &after, &fast, &fast_after), Some(Blame::Traffic), "2.1 s later");
+        assert_eq!(blame(&hc, &before, &after, &tt(&fast, &fast_after)), Some(Blame::Traffic), "2.1 s later");
         // A car beside that moves into the ego's lane while the ego keeps it: traffic's.
         let beside = [Vehicle { y_m: lane_centre_m(3) + 2.2, ..car(3, 4, 304.0, 25.0) }];
         let cutting = [Vehicle { y_m: lane_centre_m(3) + 1.5, front_m: 306.5, ..beside[0] }];
-        assert_eq!(blame(&h, &before, &after, &beside, &cutting), Some(Blame::Traffic));
+        assert_eq!(blame(&h, &before, &after, &tt(&beside, &cutting)), Some(Blame::Traffic));
         // The ego turned towards a car beside it (changing lanes): the ego's…
         let side = [Vehicle { front_m: 304.0, y_m: lane_centre_m(3) + 1.9, ..car(4, 4, 0.0, 25.0) }];
         let side_after = [Vehicle { front_m: 306.5, ..side[0] }];
         let steered = Ego { y_m: before.y_m + 0.3, heading_deg: -5.0, ..after };
-        assert_eq!(blame(&h, &before, &steered, &side, &side_after), Some(Blame::Ego));
+        assert_eq!(blame(&h, &before, &steered, &tt(&side, &side_after)), Some(Blame::Ego));
         // …and straddling the marking too, even when straight…
         let straddling = Ego { y_m: lane_centre_m(3) + 1.5, heading_deg: 0.0, ..after };
         assert!(straddling.straddles() && !after.straddles());
-        assert_eq!(blame(&h, &before, &straddling, &side, &side_after), Some(Blame::Ego));
+        assert_eq!(blame(&h, &before, &straddling, &tt(&side, &side_after)), Some(Blame::Ego));
         // …but not when it is stopped.
         let stopped = Ego { speed_m_s: 0.0, ..steered };
-        assert_eq!(blame(&h, &before, &stopped, &side, &side_after), Some(Blame::Traffic));
+        assert_eq!(blame(&h, &before, &stopped, &tt(&side, &side_after)), Some(Blame::Traffic));
         // No contact, no blame; off the road is the ego's.
-        assert_eq!(blame(&h, &before, &after, &[], &[]), None);
-        assert_eq!(blame(&h, &before, &Ego { y_m: -0.5, ..after }, &[], &[]), Some(Blame::Ego));
+        assert_eq!(blame(&h, &before, &after, &tt(&[], &[])), None);
+        assert_eq!(blame(&h, &before, &Ego { y_m: -0.5, ..after }, &tt(&[], &[])), Some(Blame::Ego));
     }
 
     #[test]
