@@ -14,4 +14,5 @@ pub mod ngsim;
 pub mod pipeline;
 pub mod plot;
 pub mod traffic;
+pub mod traffic_stats;
 pub mod world;
