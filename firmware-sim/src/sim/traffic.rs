@@ -111,27 +111,100 @@ fn idm(speed: f32, desired: f32, leader: Option<(f32, f32)>) -> f32 {
     }
 }
 
-/// Leader (gap, speed) and follower index of a position in a lane.
-fn neighbours(cars: &[Car], lane: u8, front: f32, rear: f32, skip: usize) -> (Option<(f32, f32)>, Option<usize>) {
-    let mut leader: Option<(f32, f32)> = None;
-    let mut follower: Option<(usize, f32)> = None;
-    for (i, c) in cars.iter().enumerate() {
-        if i == skip || !c.occupies(lane) {
-            continue;
+/// What a car sees in one lane: its leader's (bumper gap [m], speed [m/s])
+/// and its follower's index.
+type Seen = (Option<(f32, f32)>, Option<usize>);
+
+/// Neighbour queries. The leader of a position (`front`, `rear`) in a lane is
+/// the car, other than `skip`, occupying the lane with its front ahead of
+/// `front` and the smallest gap from `front` to its rear; the follower, the
+/// one with its front not ahead and the smallest gap from its front to
+/// `rear`. Equal gaps go to the smaller index.
+trait Neighbours: Default {
+    /// Indexes `cars` afresh (once a step, after cars moved, left or entered).
+    fn rebuild(&mut self, cars: &[Car]);
+    /// Car `i`, not moved, now also occupies `lane`.
+    fn entered(&mut self, cars: &[Car], lane: u8, i: usize);
+    /// Leader and follower of a position in `lane`.
+    fn query(&self, cars: &[Car], lane: u8, front: f32, rear: f32, skip: usize) -> Seen;
+}
+
+/// The cars occupying each lane, sorted by front (then index), so a query is
+/// a binary search and a short walk: O(log n) instead of a scan of every car.
+#[derive(Default)]
+struct LaneIndex {
+    /// Lane `l`'s cars at `[l - 1]`.
+    lanes: Vec<Vec<usize>>,
+    /// The longest car [m]: a car whose front is more than this beyond the
+    /// best rear so far cannot have a nearer rear.
+    longest: f32,
+}
+
+impl LaneIndex {
+    fn ordered(cars: &[Car], a: usize, b: usize) -> std::cmp::Ordering {
+        cars[a].front.total_cmp(&cars[b].front).then(a.cmp(&b))
+    }
+}
+
+impl Neighbours for LaneIndex {
+    fn rebuild(&mut self, cars: &[Car]) {
+        self.lanes.resize_with(usize::from(LANES), Vec::new);
+        for l in &mut self.lanes {
+            l.clear();
         }
-        if c.front > front {
-            let gap = c.rear() - front;
-            if leader.is_none_or(|(g, _)| gap < g) {
-                leader = Some((gap, c.speed));
+        self.longest = 0.0;
+        for (i, c) in cars.iter().enumerate() {
+            self.longest = self.longest.max(c.length);
+            for lane in [Some(c.lane), c.from.map(|(l, _)| l)].into_iter().flatten() {
+                self.lanes[usize::from(lane - 1)].push(i);
             }
-        } else {
-            let gap = rear - c.front;
-            if follower.is_none_or(|(_, g)| gap < g) {
-                follower = Some((i, gap));
-            }
+        }
+        for l in &mut self.lanes {
+            l.sort_unstable_by(|&a, &b| LaneIndex::ordered(cars, a, b));
         }
     }
-    (leader, follower.map(|(i, _)| i))
+
+    fn entered(&mut self, cars: &[Car], lane: u8, i: usize) {
+        let l = &mut self.lanes[usize::from(lane - 1)];
+        let at = l.partition_point(|&j| LaneIndex::ordered(cars, j, i).is_lt());
+        l.insert(at, i);
+    }
+
+    fn query(&self, cars: &[Car], lane: u8, front: f32, rear: f32, skip: usize) -> Seen {
+        let l = &self.lanes[usize::from(lane - 1)];
+        // Cars with their front not ahead of `front` come first.
+        let ahead = l.partition_point(|&j| cars[j].front <= front);
+        let mut leader: Option<(f32, usize)> = None;
+        for &j in &l[ahead..] {
+            if let Some((g, _)) = leader {
+                // Every further car's rear is at least its front minus the longest length.
+                if (cars[j].front - self.longest) - front > g {
+                    break;
+                }
+            }
+            if j == skip {
+                continue;
+            }
+            let gap = cars[j].rear() - front;
+            if leader.is_none_or(|(g, k)| gap < g || (gap == g && j < k)) {
+                leader = Some((gap, j));
+            }
+        }
+        // Behind: the gap grows as the fronts fall, so walk back past equal gaps only.
+        let mut follower: Option<(f32, usize)> = None;
+        for &j in l[..ahead].iter().rev() {
+            if j == skip {
+                continue;
+            }
+            let gap = rear - cars[j].front;
+            match follower {
+                Some((g, _)) if gap > g => break,
+                Some((g, k)) if gap == g && j > k => {}
+                _ => follower = Some((gap, j)),
+            }
+        }
+        (leader.map(|(g, j)| (g, cars[j].speed)), follower.map(|(_, j)| j))
+    }
 }
 
 fn spawn(rng: &mut StdRng, cfg: &TrafficConfig, id: u32, lane: u8, front: f32, speed: f32) -> Car {
@@ -177,6 +250,11 @@ fn guard(cars: &mut [Car]) {
 
 /// Generates `cfg.frames` frames of traffic over the study area.
 pub fn generate(cfg: &TrafficConfig) -> Recording {
+    run::<LaneIndex>(cfg)
+}
+
+fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
+    let mut index = N::default();
     let mut rng = StdRng::seed_from_u64(cfg.seed);
     let (start, end) = (-UPSTREAM_M, ROAD_LENGTH_M + DOWNSTREAM_M);
     let spacing = 1000.0 / cfg.density_per_km;
@@ -195,6 +273,7 @@ pub fn generate(cfg: &TrafficConfig) -> Recording {
     let mut time = 0.0f32;
     for step in 0..warmup + cfg.frames {
         time += DT_S;
+        index.rebuild(&cars);
         // Lane changes (MOBIL), decided about once a second per car.
         for i in 0..cars.len() {
             if cars[i].from.is_some() || time < cars[i].next_decision {
@@ -203,21 +282,21 @@ pub fn generate(cfg: &TrafficConfig) -> Recording {
             cars[i].next_decision = time + 1.0;
             let (front, rear, speed, desired, lane) =
                 (cars[i].front, cars[i].rear(), cars[i].speed, cars[i].desired, cars[i].lane);
-            let (lead_now, follow_now) = neighbours(&cars, lane, front, rear, i);
+            let (lead_now, follow_now) = index.query(&cars, lane, front, rear, i);
             let a_now = idm(speed, desired, lead_now);
             let mut best: Option<(u8, f32)> = None;
             for target in [lane.wrapping_sub(1), lane + 1] {
                 if !(1..=LANES).contains(&target) {
                     continue;
                 }
-                let (lead, follow) = neighbours(&cars, target, front, rear, i);
+                let (lead, follow) = index.query(&cars, target, front, rear, i);
                 let room_ahead = lead.is_none_or(|(g, _)| g > JAM_GAP_M + speed * 0.5);
                 let (follow_ok, follow_gain) = match follow {
                     Some(f) => {
                         let fc = &cars[f];
                         let gap = rear - fc.front;
                         let after = idm(fc.speed, fc.desired, Some((gap, speed)));
-                        let before = idm(fc.speed, fc.desired, neighbours(&cars, target, fc.front, fc.rear(), f).0);
+                        let before = idm(fc.speed, fc.desired, index.query(&cars, target, fc.front, fc.rear(), f).0);
                         (gap > JAM_GAP_M + fc.speed * 0.5 && after > -SAFE_DECEL, after - before)
                     }
                     None => (true, 0.0),
@@ -227,7 +306,7 @@ pub fn generate(cfg: &TrafficConfig) -> Recording {
                 }
                 let old_follower_gain = follow_now.map_or(0.0, |f| {
                     let fc = &cars[f];
-                    let without = neighbours(&cars, lane, fc.front, fc.rear(), f);
+                    let without = index.query(&cars, lane, fc.front, fc.rear(), f);
                     // The old follower's new leader is whoever is ahead of the changer.
                     idm(fc.speed, fc.desired, lead_now.map(|(g, v)| (g + (front - fc.front) - cars[i].length, v)))
                         - idm(fc.speed, fc.desired, without.0)
@@ -240,6 +319,7 @@ pub fn generate(cfg: &TrafficConfig) -> Recording {
             if let Some((target, _)) = best {
                 cars[i].from = Some((lane, LANE_CHANGE_S));
                 cars[i].lane = target;
+                index.entered(&cars, target, i);
             }
         }
         // Car following (IDM) in every lane a car occupies.
@@ -250,7 +330,7 @@ pub fn generate(cfg: &TrafficConfig) -> Recording {
                 lanes
                     .into_iter()
                     .flatten()
-                    .map(|l| idm(c.speed, c.desired, neighbours(&cars, l, c.front, c.rear(), i).0))
+                    .map(|l| idm(c.speed, c.desired, index.query(&cars, l, c.front, c.rear(), i).0))
                     .fold(f32::INFINITY, f32::min)
             })
             .collect();
@@ -330,6 +410,45 @@ mod tests {
         let mean = sum / n as f64;
         assert!((5.0..=15.0).contains(&mean), "mean speed {mean:.2} m/s");
         assert!(changes > 0, "some vehicles change lanes");
+    }
+
+    /// Today's neighbour search, every car for every query: the reference
+    /// [`LaneIndex`] must match exactly.
+    #[derive(Default)]
+    struct Scan;
+
+    impl Neighbours for Scan {
+        fn rebuild(&mut self, _: &[Car]) {}
+
+        fn entered(&mut self, _: &[Car], _: u8, _: usize) {}
+
+        fn query(&self, cars: &[Car], lane: u8, front: f32, rear: f32, skip: usize) -> Seen {
+            let mut leader: Option<(f32, f32)> = None;
+            let mut follower: Option<(usize, f32)> = None;
+            for (i, c) in cars.iter().enumerate() {
+                if i == skip || !c.occupies(lane) {
+                    continue;
+                }
+                if c.front > front {
+                    let gap = c.rear() - front;
+                    if leader.is_none_or(|(g, _)| gap < g) {
+                        leader = Some((gap, c.speed));
+                    }
+                } else {
+                    let gap = rear - c.front;
+                    if follower.is_none_or(|(_, g)| gap < g) {
+                        follower = Some((i, gap));
+                    }
+                }
+            }
+            (leader, follower.map(|(i, _)| i))
+        }
+    }
+
+    #[test]
+    fn lane_index_finds_what_the_full_scan_finds() {
+        let cfg = TrafficConfig { frames: 300, ..TrafficConfig::default() };
+        assert_eq!(run::<Scan>(&cfg), generate(&cfg));
     }
 
     #[test]
