@@ -1,17 +1,26 @@
 //! Built-in NGSIM-like traffic: car following by IDM, lane changes by MOBIL,
-//! heterogeneous vehicles and desired speeds, congested like the US-101
-//! morning (mean speed 5–15 m/s), seeded. The result is an NGSIM
+//! heterogeneous vehicles and desired speeds, seeded. The result is an NGSIM
 //! [`Recording`], so generated and real traffic go through the same replay.
+//! [`TrafficPreset`] names ready-made settings: the original sparse traffic
+//! and two matched to the NGSIM US-101 periods (measured with
+//! [`crate::sim::traffic_stats`]).
 //!
 //! Vehicles never overlap: a lane change needs room in the target lane, a
 //! changing vehicle is a leader in both lanes until it has arrived, and each
 //! step ends with a guard that keeps every front at least [`MIN_GAP_M`]
 //! behind its leader's rear.
+//!
+//! Neighbours are found through a per-lane index sorted by position (a car
+//! changing lanes is in both), rebuilt once a step: O(n log n) a step instead
+//! of the O(n²) of scanning every car for every query, with exactly the same
+//! answers (a test runs both).
 
 use crate::sim::ngsim::{Record, Recording};
 use crate::sim::world::{lane_centre_m, LANES, ROAD_LENGTH_M};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use std::fmt;
+use std::str::FromStr;
 
 /// Simulation step: 10 Hz, as NGSIM [s].
 pub const DT_S: f32 = 0.1;
@@ -24,7 +33,8 @@ pub const DOWNSTREAM_M: f32 = 150.0;
 /// Duration of a lane change [s].
 pub const LANE_CHANGE_S: f32 = 2.0;
 
-/// Settings of the generator.
+/// Settings of the generator. [`Default`] is the [`TrafficPreset::Sparse`]
+/// traffic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrafficConfig {
     /// Seed.
@@ -33,12 +43,24 @@ pub struct TrafficConfig {
     pub frames: u32,
     /// Warm-up before recording [s].
     pub warmup_s: f32,
-    /// Mean desired speed [m/s] (spread ±30 %).
+    /// Mean desired speed [m/s] (spread ±30 %, trucks 15 % slower).
     pub desired_speed_m_s: f32,
-    /// Vehicles per km per lane at the start and in the inflow.
+    /// Vehicles per km per lane at the start: front-to-front spacing
+    /// 1000 m / this (±30 %) [vehicles/km].
     pub density_per_km: f32,
-    /// Share of trucks.
+    /// The inflow: a vehicle enters a lane once the rear of the last one is
+    /// 1000 m / this (±20 %) downstream of the entry. That is a bumper-to-
+    /// bumper spacing, so the inflow's density is lower than this by the
+    /// vehicle lengths [vehicles/km].
+    pub inflow_per_km: f32,
+    /// Share of trucks [0–1].
     pub trucks: f64,
+    /// Speed at the start, as a share of the mean desired speed.
+    pub start_speed_share: f32,
+    /// Speed of a vehicle entering upstream.
+    pub entry: Entry,
+    /// Stop-and-go arriving from downstream, if any.
+    pub waves: Option<Waves>,
 }
 
 impl Default for TrafficConfig {
@@ -49,8 +71,147 @@ impl Default for TrafficConfig {
             warmup_s: 30.0,
             desired_speed_m_s: 16.0,
             density_per_km: 15.0,
+            inflow_per_km: 15.0,
             trucks: 0.05,
+            start_speed_share: 0.6,
+            entry: Entry::LaneMin,
+            waves: None,
         }
+    }
+}
+
+/// Speed of a vehicle entering upstream.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Entry {
+    /// The slowest speed in its lane, at most the mean desired speed (a
+    /// single slow car anywhere in the lane throttles the inflow).
+    LaneMin,
+    /// The speed of the vehicle it will follow, at most its own desired speed.
+    Follow,
+}
+
+/// Stop-and-go arriving from downstream, as a stop line in the downstream
+/// stretch: every `period_s` each lane is closed at `at_m` for `stop_s`, each
+/// lane at its own random phase (so the lanes' waves are not in step, and
+/// lanes differ enough for MOBIL to change between them). A closed line is a standing leader
+/// for every car that can still stop at it braking at most [`STOP_DECEL`];
+/// the others pass. The queues it leaves behind travel upstream, into the
+/// study area, as waves (how far depends on the traffic's stability).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Waves {
+    /// The stop line [m, the study area's axis].
+    pub at_m: f32,
+    /// Period [s].
+    pub period_s: f32,
+    /// Time closed per period [s].
+    pub stop_s: f32,
+}
+
+/// Strongest braking a closing stop line asks for [m/s²].
+pub const STOP_DECEL: f32 = 4.0;
+
+/// Ready-made traffic: today's sparse default and two calibrated to the
+/// NGSIM US-101 periods (density within ±10 % and speed below the data's
+/// upper bound; see [`TrafficPreset::config`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TrafficPreset {
+    /// The original default: about 14 vehicles/km/lane at 14 m/s.
+    Sparse,
+    /// US-101, 7:50–8:05 (about 41 vehicles/km/lane, at most 11.8 m/s).
+    Us101Early,
+    /// US-101, 8:05–8:20 (about 49 vehicles/km/lane, at most 9.2 m/s,
+    /// stop-and-go).
+    Us101Late,
+}
+
+impl TrafficPreset {
+    /// Every preset, in CLI order.
+    pub const ALL: [TrafficPreset; 3] = [TrafficPreset::Sparse, TrafficPreset::Us101Early, TrafficPreset::Us101Late];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrafficPreset::Sparse => "sparse",
+            TrafficPreset::Us101Early => "us101-0750",
+            TrafficPreset::Us101Late => "us101-0805",
+        }
+    }
+
+    /// One line on what it is.
+    pub fn description(self) -> &'static str {
+        match self {
+            TrafficPreset::Sparse => "the original default: ~14 vehicles/km/lane at ~14 m/s, free-flowing",
+            TrafficPreset::Us101Early => "US-101 7:50-8:05: ~41 vehicles/km/lane at ~10 m/s, dense and moving",
+            TrafficPreset::Us101Late => {
+                "US-101 8:05-8:20: ~49 vehicles/km/lane at ~7 m/s, stop-and-go waves from downstream"
+            }
+        }
+    }
+
+    /// The generator settings. `Sparse` is [`TrafficConfig::default`].
+    ///
+    /// The US-101 presets share one driver population: desired speeds
+    /// 14 m/s ± 30 % (what puts IDM's density–speed pair where the data is;
+    /// US-101 drivers want more, but at the data's densities IDM with desired
+    /// speeds near the speed limit runs at 11 m/s or more, and in such a
+    /// uniform queue MOBIL finds no lane worth changing to), the original 5 %
+    /// trucks, and vehicles entering at the speed of the one they follow. The
+    /// start and the inflow are set so the early period is stationary from
+    /// the start. The late period adds a stop line 80 m downstream of the
+    /// study area, closed 20 s every 2 min, whose queues travel upstream as
+    /// stop-and-go waves; its warm-up is long enough for them to cross most of
+    /// the study area. Measured over 10 seeds × 1 500 frames in
+    /// `preset_table` (run it with `--ignored --nocapture`).
+    pub fn config(self, seed: u64, frames: u32) -> TrafficConfig {
+        let base = TrafficConfig { seed, frames, ..TrafficConfig::default() };
+        match self {
+            TrafficPreset::Sparse => base,
+            TrafficPreset::Us101Early => TrafficConfig {
+                desired_speed_m_s: 14.0,
+                density_per_km: 41.0,
+                inflow_per_km: 47.0,
+                start_speed_share: 0.7,
+                entry: Entry::Follow,
+                ..base
+            },
+            TrafficPreset::Us101Late => TrafficConfig {
+                warmup_s: 150.0,
+                desired_speed_m_s: 14.0,
+                density_per_km: 49.0,
+                inflow_per_km: 36.5,
+                start_speed_share: 0.6,
+                entry: Entry::Follow,
+                waves: Some(Waves { at_m: ROAD_LENGTH_M + 80.0, period_s: 120.0, stop_s: 20.0 }),
+                ..base
+            },
+        }
+    }
+}
+
+impl fmt::Display for TrafficPreset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no [`TrafficPreset`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownPreset(pub String);
+
+impl fmt::Display for UnknownPreset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<&str> = TrafficPreset::ALL.iter().map(|p| p.name()).collect();
+        write!(f, "unknown traffic preset '{}' (valid: {})", self.0, names.join(", "))
+    }
+}
+
+impl std::error::Error for UnknownPreset {}
+
+impl FromStr for TrafficPreset {
+    type Err = UnknownPreset;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        TrafficPreset::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| UnknownPreset(s.to_string()))
     }
 }
 
@@ -96,6 +257,35 @@ impl Car {
             }
             None => lane_centre_m(self.lane),
         }
+    }
+}
+
+/// The driving law of one step: IDM, with a closed stop line as a standing
+/// leader.
+struct Law {
+    /// The stop line, if any, and whether it is closed in each lane.
+    stop: Option<(f32, [bool; LANES as usize])>,
+}
+
+impl Law {
+    /// `phases`: each lane's lag behind the cycle [share of a period].
+    fn new(cfg: &TrafficConfig, time: f32, phases: &[f32; LANES as usize]) -> Law {
+        let stop = cfg
+            .waves
+            .map(|w| (w.at_m, phases.map(|phase| (time / w.period_s - phase).rem_euclid(1.0) * w.period_s < w.stop_s)));
+        Law { stop }
+    }
+
+    /// IDM acceleration of a car at `front` in `lane` [m/s²].
+    fn accel(&self, front: f32, lane: u8, speed: f32, desired: f32, leader: Option<(f32, f32)>) -> f32 {
+        let leader = match self.stop {
+            Some((at, closed)) if closed[usize::from(lane - 1)] && at - front >= speed * speed / (2.0 * STOP_DECEL) => {
+                let line = (at - front, 0.0);
+                Some(leader.map_or(line, |l| if l.0 < line.0 { l } else { line }))
+            }
+            _ => leader,
+        };
+        idm(speed, desired, leader)
     }
 }
 
@@ -263,17 +453,23 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
     for lane in 1..=LANES {
         let mut x = end - rng.random_range(0.0..spacing);
         while x > start {
-            cars.push(spawn(&mut rng, cfg, next_id, lane, x, cfg.desired_speed_m_s * 0.6));
+            cars.push(spawn(&mut rng, cfg, next_id, lane, x, cfg.desired_speed_m_s * cfg.start_speed_share));
             next_id += 1;
             x -= spacing * rng.random_range(0.7..1.3);
         }
     }
     let warmup = (cfg.warmup_s / DT_S).round() as u32;
+    // Each lane's lag behind the stop line's cycle [share of a period].
+    let phases = match cfg.waves {
+        Some(_) => std::array::from_fn(|_| rng.random_range(0.0..1.0)),
+        None => [0.0; LANES as usize],
+    };
     let mut records = Vec::new();
     let mut time = 0.0f32;
     for step in 0..warmup + cfg.frames {
         time += DT_S;
         index.rebuild(&cars);
+        let law = Law::new(cfg, time, &phases);
         // Lane changes (MOBIL), decided about once a second per car.
         for i in 0..cars.len() {
             if cars[i].from.is_some() || time < cars[i].next_decision {
@@ -283,7 +479,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
             let (front, rear, speed, desired, lane) =
                 (cars[i].front, cars[i].rear(), cars[i].speed, cars[i].desired, cars[i].lane);
             let (lead_now, follow_now) = index.query(&cars, lane, front, rear, i);
-            let a_now = idm(speed, desired, lead_now);
+            let a_now = law.accel(front, lane, speed, desired, lead_now);
             let mut best: Option<(u8, f32)> = None;
             for target in [lane.wrapping_sub(1), lane + 1] {
                 if !(1..=LANES).contains(&target) {
@@ -295,8 +491,9 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                     Some(f) => {
                         let fc = &cars[f];
                         let gap = rear - fc.front;
-                        let after = idm(fc.speed, fc.desired, Some((gap, speed)));
-                        let before = idm(fc.speed, fc.desired, index.query(&cars, target, fc.front, fc.rear(), f).0);
+                        let accel = |leader| law.accel(fc.front, target, fc.speed, fc.desired, leader);
+                        let after = accel(Some((gap, speed)));
+                        let before = accel(index.query(&cars, target, fc.front, fc.rear(), f).0);
                         (gap > JAM_GAP_M + fc.speed * 0.5 && after > -SAFE_DECEL, after - before)
                     }
                     None => (true, 0.0),
@@ -308,10 +505,11 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                     let fc = &cars[f];
                     let without = index.query(&cars, lane, fc.front, fc.rear(), f);
                     // The old follower's new leader is whoever is ahead of the changer.
-                    idm(fc.speed, fc.desired, lead_now.map(|(g, v)| (g + (front - fc.front) - cars[i].length, v)))
-                        - idm(fc.speed, fc.desired, without.0)
+                    let accel = |leader| law.accel(fc.front, lane, fc.speed, fc.desired, leader);
+                    accel(lead_now.map(|(g, v)| (g + (front - fc.front) - cars[i].length, v))) - accel(without.0)
                 });
-                let gain = idm(speed, desired, lead) - a_now + POLITENESS * (follow_gain + old_follower_gain);
+                let gain = law.accel(front, target, speed, desired, lead) - a_now
+                    + POLITENESS * (follow_gain + old_follower_gain);
                 if gain > CHANGE_THRESHOLD && best.is_none_or(|(_, g)| gain > g) {
                     best = Some((target, gain));
                 }
@@ -330,7 +528,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                 lanes
                     .into_iter()
                     .flatten()
-                    .map(|l| idm(c.speed, c.desired, index.query(&cars, l, c.front, c.rear(), i).0))
+                    .map(|l| law.accel(c.front, l, c.speed, c.desired, index.query(&cars, l, c.front, c.rear(), i).0))
                     .fold(f32::INFINITY, f32::min)
             })
             .collect();
@@ -346,10 +544,19 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
         cars.retain(|c| c.rear() < end);
         for lane in 1..=LANES {
             let last = cars.iter().filter(|c| c.occupies(lane)).map(Car::rear).fold(f32::INFINITY, f32::min);
-            if last - start > spacing * rng.random_range(0.8..1.2) {
-                let speed =
-                    cars.iter().filter(|c| c.occupies(lane)).map(|c| c.speed).fold(cfg.desired_speed_m_s, f32::min);
-                cars.push(spawn(&mut rng, cfg, next_id, lane, start, speed));
+            if last - start > 1000.0 / cfg.inflow_per_km * rng.random_range(0.8..1.2) {
+                let mut car = spawn(&mut rng, cfg, next_id, lane, start, 0.0);
+                car.speed = match cfg.entry {
+                    Entry::LaneMin => {
+                        cars.iter().filter(|c| c.occupies(lane)).map(|c| c.speed).fold(cfg.desired_speed_m_s, f32::min)
+                    }
+                    Entry::Follow => cars
+                        .iter()
+                        .filter(|c| c.occupies(lane))
+                        .min_by(|a, b| a.rear().total_cmp(&b.rear()))
+                        .map_or(car.desired, |c| c.speed.min(car.desired)),
+                };
+                cars.push(car);
                 next_id += 1;
             }
         }
@@ -375,6 +582,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::traffic_stats::{measure, TrafficStats};
     use crate::sim::world::LANE_WIDTH_M;
 
     fn overlap(a: &Record, b: &Record) -> bool {
@@ -383,33 +591,106 @@ mod tests {
         long && lat
     }
 
+    /// No two vehicles overlap and all are on the road, in every frame; the
+    /// number of vehicles in frames where one is between lane centres.
+    fn check_no_overlap(rec: &Recording) -> usize {
+        let (first, last) = rec.frame_range().unwrap();
+        let mut changing = 0;
+        for f in first..=last {
+            let cars = rec.frame(f);
+            for (i, a) in cars.iter().enumerate() {
+                for b in &cars[i + 1..] {
+                    assert!(!overlap(a, b), "frame {f}: vehicles {} and {} overlap", a.vehicle, b.vehicle);
+                }
+                assert!(a.lateral_m > 0.0 && a.lateral_m < 5.0 * LANE_WIDTH_M);
+                if (a.lateral_m - lane_centre_m(a.lane)).abs() > 0.1 {
+                    changing += 1;
+                }
+            }
+        }
+        changing
+    }
+
     #[test]
     fn generated_traffic_never_overlaps_and_is_congested() {
         let rec = generate(&TrafficConfig { frames: 900, ..TrafficConfig::default() });
         let (first, last) = rec.frame_range().unwrap();
         assert_eq!((first, last), (0, 899));
         let (mut sum, mut n) = (0.0f64, 0usize);
-        let mut changes = 0;
         for f in first..=last {
             let cars = rec.frame(f);
             assert!(cars.len() > 50, "frame {f}: only {} vehicles", cars.len());
-            for (i, a) in cars.iter().enumerate() {
-                for b in &cars[i + 1..] {
-                    assert!(!overlap(a, b), "frame {f}: vehicles {} and {} overlap", a.vehicle, b.vehicle);
-                }
-                assert!(a.lateral_m > 0.0 && a.lateral_m < 5.0 * LANE_WIDTH_M);
+            for a in cars {
                 if (0.0..ROAD_LENGTH_M).contains(&a.front_m) {
                     sum += a.speed_m_s as f64;
                     n += 1;
-                }
-                if (a.lateral_m - lane_centre_m(a.lane)).abs() > 0.1 {
-                    changes += 1;
                 }
             }
         }
         let mean = sum / n as f64;
         assert!((5.0..=15.0).contains(&mean), "mean speed {mean:.2} m/s");
-        assert!(changes > 0, "some vehicles change lanes");
+        assert!(check_no_overlap(&rec) > 0, "some vehicles change lanes");
+    }
+
+    #[test]
+    fn dense_presets_never_overlap() {
+        for preset in [TrafficPreset::Us101Early, TrafficPreset::Us101Late] {
+            for seed in [1, 2] {
+                let rec = generate(&preset.config(seed, 600));
+                assert_eq!(rec.frame_range(), Some((0, 599)));
+                assert!(rec.frame(0).len() > 150, "{preset}: only {} vehicles", rec.frame(0).len());
+                assert!(check_no_overlap(&rec) > 0, "{preset}: some vehicles change lanes");
+            }
+        }
+    }
+
+    fn median(mut v: Vec<f64>) -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    }
+
+    /// Median density and speed over `seeds` × 1 500 frames.
+    fn medians(preset: TrafficPreset, seeds: u64) -> (f64, f64, Vec<TrafficStats>) {
+        let stats: Vec<TrafficStats> = (1..=seeds).map(|s| measure(&generate(&preset.config(s, 1500)))).collect();
+        let d = median(stats.iter().map(|s| s.vehicles_per_km_lane).collect());
+        let v = median(stats.iter().map(|s| s.space_mean_speed_m_s).collect());
+        (d, v, stats)
+    }
+
+    #[test]
+    fn presets_match_their_periods() {
+        // NGSIM US-101: 41 and 49 vehicles/km/lane (±10 %), at most 11.8 and 9.2 m/s.
+        for (preset, density, speed) in [
+            (TrafficPreset::Sparse, 13.8, 12.0..=16.0),
+            (TrafficPreset::Us101Early, 41.0, 9.0..=11.8),
+            (TrafficPreset::Us101Late, 49.0, 6.0..=9.2),
+        ] {
+            let (d, v, stats) = medians(preset, 5);
+            let all: Vec<String> = stats.iter().map(ToString::to_string).collect();
+            assert!((d / density - 1.0).abs() <= 0.1, "{preset}: median {d:.1} veh/km/lane: {all:#?}");
+            assert!(speed.contains(&v), "{preset}: median {v:.2} m/s: {all:#?}");
+            for s in &stats {
+                assert!(s.lane_changes_per_vehicle_km > 0.05, "{preset}: lane changes: {s}");
+                let stop_and_go = s.slow_share > 0.05;
+                assert_eq!(stop_and_go, preset == TrafficPreset::Us101Late, "{preset}: {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn presets_by_name() {
+        let names: Vec<String> = TrafficPreset::ALL.iter().map(ToString::to_string).collect();
+        assert_eq!(names, ["sparse", "us101-0750", "us101-0805"]);
+        for p in TrafficPreset::ALL {
+            assert_eq!(p.name().parse::<TrafficPreset>(), Ok(p));
+            assert!(!p.description().is_empty() && !p.description().contains('\n'));
+        }
+        let e = "us101".parse::<TrafficPreset>().unwrap_err().to_string();
+        assert_eq!(e, "unknown traffic preset 'us101' (valid: sparse, us101-0750, us101-0805)");
+        assert_eq!(
+            TrafficPreset::Sparse.config(7, 42),
+            TrafficConfig { seed: 7, frames: 42, ..TrafficConfig::default() }
+        );
     }
 
     /// Today's neighbour search, every car for every query: the reference
@@ -447,8 +728,10 @@ mod tests {
 
     #[test]
     fn lane_index_finds_what_the_full_scan_finds() {
-        let cfg = TrafficConfig { frames: 300, ..TrafficConfig::default() };
-        assert_eq!(run::<Scan>(&cfg), generate(&cfg));
+        for preset in TrafficPreset::ALL {
+            let cfg = TrafficConfig { warmup_s: 10.0, ..preset.config(3, 300) };
+            assert_eq!(run::<Scan>(&cfg), generate(&cfg), "{preset}");
+        }
     }
 
     #[test]
@@ -456,5 +739,81 @@ mod tests {
         let cfg = TrafficConfig { frames: 50, warmup_s: 5.0, ..TrafficConfig::default() };
         assert_eq!(generate(&cfg), generate(&cfg));
         assert_ne!(generate(&cfg), generate(&TrafficConfig { seed: 2, ..cfg }));
+        for preset in [TrafficPreset::Us101Early, TrafficPreset::Us101Late] {
+            let cfg = preset.config(5, 100);
+            assert_eq!(generate(&cfg), generate(&cfg), "{preset}");
+            assert_ne!(generate(&cfg), generate(&preset.config(6, 100)), "{preset}");
+        }
+    }
+
+    /// The presets' statistics over 10 seeds × 1 500 frames (median and
+    /// range), with the share of slow vehicle-frames in each third of the
+    /// study area: `cargo test --release -p firmware-sim --lib preset_table
+    /// -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn preset_table() {
+        for preset in TrafficPreset::ALL {
+            let recs: Vec<Recording> = (1..=10).map(|s| generate(&preset.config(s, 1500))).collect();
+            let stats: Vec<TrafficStats> = recs.iter().map(measure).collect();
+            println!("{preset} ({}):", preset.description());
+            type Column = (&'static str, fn(&TrafficStats) -> f64);
+            let columns: [Column; 4] = [
+                ("vehicles/km/lane", |s| s.vehicles_per_km_lane),
+                ("space-mean speed [m/s]", |s| s.space_mean_speed_m_s),
+                ("lane changes/vehicle-km", |s| s.lane_changes_per_vehicle_km),
+                ("slow share (< 2 m/s)", |s| s.slow_share),
+            ];
+            for (name, get) in columns {
+                let mut v: Vec<f64> = stats.iter().map(get).collect();
+                v.sort_by(f64::total_cmp);
+                println!("  {name:24} median {:7.3}  range {:7.3} … {:7.3}", v[v.len() / 2], v[0], v[v.len() - 1]);
+            }
+            let mut thirds = [(0usize, 0usize); 3];
+            for r in &recs {
+                for f in 0..1500 {
+                    for x in r.frame(f).iter().filter(|x| (0.0..ROAD_LENGTH_M).contains(&x.front_m) && x.lane <= LANES)
+                    {
+                        let t = ((x.front_m / ROAD_LENGTH_M * 3.0) as usize).min(2);
+                        thirds[t].0 += usize::from(x.speed_m_s < 2.0);
+                        thirds[t].1 += 1;
+                    }
+                }
+            }
+            let by_third: Vec<String> = thirds.iter().map(|&(s, n)| format!("{:.3}", s as f64 / n as f64)).collect();
+            println!("  slow share by third of the study area (upstream first): {}", by_third.join(" / "));
+        }
+    }
+
+    /// Generation time per recording of 300 warm-up + 1 500 frames, the full
+    /// scan (the original neighbour search) against the lane index, median of
+    /// 7 interleaved runs: `cargo test --release -p firmware-sim --lib
+    /// generation_time -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn generation_time() {
+        use std::time::Instant;
+        fn time(f: impl Fn() -> Recording) -> f64 {
+            let t = Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        }
+        for preset in TrafficPreset::ALL {
+            let own = preset.config(1, 1500);
+            let cfg = TrafficConfig { warmup_s: 30.0, ..own };
+            let (mut scan, mut index, mut own_index) = (Vec::new(), Vec::new(), Vec::new());
+            for seed in 1..=7 {
+                scan.push(time(|| run::<Scan>(&TrafficConfig { seed, ..cfg })));
+                index.push(time(|| generate(&TrafficConfig { seed, ..cfg })));
+                own_index.push(time(|| generate(&TrafficConfig { seed, ..own })));
+            }
+            println!(
+                "{preset:11} 1800 steps: full scan {:.3} s, lane index {:.3} s; its own {:.0} s warm-up + 1500 frames: {:.3} s",
+                median(scan),
+                median(index),
+                own.warmup_s,
+                median(own_index)
+            );
+        }
     }
 }
