@@ -151,17 +151,24 @@ impl TrafficPreset {
     /// The generator settings. `Sparse` is [`TrafficConfig::default`].
     ///
     /// The US-101 presets share one driver population: desired speeds
-    /// 14 m/s ± 30 % (what puts IDM's density–speed pair where the data is;
-    /// US-101 drivers want more, but at the data's densities IDM with desired
-    /// speeds near the speed limit runs at 11 m/s or more, and in such a
-    /// uniform queue MOBIL finds no lane worth changing to), the original 5 %
-    /// trucks, and vehicles entering at the speed of the one they follow. The
-    /// start and the inflow are set so the early period is stationary from
-    /// the start. The late period adds a stop line 80 m downstream of the
-    /// study area, closed 20 s every 2 min, whose queues travel upstream as
-    /// stop-and-go waves; its warm-up is long enough for them to cross most of
-    /// the study area. Measured over 10 seeds × 1 500 frames in
-    /// `preset_table` (run it with `--ignored --nocapture`).
+    /// 14 m/s ± 30 %, the original 5 % trucks, and vehicles entering at the
+    /// speed of the one they follow. The desired speeds are low for a freeway
+    /// on purpose: with IDM's 1.2 s headway, drivers wanting 28 m/s ± 30 % run
+    /// at about 14 m/s at 40 vehicles/km/lane and 11 m/s at 48, above the
+    /// data's bounds, and in such uniform queues MOBIL finds no lane worth
+    /// changing to (no lane changes at all); heterogeneous, modest desired speeds keep
+    /// both the density–speed pair and the lane changes. The start density
+    /// and the inflow are set so that the early period is stationary from the
+    /// start (no drift between the recording's halves).
+    ///
+    /// The late period adds a stop line 80 m downstream of the study area,
+    /// closed 20 s every 2 min in each lane at its own phase; its queues
+    /// travel upstream as stop-and-go waves, and its 150 s warm-up lets them
+    /// in. They fade on the way (IDM with these desired speeds is string
+    /// stable): vehicle-frames below 2 m/s are about a quarter in the study
+    /// area's downstream third, a few per cent in the middle third and none
+    /// in the upstream third. Measured over 10 seeds × 1 500 frames by the
+    /// ignored test `preset_table` (`--ignored --nocapture`).
     pub fn config(self, seed: u64, frames: u32) -> TrafficConfig {
         let base = TrafficConfig { seed, frames, ..TrafficConfig::default() };
         match self {
