@@ -229,6 +229,19 @@ mod tests {
     }
 
     #[test]
+    fn a_real_ngsim_file() {
+        let text = include_str!("../../tests/data/us101_sample.txt");
+        let s = measure(&Recording::from_reader(text.as_bytes()).unwrap());
+        // Frames 12–14, all six rows in the area: 2 vehicles a frame on average.
+        assert_eq!((s.frames, s.vehicles), (3, 3));
+        assert!((s.vehicles_per_km_lane - 2.0 / 3.2).abs() < 1e-12, "{s}");
+        // (40 + 40 + 35.5 + 40 + 35.6 + 30) ft/s over 6 vehicle-frames.
+        let speed = 221.1 / 6.0 * 0.3048;
+        assert!((s.space_mean_speed_m_s - speed).abs() < 1e-5, "{s}");
+        assert_eq!((s.lane_changes_per_vehicle_km, s.slow_share), (0.0, 0.0));
+    }
+
+    #[test]
     fn empty_and_out_of_area_recordings() {
         let s = measure(&Recording::default());
         assert_eq!((s.frames, s.vehicles), (0, 0));
