@@ -91,12 +91,13 @@ pub enum Entry {
 }
 
 /// Stop-and-go arriving from downstream, as a stop line in the downstream
-/// stretch: every `period_s` each lane is closed at `at_m` for `stop_s`, each
-/// lane at its own random phase (so the lanes' waves are not in step, and
-/// lanes differ enough for MOBIL to change between them). A closed line is a standing leader
-/// for every car that can still stop at it braking at most [`STOP_DECEL`];
-/// the others pass. The queues it leaves behind travel upstream, into the
-/// study area, as waves (how far depends on the traffic's stability).
+/// stretch: every `period_s` each lane is closed at `at_m` for `stop_s`,
+/// each lane at its own random phase (so the lanes' waves are out of step,
+/// and lanes differ enough for MOBIL to change between them). A closed line
+/// is a standing leader for every car that can still stop at it braking at
+/// most [`STOP_DECEL`]; the others pass. The queues it leaves behind travel
+/// upstream, into the study area, as waves (how far depends on the
+/// traffic's stability).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Waves {
     /// The stop line [m, the study area's axis].
@@ -156,10 +157,10 @@ impl TrafficPreset {
     /// on purpose: with IDM's 1.2 s headway, drivers wanting 28 m/s ± 30 % run
     /// at about 14 m/s at 40 vehicles/km/lane and 11 m/s at 48, above the
     /// data's bounds, and in such uniform queues MOBIL finds no lane worth
-    /// changing to (no lane changes at all); heterogeneous, modest desired speeds keep
-    /// both the density–speed pair and the lane changes. The start density
-    /// and the inflow are set so that the early period is stationary from the
-    /// start (no drift between the recording's halves).
+    /// changing to (no lane changes at all); heterogeneous, modest desired
+    /// speeds keep both the density–speed pair and the lane changes. The
+    /// start density and the inflow are set so that the early period is
+    /// stationary from the start (no drift between the recording's halves).
     ///
     /// The late period adds a stop line 80 m downstream of the study area,
     /// closed 20 s every 2 min in each lane at its own phase; its queues
