@@ -16,4 +16,5 @@ pub mod plot;
 pub mod reactive;
 pub mod start;
 pub mod traffic;
+pub mod traffic_stats;
 pub mod world;
