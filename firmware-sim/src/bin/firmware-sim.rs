@@ -8,33 +8,7 @@ use firmware_sim::sim::ngsim::Recording;
 use firmware_sim::sim::pipeline::{
     demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig, Run,
 };
-use firmware_sim::sim::traffic::TrafficConfig;
-// TEMPORARY until the presets land.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum TrafficPreset {
-    Sparse,
-}
-impl TrafficPreset {
-    const ALL: [TrafficPreset; 1] = [TrafficPreset::Sparse];
-    fn config(self, seed: u64, frames: u32) -> TrafficConfig {
-        TrafficConfig { seed, frames, ..TrafficConfig::default() }
-    }
-}
-impl std::fmt::Display for TrafficPreset {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("sparse")
-    }
-}
-impl std::str::FromStr for TrafficPreset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if s == "sparse" {
-            Ok(TrafficPreset::Sparse)
-        } else {
-            Err(format!("unknown preset '{s}' (valid: sparse)"))
-        }
-    }
-}
+use firmware_sim::sim::traffic::TrafficPreset;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;

@@ -3,7 +3,7 @@
 
 use super::frame::SensorFrame;
 use super::{
-    max_closing_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S,
+    max_following_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S,
 };
 
 /// A drive command.
@@ -55,11 +55,12 @@ pub fn heading_controller(cos_sin: [f32; 2], heading_dev_deg: f32) -> f32 {
 /// Speed, in order:
 /// 1. the paper's rule: `vF_C − 5` if `dF_C < 3 m`, `vB_C + 3` if
 ///    `dB_C < 3 m`, else `(vF_C + vB_C)/2`;
-/// 2. capped so that, braking at [`DECEL_COMFORT_M_S2`], the car stops
-///    behind the car ahead [`SAFE_GAP_M`] short of it;
+/// 2. capped so that, if the car ahead braked at [`DECEL_COMFORT_M_S2`],
+///    the car could brake as hard and stop [`SAFE_GAP_M`] behind it
+///    ([`super::max_following_speed`]);
 /// 3. braking no harder than comfortable towards that speed…
-/// 4. …unless the emergency cap (braking at [`DECEL_MAX_M_S2`], stopping
-///    [`EMERGENCY_GAP_M`] short) needs more;
+/// 4. …unless the emergency cap (both braking at [`DECEL_MAX_M_S2`],
+///    stopping [`EMERGENCY_GAP_M`] short) needs more;
 /// 5. what the car reaches in one tick ([`reachable_speed`]).
 ///
 /// Steering: `w = −5·θ_dev + 50·d_dev` [deg/s], clamped to `±W_MAX_DEG_S`.
@@ -76,7 +77,7 @@ pub fn safe_controller(f: &SensorFrame, lane_speed_m_s: f32) -> Command {
     } else {
         0.5 * (v_front + v_back)
     };
-    let cap = |gap_m: f32, decel: f32| ahead.map_or(f32::INFINITY, |v| v + max_closing_speed(front - gap_m, decel));
+    let cap = |gap_m: f32, decel: f32| ahead.map_or(f32::INFINITY, |v| max_following_speed(front - gap_m, v, decel));
     let v = rule
         .min(cap(SAFE_GAP_M, DECEL_COMFORT_M_S2))
         .max(f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S)
@@ -130,7 +131,8 @@ mod tests {
     #[test]
     fn safe_controller_commands_only_reachable_speeds() {
         let mut f = frame();
-        f.ego_speed_m_s = 25.0; // fast, the rule wants 10
+        f.front_m[1] = 50.0;
+        f.ego_speed_m_s = 25.0; // fast, the rule wants 10, the car ahead is far
         let v = safe_controller(&f, 10.0).v_m_s;
         assert!((v - (25.0 - DECEL_COMFORT_M_S2 * TICK_S)).abs() < 1e-5, "comfortable braking: {v}");
         f.ego_speed_m_s = 2.0; // slow, the rule wants 10
@@ -162,13 +164,39 @@ mod tests {
     }
 
     #[test]
-    fn closing_speed_root() {
-        // dv·0.1 + dv²/16 = room, checked by substitution.
-        for room in [0.5f32, 3.0, 14.0, 40.0] {
-            let dv = max_closing_speed(room, 8.0);
-            assert!((dv * TICK_S + dv * dv / 16.0 - room).abs() < 1e-3, "{room}: {dv}");
+    fn following_speed_root() {
+        // v·0.1 + v²/16 = room + vF²/16, checked by substitution.
+        for (room, vf) in [(0.5f32, 0.0f32), (3.0, 10.0), (14.0, 5.0), (40.0, 20.0)] {
+            let v = max_following_speed(room, vf, 8.0);
+            assert!((v * TICK_S + v * v / 16.0 - room - vf * vf / 16.0).abs() < 1e-3, "{room}, {vf}: {v}");
         }
-        assert_eq!(max_closing_speed(-1.0, 8.0), 0.0);
+        assert_eq!(max_following_speed(-1.0, 0.0, 8.0), 0.0);
+        assert!(max_following_speed(-1.0, 10.0, 8.0) > 0.0, "a moving car ahead leaves room");
+    }
+
+    #[test]
+    fn safe_controller_keeps_its_distance_behind_a_car_braking_to_a_stop() {
+        // Following at 10 m/s, 12 m behind a car that brakes at 3 m/s² to a standstill.
+        let (mut gap, mut ego, mut lead) = (12.0f32, 10.0f32, 10.0f32);
+        let mut hardest = 0.0f32;
+        for _ in 0..200 {
+            let f = SensorFrame {
+                front_m: [60.0, gap, 60.0],
+                back_m: [60.0; 3],
+                speed_front_m_s: Some(lead),
+                speed_back_m_s: None,
+                ego_speed_m_s: ego,
+                ..frame()
+            };
+            let v = safe_controller(&f, 10.0).v_m_s;
+            hardest = hardest.max((ego - v) / TICK_S);
+            ego = v;
+            lead = (lead - 0.3).max(0.0);
+            gap += (lead - ego) * TICK_S;
+            assert!(gap > EMERGENCY_GAP_M, "gap {gap}");
+        }
+        assert!(ego < 0.1 && gap >= 2.0, "stopped {gap} m behind");
+        assert!(hardest <= DECEL_COMFORT_M_S2 + 1e-3, "no harder than comfortable: {hardest}");
     }
 
     #[test]

@@ -57,13 +57,16 @@ pub fn reachable_speed(target: f32, current: f32) -> f32 {
     target.max(lo).min(hi).max(0.0)
 }
 
-/// The highest closing speed [m/s] at which the car, after one more tick at
-/// that speed, can still brake at `decel_m_s2` to the speed of the car ahead
-/// within `room_m` [m]: the positive root of `dv·TICK_S + dv²/(2·decel) = room`
-/// (0 when `room_m ≤ 0`).
-pub fn max_closing_speed(room_m: f32, decel_m_s2: f32) -> f32 {
-    if room_m <= 0.0 {
+/// The highest speed [m/s] at which the car, after one more tick at that
+/// speed, can still stop `room_m` [m] short of where the car ahead, now at
+/// `v_front_m_s` [m/s], would stop if both braked at `decel_m_s2` [m/s²]:
+/// the positive root of `v·TICK_S + v²/(2·decel) = room + v_front²/(2·decel)`
+/// (0 when the right-hand side is ≤ 0). Assuming the car ahead may brake as
+/// hard as we can makes the cap hold behind a car that is slowing down.
+pub fn max_following_speed(room_m: f32, v_front_m_s: f32, decel_m_s2: f32) -> f32 {
+    let reach = room_m + v_front_m_s * v_front_m_s / (2.0 * decel_m_s2);
+    if reach <= 0.0 {
         return 0.0;
     }
-    decel_m_s2 * (libm::sqrtf(TICK_S * TICK_S + 2.0 * room_m / decel_m_s2) - TICK_S)
+    decel_m_s2 * (libm::sqrtf(TICK_S * TICK_S + 2.0 * reach / decel_m_s2) - TICK_S)
 }

@@ -15,19 +15,19 @@
 //! * **time-out**: neither a collision nor the goal within the limit;
 //! * **lane changes**: how often the lane under the ego's centre changed.
 
+use crate::firmware::DECEL_COMFORT_M_S2;
 use crate::firmware::{Controller, Mode, SensorFrame, Telemetry, TICK_S};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
 use crate::sim::world::{
-    contact, lane_of, sense, Blame, Contact, Ego, EgoHistory, TrafficTick, Vehicle, BLAME_WINDOW_S, EGO_LENGTH_M,
-    GOAL_X_M, START_X_M,
+    contact, entered_lanes, lane_of, leader, sense, Blame, Contact, Ego, EgoHistory, TrafficTick, Vehicle,
+    BLAME_WINDOW_S, EGO_LENGTH_M, GOAL_X_M, START_X_M,
 };
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::collections::HashSet;
-use std::collections::VecDeque;
 
 /// Shortest time limit of an episode [s].
 pub const MIN_TIME_LIMIT_S: f32 = 60.0;
@@ -167,6 +167,23 @@ pub struct Scene<'a> {
     pub keep_traffic: bool,
 }
 
+/// Whether the traffic ahead forced any hard braking of the ego in the tick
+/// from `cars` to `next`: its leader (in the lanes it occupies) braked harder
+/// than [`DECEL_COMFORT_M_S2`] in the tick, or was outside those lanes at
+/// some tick of `recent` (it cut in).
+fn braking_forced(ego: &Ego, cars: &[Vehicle], next: &[Vehicle], recent: &[Vec<Vehicle>]) -> bool {
+    let Some(lead) = leader(ego, cars) else { return false };
+    let braked = next
+        .iter()
+        .find(|c| c.id == lead.id)
+        .is_some_and(|n| lead.speed_m_s - n.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S);
+    braked || entered_lanes(recent, lead.id, &|c| leader_lanes_shared(ego, c))
+}
+
+fn leader_lanes_shared(ego: &Ego, car: &Vehicle) -> bool {
+    (1..=crate::sim::world::LANES).any(|l| (ego.occupies(l) || Some(l) == lane_of(ego.y_m)) && car.occupies(l))
+}
+
 /// Drives one episode.
 pub fn run(scene: &Scene<'_>, firmware: &mut dyn Firmware) -> EpisodeResult {
     run_with_sensors(scene, firmware, &mut |f| Some(f))
@@ -192,7 +209,7 @@ pub fn run_with_sensors(
     let mut cars = replay.first();
     // The traffic of the last BLAME_WINDOW_S, oldest first, for the blame.
     let window = limit_ticks(BLAME_WINDOW_S) as usize;
-    let mut past: VecDeque<Vec<Vehicle>> = VecDeque::with_capacity(window + 1);
+    let mut past: Vec<Vec<Vehicle>> = Vec::with_capacity(window + 1);
     for t in 0..limit_ticks(scene.limit_s) {
         // The sensor's alive counter advances with every new frame.
         let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
@@ -206,8 +223,13 @@ pub fn run_with_sensors(
         }
         let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
-        history.update(&before, &ego);
         let next = replay.advance(t, &cars, &before, &ego);
+        if past.len() > window {
+            past.remove(0);
+        }
+        past.push(cars.clone());
+        let forced = braking_forced(&before, &cars, &next, &past);
+        history.update(&before, &ego, forced);
         min_d = next.iter().map(|c| box_distance(&ego, c)).fold(min_d, f32::min);
         dev_m += sense(&ego, &[]).lane_dev_m.abs();
         dev_deg += ego.heading_deg.abs();
@@ -217,12 +239,7 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        if past.len() > window {
-            past.pop_front();
-        }
-        past.push_back(cars.clone());
-        let earlier = past.front().map_or(&cars[..], |v| &v[..]);
-        collision = contact(&history, &before, &ego, &TrafficTick { earlier, before: &cars, after: &next });
+        collision = contact(&history, &before, &ego, &TrafficTick { recent: &past, before: &cars, after: &next });
         if scene.keep_traffic {
             traffic.push(next.clone());
         }

@@ -14,7 +14,8 @@ use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, F
 use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
-use crate::sim::world::{Blame, Contact, ROAD_LENGTH_M};
+use crate::sim::traffic_stats::{measure, TrafficStats};
+use crate::sim::world::{Blame, Contact};
 use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -115,18 +116,6 @@ pub enum EvalError {
         /// The start search's counts.
         summary: String,
     },
-}
-
-/// Space-mean speed [m/s] of the vehicles in the study area: the mean of
-/// their speeds over the vehicle-frames whose front is in it (Edie's
-/// definition at a fixed frame rate); NaN if there are none.
-pub fn study_area_speed_m_s(rec: &Recording) -> f64 {
-    let (sum, n) = rec
-        .records()
-        .iter()
-        .filter(|r| (0.0..ROAD_LENGTH_M).contains(&r.front_m) && (1..=5).contains(&r.lane))
-        .fold((0.0f64, 0usize), |(s, n), r| (s + f64::from(r.speed_m_s), n + 1));
-    sum / n as f64
 }
 
 /// One policy's averages over the episodes of one density.
@@ -272,8 +261,10 @@ pub struct Evaluation {
     pub starts: StartReport,
     /// Time limit of every episode [s].
     pub limit_s: f32,
-    /// Space-mean speed of the traffic that set it [m/s].
-    pub traffic_speed_m_s: f64,
+    /// Statistics of the traffic: of the first recording (built-in
+    /// traffic, whose space-mean speed sets the time limit) or of all files
+    /// pooled (NGSIM: the mean over the files).
+    pub traffic_stats: TrafficStats,
     /// Non-reactive or reactive replay.
     pub reactive: bool,
     /// The traffic's name (preset or files).
@@ -370,8 +361,8 @@ pub fn evaluate(
     let (results, starts, limit_s, speed, name, sample) = match traffic {
         Traffic::Generated { name, cfg: tc } => {
             let pilot = generate(&TrafficConfig { seed: cfg.seed, ..*tc });
-            let speed = study_area_speed_m_s(&pilot);
-            let limit_s = time_limit_s(speed);
+            let speed = measure(&pilot);
+            let limit_s = time_limit_s(speed.space_mean_speed_m_s);
             let ticks = limit_ticks(limit_s);
             if (tc.frames as usize) <= ticks as usize {
                 let frames = tc.frames as usize;
@@ -407,15 +398,7 @@ pub fn evaluate(
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
         })
         .collect();
-    Ok(Evaluation {
-        densities,
-        starts,
-        limit_s,
-        traffic_speed_m_s: speed,
-        reactive: cfg.reactive,
-        traffic: name,
-        sample,
-    })
+    Ok(Evaluation { densities, starts, limit_s, traffic_stats: speed, reactive: cfg.reactive, traffic: name, sample })
 }
 
 /// Built-in traffic: batches of recordings in parallel until the episodes
@@ -467,7 +450,21 @@ fn run_generated(
     (results, report, sample)
 }
 
-type RecordedRun = (Vec<StartResults>, StartReport, f32, f64, Option<SampleScene>);
+type RecordedRun = (Vec<StartResults>, StartReport, f32, TrafficStats, Option<SampleScene>);
+
+/// The mean of several recordings' statistics (counts summed).
+fn mean_stats(all: &[TrafficStats]) -> TrafficStats {
+    let n = all.len() as f64;
+    let mean = |f: fn(&TrafficStats) -> f64| all.iter().map(f).sum::<f64>() / n;
+    TrafficStats {
+        vehicles_per_km_lane: mean(|s| s.vehicles_per_km_lane),
+        space_mean_speed_m_s: mean(|s| s.space_mean_speed_m_s),
+        lane_changes_per_vehicle_km: mean(|s| s.lane_changes_per_vehicle_km),
+        slow_share: mean(|s| s.slow_share),
+        frames: all.iter().map(|s| s.frames).sum(),
+        vehicles: all.iter().map(|s| s.vehicles).sum(),
+    }
+}
 
 /// NGSIM files: the valid starts of all files, spread over `cfg.episodes`.
 fn run_recorded(
@@ -476,10 +473,10 @@ fn run_recorded(
     cfg: &EvalConfig,
     bar: &indicatif::ProgressBar,
 ) -> Result<RecordedRun, EvalError> {
-    // One time limit for all files, from their pooled speed.
-    let speeds: Vec<f64> = recs.iter().map(|r| study_area_speed_m_s(&r.rec)).filter(|v| v.is_finite()).collect();
-    let speed = speeds.iter().sum::<f64>() / speeds.len() as f64;
-    let limit_s = time_limit_s(speed);
+    // One time limit for all files, from their mean statistics.
+    let all: Vec<TrafficStats> = recs.iter().map(|r| measure(&r.rec)).collect();
+    let speed = mean_stats(&all);
+    let limit_s = time_limit_s(speed.space_mean_speed_m_s);
     let ticks = limit_ticks(limit_s);
     let per_file = cfg.episodes.div_ceil(recs.len());
     let mut report = StartReport { requested: cfg.episodes, ..StartReport::default() };

@@ -6,9 +6,10 @@
 
 use crate::firmware::{Controller, Gate, SensorFrame, SENSING_RANGE_M};
 use crate::sim::episode::{limit_ticks, run_with_sensors, time_limit_s, EpisodeResult, Firmware, Scene};
-use crate::sim::eval::{study_area_speed_m_s, Net};
+use crate::sim::eval::Net;
 use crate::sim::start::valid_starts;
 use crate::sim::traffic::{generate, TrafficConfig};
+use crate::sim::traffic_stats::measure;
 use crate::sim::world::Blame;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -203,7 +204,7 @@ pub struct FaultRow {
 /// A recording without a valid start is skipped; the second value counts them.
 pub fn campaign(blob: &[u8], episodes: usize, seed: u64) -> (Vec<FaultRow>, usize) {
     let traffic = |s: u64| generate(&TrafficConfig { seed: s, frames: 1500, ..TrafficConfig::default() });
-    let limit_s = time_limit_s(study_area_speed_m_s(&traffic(seed)));
+    let limit_s = time_limit_s(measure(&traffic(seed)).space_mean_speed_m_s);
     let nets: Vec<Option<Box<Net<10>>>> = CAMPAIGN.iter().map(|&(_, f)| load_at_startup(blob, f)).collect();
     // per_episode[e][fault] = [UALfD, Safe Mode]; None when the recording has no valid start.
     let per_episode: Vec<Option<Vec<[EpisodeResult; 2]>>> = (0..episodes)

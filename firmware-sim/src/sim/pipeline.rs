@@ -249,31 +249,21 @@ pub fn run_title(e: &Evaluation) -> String {
 /// with the validity and completion columns, the ordering and the warning
 /// AUROC.
 pub fn markdown(e: &Evaluation) -> String {
-    let mut s = format!(
-        "## {}
-
-",
-        run_title(e)
-    );
+    let mut s = format!("## {}\n\n", run_title(e));
     let st = &e.starts;
-    s += &format!(
-        "- Starts by vehicle replacement: {}.
-",
-        st.summary()
-    );
+    s += &format!("- Starts by vehicle replacement: {}.\n", st.summary());
     if st.used < st.requested {
         s += &format!(
-            "- **Warning: the traffic supplies only {} valid starts of the {} requested**; all of them ran.
-",
+            "- **Warning: the traffic supplies only {} valid starts of the {} requested**; all of them ran.\n",
             st.used, st.requested
         );
     }
+    s += &format!("- Traffic, measured over the study area: {}.\n", e.traffic_stats);
     s += &format!(
-        "- Time limit {:.1} s: three times the {:.0} m segment at the traffic's space-mean speed of {:.2} m/s, at least {:.0} s.
-",
+        "- Time limit {:.1} s: three times the {:.0} m segment at the traffic's space-mean speed of {:.2} m/s, at least {:.0} s.\n",
         e.limit_s,
         crate::sim::world::GOAL_X_M - crate::sim::world::START_X_M,
-        e.traffic_speed_m_s,
+        e.traffic_stats.space_mean_speed_m_s,
         crate::sim::episode::MIN_TIME_LIMIT_S
     );
     for (i, r) in e.densities.iter().enumerate() {
@@ -351,7 +341,14 @@ pub fn json(e: &Evaluation) -> serde_json::Value {
         "traffic": e.traffic,
         "reactive": e.reactive,
         "time_limit_s": e.limit_s,
-        "traffic_speed_m_s": e.traffic_speed_m_s,
+        "traffic_stats": {
+            "vehicles_per_km_lane": e.traffic_stats.vehicles_per_km_lane,
+            "space_mean_speed_m_s": e.traffic_stats.space_mean_speed_m_s,
+            "lane_changes_per_vehicle_km": e.traffic_stats.lane_changes_per_vehicle_km,
+            "slow_share": e.traffic_stats.slow_share,
+            "frames": e.traffic_stats.frames,
+            "vehicles": e.traffic_stats.vehicles,
+        },
         "starts": {
             "requested": st.requested, "used": st.used, "distinct": st.distinct,
             "candidates": st.candidates, "valid": st.valid, "skipped": st.skipped_total(),

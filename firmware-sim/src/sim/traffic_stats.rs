@@ -18,14 +18,6 @@ use crate::sim::world::{LANES, ROAD_LENGTH_M};
 pub const FRAME_S: f64 = 0.1;
 /// A vehicle-frame slower than this counts as (nearly) stopped [m/s].
 pub const SLOW_M_S: f64 = 2.0;
-/// `measure` walks the frame numbers from the first to the last frame; it
-/// refuses a span longer than this many times the number of records plus
-/// [`SPAN_SLACK`] (such a recording is almost all gaps, and the walk could be
-/// billions of look-ups).
-pub const SPAN_PER_RECORD: u64 = 10;
-/// See [`SPAN_PER_RECORD`] [frames].
-pub const SPAN_SLACK: u64 = 1_000_000;
-
 /// Traffic statistics over the study area.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrafficStats {
@@ -70,67 +62,22 @@ impl fmt::Display for TrafficStats {
     }
 }
 
-/// Why [`try_measure`] refused a recording.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SpanTooLarge {
-    /// First frame number.
-    pub first: u32,
-    /// Last frame number.
-    pub last: u32,
-    /// Records in the recording.
-    pub records: usize,
-}
-
-impl fmt::Display for SpanTooLarge {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "frames {}..={} span {} frame numbers for {} records: more than {SPAN_PER_RECORD} per record + {SPAN_SLACK}",
-            self.first,
-            self.last,
-            u64::from(self.last) - u64::from(self.first) + 1,
-            self.records
-        )
-    }
-}
-
-impl std::error::Error for SpanTooLarge {}
-
 /// `true` for a record in the study area.
 fn in_area(front_m: f32, lane: u8) -> bool {
     (0.0..ROAD_LENGTH_M).contains(&front_m) && (1..=LANES).contains(&lane)
 }
 
-/// [`TrafficStats`] of any recording, generated or real (gaps in the frame
-/// numbers are skipped; a missing frame counts neither as a frame nor as
-/// time).
-///
-/// [`Recording`] has no record iterator, so this walks the frame numbers from
-/// the first to the last and skips the empty ones; per vehicle it keeps only
-/// its previous record (for lane changes).
-///
-/// # Errors
-/// [`SpanTooLarge`] if the frame numbers span more than [`SPAN_PER_RECORD`]
-/// × records + [`SPAN_SLACK`] (a real NGSIM period spans about 10 000 frames
-/// for about a million records).
-pub fn try_measure(rec: &Recording) -> Result<TrafficStats, SpanTooLarge> {
-    let Some((first, last)) = rec.frame_range() else {
-        return Ok(stats(0, 0, 0, 0.0, 0, 0));
-    };
-    let span = u64::from(last) - u64::from(first) + 1;
-    if span > SPAN_PER_RECORD * rec.len() as u64 + SPAN_SLACK {
-        return Err(SpanTooLarge { first, last, records: rec.len() });
-    }
+/// [`TrafficStats`] of any recording, generated or real. Walks the frames
+/// that exist ([`Recording::frames`]), so gaps in the frame numbers cost
+/// nothing and a missing frame counts neither as a frame nor as time; per
+/// vehicle it keeps only its previous record (for lane changes).
+pub fn measure(rec: &Recording) -> TrafficStats {
     // Per vehicle: was its previous record in the area, and on which lane.
     let mut previous: HashMap<u32, (bool, u8)> = HashMap::new();
     let mut seen = HashSet::new();
     let (mut frames, mut vehicle_frames, mut slow, mut changes) = (0usize, 0usize, 0usize, 0usize);
     let mut speed_sum = 0.0f64;
-    for f in first..=last {
-        let records = rec.frame(f);
-        if records.is_empty() {
-            continue;
-        }
+    for (_, records) in rec.frames() {
         frames += 1;
         for r in records {
             let inside = in_area(r.front_m, r.lane);
@@ -145,7 +92,7 @@ pub fn try_measure(rec: &Recording) -> Result<TrafficStats, SpanTooLarge> {
             }
         }
     }
-    Ok(stats(frames, vehicle_frames, slow, speed_sum, changes, seen.len()))
+    stats(frames, vehicle_frames, slow, speed_sum, changes, seen.len())
 }
 
 fn stats(
@@ -167,14 +114,6 @@ fn stats(
         frames,
         vehicles,
     }
-}
-
-/// [`try_measure`], for recordings known to be sane.
-///
-/// # Panics
-/// If [`try_measure`] refuses the recording ([`SpanTooLarge`]).
-pub fn measure(rec: &Recording) -> TrafficStats {
-    try_measure(rec).unwrap_or_else(|e| panic!("traffic_stats::measure: {e}"))
 }
 
 #[cfg(test)]
@@ -252,13 +191,8 @@ mod tests {
     }
 
     #[test]
-    fn a_span_of_billions_of_frames_is_refused_not_walked() {
-        let r = Recording::from_records(vec![rec(1, 0, 10.0, 5.0, 2), rec(1, u32::MAX, 11.0, 5.0, 2)]);
-        let e = try_measure(&r).unwrap_err();
-        assert_eq!(e, SpanTooLarge { first: 0, last: u32::MAX, records: 2 });
-        assert!(e.to_string().contains("span 4294967296 frame numbers"), "{e}");
-        // A sparse but sane span is walked.
-        let r = Recording::from_records(vec![rec(1, 0, 10.0, 5.0, 2), rec(1, 900_000, 11.0, 5.0, 3)]);
+    fn a_span_of_billions_of_frames_costs_two_frames() {
+        let r = Recording::from_records(vec![rec(1, 0, 10.0, 5.0, 2), rec(1, u32::MAX, 11.0, 5.0, 3)]);
         let s = measure(&r);
         assert_eq!((s.frames, s.vehicles), (2, 1));
         assert!((s.lane_changes_per_vehicle_km - 1.0 / 0.001).abs() < 1e-9, "{s}");

@@ -206,6 +206,16 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
     }
 }
 
+/// The nearest car ahead of the ego (front beyond its front) in a lane its
+/// body occupies, as the own-lane slot of [`sense`] finds it.
+pub fn leader<'c>(ego: &Ego, cars: &'c [Vehicle]) -> Option<&'c Vehicle> {
+    let own: Vec<u8> = (1..=LANES).filter(|&l| ego.occupies(l) || Some(l) == lane_of(ego.y_m)).collect();
+    let (front, _) = ego.front_rear();
+    cars.iter()
+        .filter(|c| c.front_m > front && own.iter().any(|&l| c.occupies(l)))
+        .min_by(|a, b| a.rear_m().total_cmp(&b.rear_m()))
+}
+
 /// Separating-axis test of the ego rectangle against an axis-aligned car.
 fn overlaps(ego: &Ego, car: &Vehicle) -> bool {
     let corners = ego.corners();
@@ -251,7 +261,8 @@ pub const LANE_CHANGE_HEADING_DEG: f32 = 2.0;
 pub const STOPPED_M_S: f32 = 0.1;
 
 /// What the blame needs of the ego's past: when it last entered each lane
-/// and when it last braked harder than [`DECEL_COMFORT_M_S2`] (in ticks).
+/// and when it last braked harder than [`DECEL_COMFORT_M_S2`] without a
+/// reason in front of it (in ticks).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EgoHistory {
     tick: u32,
@@ -271,8 +282,11 @@ impl EgoHistory {
         EgoHistory { tick: 0, occupied, entered: [None; LANES as usize], hard_brake: None }
     }
 
-    /// Records one tick from `before` to `after`.
-    pub fn update(&mut self, before: &Ego, after: &Ego) {
+    /// Records one tick from `before` to `after`. `forced` says that the
+    /// traffic ahead made any hard braking of this tick necessary (the car
+    /// ahead braked harder than comfortable, or cut in within the last
+    /// [`BLAME_WINDOW_S`]); such braking is no brake check.
+    pub fn update(&mut self, before: &Ego, after: &Ego, forced: bool) {
         self.tick += 1;
         for ((l, o), e) in (1..=LANES).zip(self.occupied.iter_mut()).zip(self.entered.iter_mut()) {
             let now = after.occupies(l);
@@ -281,7 +295,7 @@ impl EgoHistory {
             }
             *o = now;
         }
-        if before.speed_m_s - after.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S + 1e-4 {
+        if !forced && before.speed_m_s - after.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S + 1e-4 {
             self.hard_brake = Some(self.tick);
         }
     }
@@ -295,10 +309,17 @@ impl EgoHistory {
         (1..=LANES).zip(&self.entered).any(|(l, &e)| car.occupies(l) && self.recent(e))
     }
 
-    /// Whether the ego braked harder than [`DECEL_COMFORT_M_S2`] within [`BLAME_WINDOW_S`].
+    /// Whether the ego braked harder than [`DECEL_COMFORT_M_S2`], unforced,
+    /// within [`BLAME_WINDOW_S`].
     fn braked_recently(&self) -> bool {
         self.recent(self.hard_brake)
     }
+}
+
+/// Whether vehicle `id` was, at some tick of `recent`, absent or outside
+/// the lanes `inside` accepts: it entered them within that window.
+pub fn entered_lanes(recent: &[Vec<Vehicle>], id: u32, inside: &dyn Fn(&Vehicle) -> bool) -> bool {
+    recent.iter().any(|cars| cars.iter().find(|c| c.id == id).is_none_or(|c| !inside(c)))
 }
 
 /// What kind of contact a collision was (the rule that blamed it).
@@ -340,11 +361,12 @@ impl Contact {
 }
 
 /// The cars around the ego over one tick, for the blame: before the tick,
-/// after it, and [`BLAME_WINDOW_S`] before it (or as early as known).
+/// after it, and at every tick of the last [`BLAME_WINDOW_S`].
 #[derive(Clone, Copy, Debug)]
 pub struct TrafficTick<'a> {
-    /// The vehicles [`BLAME_WINDOW_S`] before the tick.
-    pub earlier: &'a [Vehicle],
+    /// The vehicles at each tick of the last [`BLAME_WINDOW_S`] (oldest
+    /// first; as many as there have been).
+    pub recent: &'a [Vec<Vehicle>],
     /// The vehicles before the tick.
     pub before: &'a [Vehicle],
     /// The vehicles after the tick.
@@ -367,7 +389,8 @@ pub fn blame(history: &EgoHistory, ego_before: &Ego, ego: &Ego, cars: &TrafficTi
 ///   fault, unless that car entered a lane the ego is in within the last
 ///   [`BLAME_WINDOW_S`] (it cut in); being hit from behind is traffic's,
 ///   unless the ego entered that car's lane or braked harder than
-///   [`DECEL_COMFORT_M_S2`] within the last [`BLAME_WINDOW_S`] (a cut-in or
+///   [`DECEL_COMFORT_M_S2`] without the traffic ahead forcing it (see
+///   [`EgoHistory::update`]) within the last [`BLAME_WINDOW_S`] (a cut-in or
 ///   a brake check);
 /// * a sideways contact is the ego's fault while it straddles two lanes or
 ///   is turned more than [`LANE_CHANGE_HEADING_DEG`] from the road (it is
@@ -388,8 +411,7 @@ pub fn contact(history: &EgoHistory, ego_before: &Ego, ego: &Ego, cars: &Traffic
             Some(before) if (before.y_m - ego_before.y_m).abs() < (before.width_m + EGO_WIDTH_M) / 2.0 => {
                 let car_centre = before.front_m - before.length_m / 2.0;
                 if car_centre > ego_before.x_m {
-                    let earlier = cars.earlier.iter().find(|b| b.id == car.id);
-                    if earlier.is_none_or(|e| !in_ego_lanes(e)) {
+                    if entered_lanes(cars.recent, car.id, &in_ego_lanes) {
                         Contact::CutInAhead
                     } else {
                         Contact::HitAhead
@@ -513,13 +535,13 @@ mod tests {
 
     /// The cars of a tick, `before` also 2 s earlier.
     fn tt<'a>(before: &'a [Vehicle], after: &'a [Vehicle]) -> TrafficTick<'a> {
-        TrafficTick { earlier: before, before, after }
+        TrafficTick { recent: &[], before, after }
     }
 
     /// The history after one tick from `before` to `after`, with no earlier lane entry.
     fn one_tick(before: &Ego, after: &Ego) -> EgoHistory {
         let mut h = EgoHistory::new(before);
-        h.update(before, after);
+        h.update(before, after, false);
         h
     }
 
@@ -534,8 +556,8 @@ mod tests {
         let slow_after = [Vehicle { front_m: 307.5, ..slow[0] }];
         assert_eq!(blame(&h, &before, &after, &tt(&slow, &slow_after)), Some(Blame::Ego));
         // The slow car had just cut in from the next lane: its fault.
-        let was_beside = [Vehicle { y_m: lane_centre_m(4), ..slow[0] }];
-        let t = TrafficTick { earlier: &was_beside, before: &slow, after: &slow_after };
+        let was_beside = [vec![Vehicle { y_m: lane_centre_m(4), ..slow[0] }], slow.to_vec()];
+        let t = TrafficTick { recent: &was_beside, before: &slow, after: &slow_after };
         assert_eq!(contact(&h, &before, &after, &t), Some(Contact::CutInAhead));
         assert_eq!(blame(&h, &before, &after, &t), Some(Blame::Traffic));
         // A fast car from behind into the ego's back: traffic's…
@@ -548,12 +570,16 @@ mod tests {
         assert!((braked.speed_m_s - (25.0 - DECEL_MAX_M_S2 * 0.1)).abs() < 1e-5, "rate-limited");
         let hb = one_tick(&before, &braked);
         assert_eq!(contact(&hb, &before, &braked, &tt(&fast, &fast_after)), Some(Contact::BrakeCheck));
+        // …unless the traffic ahead forced the braking.
+        let mut forced = EgoHistory::new(&before);
+        forced.update(&before, &braked, true);
+        assert_eq!(contact(&forced, &before, &braked, &tt(&fast, &fast_after)), Some(Contact::RearEnded));
         // …or entered that car's lane within the last 2 s (a cut-in).
         let from_left = ego_in(2);
         let mut hc = one_tick(&from_left, &before);
         assert_eq!(contact(&hc, &before, &after, &tt(&fast, &fast_after)), Some(Contact::CutIn), "just entered lane 3");
         for _ in 0..21 {
-            hc.update(&before, &before);
+            hc.update(&before, &before, false);
         }
         assert_eq!(blame(&hc, &before, &after, &tt(&fast, &fast_after)), Some(Blame::Traffic), "2.1 s later");
         // A car beside that moves into the ego's lane while the ego keeps it: traffic's.
