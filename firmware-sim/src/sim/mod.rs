@@ -1,10 +1,12 @@
-//! The host simulator (feature `sim`). Built so far: the NGSIM trajectory
-//! format ([`ngsim`]), the road, ego and sensors ([`world`]), the IDM/MOBIL
-//! traffic generator ([`traffic`]), the episode runner with the paper's
-//! metrics ([`episode`]), the expert with its demonstrations ([`expert`]),
-//! the six-policy evaluation ([`eval`]), the pipeline and report
-//! ([`pipeline`]) and the figures ([`plot`]). The learned policies do not yet
-//! drive well; see the README.
+//! The host simulator (feature `sim`): the NGSIM trajectory format
+//! ([`ngsim`]), the road, ego, sensors and blame ([`world`]), the IDM/MOBIL
+//! traffic generator with its presets ([`traffic`]) and statistics
+//! ([`traffic_stats`]), starts by vehicle replacement ([`start`]), the
+//! replayed or reactive traffic of an episode ([`reactive`]), the episode
+//! runner with the paper's metrics ([`episode`]), the expert with its
+//! demonstrations ([`expert`]), the six-policy evaluation ([`eval`]), fault
+//! injection ([`faults`]), the pipeline and report ([`pipeline`]) and the
+//! figures ([`plot`]). The rules are in `docs/driving/method.md`.
 
 pub mod episode;
 pub mod eval;
