@@ -133,3 +133,21 @@ fn blobs_of_the_wrong_kind_or_without_finite_outputs_are_refused() {
     std::fs::remove_file(m.join("regnet.blob")).unwrap();
     fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["regnet.blob"]);
 }
+
+#[test]
+fn a_closed_stdout_is_a_normal_end() {
+    let d = temp("pipe");
+    let out = d.join("out");
+    let mut child = Command::new(BIN)
+        .args(["eval", "--episodes", "2", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run firmware-sim");
+    drop(child.stdout.take()); // the reader goes away before the report is printed
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("report.md").exists(), "the report was still written");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -109,3 +109,39 @@ fn the_same_seed_gives_the_same_report_bytes_twice() {
     evaluate_and_report(&models, &dirs[1], &runs, &eval_cfg(6, 43), false).unwrap();
     assert!(read(&dirs[0])[1] != read(&dirs[1])[1], "another seed must give another report");
 }
+
+/// Cars (id, front at frame 0 [m], length [m]) in lane 3 at 10 m/s, 1000 frames.
+fn lane3(cars: &[(u32, f32, f32)]) -> firmware_sim::sim::ngsim::Recording {
+    use firmware_sim::sim::ngsim::{steady_track, Record, Recording};
+    let tracks = cars.iter().flat_map(|&(id, front0, length_m)| {
+        steady_track(id, 3, front0, 10.0, 1000).into_iter().map(move |r| Record { length_m, ..r })
+    });
+    Recording::from_records(tracks.collect())
+}
+
+#[test]
+fn a_recording_that_cannot_supply_the_episodes_says_so_and_one_without_a_valid_start_is_an_error() {
+    use firmware_sim::sim::eval::{EvalError, NamedRecording};
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let dir = std::env::temp_dir().join(format!("fw-starts-{}", std::process::id()));
+    // Three cars 30 m apart: three valid starts for five requested episodes.
+    let three =
+        [NamedRecording { name: "three.txt".into(), rec: lane3(&[(1, 200.0, 4.5), (2, 170.0, 4.5), (3, 140.0, 4.5)]) }];
+    let run = [Run { traffic: Traffic::Recorded(&three), reactive: false }];
+    let md = evaluate_and_report(&models, &dir, &run, &eval_cfg(5, 1), false).unwrap();
+    assert!(md.contains("5 episodes requested, 3 run (3 distinct starts)"), "{md}");
+    assert!(md.contains("the traffic supplies only 3 valid starts of the 5 requested"), "{md}");
+    std::fs::remove_dir_all(&dir).ok();
+    // A motorcycle with a car 2 m behind it and another 0.5 m behind that: every start is
+    // inside or against a car, so nothing runs and nothing is written.
+    let none = [NamedRecording {
+        name: "packed.txt".into(),
+        rec: lane3(&[(1, 200.0, 2.0), (2, 196.0, 4.5), (3, 191.0, 4.5)]),
+    }];
+    let run = [Run { traffic: Traffic::Recorded(&none), reactive: false }];
+    let err = evaluate_and_report(&models, &dir, &run, &eval_cfg(5, 1), false).unwrap_err();
+    let e = err.downcast_ref::<EvalError>().expect("an evaluation error");
+    assert!(matches!(e, EvalError::NoValidStart { .. }), "{e}");
+    assert!(e.to_string().contains("packed.txt") && e.to_string().contains("3 too close to a vehicle"), "{e}");
+    assert!(!dir.exists(), "nothing written");
+}

@@ -13,6 +13,17 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// Prints `text` and a newline to stdout. A closed stdout (`… | head`) is a
+/// normal end of the output, not an error.
+fn say(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
 /// The committed default weights.
 const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
 
@@ -22,9 +33,11 @@ const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
     version,
     about = "Drive the 10 Hz MDN controller firmware on a simulated US-101 highway and reproduce the paper's driving tables",
     long_about = "Runs the no_std controller firmware (the code an ECU runs) against a simulated US-101 highway: \
-                  built-in IDM/MOBIL traffic or NGSIM trajectory files. Policies: UALfD (K=10, explained-variance gate), \
-                  UALfD2 (unexplained), MDN (K=10), MDN (K=1), RegNet and Safe Mode, all on the same episodes at 100 % and 80 % \
-                  density. Writes report.md (Tables 3-4 with the paper's numbers), report.json and PNG figures."
+                  built-in IDM/MOBIL traffic (presets sparse, us101-0750, us101-0805) or NGSIM trajectory files, replayed \
+                  as recorded or reactive. Policies: UALfD (K=10, explained-variance gate), UALfD2 (unexplained), MDN (K=10), \
+                  MDN (K=1), RegNet and Safe Mode, all on the same valid starts at 100 % and 80 % density. Writes report.md \
+                  (Tables 3-4 with the paper's numbers, starts, completion, collisions by kind), report.json, PNG figures \
+                  and an animated GIF. The rules: docs/driving/method.md."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -92,7 +105,7 @@ enum Command {
         /// NGSIM trajectory files (text or CSV layout); they replace the built-in traffic.
         #[arg(long)]
         ngsim: Vec<PathBuf>,
-        /// Built-in traffic presets, comma-separated: sparse (13.8 vehicles/km/lane, the
+        /// Built-in traffic presets, comma-separated: sparse (14 vehicles/km/lane, the
         /// first study's), us101-0750 and us101-0805 (the two NGSIM US-101 periods' density
         /// and speed), or all.
         #[arg(long, default_value = "sparse", value_delimiter = ',')]
@@ -104,6 +117,32 @@ enum Command {
         #[arg(long, default_value_t = 500)]
         episodes: usize,
         /// Seed of traffic and start times.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The driving tables over several training seeds: for each seed the pipeline trains its own
+    /// three models, and all of them drive the same evaluation episodes; writes seeds.md (median
+    /// and range per policy, and how often the paper's ordering holds) and seeds.json.
+    Seeds {
+        /// Output folder (written only when everything succeeded).
+        #[arg(long, short, default_value = "seeds-out")]
+        out: PathBuf,
+        /// Training seeds first..first+count-1.
+        #[arg(long, default_value_t = 5)]
+        count: u64,
+        /// The first training seed.
+        #[arg(long, default_value_t = 1)]
+        first: u64,
+        /// Built-in traffic presets, comma-separated (as for eval), or all.
+        #[arg(long, default_value = "all", value_delimiter = ',')]
+        traffic: Vec<String>,
+        /// Replay mode of the traffic.
+        #[arg(long, value_enum, default_value_t = Replay::Both)]
+        replay: Replay,
+        /// Episodes per density.
+        #[arg(long, default_value_t = 500)]
+        episodes: usize,
+        /// Seed of the evaluation's traffic (the same for every training seed).
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
@@ -152,16 +191,15 @@ fn read_ngsim(p: &Path) -> Result<NamedRecording> {
 fn report(models: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig) -> Result<()> {
     let start = Instant::now();
     let md = evaluate_and_report(models, out, runs, cfg, true)?;
-    println!("{md}");
-    println!(
+    say(&md)?;
+    say(&format!(
         "evaluation of 6 policies x {} densities x {} episodes x {} run(s) in {:.1} s; report in {}",
         cfg.densities.len(),
         cfg.episodes,
         runs.len(),
         start.elapsed().as_secs_f64(),
         out.display()
-    );
-    Ok(())
+    ))
 }
 
 fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
@@ -179,10 +217,13 @@ fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
     );
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     std::fs::write(out.join("faults.md"), title + &md)?;
-    println!("{md}");
+    say(&md)?;
     let nan: u64 = rows.iter().map(|r| r.nan_commands).sum();
-    println!("campaign in {:.1} s; NaN commands: {nan}; report in {}", start.elapsed().as_secs_f64(), out.display());
-    Ok(())
+    say(&format!(
+        "campaign in {:.1} s; NaN commands: {nan}; report in {}",
+        start.elapsed().as_secs_f64(),
+        out.display()
+    ))
 }
 
 fn main() -> ExitCode {
@@ -217,10 +258,40 @@ fn main() -> ExitCode {
             eprintln!("[3/3] evaluation ({:.0} s so far)", start.elapsed().as_secs_f64());
             let runs = [generated(TrafficPreset::Sparse, false)];
             report(&out.join("models"), out, &runs, &eval_cfg(cfg.eval_episodes, *seed))?;
-            println!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64());
+            say(&format!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64()))?;
             Ok(())
         })(),
         Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
+        Command::Seeds { out, count, first, traffic, replay, episodes, seed } => (|| {
+            let cfg = eval_cfg(*episodes, *seed);
+            if cfg.episodes == 0 || *count == 0 {
+                anyhow::bail!("--episodes and --count must be at least 1 (got {episodes} and {count})");
+            }
+            let start = Instant::now();
+            let mut runs = Vec::new();
+            for p in presets(traffic)? {
+                runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
+            }
+            let seeds: Vec<u64> = (*first..first.saturating_add(*count)).collect();
+            let work = std::env::temp_dir().join(format!("firmware-sim-seeds-{}", std::process::id()));
+            let all = firmware_sim::sim::seeds::train_and_evaluate(&seeds, &runs, &cfg, &work, true);
+            std::fs::remove_dir_all(&work).ok();
+            let all = all?;
+            let md = firmware_sim::sim::seeds::markdown(&seeds, &all);
+            let title = format!(
+                "# Driving tables over training seeds\n\n`firmware-sim seeds --count {count} --first {first} --episodes {episodes} --seed {seed}` ({:.0} s)\n\n",
+                start.elapsed().as_secs_f64()
+            );
+            std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+            std::fs::write(out.join("seeds.md"), title + &md)?;
+            std::fs::write(
+                out.join("seeds.json"),
+                serde_json::to_string_pretty(&firmware_sim::sim::seeds::json(&seeds, &all))?,
+            )?;
+            say(&md)?;
+            say(&format!("seed study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))?;
+            Ok(())
+        })(),
         Command::Eval { models, out, ngsim, traffic, replay, episodes, seed } => (|| {
             let cfg = eval_cfg(*episodes, *seed);
             if cfg.episodes == 0 {

@@ -177,11 +177,7 @@ fn braking_forced(ego: &Ego, cars: &[Vehicle], next: &[Vehicle], recent: &[Vec<V
         .iter()
         .find(|c| c.id == lead.id)
         .is_some_and(|n| lead.speed_m_s - n.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S);
-    braked || entered_lanes(recent, lead.id, &|c| leader_lanes_shared(ego, c))
-}
-
-fn leader_lanes_shared(ego: &Ego, car: &Vehicle) -> bool {
-    (1..=crate::sim::world::LANES).any(|l| (ego.occupies(l) || Some(l) == lane_of(ego.y_m)) && car.occupies(l))
+    braked || entered_lanes(recent, lead.id, &|c| ego.shares_lane_with(c))
 }
 
 /// Drives one episode.

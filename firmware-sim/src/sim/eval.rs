@@ -415,12 +415,14 @@ fn run_generated(
     let planned = cfg.episodes.div_ceil(STARTS_PER_RECORDING);
     let mut report = StartReport { requested: cfg.episodes, ..StartReport::default() };
     let mut results: Vec<StartResults> = Vec::new();
+    let mut keys: Vec<(u64, u32, u32)> = Vec::new();
     let mut sample = None;
     let mut next = 0usize;
     while results.len() < cfg.episodes && next < planned * MAX_RECORDING_FACTOR {
         let missing = cfg.episodes - results.len();
         let groups = missing.div_ceil(STARTS_PER_RECORDING).min(planned * MAX_RECORDING_FACTOR - next);
-        let batch: Vec<(StartReport, Vec<StartResults>, Option<SampleScene>)> = (next..next + groups)
+        type Group = (StartReport, Vec<StartResults>, Vec<(u64, u32, u32)>, Option<SampleScene>);
+        let batch: Vec<Group> = (next..next + groups)
             .into_par_iter()
             .map(|g| {
                 let quota = STARTS_PER_RECORDING.min(missing - (g - next) * STARTS_PER_RECORDING);
@@ -431,22 +433,27 @@ fn run_generated(
                 rep.used = chosen.len();
                 let by_density = at_densities(&rec, &cfg.densities, seed);
                 let res = run_starts(models, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
+                let keys = chosen.iter().map(|s| (seed, s.vehicle, s.frame)).collect();
                 let sample =
                     (g == 0).then(|| chosen.get(pick_sample(&res)).map(|&start| SampleScene { rec, start })).flatten();
-                (rep, res, sample)
+                (rep, res, keys, sample)
             })
             .collect();
         next += groups;
-        for (rep, res, s) in batch {
+        for (rep, res, k, s) in batch {
             report.merge(&rep);
             results.extend(res);
+            keys.extend(k);
             sample = sample.or(s);
         }
     }
     results.truncate(cfg.episodes);
+    keys.truncate(cfg.episodes);
     report.used = results.len();
-    // Each start is its own recording and replaced vehicle: distinct by construction.
-    report.distinct = results.len();
+    // Distinct (recording seed, replaced vehicle, start frame), counted.
+    keys.sort_unstable();
+    keys.dedup();
+    report.distinct = keys.len();
     (results, report, sample)
 }
 

@@ -5,8 +5,9 @@
 //! replayed or reactive traffic of an episode ([`reactive`]), the episode
 //! runner with the paper's metrics ([`episode`]), the expert with its
 //! demonstrations ([`expert`]), the six-policy evaluation ([`eval`]), fault
-//! injection ([`faults`]), the pipeline and report ([`pipeline`]) and the
-//! figures ([`plot`]). The rules are in `docs/driving/method.md`.
+//! injection ([`faults`]), the pipeline and report ([`pipeline`]), the
+//! tables over several training seeds ([`seeds`]) and the figures
+//! ([`plot`]). The rules are in `docs/driving/method.md`.
 
 pub mod episode;
 pub mod eval;
@@ -16,6 +17,7 @@ pub mod ngsim;
 pub mod pipeline;
 pub mod plot;
 pub mod reactive;
+pub mod seeds;
 pub mod start;
 pub mod traffic;
 pub mod traffic_stats;

@@ -144,28 +144,14 @@ impl<'a> Replay<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::ngsim::Record;
     use crate::sim::world::lane_centre_m;
 
     fn rec_of(cars: &[(u32, f32, f32)], frames: u32) -> Recording {
-        let mut out = Vec::new();
-        for &(id, front0, speed) in cars {
-            for f in 0..frames {
-                out.push(Record {
-                    vehicle: id,
-                    frame: f,
-                    lateral_m: lane_centre_m(3),
-                    front_m: front0 + speed * 0.1 * f as f32,
-                    length_m: 4.5,
-                    width_m: 1.8,
-                    class: 2,
-                    speed_m_s: speed,
-                    accel_m_s2: 0.0,
-                    lane: 3,
-                });
-            }
-        }
-        Recording::from_records(out)
+        Recording::from_records(
+            cars.iter()
+                .flat_map(|&(id, front0, speed)| crate::sim::ngsim::steady_track(id, 3, front0, speed, frames))
+                .collect(),
+        )
     }
 
     #[test]

@@ -241,22 +241,8 @@ mod tests {
     use crate::sim::ngsim::Record;
     use crate::sim::world::lane_centre_m;
 
-    /// A car of 4.5 m in `lane` driving at `speed` from `front0` over `frames` frames.
     fn track(vehicle: u32, lane: u8, front0: f32, speed: f32, frames: u32) -> Vec<Record> {
-        (0..frames)
-            .map(|f| Record {
-                vehicle,
-                frame: f,
-                lateral_m: lane_centre_m(lane),
-                front_m: front0 + speed * 0.1 * f as f32,
-                length_m: 4.5,
-                width_m: 1.8,
-                class: 2,
-                speed_m_s: speed,
-                accel_m_s2: 0.0,
-                lane,
-            })
-            .collect()
+        crate::sim::ngsim::steady_track(vehicle, lane, front0, speed, frames)
     }
 
     #[test]

@@ -122,18 +122,8 @@ mod tests {
     use crate::sim::ngsim::Record;
 
     fn rec(vehicle: u32, frame: u32, front_m: f32, speed_m_s: f32, lane: u8) -> Record {
-        Record {
-            vehicle,
-            frame,
-            lateral_m: 0.0,
-            front_m,
-            length_m: 4.5,
-            width_m: 1.8,
-            class: 2,
-            speed_m_s,
-            accel_m_s2: 0.0,
-            lane,
-        }
+        let first = crate::sim::ngsim::steady_track(vehicle, lane, front_m, speed_m_s, 1)[0];
+        Record { frame, ..first }
     }
 
     #[test]

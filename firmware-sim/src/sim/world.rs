@@ -132,6 +132,13 @@ impl Ego {
         (1..=LANES).contains(&lane) && hi.min(l1) - lo.max(l0) > INTRUSION_M
     }
 
+    /// Whether `car` is in one of the ego's own lanes: a lane its body
+    /// occupies or the lane under its centre.
+    pub fn shares_lane_with(&self, car: &Vehicle) -> bool {
+        let centre = lane_of(self.y_m);
+        (1..=LANES).any(|l| (self.occupies(l) || Some(l) == centre) && car.occupies(l))
+    }
+
     /// Whether its body is in more than one lane.
     pub fn straddles(&self) -> bool {
         (1..=LANES).filter(|&l| self.occupies(l)).count() > 1
@@ -167,7 +174,6 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
     let mut front_m = [SENSING_RANGE_M; 3];
     let mut back_m = [SENSING_RANGE_M; 3];
     let mut speeds: [Option<(f32, f32)>; 2] = [None, None];
-    let own: Vec<u8> = (1..=LANES).filter(|&l| ego.occupies(l) || Some(l) == lane).collect();
     for (slot, offset) in [-1i8, 0, 1].into_iter().enumerate() {
         let target = lane.and_then(|l| l.checked_add_signed(offset)).filter(|&l| (1..=LANES).contains(&l));
         let Some(target) = target else {
@@ -175,7 +181,7 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
             back_m[slot] = 0.0;
             continue;
         };
-        let in_slot = |c: &Vehicle| if offset == 0 { own.iter().any(|&l| c.occupies(l)) } else { c.occupies(target) };
+        let in_slot = |c: &Vehicle| if offset == 0 { ego.shares_lane_with(c) } else { c.occupies(target) };
         for car in cars.iter().filter(|c| in_slot(c)) {
             let ahead = car.rear_m() - front;
             let behind = rear - car.front_m;
@@ -209,10 +215,9 @@ pub fn sense(ego: &Ego, cars: &[Vehicle]) -> SensorFrame {
 /// The nearest car ahead of the ego (front beyond its front) in a lane its
 /// body occupies, as the own-lane slot of [`sense`] finds it.
 pub fn leader<'c>(ego: &Ego, cars: &'c [Vehicle]) -> Option<&'c Vehicle> {
-    let own: Vec<u8> = (1..=LANES).filter(|&l| ego.occupies(l) || Some(l) == lane_of(ego.y_m)).collect();
     let (front, _) = ego.front_rear();
     cars.iter()
-        .filter(|c| c.front_m > front && own.iter().any(|&l| c.occupies(l)))
+        .filter(|c| c.front_m > front && ego.shares_lane_with(c))
         .min_by(|a, b| a.rear_m().total_cmp(&b.rear_m()))
 }
 
@@ -404,7 +409,7 @@ pub fn contact(history: &EgoHistory, ego_before: &Ego, ego: &Ego, cars: &Traffic
         return Some(Contact::OffRoad);
     }
     let mut hit = None;
-    let in_ego_lanes = |c: &Vehicle| (1..=LANES).any(|l| ego.occupies(l) && c.occupies(l));
+    let in_ego_lanes = |c: &Vehicle| ego.shares_lane_with(c);
     for car in cars.after.iter().filter(|c| overlaps(ego, c)) {
         let kind = match cars.before.iter().find(|b| b.id == car.id) {
             None => Contact::Appeared,

@@ -1,0 +1,145 @@
+//! The driving tables over several training seeds: for each seed the whole
+//! pipeline trains its own three models (demonstrations and training seeded
+//! by it), and every model set drives the same evaluation episodes (one
+//! evaluation seed), so the spread is the training's. Reported as median and
+//! range over the seeds, with how often the paper's ordering holds.
+
+use crate::sim::eval::{evaluate, EvalConfig, Evaluation, Row, POLICIES};
+use crate::sim::pipeline::{demonstrations, load_models, ordering, progress_bar, run_title, train_models};
+use crate::sim::pipeline::{PipelineConfig, Run};
+use anyhow::{Context, Result};
+use serde_json::json;
+use std::path::Path;
+
+/// Median and range of `v` (NaN-free values; NaN if empty).
+pub fn median_range(v: &[f64]) -> (f64, f64, f64) {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+    (median, s[0], s[n - 1])
+}
+
+fn cell(v: &[f64], digits: usize) -> String {
+    let (m, lo, hi) = median_range(v);
+    format!("{m:.digits$} [{lo:.digits$}–{hi:.digits$}]")
+}
+
+/// Trains the models of every seed in `seeds` (in a scratch folder under
+/// `work`, removed afterwards) and evaluates each on every run; returns the
+/// evaluations, `[seed][run]`.
+///
+/// # Errors
+/// Training, file or evaluation errors.
+pub fn train_and_evaluate(
+    seeds: &[u64],
+    runs: &[Run<'_>],
+    cfg: &EvalConfig,
+    work: &Path,
+    progress: bool,
+) -> Result<Vec<Vec<Evaluation>>> {
+    let mut all = Vec::new();
+    for (i, &seed) in seeds.iter().enumerate() {
+        if progress {
+            eprintln!(
+                "[seed {seed}: {} of {}] demonstrations, training, {} evaluations",
+                i + 1,
+                seeds.len(),
+                runs.len()
+            );
+        }
+        let pc = PipelineConfig::full(seed);
+        let (rows, _) = demonstrations(&pc, progress);
+        let dir = work.join(format!("seed-{seed}"));
+        train_models(&rows, &pc, &dir, progress)?;
+        let models = load_models(&dir)?;
+        let mut per_run = Vec::new();
+        for run in runs {
+            let bar = progress_bar(cfg.episodes, "episodes", progress);
+            let mut e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
+            bar.finish_and_clear();
+            for d in &mut e.densities {
+                d.sample.clear();
+            }
+            e.sample = None;
+            per_run.push(e);
+        }
+        std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove {}", dir.display()))?;
+        all.push(per_run);
+    }
+    Ok(all)
+}
+
+/// Markdown of the seed study: per run and density, each policy's median
+/// [range] over the seeds, and in how many seeds the paper's ordering holds.
+pub fn markdown(seeds: &[u64], all: &[Vec<Evaluation>]) -> String {
+    let mut s = format!(
+        "Training seeds {:?} (each trains its own MDN K=10, MDN K=1 and RegNet with the whole pipeline); the same \
+         evaluation episodes for every seed. Median [min–max] over the {} seeds.\n",
+        seeds,
+        seeds.len()
+    );
+    let Some(first) = all.first() else { return s };
+    for (ri, e) in first.iter().enumerate() {
+        s += &format!("\n## {}\n", run_title(e));
+        for (di, d) in e.densities.iter().enumerate() {
+            s += &format!(
+                "\n### {} % density, {} episodes per policy and seed\n\n",
+                (d.density * 100.0).round(),
+                d.rows.first().map_or(0, |r| r.episodes)
+            );
+            s += "| policy | caused by the ego [%] | collisions [%] | completed [%] | elapsed, completed [s] | time in safe mode [%] |\n|---|---|---|---|---|---|\n";
+            for (p, name) in POLICIES.iter().enumerate() {
+                let rows: Vec<&Row> = all.iter().filter_map(|r| r.get(ri)?.densities.get(di)?.rows.get(p)).collect();
+                let col = |f: fn(&Row) -> f64| rows.iter().map(|r| f(r)).collect::<Vec<_>>();
+                s += &format!(
+                    "| {name} | {} | {} | {} | {} | {} |\n",
+                    cell(&col(|r| r.ego_caused_pct), 1),
+                    cell(&col(|r| r.collision_pct), 1),
+                    cell(&col(|r| r.completed_pct), 0),
+                    cell(&col(|r| r.elapsed_s), 1),
+                    cell(&col(|r| 100.0 * r.safe_share), 0)
+                );
+            }
+            let holds = all
+                .iter()
+                .filter_map(|r| r.get(ri)?.densities.get(di))
+                .filter(|d| ordering(d).contains(": holds"))
+                .count();
+            s += &format!(
+                "\nThe paper's ordering by ego-caused collisions (RegNet ≥ MDN K=1 ≥ MDN K=10 ≥ UALfD) holds in {holds} of {} seeds.\n",
+                all.len()
+            );
+        }
+    }
+    s
+}
+
+/// The seed study as JSON: per seed and run, the rows.
+pub fn json(seeds: &[u64], all: &[Vec<Evaluation>]) -> serde_json::Value {
+    json!(seeds
+        .iter()
+        .zip(all)
+        .map(|(seed, runs)| json!({
+            "seed": seed,
+            "runs": runs.iter().map(crate::sim::pipeline::json).collect::<Vec<_>>(),
+        }))
+        .collect::<Vec<_>>())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_and_range() {
+        assert_eq!(median_range(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
+        assert_eq!(median_range(&[4.0, 1.0, 2.0, 3.0]), (2.5, 1.0, 4.0));
+        assert_eq!(median_range(&[f64::NAN, 5.0]), (5.0, 5.0, 5.0), "NaN (no completed episode) is skipped");
+        assert!(median_range(&[]).0.is_nan());
+        assert_eq!(cell(&[1.0, 2.0, 4.0], 1), "2.0 [1.0–4.0]");
+    }
+}
