@@ -18,7 +18,7 @@ fn sparse(frames: u32, reactive: bool) -> Run<'static> {
 }
 
 fn eval_cfg(episodes: usize, seed: u64) -> EvalConfig {
-    EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false }
+    EvalConfig::paper(episodes, seed)
 }
 
 #[test]

@@ -146,6 +146,31 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// The variance gate's operating curve: UALfD and UALfD2 at thresholds from percentiles
+    /// 50-99.9 of their variance on the MDN's validation rows (and the paper's -2), MDN (K=10)
+    /// behind the gap gate and Safe Mode, on the same episodes at 100 % density; writes sweep.md,
+    /// sweep.json and one sweep_<run>.png per run (ego-caused collisions against time in safe
+    /// mode and against elapsed time).
+    Sweep {
+        /// Folder with the three blobs.
+        #[arg(long, default_value = SHIPPED_MODELS)]
+        models: PathBuf,
+        /// Output folder (written only when everything succeeded).
+        #[arg(long, short, default_value = "sweep-out")]
+        out: PathBuf,
+        /// Built-in traffic presets, comma-separated (as for eval), or all.
+        #[arg(long, default_value = "all", value_delimiter = ',')]
+        traffic: Vec<String>,
+        /// Replay mode of the traffic.
+        #[arg(long, value_enum, default_value_t = Replay::Both)]
+        replay: Replay,
+        /// Episodes per policy.
+        #[arg(long, default_value_t = 500)]
+        episodes: usize,
+        /// Seed of the evaluation's traffic.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// Fault-injection campaign: UALfD and Safe Mode on the same episodes under each sensor fault
     /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
     /// blob at start-up; writes a table of collisions, time in safe mode, NaN commands and reasons.
@@ -228,8 +253,7 @@ fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let eval_cfg =
-        |episodes: usize, seed: u64| EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false };
+    let eval_cfg = |episodes: usize, seed: u64| EvalConfig::paper(episodes, seed);
     let generated = |p: TrafficPreset, reactive: bool| Run {
         traffic: Traffic::Generated { name: p.to_string(), cfg: p.config(1, GENERATED_FRAMES) },
         reactive,
@@ -262,6 +286,20 @@ fn main() -> ExitCode {
             Ok(())
         })(),
         Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
+        Command::Sweep { models, out, traffic, replay, episodes, seed } => (|| {
+            let cfg = eval_cfg(*episodes, *seed);
+            if cfg.episodes == 0 {
+                anyhow::bail!("--episodes must be at least 1 (got 0)");
+            }
+            let start = Instant::now();
+            let mut runs = Vec::new();
+            for p in presets(traffic)? {
+                runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
+            }
+            let md = firmware_sim::sim::sweep::run(models, out, &runs, &cfg, true)?;
+            say(&md)?;
+            say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
+        })(),
         Command::Seeds { out, count, first, traffic, replay, episodes, seed } => (|| {
             let cfg = eval_cfg(*episodes, *seed);
             if cfg.episodes == 0 || *count == 0 {

@@ -36,6 +36,40 @@ pub const MDN_K10: usize = 2;
 /// The six policies of the paper's tables, in their order.
 pub const POLICIES: [&str; 6] = ["UALfD (K=10)", "UALfD2 (K=10)", "MDN (K=10)", "MDN (K=1)", "RegNet", "Safe Mode"];
 
+/// A policy: a network and a gate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Policy {
+    /// UALfD: MDN (K = 10) behind the explained-variance gate; `None` takes
+    /// the blob's calibrated threshold (the paper's −2 without one).
+    Ualfd(Option<f32>),
+    /// UALfD2: the same on the unexplained variance; `None` is the paper's −2.
+    Ualfd2(Option<f32>),
+    /// MDN (K = 10) behind the front-gap gate only.
+    Mdn10,
+    /// The density network (MDN K = 1) behind the front-gap gate.
+    Mdn1,
+    /// RegNet behind the front-gap gate.
+    RegNet,
+    /// Always the rule-based safe controller.
+    SafeMode,
+}
+
+/// The six policies of the paper's tables, in the order of [`POLICIES`].
+pub const STANDARD: [Policy; 6] =
+    [Policy::Ualfd(None), Policy::Ualfd2(None), Policy::Mdn10, Policy::Mdn1, Policy::RegNet, Policy::SafeMode];
+
+impl Policy {
+    /// Its name in the tables: the paper's, with an explicit threshold
+    /// appended (`UALfD (K=10), ln V > -3.33`).
+    pub fn name(&self) -> String {
+        match *self {
+            Policy::Ualfd(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[0]),
+            Policy::Ualfd2(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[1]),
+            p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
+        }
+    }
+}
+
 /// The three trained networks the policies use.
 pub struct Models {
     /// MDN K = 10 (UALfD, UALfD2, MDN K = 10).
@@ -47,17 +81,23 @@ pub struct Models {
 }
 
 impl Models {
-    /// The firmware for policy `i` of [`POLICIES`]. UALfD's threshold comes
-    /// from the blob when it has a calibrated one.
+    /// The firmware for policy `i` of [`POLICIES`] ([`STANDARD`]).
     pub fn firmware(&self, i: usize) -> Box<dyn Firmware + '_> {
-        let t = self.mdn10.safe_threshold;
-        match i {
-            0 => Box::new(Controller::new(Some(&*self.mdn10), Gate::UALFD.with_threshold(t))),
-            1 => Box::new(Controller::new(Some(&*self.mdn10), Gate::UALFD2)),
-            2 => Box::new(Controller::new(Some(&*self.mdn10), Gate::FRONT_GAP)),
-            3 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
-            4 => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
-            _ => Box::new(Controller::<Net<1>>::new(None, Gate::AlwaysSafe)),
+        self.firmware_for(STANDARD.get(i).copied().unwrap_or(Policy::SafeMode))
+    }
+
+    /// The firmware of `policy`.
+    pub fn firmware_for(&self, policy: Policy) -> Box<dyn Firmware + '_> {
+        let mdn10 = Some(&*self.mdn10);
+        match policy {
+            Policy::Ualfd(t) => {
+                Box::new(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold))))
+            }
+            Policy::Ualfd2(t) => Box::new(Controller::new(mdn10, Gate::UALFD2.with_threshold(t))),
+            Policy::Mdn10 => Box::new(Controller::new(mdn10, Gate::FRONT_GAP)),
+            Policy::Mdn1 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
+            Policy::RegNet => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
+            Policy::SafeMode => Box::new(Controller::<Net<1>>::new(None, Gate::AlwaysSafe)),
         }
     }
 }
@@ -93,6 +133,9 @@ pub enum EvalError {
     /// A density outside (0, 1].
     #[error("density {0} is not in (0, 1]")]
     BadDensity(f64),
+    /// No policy or no density to evaluate.
+    #[error("no policy or no density to evaluate")]
+    NothingToRun,
     /// No NGSIM file given.
     #[error("no NGSIM recording given")]
     NoRecordings,
@@ -122,7 +165,7 @@ pub enum EvalError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     /// Policy name.
-    pub policy: &'static str,
+    pub policy: String,
     /// Episodes run.
     pub episodes: usize,
     /// Share of episodes with a collision [%].
@@ -157,7 +200,7 @@ pub struct Row {
     pub contacts: BTreeMap<Contact, usize>,
 }
 
-fn summarise(policy: &'static str, rs: &[EpisodeResult]) -> Row {
+fn summarise(policy: String, rs: &[EpisodeResult]) -> Row {
     let n = rs.len().max(1) as f64;
     let mean = |f: &dyn Fn(&EpisodeResult) -> f64| rs.iter().map(f).sum::<f64>() / n;
     let reached: Vec<f64> = rs.iter().filter_map(|r| r.elapsed_s.map(f64::from)).collect();
@@ -238,8 +281,9 @@ pub struct DensityResult {
     pub density: f64,
     /// One row per policy.
     pub rows: Vec<Row>,
-    /// How well the variances warn of the MDN (K = 10) policy's collisions.
-    pub warning: CollisionWarning,
+    /// How well the variances warn of the MDN (K = 10) policy's collisions
+    /// (if it is among the policies).
+    pub warning: Option<CollisionWarning>,
     /// The first episode of every policy, every tick.
     pub sample: Vec<EpisodeResult>,
 }
@@ -284,6 +328,16 @@ pub struct EvalConfig {
     pub seed: u64,
     /// Reactive replay ([`crate::sim::reactive`]).
     pub reactive: bool,
+    /// The policies, in table order ([`STANDARD`] for the paper's six).
+    pub policies: Vec<Policy>,
+}
+
+impl EvalConfig {
+    /// The paper's six policies on `episodes` episodes at 100 % and 80 %
+    /// density, non-reactive, with traffic seed `seed`.
+    pub fn paper(episodes: usize, seed: u64) -> EvalConfig {
+        EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false, policies: STANDARD.to_vec() }
+    }
 }
 
 /// One start's episodes: `[density][policy]`.
@@ -291,9 +345,11 @@ type StartResults = Vec<Vec<EpisodeResult>>;
 
 /// Runs every policy from every start at each density. Keeps the steps only
 /// where they are used: the MDN (K = 10) policy (warning AUROC) and the
-/// first start (figures, `keep_all`).
+/// first start (figures, `keep_first`).
+#[allow(clippy::too_many_arguments)]
 fn run_starts(
     models: &Models,
+    policies: &[Policy],
     by_density: &[Recording],
     starts: &[Start],
     limit_s: f32,
@@ -309,10 +365,11 @@ fn run_starts(
                 .iter()
                 .map(|rec| {
                     let scene = Scene { rec, start, limit_s, reactive, keep_traffic: false };
-                    (0..POLICIES.len())
-                        .map(|p| {
-                            let mut r = run(&scene, &mut *models.firmware(p));
-                            if p != MDN_K10 && !(keep_first && i == 0) {
+                    policies
+                        .iter()
+                        .map(|&p| {
+                            let mut r = run(&scene, &mut *models.firmware_for(p));
+                            if p != Policy::Mdn10 && !(keep_first && i == 0) {
                                 r.steps = Vec::new();
                             }
                             r
@@ -358,6 +415,9 @@ pub fn evaluate(
     if let Some(&d) = cfg.densities.iter().find(|&&d| !(d > 0.0 && d <= 1.0)) {
         return Err(EvalError::BadDensity(d));
     }
+    if cfg.policies.is_empty() || cfg.densities.is_empty() {
+        return Err(EvalError::NothingToRun);
+    }
     let (results, starts, limit_s, speed, name, sample) = match traffic {
         Traffic::Generated { name, cfg: tc } => {
             let pilot = generate(&TrafficConfig { seed: cfg.seed, ..*tc });
@@ -389,12 +449,19 @@ pub fn evaluate(
         .enumerate()
         .map(|(di, &density)| DensityResult {
             density,
-            rows: POLICIES
+            rows: cfg
+                .policies
                 .iter()
                 .enumerate()
-                .map(|(p, name)| summarise(name, &results.iter().map(|r| r[di][p].clone()).collect::<Vec<_>>()))
+                .map(|(p, policy)| {
+                    summarise(policy.name(), &results.iter().map(|r| r[di][p].clone()).collect::<Vec<_>>())
+                })
                 .collect(),
-            warning: collision_warning(&results.iter().map(|r| r[di][MDN_K10].clone()).collect::<Vec<_>>()),
+            warning: cfg
+                .policies
+                .iter()
+                .position(|&p| p == Policy::Mdn10)
+                .map(|m| collision_warning(&results.iter().map(|r| r[di][m].clone()).collect::<Vec<_>>())),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
         })
         .collect();
@@ -432,7 +499,7 @@ fn run_generated(
                 let chosen = spread(&valid, quota);
                 rep.used = chosen.len();
                 let by_density = at_densities(&rec, &cfg.densities, seed);
-                let res = run_starts(models, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
+                let res = run_starts(models, &cfg.policies, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
                 let keys = chosen.iter().map(|s| (seed, s.vehicle, s.frame)).collect();
                 let sample =
                     (g == 0).then(|| chosen.get(pick_sample(&res)).map(|&start| SampleScene { rec, start })).flatten();
@@ -511,7 +578,9 @@ fn run_recorded(
     let results: Vec<StartResults> = chosen
         .par_iter()
         .enumerate()
-        .flat_map_iter(|(k, (i, s))| run_starts(models, &by_density[*i], &[*s], limit_s, cfg.reactive, k == 0, bar))
+        .flat_map_iter(|(k, (i, s))| {
+            run_starts(models, &cfg.policies, &by_density[*i], &[*s], limit_s, cfg.reactive, k == 0, bar)
+        })
         .collect();
     let sample = chosen.get(pick_sample(&results)).map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
     Ok((results, report, limit_s, speed, sample))

@@ -6,8 +6,8 @@
 //! runner with the paper's metrics ([`episode`]), the expert with its
 //! demonstrations ([`expert`]), the six-policy evaluation ([`eval`]), fault
 //! injection ([`faults`]), the pipeline and report ([`pipeline`]), the
-//! tables over several training seeds ([`seeds`]) and the figures
-//! ([`plot`]). The rules are in `docs/driving/method.md`.
+//! tables over several training seeds ([`seeds`]), the variance gate's
+//! operating curve ([`sweep`]) and the figures ([`plot`]). The rules are in `docs/driving/method.md`.
 
 pub mod episode;
 pub mod eval;
@@ -19,6 +19,7 @@ pub mod plot;
 pub mod reactive;
 pub mod seeds;
 pub mod start;
+pub mod sweep;
 pub mod traffic;
 pub mod traffic_stats;
 pub mod world;

@@ -118,6 +118,21 @@ fn dataset(rows: &[Demo]) -> Dataset {
     }
 }
 
+/// The training settings of the driving models (their validation split
+/// included, which the calibration and the threshold sweep use).
+pub fn train_config(cfg: &PipelineConfig, progress: bool) -> TrainConfig {
+    // The heading targets are small (|sin θ| ≤ 0.26, cos θ ≈ 1): z-score them
+    // so the network sees their structure; the blob de-normalises.
+    TrainConfig {
+        epochs: cfg.epochs,
+        seed: cfg.seed,
+        progress,
+        patience: Some(15),
+        normalise_outputs: true,
+        ..TrainConfig::default()
+    }
+}
+
 /// Trains the three driving models and writes their blobs to `dir`.
 ///
 /// # Errors
@@ -128,18 +143,7 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
     let mixture = |k| Head::Mixture { k, d: 2, sigma_max: 5.0, epsilon: None };
     for (name, head) in [("mdn_k10", mixture(10)), ("mdn_k1", mixture(1)), ("regnet", Head::Linear { d: 2 })] {
         let arch = Arch { input: 7, hidden: cfg.hidden, head };
-        let tc =
-            // The heading targets are small (|sin θ| ≤ 0.26, cos θ ≈ 1): z-score them
-            // so the network sees their structure; the blob de-normalises.
-            TrainConfig {
-                epochs: cfg.epochs,
-                seed: cfg.seed,
-                progress,
-                patience: Some(15),
-                normalise_outputs: true,
-                ..TrainConfig::default()
-            };
-        let t = train(arch, &data, &tc);
+        let t = train(arch, &data, &train_config(cfg, progress));
         let note = format!("driving {name} seed {}", cfg.seed);
         let bytes = match name {
             "mdn_k10" => calibrated_blob(&t, &data, &note, cfg.threshold_percentile)?.0,
@@ -239,9 +243,14 @@ pub fn ordering(r: &DensityResult) -> String {
     )
 }
 
-/// A heading for one evaluation: traffic, replay mode, starts, time limit.
+/// A heading for one evaluation: traffic and replay mode.
 pub fn run_title(e: &Evaluation) -> String {
-    format!("{}, {} replay", e.traffic, if e.reactive { "reactive" } else { "non-reactive" })
+    run_title_of(&e.traffic, e.reactive)
+}
+
+/// `traffic, (non-)reactive replay`.
+pub fn run_title_of(traffic: &str, reactive: bool) -> String {
+    format!("{traffic}, {} replay", if reactive { "reactive" } else { "non-reactive" })
 }
 
 /// Markdown of one evaluation: its starts and time limit, then per density
@@ -306,13 +315,14 @@ pub fn markdown(e: &Evaluation) -> String {
         }
         s += &format!("\n{}\n", ordering(r));
         s += &contacts_table(r);
-        let w = &r.warning;
-        s += &format!(
-            "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
-             variance for the last {} ticks before one ({} ticks) against the ticks of episodes without one ({}): \
-             {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
-            w.collisions, WARNING_TICKS, w.positive_ticks, w.negative_ticks, w.auroc[0], w.auroc[1], w.auroc[2]
-        );
+        if let Some(w) = &r.warning {
+            s += &format!(
+                "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
+                 variance for the last {} ticks before one ({} ticks) against the ticks of episodes without one ({}): \
+                 {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
+                w.collisions, WARNING_TICKS, w.positive_ticks, w.negative_ticks, w.auroc[0], w.auroc[1], w.auroc[2]
+            );
+        }
     }
     s
 }
@@ -369,13 +379,13 @@ pub fn json(e: &Evaluation) -> serde_json::Value {
                 "collisions_by_kind": x.contacts.iter().map(|(k, v)| (format!("{k:?}"), json!(v))).collect::<serde_json::Map<_, _>>(),
             })).collect::<Vec<_>>(),
             "ordering": ordering(r),
-            "collision_warning": {
-                "policy": POLICIES[MDN_K10], "collisions": r.warning.collisions,
-                "warning_ticks": WARNING_TICKS, "positive_ticks": r.warning.positive_ticks,
-                "negative_ticks": r.warning.negative_ticks,
-                "auroc_explained": r.warning.auroc[0], "auroc_unexplained": r.warning.auroc[1],
-                "auroc_total": r.warning.auroc[2],
-            },
+            "collision_warning": r.warning.as_ref().map(|w| json!({
+                "policy": POLICIES[MDN_K10], "collisions": w.collisions,
+                "warning_ticks": WARNING_TICKS, "positive_ticks": w.positive_ticks,
+                "negative_ticks": w.negative_ticks,
+                "auroc_explained": w.auroc[0], "auroc_unexplained": w.auroc[1],
+                "auroc_total": w.auroc[2],
+            })),
         })).collect::<Vec<_>>(),
     })
 }
@@ -389,10 +399,15 @@ pub struct Run<'a> {
 }
 
 /// A file name part for a run: the traffic's name, `-reactive` if so.
-fn slug(e: &Evaluation) -> String {
+pub fn slug(e: &Evaluation) -> String {
+    slug_of(&e.traffic, e.reactive)
+}
+
+/// [`slug`] of a traffic name and replay mode.
+pub fn slug_of(traffic: &str, reactive: bool) -> String {
     let base: String =
-        e.traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
-    if e.reactive {
+        traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
+    if reactive {
         format!("{base}-reactive")
     } else {
         base
@@ -435,23 +450,36 @@ pub fn evaluate_and_report(
         md += &markdown(e);
         md += "\n";
     }
+    write_staged(out, |dir| write_report(dir, &md, &evaluations, &models))?;
+    Ok(md)
+}
+
+/// Writes a report into `out` all or nothing: `write` fills a staging
+/// folder beside `out` and returns the names of the files it wrote, which
+/// are then moved into `out` (created); the staging folder is removed
+/// either way.
+///
+/// # Errors
+/// `write`'s error, or a file that cannot be moved.
+pub fn write_staged(out: &Path, write: impl FnOnce(&Path) -> Result<Vec<String>>) -> Result<()> {
     let staging = out.with_file_name(format!(
         ".{}.partial-{}",
         out.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned()),
         std::process::id()
     ));
-    let written = write_report(&staging, &md, &evaluations, &models);
-    let moved = written.and_then(|files| {
-        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-        for f in files {
-            std::fs::rename(staging.join(&f), out.join(&f))
-                .with_context(|| format!("cannot move {f} into {}", out.display()))?;
-        }
-        Ok(())
-    });
+    let moved = std::fs::create_dir_all(&staging)
+        .with_context(|| format!("cannot create {}", staging.display()))
+        .and_then(|()| write(&staging))
+        .and_then(|files| {
+            std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+            for f in files {
+                std::fs::rename(staging.join(&f), out.join(&f))
+                    .with_context(|| format!("cannot move {f} into {}", out.display()))?;
+            }
+            Ok(())
+        });
     std::fs::remove_dir_all(&staging).ok();
-    moved?;
-    Ok(md)
+    moved
 }
 
 /// Writes the report files into `dir` (created); returns their names.

@@ -1,0 +1,344 @@
+//! The variance gate's operating curve: UALfD and UALfD2 at a sweep of
+//! thresholds, each the `p`-th percentile of its variance (ln, summed over
+//! the outputs) on the MDN's validation rows, and the paper's −2, on the
+//! same episodes, with MDN (K = 10) behind the gap gate alone and Safe Mode
+//! as the two ends. Ego-caused collisions against time in safe mode and
+//! against elapsed time, one picture per run: does the variance buy safety
+//! per unit of lost progress, and which threshold should a user pick?
+//!
+//! The validation rows are those the pipeline trained the blob with: the
+//! demonstrations of the blob's seed ([`PipelineConfig::full`]) split by
+//! the training settings ([`train_config`]); the variances come from the
+//! firmware's own inference ([`PolicyNet::infer`]), so a threshold is
+//! exactly the value the gate compares. The report checks that the 99th
+//! percentile is the blob's calibrated threshold.
+
+use crate::firmware::PolicyNet;
+use crate::sim::eval::{evaluate, EvalConfig, Models, Policy, Row};
+use crate::sim::pipeline::{
+    demonstrations, load_models, progress_bar, run_title_of, slug_of, train_config, write_staged, PipelineConfig, Run,
+};
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use serde_json::json;
+use std::path::Path;
+use trainer::train::validation_split;
+
+/// The percentiles of the sweep (0–100).
+pub const PERCENTILES: [f64; 7] = [50.0, 75.0, 90.0, 95.0, 99.0, 99.5, 99.9];
+/// The paper's threshold on ln(variance).
+pub const PAPER_LN_THRESHOLD: f32 = -2.0;
+
+/// One threshold of the sweep, for both gates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Threshold {
+    /// The percentile it is (`None`: the paper's −2).
+    pub percentile: Option<f64>,
+    /// On ln(explained variance), UALfD's gate.
+    pub explained: f32,
+    /// On ln(unexplained variance), UALfD2's gate.
+    pub unexplained: f32,
+}
+
+impl Threshold {
+    /// `p99` or `paper`.
+    pub fn label(&self) -> String {
+        self.percentile.map_or("paper -2".into(), |p| format!("p{p}"))
+    }
+}
+
+/// The `p`-th percentile (nearest rank) of sorted `v`.
+pub fn nearest_rank(sorted: &[f32], p: f64) -> Option<f32> {
+    let n = sorted.len();
+    let rank = ((p / 100.0 * n as f64).ceil() as usize).clamp(1, n.max(1));
+    sorted.get(rank - 1).copied()
+}
+
+/// The sweep's thresholds for the MDN of `models`: [`PERCENTILES`] of the
+/// ln variances on the validation rows of the demonstrations of seed
+/// `seed`, then the paper's −2. Regenerates the demonstrations (about 20 s).
+///
+/// # Errors
+/// No validation rows, or a row whose variance is not finite and positive.
+pub fn validation_thresholds(models: &Models, seed: u64, progress: bool) -> Result<Vec<Threshold>> {
+    let pc = PipelineConfig::full(seed);
+    let (demos, _) = demonstrations(&pc, progress);
+    let (rows, _) = validation_split(demos.len(), &train_config(&pc, false));
+    let mut scratch = <crate::sim::eval::Net<10> as PolicyNet>::scratch();
+    let (mut ex, mut un) = (Vec::with_capacity(rows.len()), Vec::with_capacity(rows.len()));
+    for &r in &rows {
+        let v =
+            models.mdn10.infer(&demos[r].0, &mut scratch).ok_or_else(|| anyhow!("validation row {r}: no inference"))?;
+        let [e, u, _] = v.variances;
+        if !(e > 0.0 && u > 0.0 && e.is_finite() && u.is_finite()) {
+            return Err(anyhow!("validation row {r}: variances {e}, {u}"));
+        }
+        ex.push(e.ln());
+        un.push(u.ln());
+    }
+    if ex.is_empty() {
+        return Err(anyhow!("no validation rows"));
+    }
+    ex.sort_by(f32::total_cmp);
+    un.sort_by(f32::total_cmp);
+    let mut out: Vec<Threshold> = PERCENTILES
+        .iter()
+        .filter_map(|&p| {
+            Some(Threshold {
+                percentile: Some(p),
+                explained: nearest_rank(&ex, p)?,
+                unexplained: nearest_rank(&un, p)?,
+            })
+        })
+        .collect();
+    out.push(Threshold { percentile: None, explained: PAPER_LN_THRESHOLD, unexplained: PAPER_LN_THRESHOLD });
+    Ok(out)
+}
+
+/// The policies of the sweep, in table order: UALfD at every threshold,
+/// UALfD2 at every threshold, then MDN (K = 10) and Safe Mode.
+pub fn policies(thresholds: &[Threshold]) -> Vec<Policy> {
+    let mut p: Vec<Policy> = thresholds.iter().map(|t| Policy::Ualfd(Some(t.explained))).collect();
+    p.extend(thresholds.iter().map(|t| Policy::Ualfd2(Some(t.unexplained))));
+    p.extend([Policy::Mdn10, Policy::SafeMode]);
+    p
+}
+
+/// One run's operating curve: its title and rows ([`policies`] order).
+pub struct Curve {
+    /// The run (traffic, replay mode).
+    pub title: String,
+    /// File-name part.
+    pub slug: String,
+    /// The rows at 100 % density.
+    pub rows: Vec<Row>,
+    /// Episodes run per policy.
+    pub episodes: usize,
+}
+
+/// Sweeps the thresholds on every run at 100 % density and writes
+/// `sweep.md`, `sweep.json` and one `sweep_<run>.png` per run into `out`
+/// (all or nothing); returns the markdown.
+///
+/// # Errors
+/// Model, threshold, evaluation, file or plotting errors.
+pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, progress: bool) -> Result<String> {
+    let models = load_models(models_dir)?;
+    let seed = models.mdn10.meta.seed;
+    let thresholds = validation_thresholds(&models, seed, progress)?;
+    let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
+    let mut curves = Vec::new();
+    for run in runs {
+        let bar = progress_bar(cfg.episodes, "episodes", progress);
+        let e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
+        bar.finish_and_clear();
+        let rows = e.densities.into_iter().next().map(|d| d.rows).unwrap_or_default();
+        let (title, slug) = (run_title_of(&e.traffic, e.reactive), slug_of(&e.traffic, e.reactive));
+        curves.push(Curve { title, slug, rows, episodes: e.starts.used });
+    }
+    let md = markdown(&thresholds, models.mdn10.safe_threshold, seed, &curves);
+    write_staged(out, |dir| {
+        std::fs::write(dir.join("sweep.md"), format!("# The variance gate's operating curve\n\n{md}"))?;
+        let js = json!({
+            "training_seed": seed,
+            "calibrated_threshold": models.mdn10.safe_threshold,
+            "thresholds": thresholds.iter().map(|t| json!({
+                "percentile": t.percentile, "ln_explained": t.explained, "ln_unexplained": t.unexplained,
+            })).collect::<Vec<_>>(),
+            "runs": curves.iter().map(|c| json!({
+                "run": c.title, "episodes": c.episodes,
+                "rows": c.rows.iter().map(|r| json!({
+                    "policy": r.policy, "ego_caused_collision_pct": r.ego_caused_pct, "collision_pct": r.collision_pct,
+                    "safe_share": r.safe_share, "completed_pct": r.completed_pct,
+                    "elapsed_s": if r.elapsed_s.is_finite() { json!(r.elapsed_s) } else { json!(null) },
+                })).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        });
+        std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(&js)?)?;
+        let mut files = vec!["sweep.md".to_string(), "sweep.json".to_string()];
+        for c in &curves {
+            let name = format!("sweep_{}.png", c.slug);
+            plot(
+                &dir.join(&name),
+                &c.rows,
+                &thresholds,
+                &format!("Operating curve of the variance gate: {}", c.title),
+            )?;
+            files.push(name);
+        }
+        Ok(files)
+    })?;
+    Ok(md)
+}
+
+/// The sweep as markdown: the thresholds, then per run a table.
+pub fn markdown(thresholds: &[Threshold], calibrated: Option<f32>, seed: u64, curves: &[Curve]) -> String {
+    let mut s = format!(
+        "Thresholds: percentiles of ln(explained variance) (UALfD) and ln(unexplained variance) (UALfD2), summed \
+         over the outputs, on the validation rows of the MDN's training (pipeline seed {seed}), and the paper's -2. \
+         100 % density.\n\n| threshold | ln V(E), UALfD | ln E[V], UALfD2 |\n|---|---|---|\n"
+    );
+    for t in thresholds {
+        s += &format!("| {} | {:.3} | {:.3} |\n", t.label(), t.explained, t.unexplained);
+    }
+    let p99 = thresholds.iter().find(|t| t.percentile == Some(99.0)).map(|t| t.explained);
+    s += &match (calibrated, p99) {
+        (Some(c), Some(p)) if (c - p).abs() < 1e-4 => {
+            format!("\nCheck: the blob's calibrated threshold ({c:.4}) is the p99 recomputed here.\n")
+        }
+        (Some(c), Some(p)) => format!(
+            "\n**Warning: the blob's calibrated threshold ({c:.4}) differs from the p99 recomputed here ({p:.4})**: \
+             the blob was not trained on the pipeline's full demonstrations of its seed.\n"
+        ),
+        _ => "\nThe blob has no calibrated threshold to check against.\n".into(),
+    };
+    for c in curves {
+        s += &format!(
+            "\n## {} ({} episodes per policy)\n\n| policy | caused by the ego [%] | collisions [%] | time in safe mode [%] | completed [%] | elapsed, completed [s] |\n|---|---|---|---|---|---|\n",
+            c.title, c.episodes
+        );
+        for r in &c.rows {
+            s += &format!(
+                "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+                r.policy,
+                r.ego_caused_pct,
+                r.collision_pct,
+                100.0 * r.safe_share,
+                r.completed_pct,
+                r.elapsed_s
+            );
+        }
+        s += &format!("\n![operating curve](sweep_{}.png)\n", c.slug);
+    }
+    s
+}
+
+fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plotting: {e}")
+}
+
+/// One operating-curve picture: ego-caused collisions against time in safe
+/// mode (left) and against elapsed time (right); `rows` in [`policies`]
+/// order for `thresholds`.
+///
+/// # Errors
+/// Rows that do not match the thresholds, or plotting errors.
+pub fn plot(path: &Path, rows: &[Row], thresholds: &[Threshold], title: &str) -> Result<()> {
+    let n = thresholds.len();
+    if rows.len() != 2 * n + 2 {
+        return Err(anyhow!("{} rows for {n} thresholds", rows.len()));
+    }
+    let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (top, body) = root.split_vertically(40);
+    top.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let panels = body.split_evenly((1, 2));
+    let ego = |r: &Row| r.ego_caused_pct;
+    let max_y = rows.iter().map(ego).fold(1.0f64, f64::max) * 1.15;
+    let axes: [(&str, fn(&Row) -> f64); 2] = [
+        ("time in safe mode [%]", |r| 100.0 * r.safe_share),
+        ("elapsed time, completed episodes [s]", |r| r.elapsed_s),
+    ];
+    for (panel, (x_desc, x_of)) in panels.iter().zip(axes) {
+        let xs: Vec<f64> = rows.iter().map(x_of).filter(|v| v.is_finite()).collect();
+        let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let pad = ((hi - lo) * 0.08).max(0.5);
+        let mut chart = ChartBuilder::on(panel)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d((lo - pad)..(hi + pad), 0.0..max_y)
+            .map_err(err)?;
+        chart.configure_mesh().x_desc(x_desc).y_desc("collisions caused by the ego [%]").draw().map_err(err)?;
+        for (k, (name, colour)) in
+            [("UALfD (explained variance)", BLUE), ("UALfD2 (unexplained variance)", RED)].into_iter().enumerate()
+        {
+            let pts: Vec<(f64, f64, String)> = rows[k * n..(k + 1) * n]
+                .iter()
+                .zip(thresholds)
+                .filter(|(r, _)| x_of(r).is_finite())
+                .map(|(r, t)| (x_of(r), ego(r), t.label()))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
+            chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, colour.filled()))).map_err(err)?;
+            chart
+                .draw_series(pts.iter().map(|p| {
+                    Text::new(p.2.clone(), (p.0, p.1), ("sans-serif", 13).into_font().color(&colour.mix(0.8)))
+                }))
+                .map_err(err)?;
+        }
+        for (r, colour, name) in
+            [(&rows[2 * n], GREEN, "MDN (K=10), gap gate only"), (&rows[2 * n + 1], BLACK, "Safe Mode")]
+        {
+            if x_of(r).is_finite() {
+                chart
+                    .draw_series([TriangleMarker::new((x_of(r), ego(r)), 9, colour.filled())])
+                    .map_err(err)?
+                    .label(name)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, colour.filled()));
+            }
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK.mix(0.4))
+            .background_style(WHITE.mix(0.9))
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::firmware::{Controller, Gate, Mode};
+    use crate::sim::eval::Net;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let v = [1.0f32, 2.0, 3.0, 4.0];
+        assert_eq!(nearest_rank(&v, 50.0), Some(2.0));
+        assert_eq!(nearest_rank(&v, 99.0), Some(4.0));
+        assert_eq!(nearest_rank(&v, 0.0), Some(1.0));
+        assert_eq!(nearest_rank(&[], 50.0), None);
+    }
+
+    #[test]
+    fn safe_time_falls_as_the_threshold_rises_on_fixed_frames() {
+        // The frames of one recorded drive, replayed open loop through UALfD
+        // at rising thresholds: the safe ticks can only become fewer.
+        let blob = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/models/mdn_k10.blob")).unwrap();
+        let mut net = Box::new(Net::<10>::zeroed());
+        net.load_into(&blob).unwrap();
+        let rec = crate::sim::traffic::generate(&crate::sim::traffic::TrafficPreset::Us101Early.config(5, 1500));
+        let ticks = crate::sim::episode::limit_ticks(60.0);
+        let (starts, _) = crate::sim::start::valid_starts(&rec, ticks, 3);
+        let mut frames = Vec::new();
+        for start in starts.into_iter().take(3) {
+            let scene =
+                crate::sim::episode::Scene { rec: &rec, start, limit_s: 60.0, reactive: false, keep_traffic: false };
+            let r = crate::sim::episode::run(&scene, &mut Controller::new(Some(&*net), Gate::FRONT_GAP));
+            frames.push(r.steps.into_iter().map(|s| s.frame).collect::<Vec<_>>());
+        }
+        let mut last = usize::MAX;
+        let mut counts = Vec::new();
+        for t in [-8.0f32, -5.0, -4.0, -3.5, -3.0, -2.0, 0.0] {
+            let safe: usize = frames
+                .iter()
+                .map(|ep| {
+                    let mut c = Controller::new(Some(&*net), Gate::UALFD.with_threshold(Some(t)));
+                    ep.iter().filter(|f| c.tick(f.as_ref()).mode == Mode::Safe).count()
+                })
+                .sum();
+            assert!(safe <= last, "threshold {t}: {safe} safe ticks, more than {last} at the lower one ({counts:?})");
+            counts.push(safe);
+            last = safe;
+        }
+        assert!(counts.first() > counts.last(), "the sweep moves something: {counts:?}");
+    }
+}
