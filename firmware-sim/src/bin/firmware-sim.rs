@@ -69,6 +69,23 @@ impl Replay {
 /// Frames of a generated recording (150 s at 10 Hz).
 const GENERATED_FRAMES: u32 = 1500;
 
+/// The traffic, replay and size of a study over all presets (seeds, sweep).
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Built-in traffic presets, comma-separated (as for eval), or all.
+    #[arg(long, default_value = "all", value_delimiter = ',')]
+    traffic: Vec<String>,
+    /// Replay mode of the traffic.
+    #[arg(long, value_enum, default_value_t = Replay::Both)]
+    replay: Replay,
+    /// Episodes per density and policy.
+    #[arg(long, default_value_t = 500)]
+    episodes: usize,
+    /// Seed of the evaluation's traffic.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// From nothing: expert demonstrations -> train MDN K=10, MDN K=1, RegNet -> evaluate -> report.
@@ -133,18 +150,8 @@ enum Command {
         /// The first training seed.
         #[arg(long, default_value_t = 1)]
         first: u64,
-        /// Built-in traffic presets, comma-separated (as for eval), or all.
-        #[arg(long, default_value = "all", value_delimiter = ',')]
-        traffic: Vec<String>,
-        /// Replay mode of the traffic.
-        #[arg(long, value_enum, default_value_t = Replay::Both)]
-        replay: Replay,
-        /// Episodes per density.
-        #[arg(long, default_value_t = 500)]
-        episodes: usize,
-        /// Seed of the evaluation's traffic (the same for every training seed).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        #[command(flatten)]
+        study: StudyArgs,
     },
     /// The variance gate's operating curve: UALfD and UALfD2 at thresholds from percentiles
     /// 50-99.9 of their variance on the MDN's validation rows (and the paper's -2), MDN (K=10)
@@ -158,18 +165,8 @@ enum Command {
         /// Output folder (written only when everything succeeded).
         #[arg(long, short, default_value = "sweep-out")]
         out: PathBuf,
-        /// Built-in traffic presets, comma-separated (as for eval), or all.
-        #[arg(long, default_value = "all", value_delimiter = ',')]
-        traffic: Vec<String>,
-        /// Replay mode of the traffic.
-        #[arg(long, value_enum, default_value_t = Replay::Both)]
-        replay: Replay,
-        /// Episodes per policy.
-        #[arg(long, default_value_t = 500)]
-        episodes: usize,
-        /// Seed of the evaluation's traffic.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        #[command(flatten)]
+        study: StudyArgs,
     },
     /// Fault-injection campaign: UALfD and Safe Mode on the same episodes under each sensor fault
     /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
@@ -202,6 +199,18 @@ fn presets(names: &[String]) -> Result<Vec<TrafficPreset>> {
     }
     out.dedup();
     Ok(out)
+}
+
+/// Every named preset in every replay mode of `replay`, preset by preset.
+fn preset_runs(names: &[String], replay: Replay) -> Result<Vec<Run<'static>>> {
+    let mut runs = Vec::new();
+    for p in presets(names)? {
+        runs.extend(replay.modes().iter().map(|&reactive| Run {
+            traffic: Traffic::Generated { name: p.to_string(), cfg: p.config(1, GENERATED_FRAMES) },
+            reactive,
+        }));
+    }
+    Ok(runs)
 }
 
 fn read_ngsim(p: &Path) -> Result<NamedRecording> {
@@ -254,10 +263,6 @@ fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let eval_cfg = |episodes: usize, seed: u64| EvalConfig::paper(episodes, seed);
-    let generated = |p: TrafficPreset, reactive: bool| Run {
-        traffic: Traffic::Generated { name: p.to_string(), cfg: p.config(1, GENERATED_FRAMES) },
-        reactive,
-    };
     let result = match &cli.command {
         Command::Pipeline { out, seed, episodes, percentile } => (|| {
             if *episodes == 0 {
@@ -280,36 +285,31 @@ fn main() -> ExitCode {
             eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
             train_models(&rows, &cfg, &out.join("models"), true)?;
             eprintln!("[3/3] evaluation ({:.0} s so far)", start.elapsed().as_secs_f64());
-            let runs = [generated(TrafficPreset::Sparse, false)];
+            let runs = preset_runs(&[TrafficPreset::Sparse.to_string()], Replay::NonReactive)?;
             report(&out.join("models"), out, &runs, &eval_cfg(cfg.eval_episodes, *seed))?;
             say(&format!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64()))?;
             Ok(())
         })(),
         Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
-        Command::Sweep { models, out, traffic, replay, episodes, seed } => (|| {
-            let cfg = eval_cfg(*episodes, *seed);
+        Command::Sweep { models, out, study } => (|| {
+            let cfg = eval_cfg(study.episodes, study.seed);
             if cfg.episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
             let start = Instant::now();
-            let mut runs = Vec::new();
-            for p in presets(traffic)? {
-                runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
-            }
+            let runs = preset_runs(&study.traffic, study.replay)?;
             let md = firmware_sim::sim::sweep::run(models, out, &runs, &cfg, true)?;
             say(&md)?;
             say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
-        Command::Seeds { out, count, first, traffic, replay, episodes, seed } => (|| {
-            let cfg = eval_cfg(*episodes, *seed);
+        Command::Seeds { out, count, first, study } => (|| {
+            let (episodes, seed) = (study.episodes, study.seed);
+            let cfg = eval_cfg(episodes, seed);
             if cfg.episodes == 0 || *count == 0 {
                 anyhow::bail!("--episodes and --count must be at least 1 (got {episodes} and {count})");
             }
             let start = Instant::now();
-            let mut runs = Vec::new();
-            for p in presets(traffic)? {
-                runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
-            }
+            let runs = preset_runs(&study.traffic, study.replay)?;
             let seeds: Vec<u64> = (*first..first.saturating_add(*count)).collect();
             let work = std::env::temp_dir().join(format!("firmware-sim-seeds-{}", std::process::id()));
             let all = firmware_sim::sim::seeds::train_and_evaluate(&seeds, &runs, &cfg, &work, true);
@@ -338,9 +338,7 @@ fn main() -> ExitCode {
             let recs: Vec<NamedRecording> = ngsim.iter().map(|p| read_ngsim(p)).collect::<Result<_>>()?;
             let mut runs = Vec::new();
             if recs.is_empty() {
-                for p in presets(traffic)? {
-                    runs.extend(replay.modes().iter().map(|&reactive| generated(p, reactive)));
-                }
+                runs = preset_runs(traffic, *replay)?;
             } else {
                 runs.extend(replay.modes().iter().map(|&reactive| Run { traffic: Traffic::Recorded(&recs), reactive }));
             }

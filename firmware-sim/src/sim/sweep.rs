@@ -235,7 +235,8 @@ pub fn plot(path: &Path, rows: &[Row], thresholds: &[Threshold], title: &str) ->
     let panels = body.split_evenly((1, 2));
     let ego = |r: &Row| r.ego_caused_pct;
     let max_y = rows.iter().map(ego).fold(1.0f64, f64::max) * 1.15;
-    let axes: [(&str, fn(&Row) -> f64); 2] = [
+    type Axis = (&'static str, fn(&Row) -> f64);
+    let axes: [Axis; 2] = [
         ("time in safe mode [%]", |r| 100.0 * r.safe_share),
         ("elapsed time, completed episodes [s]", |r| r.elapsed_s),
     ];
