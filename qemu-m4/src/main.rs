@@ -371,25 +371,30 @@ fn main() -> ! {
         REPLAY.len()
     );
 
-    // 8. Worst case of a whole controller tick over 1200 inputs.
-    let never_switches = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 }; // never switches: every valid frame runs the full learned path
-    for (name, w) in
-        [("f32", wcet(syst, &DRIVE_NET, never_switches)), ("fixed", wcet(syst, &DRIVE_QNET, never_switches))]
-    {
-        hprintln!(
-            "wcet {}: tick with inference over {} valid frames: min {} max {} instructions (spread {}.{:02} %); max over all 1200 inputs incl. NaN/out-of-range/lost: {}; of which the network call (PolicyNet::infer): min {} max {} (spread {}.{:02} %)",
-            name,
-            w.ran,
-            w.tick.lo,
-            w.tick.hi,
-            w.tick.spread() / 100,
-            w.tick.spread() % 100,
-            w.all_hi,
-            w.infer.lo,
-            w.infer.hi,
-            w.infer.spread() / 100,
-            w.infer.spread() % 100
-        );
+    // 8. Worst case of a whole controller tick over 1200 inputs: once with a
+    // gate that never switches (every valid frame runs the full learned path),
+    // once with one that always does after the inference (network plus safe
+    // controller).
+    let never_switches = Gate::Explained { ln_threshold: 100.0, min_front_gap_m: -1.0 };
+    let always_switches = Gate::Explained { ln_threshold: f32::NEG_INFINITY, min_front_gap_m: -1.0 };
+    for (path, gate) in [("learned", never_switches), ("safe after inference", always_switches)] {
+        for (name, w) in [("f32", wcet(syst, &DRIVE_NET, gate)), ("fixed", wcet(syst, &DRIVE_QNET, gate))] {
+            hprintln!(
+                "wcet {} ({}): tick with inference over {} valid frames: min {} max {} instructions (spread {}.{:02} %); max over all 1200 inputs incl. NaN/out-of-range/lost: {}; of which the network call (PolicyNet::infer): min {} max {} (spread {}.{:02} %)",
+                name,
+                path,
+                w.ran,
+                w.tick.lo,
+                w.tick.hi,
+                w.tick.spread() / 100,
+                w.tick.spread() % 100,
+                w.all_hi,
+                w.infer.lo,
+                w.infer.hi,
+                w.infer.spread() / 100,
+                w.infer.spread() % 100
+            );
+        }
     }
     // The integer network alone on the same valid frames (Q16.16 inputs),
     // and the heading controller alone on its MAP heading.

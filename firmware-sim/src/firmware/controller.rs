@@ -161,7 +161,8 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         self.lane_speed_m_s
     }
 
-    fn update_lane_speed(&mut self, f: &SensorFrame) {
+    /// Folds a valid frame into the lane-speed estimate; returns it [m/s].
+    fn update_lane_speed(&mut self, f: &SensorFrame) -> f32 {
         let front = f.speed_front_m_s.filter(|_| f.front_m[1] < SENSING_RANGE_M);
         let back = f.speed_back_m_s.filter(|_| f.back_m[1] < SENSING_RANGE_M);
         let seen = match (front, back) {
@@ -169,7 +170,9 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             (a, b) => a.or(b),
         };
         let estimate = self.lane_speed_m_s.unwrap_or(f.ego_speed_m_s);
-        self.lane_speed_m_s = Some(seen.map_or(estimate, |v| estimate + (TICK_S / LANE_SPEED_TAU_S) * (v - estimate)));
+        let updated = seen.map_or(estimate, |v| estimate + (TICK_S / LANE_SPEED_TAU_S) * (v - estimate));
+        self.lane_speed_m_s = Some(updated);
+        updated
     }
 
     /// The gate in use.
@@ -216,9 +219,13 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             }
             Ok(()) => self.last_valid = Some(*frame),
         }
-        self.update_lane_speed(frame);
-        let safe_command = safe_controller(frame, self.lane_speed_m_s.unwrap_or(frame.ego_speed_m_s));
-        let safe = |reason, variances| Telemetry { mode: Mode::Safe, reason, variances, command: safe_command };
+        let lane_speed = self.update_lane_speed(frame);
+        let safe = |reason, variances| Telemetry {
+            mode: Mode::Safe,
+            reason,
+            variances,
+            command: safe_controller(frame, lane_speed),
+        };
         if self.gate == Gate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }

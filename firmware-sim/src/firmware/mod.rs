@@ -1,4 +1,5 @@
-//! The controller firmware (`no_std`). Conventions (design.md):
+//! The controller firmware (`no_std`). Conventions (the paper's, with our
+//! deviations in `docs/driving/method.md`):
 //!
 //! * Features, 7-dim: `(dF_L, dF_C, dF_R, dB_L, dB_C, dB_R, d_dev)` — gaps
 //!   [m] to the closest car ahead / behind in the left, own and right lane,

@@ -202,13 +202,15 @@ pub fn run_with_sensors(
     let mut lane = lane_of(ego.y_m);
     let mut collision = None;
     let mut elapsed = None;
-    let mut cars = replay.first();
-    // The traffic of the last BLAME_WINDOW_S, oldest first, for the blame.
+    // The traffic of the last BLAME_WINDOW_S, oldest first; the last entry
+    // is the traffic now.
     let window = limit_ticks(BLAME_WINDOW_S) as usize;
-    let mut past: Vec<Vec<Vehicle>> = Vec::with_capacity(window + 1);
+    let mut past: Vec<Vec<Vehicle>> = Vec::with_capacity(window + 2);
+    past.push(replay.first());
     for t in 0..limit_ticks(scene.limit_s) {
+        let cars = past.last().map_or(&[][..], |c| &c[..]);
         // The sensor's alive counter advances with every new frame.
-        let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
+        let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, cars) });
         let tel = firmware.tick(frame.as_ref());
         let cmd = tel.command;
         if !(cmd.v_m_s.is_finite() && cmd.w_deg_s.is_finite()) {
@@ -219,13 +221,8 @@ pub fn run_with_sensors(
         }
         let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
-        let next = replay.advance(t, &cars, &before, &ego);
-        if past.len() > window {
-            past.remove(0);
-        }
-        past.push(cars.clone());
-        let forced = braking_forced(&before, &cars, &next, &past);
-        history.update(&before, &ego, forced);
+        let next = replay.advance(t, cars, &before, &ego);
+        history.update(&before, &ego, braking_forced(&before, cars, &next, &past));
         min_d = next.iter().map(|c| box_distance(&ego, c)).fold(min_d, f32::min);
         dev_m += sense(&ego, &[]).lane_dev_m.abs();
         dev_deg += ego.heading_deg.abs();
@@ -235,11 +232,14 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        collision = contact(&history, &before, &ego, &TrafficTick { recent: &past, before: &cars, after: &next });
+        collision = contact(&history, &before, &ego, &TrafficTick { recent: &past, before: cars, after: &next });
         if scene.keep_traffic {
             traffic.push(next.clone());
         }
-        cars = next;
+        if past.len() > window {
+            past.remove(0);
+        }
+        past.push(next);
         if collision.is_some() {
             break;
         }

@@ -11,7 +11,7 @@
 //! committed lane while that lane is within [`TIE_S`] of the best, else it
 //! moves to the nearest lane that is; when the nearest good lanes are one
 //! left and one right (pass left or right), it flips a seeded coin, so the
-//! demonstrations are multimodal like human ones (design.md). It never
+//! demonstrations are multimodal like human ones. It never
 //! brakes: an episode it cannot finish without a collision is discarded.
 
 use crate::firmware::{heading_controller, CRUISE_SPEED_M_S, TICK_S};

@@ -243,14 +243,9 @@ pub fn ordering(r: &DensityResult) -> String {
     )
 }
 
-/// A heading for one evaluation: traffic and replay mode.
+/// A heading for one evaluation: `traffic, (non-)reactive replay`.
 pub fn run_title(e: &Evaluation) -> String {
-    run_title_of(&e.traffic, e.reactive)
-}
-
-/// `traffic, (non-)reactive replay`.
-pub fn run_title_of(traffic: &str, reactive: bool) -> String {
-    format!("{traffic}, {} replay", if reactive { "reactive" } else { "non-reactive" })
+    format!("{}, {} replay", e.traffic, if e.reactive { "reactive" } else { "non-reactive" })
 }
 
 /// Markdown of one evaluation: its starts and time limit, then per density
@@ -400,18 +395,29 @@ pub struct Run<'a> {
 
 /// A file name part for a run: the traffic's name, `-reactive` if so.
 pub fn slug(e: &Evaluation) -> String {
-    slug_of(&e.traffic, e.reactive)
-}
-
-/// [`slug`] of a traffic name and replay mode.
-pub fn slug_of(traffic: &str, reactive: bool) -> String {
     let base: String =
-        traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
-    if reactive {
+        e.traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
+    if e.reactive {
         format!("{base}-reactive")
     } else {
         base
     }
+}
+
+/// Evaluates `models` on every run (`cfg` with the run's replay mode), a
+/// progress bar per run if `progress`.
+///
+/// # Errors
+/// The first run's [`crate::sim::eval::EvalError`].
+pub fn evaluate_runs(models: &Models, runs: &[Run<'_>], cfg: &EvalConfig, progress: bool) -> Result<Vec<Evaluation>> {
+    runs.iter()
+        .map(|run| {
+            let bar = progress_bar(cfg.episodes, "episodes", progress);
+            let e = evaluate(models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar);
+            bar.finish_and_clear();
+            Ok(e?)
+        })
+        .collect()
 }
 
 /// Evaluates the models in `models_dir` on every run and writes `report.md`,
@@ -432,13 +438,7 @@ pub fn evaluate_and_report(
     progress: bool,
 ) -> Result<String> {
     let models = load_models(models_dir)?;
-    let mut evaluations = Vec::new();
-    for run in runs {
-        let bar = progress_bar(cfg.episodes, "episodes", progress);
-        let e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
-        bar.finish_and_clear();
-        evaluations.push(e);
-    }
+    let evaluations = evaluate_runs(&models, runs, cfg, progress)?;
     let threshold = match models.mdn10.safe_threshold {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
         None => {

@@ -394,9 +394,10 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 /// and the last tick, played in real time, with the time, place and mode
 /// above and a timeline of the modes so far below.
 ///
-/// A 60 s episode (201 frames of 760 x 270 pixels) is about 2.2 MB, written
-/// in 3–4 s in release (test `sixty_second_episode_pictures`); most of
-/// the time is plotters fitting a palette to every frame.
+/// A 60 s episode (201 frames of 760 x 270 pixels) is about 2.2 MB (test
+/// `sixty_second_episode_pictures_stay_small`); its writing time is in
+/// `cargo bench -p firmware-sim --bench sim`, most of it plotters fitting a
+/// palette to every frame.
 ///
 /// # Errors
 /// As [`episode_snapshots`].
@@ -599,20 +600,17 @@ mod tests {
         }
     }
 
-    /// Sizes and writing times of a 60 s episode's pictures; run in release:
-    /// `cargo test -p firmware-sim --release --lib plot -- --ignored --nocapture`.
+    /// A 60 s episode's GIF stays under 3 MB (its writing time is in
+    /// `cargo bench -p firmware-sim --bench sim`).
     #[test]
-    #[ignore = "a measurement: run in release"]
-    fn sixty_second_episode_pictures() {
+    fn sixty_second_episode_pictures_stay_small() {
         type Picture = fn(&Path, &[Step], &[Vec<Vehicle>], &str) -> Result<()>;
         let (steps, traffic) = synthetic(600, 7.0);
         for (name, f) in [("snapshots60.png", episode_snapshots as Picture), ("episode60.gif", episode_gif)] {
             let p = out(name);
-            let t = std::time::Instant::now();
             f(&p, &steps, &traffic, "synthetic 60 s episode").unwrap();
-            let dt = t.elapsed();
             let len = std::fs::metadata(&p).unwrap().len();
-            println!("{name}: {len} bytes in {dt:.2?} ({})", p.display());
+            std::fs::remove_file(&p).ok();
             assert!(len < 3_000_000, "{name}: {len} bytes");
         }
     }

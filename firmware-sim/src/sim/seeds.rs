@@ -4,8 +4,8 @@
 //! evaluation seed), so the spread is the training's. Reported as median and
 //! range over the seeds, with how often the paper's ordering holds.
 
-use crate::sim::eval::{evaluate, EvalConfig, Evaluation, Row, POLICIES};
-use crate::sim::pipeline::{demonstrations, load_models, ordering, progress_bar, run_title, train_models};
+use crate::sim::eval::{EvalConfig, Evaluation, Row, POLICIES};
+use crate::sim::pipeline::{demonstrations, evaluate_runs, load_models, ordering, run_title, train_models};
 use crate::sim::pipeline::{PipelineConfig, Run};
 use anyhow::{Context, Result};
 use serde_json::json;
@@ -56,16 +56,13 @@ pub fn train_and_evaluate(
         let dir = work.join(format!("seed-{seed}"));
         train_models(&rows, &pc, &dir, progress)?;
         let models = load_models(&dir)?;
-        let mut per_run = Vec::new();
-        for run in runs {
-            let bar = progress_bar(cfg.episodes, "episodes", progress);
-            let mut e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
-            bar.finish_and_clear();
+        let mut per_run = evaluate_runs(&models, runs, cfg, progress)?;
+        for e in &mut per_run {
+            // The pictures' episodes are not needed here.
             for d in &mut e.densities {
                 d.sample.clear();
             }
             e.sample = None;
-            per_run.push(e);
         }
         std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove {}", dir.display()))?;
         all.push(per_run);

@@ -24,7 +24,7 @@ use crate::firmware::frame::MAX_SPEED_M_S;
 use crate::sim::episode::{box_distance, vehicles_without};
 use crate::sim::ngsim::Recording;
 use crate::sim::world::{collides, lane_of, sense, Ego, EGO_LENGTH_M, GOAL_X_M, START_X_M};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// Smallest distance [m] between the ego's box and any vehicle's box at the
 /// start, and smallest gap left after an emergency stop behind the car ahead.
@@ -87,13 +87,13 @@ pub fn crossings(rec: &Recording, lanes: &[u8]) -> Vec<Start> {
     let x0 = start_centre_m();
     // vehicle -> (frame, centre, front, lateral) of its previous record.
     let mut prev: HashMap<u32, (u32, f32, f32, f32)> = HashMap::new();
-    let mut done: HashMap<u32, ()> = HashMap::new();
+    let mut done: HashSet<u32> = HashSet::new();
     let mut out = Vec::new();
     for r in rec.records() {
         let centre = r.front_m - r.length_m / 2.0;
         if let Some(&(f, c, front, y)) = prev.get(&r.vehicle) {
-            if f + 1 == r.frame && c < x0 && centre >= x0 && lanes.contains(&r.lane) && !done.contains_key(&r.vehicle) {
-                done.insert(r.vehicle, ());
+            if f + 1 == r.frame && c < x0 && centre >= x0 && lanes.contains(&r.lane) && !done.contains(&r.vehicle) {
+                done.insert(r.vehicle);
                 let (dx, dy) = (r.front_m - front, r.lateral_m - y);
                 let heading = if dx > 0.0 { (-dy).atan2(dx).to_degrees() } else { 0.0 };
                 out.push(Start {

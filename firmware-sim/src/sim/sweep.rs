@@ -14,9 +14,9 @@
 //! percentile is the blob's calibrated threshold.
 
 use crate::firmware::PolicyNet;
-use crate::sim::eval::{evaluate, EvalConfig, Models, Policy, Row};
+use crate::sim::eval::{EvalConfig, Models, Policy, Row};
 use crate::sim::pipeline::{
-    demonstrations, load_models, progress_bar, run_title_of, slug_of, train_config, write_staged, PipelineConfig, Run,
+    demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, PipelineConfig, Run,
 };
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
@@ -127,15 +127,15 @@ pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, pr
     let seed = models.mdn10.meta.seed;
     let thresholds = validation_thresholds(&models, seed, progress)?;
     let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
-    let mut curves = Vec::new();
-    for run in runs {
-        let bar = progress_bar(cfg.episodes, "episodes", progress);
-        let e = evaluate(&models, &run.traffic, &EvalConfig { reactive: run.reactive, ..cfg.clone() }, &bar)?;
-        bar.finish_and_clear();
-        let rows = e.densities.into_iter().next().map(|d| d.rows).unwrap_or_default();
-        let (title, slug) = (run_title_of(&e.traffic, e.reactive), slug_of(&e.traffic, e.reactive));
-        curves.push(Curve { title, slug, rows, episodes: e.starts.used });
-    }
+    let curves: Vec<Curve> = evaluate_runs(&models, runs, &cfg, progress)?
+        .into_iter()
+        .map(|e| Curve {
+            title: run_title(&e),
+            slug: slug(&e),
+            episodes: e.starts.used,
+            rows: e.densities.into_iter().next().map(|d| d.rows).unwrap_or_default(),
+        })
+        .collect();
     let md = markdown(&thresholds, models.mdn10.safe_threshold, seed, &curves);
     write_staged(out, |dir| {
         std::fs::write(dir.join("sweep.md"), format!("# The variance gate's operating curve\n\n{md}"))?;

@@ -652,9 +652,8 @@ mod tests {
         }
     }
 
-    fn median(mut v: Vec<f64>) -> f64 {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
+    fn median(v: Vec<f64>) -> f64 {
+        crate::sim::seeds::median_range(&v).0
     }
 
     /// Median density and speed over `seeds` × 1 500 frames.
@@ -759,7 +758,7 @@ mod tests {
     /// study area: `cargo test --release -p firmware-sim --lib preset_table
     /// -- --ignored --nocapture`.
     #[test]
-    #[ignore]
+    #[ignore = "a 30-recording measurement behind the preset docs; run in release"]
     fn preset_table() {
         for preset in TrafficPreset::ALL {
             let recs: Vec<Recording> = (1..=10).map(|s| generate(&preset.config(s, 1500))).collect();
@@ -773,9 +772,9 @@ mod tests {
                 ("slow share (< 2 m/s)", |s| s.slow_share),
             ];
             for (name, get) in columns {
-                let mut v: Vec<f64> = stats.iter().map(get).collect();
-                v.sort_by(f64::total_cmp);
-                println!("  {name:24} median {:7.3}  range {:7.3} … {:7.3}", v[v.len() / 2], v[0], v[v.len() - 1]);
+                let v: Vec<f64> = stats.iter().map(get).collect();
+                let (m, lo, hi) = crate::sim::seeds::median_range(&v);
+                println!("  {name:24} median {m:7.3}  range {lo:7.3} … {hi:7.3}");
             }
             let mut thirds = [(0usize, 0usize); 3];
             for r in &recs {
@@ -790,38 +789,6 @@ mod tests {
             }
             let by_third: Vec<String> = thirds.iter().map(|&(s, n)| format!("{:.3}", s as f64 / n as f64)).collect();
             println!("  slow share by third of the study area (upstream first): {}", by_third.join(" / "));
-        }
-    }
-
-    /// Generation time per recording of 300 warm-up + 1 500 frames, the full
-    /// scan (the original neighbour search) against the lane index, median of
-    /// 7 interleaved runs: `cargo test --release -p firmware-sim --lib
-    /// generation_time -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn generation_time() {
-        use std::time::Instant;
-        fn time(f: impl Fn() -> Recording) -> f64 {
-            let t = Instant::now();
-            std::hint::black_box(f());
-            t.elapsed().as_secs_f64()
-        }
-        for preset in TrafficPreset::ALL {
-            let own = preset.config(1, 1500);
-            let cfg = TrafficConfig { warmup_s: 30.0, ..own };
-            let (mut scan, mut index, mut own_index) = (Vec::new(), Vec::new(), Vec::new());
-            for seed in 1..=7 {
-                scan.push(time(|| run::<Scan>(&TrafficConfig { seed, ..cfg })));
-                index.push(time(|| generate(&TrafficConfig { seed, ..cfg })));
-                own_index.push(time(|| generate(&TrafficConfig { seed, ..own })));
-            }
-            println!(
-                "{preset:11} 1800 steps: full scan {:.3} s, lane index {:.3} s; its own {:.0} s warm-up + 1500 frames: {:.3} s",
-                median(scan),
-                median(index),
-                own.warmup_s,
-                median(own_index)
-            );
         }
     }
 }
