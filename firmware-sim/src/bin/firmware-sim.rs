@@ -168,6 +168,35 @@ enum Command {
         #[command(flatten)]
         study: StudyArgs,
     },
+    /// The distribution-shift study, from nothing: demonstrations on the sparse traffic ->
+    /// train MDN K=10, MDN K=1, RegNet, a deep ensemble of 5 MDNs and an MC-dropout network ->
+    /// evaluate on the training regime and on shifted ones (denser, slower, more cut-ins, the two
+    /// US-101 presets, and NGSIM files if given) -> per regime and policy the collisions, time in
+    /// safe mode by reason, the percentiles of four uncertainty signals and their AUROCs for
+    /// "far from the demonstrations" and "a collision follows within 1 s", and the variance
+    /// gates' operating curves against ever larger gap gates. Writes shift.md, shift.json and
+    /// one curve_<regime>.png per regime.
+    Shift {
+        /// Output folder (written only when everything succeeded).
+        #[arg(long, short, default_value = "shift-out")]
+        out: PathBuf,
+        /// Seed of the demonstrations, the training and the traffic.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Episodes per regime and policy.
+        #[arg(long, default_value_t = 300)]
+        episodes: usize,
+        /// NGSIM trajectory files: one more regime, all files together.
+        #[arg(long)]
+        ngsim: Vec<PathBuf>,
+        /// Only these built-in regimes, comma-separated (train, denser, slower, cut-ins,
+        /// us101-0750, us101-0805); default all.
+        #[arg(long, value_delimiter = ',')]
+        regimes: Vec<String>,
+        /// Replay the traffic reactively.
+        #[arg(long)]
+        reactive: bool,
+    },
     /// Fault-injection campaign: UALfD and Safe Mode on the same episodes under each sensor fault
     /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
     /// blob at start-up; writes a table of collisions, time in safe mode, NaN commands and reasons.
@@ -291,6 +320,38 @@ fn main() -> ExitCode {
             Ok(())
         })(),
         Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
+        Command::Shift { out, seed, episodes, ngsim, regimes, reactive } => (|| {
+            use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig};
+            if *episodes == 0 {
+                anyhow::bail!("--episodes must be at least 1 (got 0)");
+            }
+            let start = Instant::now();
+            let recs: Vec<NamedRecording> = ngsim.iter().map(|p| read_ngsim(p)).collect::<Result<_>>()?;
+            let all = built_in_regimes();
+            if let Some(bad) = regimes.iter().find(|r| !all.iter().any(|g| &g.name == *r)) {
+                let names: Vec<&str> = all.iter().map(|g| g.name.as_str()).collect();
+                anyhow::bail!("--regimes: no regime {bad:?} (known: {})", names.join(", "));
+            }
+            let mut chosen: Vec<Regime<'_>> =
+                all.into_iter().filter(|g| regimes.is_empty() || regimes.contains(&g.name)).collect();
+            if !recs.is_empty() {
+                let names: Vec<&str> = recs.iter().map(|r| r.name.as_str()).collect();
+                chosen.push(Regime {
+                    name: "ngsim".into(),
+                    description: format!("NGSIM files: {}", names.join(", ")),
+                    traffic: Traffic::Recorded(&recs),
+                });
+            }
+            let cfg = ShiftConfig { reactive: *reactive, ..ShiftConfig::full(*seed, *episodes) };
+            let command = std::env::args()
+                .skip(1)
+                .map(|a| a.replace(env!("CARGO_MANIFEST_DIR"), "firmware-sim"))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let md = run(&cfg, &chosen, out, &format!("firmware-sim {command}"), true)?;
+            say(&md)?;
+            say(&format!("shift study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
+        })(),
         Command::Sweep { models, out, study } => (|| {
             let cfg = eval_cfg(study.episodes, study.seed);
             if cfg.episodes == 0 {

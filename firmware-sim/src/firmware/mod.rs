@@ -27,7 +27,7 @@ pub mod policy;
 pub use control::{heading_controller, safe_controller, Command};
 pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
 pub use frame::{SensorFrame, FEATURES};
-pub use policy::{Inference, PolicyNet};
+pub use policy::{Ensemble, Inference, PolicyNet};
 
 /// Sensing range of the gap features [m]: a gap with no car within it reads this.
 pub const SENSING_RANGE_M: f32 = 60.0;

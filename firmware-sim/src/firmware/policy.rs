@@ -9,6 +9,8 @@ use mdn_core::{Network, Scratch};
 pub struct Inference {
     /// `(cos θ, sin θ)` of the MAP component's heading.
     pub heading: [f32; 2],
+    /// The mixture mean of `(cos θ, sin θ)`.
+    pub mean: [f32; 2],
     /// Explained, unexplained and total variance, summed over the outputs.
     pub variances: [f32; 3],
 }
@@ -35,6 +37,7 @@ impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for Network<7, 
         let u = p.uncertainty;
         Some(Inference {
             heading: p.mixture.map_prediction(),
+            mean: p.mixture.mean(),
             variances: [u.explained_sum(), u.unexplained_sum(), u.total_sum()],
         })
     }
@@ -55,7 +58,118 @@ impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for QNetwork<7,
         let q32 = |v: u64| v as f32 / 4_294_967_296.0;
         Some(Inference {
             heading: p.map_prediction().map(q16),
+            mean: p.mean.map(q16),
             variances: [q32(p.explained_sum()), q32(p.unexplained_sum()), q32(p.total_sum())],
         })
+    }
+}
+
+/// A deep ensemble (Lakshminarayanan et al. 2017) of `M` policy networks as
+/// one [`PolicyNet`], the stronger epistemic reference of the driving
+/// study: it costs `M` inferences per tick where the explained variance
+/// costs one.
+///
+/// The heading is the first member's (so the ensemble drives like that
+/// network); the variances, summed over the outputs, are those of the
+/// uniform mixture of the members' predictive distributions (law of total
+/// variance):
+/// * `variances[0]`, the epistemic part: the variance of the members'
+///   mixture means, `(1/M) Σ_m |μ_m − μ̄|²`;
+/// * `variances[1]`: the members' mean total variance;
+/// * `variances[2]`: their sum.
+///
+/// So a [`super::Gate::Explained`] gate on an ensemble gates on the
+/// members' disagreement. Members are anything that dereferences to a
+/// network (`&Network` in firmware, `Box<Network>` on the host) and share
+/// one scratch, run one after the other.
+///
+/// ```
+/// use firmware_sim::firmware::{Ensemble, PolicyNet};
+/// use mdn_core::Network;
+/// type Tiny = Network<7, 4, 4, 1, 2>;
+/// let (mut a, mut b) = (Tiny::zeroed(), Tiny::zeroed());
+/// a.mean_b = [[1.0, 0.1]];
+/// b.mean_b = [[1.0, -0.1]];
+/// let ensemble = Ensemble { members: [&a, &b] };
+/// let mut scratch = <Ensemble<&Tiny, 2> as PolicyNet>::scratch();
+/// let out = ensemble.infer(&[0.0; 7], &mut scratch).unwrap();
+/// assert!((out.variances[0] - 0.01).abs() < 1e-6); // the sin means differ by 0.2
+/// assert_eq!(out.heading, [1.0, 0.1]); // the first member's
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct Ensemble<B, const M: usize> {
+    /// The members; the first one steers.
+    pub members: [B; M],
+}
+
+impl<B, const M: usize> PolicyNet for Ensemble<B, M>
+where
+    B: core::ops::Deref,
+    B::Target: PolicyNet,
+{
+    type Scratch = <B::Target as PolicyNet>::Scratch;
+
+    fn scratch() -> Self::Scratch {
+        <B::Target as PolicyNet>::scratch()
+    }
+
+    /// `None` if there is no member or any member fails.
+    fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference> {
+        let first = self.members.first()?.infer(features, scratch)?;
+        // Welford's update over the members' means.
+        let (mut mean, mut m2, mut total) = (first.mean, [0.0f32; 2], first.variances[2]);
+        for (i, member) in self.members.iter().enumerate().skip(1) {
+            let m = member.infer(features, scratch)?;
+            let n = (i + 1) as f32;
+            for d in 0..2 {
+                let delta = m.mean[d] - mean[d];
+                mean[d] += delta / n;
+                m2[d] += delta * (m.mean[d] - mean[d]);
+            }
+            total += m.variances[2];
+        }
+        let n = M as f32;
+        let epistemic = (m2[0] + m2[1]) / n;
+        let aleatoric = total / n;
+        Some(Inference { heading: first.heading, mean, variances: [epistemic, aleatoric, epistemic + aleatoric] })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type Tiny = Network<7, 4, 4, 2, 2>;
+
+    fn member(s: f32) -> Tiny {
+        let mut n = Tiny::zeroed();
+        n.mean_b = [[1.0, s], [1.0, s + 0.2]];
+        n.logit_b = [0.3, 0.0];
+        n
+    }
+
+    #[test]
+    fn identical_members_do_not_disagree_and_keep_the_first_members_heading() {
+        let a = member(0.1);
+        let single = a.infer(&[1.0; 7], &mut Tiny::scratch()).unwrap();
+        let e = Ensemble { members: [&a, &a, &a] };
+        let out = e.infer(&[1.0; 7], &mut Tiny::scratch()).unwrap();
+        assert_eq!(out.variances[0], 0.0);
+        assert_eq!(out.heading, single.heading);
+        assert!((out.variances[1] - single.variances[2]).abs() < 1e-7, "the members' mean total variance");
+    }
+
+    #[test]
+    fn disagreement_is_the_variance_of_the_members_means() {
+        let (a, b, c) = (member(0.0), member(0.3), member(0.6));
+        let means: Vec<f32> =
+            [&a, &b, &c].iter().map(|m| m.infer(&[0.0; 7], &mut Tiny::scratch()).unwrap().mean[1]).collect();
+        let mu = means.iter().sum::<f32>() / 3.0;
+        let expected = means.iter().map(|m| (m - mu) * (m - mu)).sum::<f32>() / 3.0;
+        let out = Ensemble { members: [&a, &b, &c] }.infer(&[0.0; 7], &mut Tiny::scratch()).unwrap();
+        assert!((out.variances[0] - expected).abs() < 1e-6, "{} vs {expected}", out.variances[0]);
+        assert!((expected - 0.06).abs() < 1e-3, "means 0.3 apart: variance 0.06, got {expected}");
+        assert_eq!(out.variances[2], out.variances[0] + out.variances[1]);
+        assert!(Ensemble::<&Tiny, 0> { members: [] }.infer(&[0.0; 7], &mut Tiny::scratch()).is_none());
     }
 }

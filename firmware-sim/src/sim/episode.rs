@@ -16,7 +16,7 @@
 //! * **lane changes**: how often the lane under the ego's centre changed.
 
 use crate::firmware::DECEL_COMFORT_M_S2;
-use crate::firmware::{Controller, Mode, SensorFrame, Telemetry, TICK_S};
+use crate::firmware::{Controller, Mode, Reason, SensorFrame, Telemetry, TICK_S};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
@@ -117,6 +117,60 @@ pub struct Step {
     pub telemetry: Telemetry,
 }
 
+/// Shares of ticks in safe mode by why, grouped as the studies report them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SafeReasons {
+    /// The gap gate ([`Reason::FrontGap`]).
+    pub gap: f64,
+    /// The hold after a safe tick ([`Reason::Hold`]).
+    pub hold: f64,
+    /// The variance gate ([`Reason::Uncertain`]).
+    pub variance: f64,
+    /// A lost, non-finite, out-of-range or stale frame.
+    pub sensor: f64,
+    /// Safe Mode itself, no network, or an inference error.
+    pub other: f64,
+}
+
+impl SafeReasons {
+    /// Counts one safe tick of `reason` (learned ticks are not counted).
+    pub fn count(&mut self, reason: Reason) {
+        let slot = match reason {
+            Reason::Confident => return,
+            Reason::FrontGap => &mut self.gap,
+            Reason::Hold => &mut self.hold,
+            Reason::Uncertain => &mut self.variance,
+            Reason::NonFiniteSensor | Reason::OutOfRangeSensor | Reason::LostFrame | Reason::StaleFrame => {
+                &mut self.sensor
+            }
+            Reason::SafePolicy | Reason::NoNetwork | Reason::InferenceError => &mut self.other,
+        };
+        *slot += 1.0;
+    }
+
+    /// Every share multiplied by `f`.
+    pub fn scaled(self, f: f64) -> SafeReasons {
+        SafeReasons {
+            gap: self.gap * f,
+            hold: self.hold * f,
+            variance: self.variance * f,
+            sensor: self.sensor * f,
+            other: self.other * f,
+        }
+    }
+
+    /// The sum of the shares of `self` and `o`.
+    pub fn plus(self, o: SafeReasons) -> SafeReasons {
+        SafeReasons {
+            gap: self.gap + o.gap,
+            hold: self.hold + o.hold,
+            variance: self.variance + o.variance,
+            sensor: self.sensor + o.sensor,
+            other: self.other + o.other,
+        }
+    }
+}
+
 /// The outcome of one episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeResult {
@@ -142,6 +196,8 @@ pub struct EpisodeResult {
     pub lane_changes: u32,
     /// Share of ticks in safe mode.
     pub safe_share: f32,
+    /// The same by reason (the shares add up to `safe_share`).
+    pub safe_by_reason: SafeReasons,
     /// Ticks whose command was not finite (must be 0).
     pub nan_commands: u32,
     /// Replayed cars that became IDM-controlled (reactive mode).
@@ -199,6 +255,7 @@ pub fn run_with_sensors(
     let mut traffic = Vec::new();
     let (mut min_d, mut dev_m, mut dev_deg) = (f32::INFINITY, 0.0f32, 0.0f32);
     let (mut changes, mut safe, mut nan) = (0u32, 0u32, 0u32);
+    let mut by_reason = SafeReasons::default();
     let mut lane = lane_of(ego.y_m);
     let mut collision = None;
     let mut elapsed = None;
@@ -218,6 +275,7 @@ pub fn run_with_sensors(
         }
         if tel.mode == Mode::Safe {
             safe += 1;
+            by_reason.count(tel.reason);
         }
         let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
@@ -261,6 +319,7 @@ pub fn run_with_sensors(
         lane_dev_deg: dev_deg / n,
         lane_changes: changes,
         safe_share: safe as f32 / n,
+        safe_by_reason: by_reason.scaled(1.0 / f64::from(n)),
         nan_commands: nan,
         switched_cars: replay.switched(),
         steps,

@@ -9,8 +9,8 @@
 //! all files, spread evenly; when they cannot supply the requested count,
 //! all of them run and the report says so.
 
-use crate::firmware::{Controller, Gate};
-use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, Scene};
+use crate::firmware::{Controller, Ensemble, Gate};
+use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, SafeReasons, Scene};
 use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
@@ -52,6 +52,14 @@ pub enum Policy {
     RegNet,
     /// Always the rule-based safe controller.
     SafeMode,
+    /// MDN (K = 10) behind a front-gap gate of this many metres (the
+    /// paper's policies use [`Gate::FRONT_GAP`]'s 2.5 m): the way to buy
+    /// safety with time in safe mode without any variance.
+    GapGate(f32),
+    /// The deep ensemble ([`Models::ensemble`], our reference beyond the
+    /// paper) behind the explained-variance gate on its members'
+    /// disagreement, at this ln threshold (UALfD's gap gate of 1.5 m).
+    Ensemble(f32),
 }
 
 /// The six policies of the paper's tables, in the order of [`POLICIES`].
@@ -65,6 +73,8 @@ impl Policy {
         match *self {
             Policy::Ualfd(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[0]),
             Policy::Ualfd2(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[1]),
+            Policy::GapGate(m) => format!("{}, gap < {m:.1} m", POLICIES[2]),
+            Policy::Ensemble(t) => format!("Ensemble (M={ENSEMBLE_M}), ln V > {t:.2}"),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
         }
     }
@@ -78,7 +88,13 @@ pub struct Models {
     pub mdn1: Box<Net<1>>,
     /// RegNet (stored as K = 1).
     pub regnet: Box<Net<1>>,
+    /// A deep ensemble of MDNs (K = 10) trained with different seeds, if
+    /// loaded (the distribution-shift study trains one).
+    pub ensemble: Option<Ensemble<Box<Net<10>>, ENSEMBLE_M>>,
 }
+
+/// Members of the deep ensemble.
+pub const ENSEMBLE_M: usize = 5;
 
 impl Models {
     /// The firmware for policy `i` of [`POLICIES`] ([`STANDARD`]).
@@ -98,6 +114,12 @@ impl Models {
             Policy::Mdn1 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
             Policy::RegNet => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
             Policy::SafeMode => Box::new(Controller::<Net<1>>::new(None, Gate::AlwaysSafe)),
+            Policy::GapGate(m) => Box::new(Controller::new(mdn10, Gate::FrontGap { min_front_gap_m: m })),
+            // `evaluate` refuses an ensemble policy without an ensemble.
+            Policy::Ensemble(t) => {
+                let gate = Gate::Explained { ln_threshold: t, min_front_gap_m: 1.5 };
+                Box::new(Controller::new(self.ensemble.as_ref(), gate))
+            }
         }
     }
 }
@@ -139,6 +161,9 @@ pub enum EvalError {
     /// No NGSIM file given.
     #[error("no NGSIM recording given")]
     NoRecordings,
+    /// An ensemble policy, but no ensemble among the models.
+    #[error("policy {0} needs an ensemble of MDNs, and none is loaded")]
+    NoEnsemble(String),
     /// A recording too short for one episode of the time limit.
     #[error("{name}: {frames} frames cannot hold one episode of {limit_s:.0} s ({ticks} ticks)")]
     TooShort {
@@ -194,6 +219,8 @@ pub struct Row {
     pub lane_changes: f64,
     /// Mean share of ticks in safe mode.
     pub safe_share: f64,
+    /// The same by reason.
+    pub safe_by_reason: SafeReasons,
     /// Commands that were not finite (must be 0).
     pub nan_commands: u64,
     /// Collisions by kind of contact.
@@ -219,6 +246,7 @@ fn summarise(policy: String, rs: &[EpisodeResult]) -> Row {
         elapsed_s: if reached.is_empty() { f64::NAN } else { reached.iter().sum::<f64>() / reached.len() as f64 },
         lane_changes: mean(&|r| r.lane_changes as f64),
         safe_share: mean(&|r| r.safe_share as f64),
+        safe_by_reason: rs.iter().fold(SafeReasons::default(), |a, r| a.plus(r.safe_by_reason)).scaled(1.0 / n),
         nan_commands: rs.iter().map(|r| u64::from(r.nan_commands)).sum(),
         contacts: rs.iter().filter_map(|r| r.contact).fold(BTreeMap::new(), |mut m, c| {
             *m.entry(c).or_insert(0) += 1;
@@ -247,6 +275,19 @@ pub struct CollisionWarning {
     pub auroc: [f64; 3],
 }
 
+/// The label of tick `i` of an episode of `n` ticks for "a collision
+/// follows within [`WARNING_TICKS`]": positive in the last
+/// [`WARNING_TICKS`] ticks of an episode that ended in a collision,
+/// negative in an episode without one, `None` (not used) earlier in a
+/// collided episode.
+pub fn warning_label(collided: bool, i: usize, n: usize) -> Option<bool> {
+    match collided {
+        true if i + WARNING_TICKS >= n => Some(true),
+        true => None,
+        false => Some(false),
+    }
+}
+
 fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
     let mut scores: [Vec<f64>; 3] = Default::default();
     let mut positive = Vec::new();
@@ -254,11 +295,7 @@ fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
         let n = r.steps.len();
         for (i, step) in r.steps.iter().enumerate() {
             let Some(v) = step.telemetry.variances else { continue };
-            let label = match r.collided {
-                true if i + WARNING_TICKS >= n => true,
-                true => continue,
-                false => false,
-            };
+            let Some(label) = warning_label(r.collided, i, n) else { continue };
             positive.push(label);
             for (s, v) in scores.iter_mut().zip(v) {
                 s.push(f64::from(v));
@@ -286,6 +323,9 @@ pub struct DensityResult {
     pub warning: Option<CollisionWarning>,
     /// The first episode of every policy, every tick.
     pub sample: Vec<EpisodeResult>,
+    /// Every episode, `[policy][episode]`, with every tick, if
+    /// [`EvalConfig::keep_steps`]; else empty.
+    pub episodes: Vec<Vec<EpisodeResult>>,
 }
 
 /// The scene of the episode the report draws (full density): the first in
@@ -330,13 +370,22 @@ pub struct EvalConfig {
     pub reactive: bool,
     /// The policies, in table order ([`STANDARD`] for the paper's six).
     pub policies: Vec<Policy>,
+    /// Keep every episode's ticks ([`DensityResult::episodes`]).
+    pub keep_steps: bool,
 }
 
 impl EvalConfig {
     /// The paper's six policies on `episodes` episodes at 100 % and 80 %
     /// density, non-reactive, with traffic seed `seed`.
     pub fn paper(episodes: usize, seed: u64) -> EvalConfig {
-        EvalConfig { episodes, densities: vec![1.0, 0.8], seed, reactive: false, policies: STANDARD.to_vec() }
+        EvalConfig {
+            episodes,
+            densities: vec![1.0, 0.8],
+            seed,
+            reactive: false,
+            policies: STANDARD.to_vec(),
+            keep_steps: false,
+        }
     }
 }
 
@@ -344,19 +393,19 @@ impl EvalConfig {
 type StartResults = Vec<Vec<EpisodeResult>>;
 
 /// Runs every policy from every start at each density. Keeps the steps only
-/// where they are used: the MDN (K = 10) policy (warning AUROC) and the
-/// first start (figures, `keep_first`).
+/// where they are used: the MDN (K = 10) policy (warning AUROC), the first
+/// start (figures, `keep_first`), and everywhere if `cfg.keep_steps`.
 #[allow(clippy::too_many_arguments)]
 fn run_starts(
     models: &Models,
-    policies: &[Policy],
+    cfg: &EvalConfig,
     by_density: &[Recording],
     starts: &[Start],
     limit_s: f32,
-    reactive: bool,
     keep_first: bool,
     bar: &indicatif::ProgressBar,
 ) -> Vec<StartResults> {
+    let (policies, reactive) = (&cfg.policies, cfg.reactive);
     starts
         .iter()
         .enumerate()
@@ -369,7 +418,7 @@ fn run_starts(
                         .iter()
                         .map(|&p| {
                             let mut r = run(&scene, &mut *models.firmware_for(p));
-                            if p != Policy::Mdn10 && !(keep_first && i == 0) {
+                            if p != Policy::Mdn10 && !(keep_first && i == 0) && !cfg.keep_steps {
                                 r.steps = Vec::new();
                             }
                             r
@@ -418,6 +467,10 @@ pub fn evaluate(
     if cfg.policies.is_empty() || cfg.densities.is_empty() {
         return Err(EvalError::NothingToRun);
     }
+    if let Some(p) = cfg.policies.iter().find(|p| matches!(p, Policy::Ensemble(_))).filter(|_| models.ensemble.is_none())
+    {
+        return Err(EvalError::NoEnsemble(p.name()));
+    }
     let (results, starts, limit_s, speed, name, sample) = match traffic {
         Traffic::Generated { name, cfg: tc } => {
             let pilot = generate(&TrafficConfig { seed: cfg.seed, ..*tc });
@@ -463,6 +516,10 @@ pub fn evaluate(
                 .position(|&p| p == Policy::Mdn10)
                 .map(|m| collision_warning(&results.iter().map(|r| r[di][m].clone()).collect::<Vec<_>>())),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
+            episodes: match cfg.keep_steps {
+                true => (0..cfg.policies.len()).map(|p| results.iter().map(|r| r[di][p].clone()).collect()).collect(),
+                false => Vec::new(),
+            },
         })
         .collect();
     Ok(Evaluation { densities, starts, limit_s, traffic_stats: speed, reactive: cfg.reactive, traffic: name, sample })
@@ -499,7 +556,7 @@ fn run_generated(
                 let chosen = spread(&valid, quota);
                 rep.used = chosen.len();
                 let by_density = at_densities(&rec, &cfg.densities, seed);
-                let res = run_starts(models, &cfg.policies, &by_density, &chosen, limit_s, cfg.reactive, g == 0, bar);
+                let res = run_starts(models, cfg, &by_density, &chosen, limit_s, g == 0, bar);
                 let keys = chosen.iter().map(|s| (seed, s.vehicle, s.frame)).collect();
                 let sample =
                     (g == 0).then(|| chosen.get(pick_sample(&res)).map(|&start| SampleScene { rec, start })).flatten();
@@ -579,7 +636,7 @@ fn run_recorded(
         .par_iter()
         .enumerate()
         .flat_map_iter(|(k, (i, s))| {
-            run_starts(models, &cfg.policies, &by_density[*i], &[*s], limit_s, cfg.reactive, k == 0, bar)
+            run_starts(models, cfg, &by_density[*i], &[*s], limit_s, k == 0, bar)
         })
         .collect();
     let sample = chosen.get(pick_sample(&results)).map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
@@ -621,6 +678,7 @@ mod tests {
             lane_dev_deg: 0.0,
             lane_changes: 0,
             safe_share: 0.0,
+            safe_by_reason: SafeReasons::default(),
             nan_commands: 0,
             steps,
         }

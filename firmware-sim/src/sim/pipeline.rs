@@ -12,6 +12,7 @@ use anyhow::{anyhow, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use mdn_core::blob::ModelKind;
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 use serde_json::json;
 use std::io::Write;
 use std::path::Path;
@@ -72,21 +73,41 @@ pub fn progress_bar(len: usize, prefix: &str, show: bool) -> ProgressBar {
 }
 
 /// Demonstrations from the expert on generated traffic (a progress bar
-/// over the recordings if `progress`).
+/// over the recordings if `progress`): recordings `0..cfg.demo_traffic`.
 pub fn demonstrations(cfg: &PipelineConfig, progress: bool) -> (Vec<Demo>, DemoStats) {
-    let bar = progress_bar(cfg.demo_traffic, "demonstrations", progress);
+    demonstrations_on(cfg, 0..cfg.demo_traffic, progress)
+}
+
+/// Demonstrations on the generated recordings `recordings` of `cfg`'s seed
+/// (recording `i` has traffic seed `1000·seed + 10 000 + i`), `cfg.demo_episodes`
+/// expert episodes each. Recordings past `cfg.demo_traffic` are never
+/// trained on: the distribution-shift study holds them out.
+pub fn demonstrations_on(
+    cfg: &PipelineConfig,
+    recordings: std::ops::Range<usize>,
+    progress: bool,
+) -> (Vec<Demo>, DemoStats) {
+    let bar = progress_bar(recordings.len(), "demonstrations", progress);
+    // In parallel, concatenated in recording order: the same rows on any
+    // number of threads.
+    let per_recording: Vec<(Vec<Demo>, DemoStats)> = recordings
+        .into_par_iter()
+        .map(|i| {
+            let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10_000 + i as u64);
+            let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
+            let out = collect(&rec, cfg.demo_episodes, seed);
+            bar.inc(1);
+            out
+        })
+        .collect();
+    bar.finish_and_clear();
     let mut rows = Vec::new();
     let mut stats = DemoStats { episodes: 0, discarded: 0, rows: 0 };
-    for i in 0..cfg.demo_traffic {
-        let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10_000 + i as u64);
-        let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
-        let (r, s) = collect(&rec, cfg.demo_episodes, seed);
+    for (r, s) in per_recording {
         rows.extend(r);
         stats.episodes += s.episodes;
         stats.discarded += s.discarded;
-        bar.inc(1);
     }
-    bar.finish_and_clear();
     stats.rows = rows.len();
     (rows, stats)
 }
@@ -107,7 +128,8 @@ pub fn write_demos(path: &Path, rows: &[Demo]) -> Result<()> {
     Ok(())
 }
 
-fn dataset(rows: &[Demo]) -> Dataset {
+/// The demonstrations as the trainer's data set.
+pub fn dataset(rows: &[Demo]) -> Dataset {
     let n = rows.len();
     Dataset {
         input_names: DEMO_COLUMNS[..7].iter().map(|s| s.to_string()).collect(),
@@ -139,9 +161,21 @@ pub fn train_config(cfg: &PipelineConfig, progress: bool) -> TrainConfig {
 /// File errors.
 pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: bool) -> Result<()> {
     std::fs::create_dir_all(dir)?;
+    for (name, bytes) in train_blobs(rows, cfg, progress)? {
+        std::fs::write(dir.join(name), bytes)?;
+    }
+    Ok(())
+}
+
+/// Trains the three driving models: `(file name, blob)` for MDN (K = 10)
+/// with its calibrated threshold, MDN (K = 1) and RegNet, in [`KINDS`] order.
+///
+/// # Errors
+/// Blob export errors.
+pub fn train_blobs(rows: &[Demo], cfg: &PipelineConfig, progress: bool) -> Result<Vec<(String, Vec<u8>)>> {
     let data = dataset(rows);
-    let mixture = |k| Head::Mixture { k, d: 2, sigma_max: 5.0, epsilon: None };
-    for (name, head) in [("mdn_k10", mixture(10)), ("mdn_k1", mixture(1)), ("regnet", Head::Linear { d: 2 })] {
+    let mut out = Vec::new();
+    for (name, head) in [("mdn_k10", mdn_head(10)), ("mdn_k1", mdn_head(1)), ("regnet", Head::Linear { d: 2 })] {
         let arch = Arch { input: 7, hidden: cfg.hidden, head };
         let t = train(arch, &data, &train_config(cfg, progress));
         let note = format!("driving {name} seed {}", cfg.seed);
@@ -149,13 +183,18 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
             "mdn_k10" => calibrated_blob(&t, &data, &note, cfg.threshold_percentile)?.0,
             _ => to_blob(&t, &note, None)?,
         };
-        std::fs::write(dir.join(format!("{name}.blob")), bytes)?;
+        out.push((format!("{name}.blob"), bytes));
     }
-    Ok(())
+    Ok(out)
+}
+
+/// The driving MDNs' head: `k` components over `(cos θ, sin θ)`, σ ≤ 5.
+pub fn mdn_head(k: usize) -> Head {
+    Head::Mixture { k, d: 2, sigma_max: 5.0, epsilon: None }
 }
 
 /// The model kinds each blob of the driving study may hold.
-const KINDS: [(&str, &[ModelKind]); 3] = [
+pub const KINDS: [(&str, &[ModelKind]); 3] = [
     ("mdn_k10.blob", &[ModelKind::Mdn]),
     ("mdn_k1.blob", &[ModelKind::DensityNet, ModelKind::Mdn]),
     ("regnet.blob", &[ModelKind::RegNet]),
@@ -171,12 +210,19 @@ const KINDS: [(&str, &[ModelKind]); 3] = [
 /// Each of these, naming the file and the value found.
 pub fn load_model<const K: usize>(path: &Path, kinds: &[ModelKind]) -> Result<Box<Net<K>>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    model_from_bytes(&bytes, &path.display().to_string(), kinds)
+}
+
+/// [`load_model`] from the bytes of a blob called `name` in the errors.
+///
+/// # Errors
+/// As [`load_model`].
+pub fn model_from_bytes<const K: usize>(bytes: &[u8], name: &str, kinds: &[ModelKind]) -> Result<Box<Net<K>>> {
     let mut net = Box::new(Net::<K>::zeroed());
-    net.load_into(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    net.load_into(bytes).map_err(|e| anyhow!("{name}: {e}"))?;
     if !kinds.contains(&net.meta.kind) {
         return Err(anyhow!(
-            "{}: the blob holds a {:?} model, expected {}",
-            path.display(),
+            "{name}: the blob holds a {:?} model, expected {}",
             net.meta.kind,
             kinds.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(" or ")
         ));
@@ -187,7 +233,7 @@ pub fn load_model<const K: usize>(path: &Path, kinds: &[ModelKind]) -> Result<Bo
         let ok =
             net.infer(&x, &mut scratch).is_some_and(|i| i.heading.iter().chain(&i.variances).all(|v| v.is_finite()));
         if !ok {
-            return Err(anyhow!("{}: the network gives no finite output for the input {x:?}", path.display()));
+            return Err(anyhow!("{name}: the network gives no finite output for the input {x:?}"));
         }
     }
     Ok(net)
@@ -202,6 +248,7 @@ pub fn load_models(dir: &Path) -> Result<Models> {
         mdn10: load_model(&dir.join(KINDS[0].0), KINDS[0].1)?,
         mdn1: load_model(&dir.join(KINDS[1].0), KINDS[1].1)?,
         regnet: load_model(&dir.join(KINDS[2].0), KINDS[2].1)?,
+        ensemble: None,
     })
 }
 

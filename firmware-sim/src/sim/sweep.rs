@@ -48,7 +48,7 @@ impl Threshold {
 }
 
 /// The `p`-th percentile (nearest rank) of sorted `v`.
-pub fn nearest_rank(sorted: &[f32], p: f64) -> Option<f32> {
+pub fn nearest_rank<T: Copy>(sorted: &[T], p: f64) -> Option<T> {
     let n = sorted.len();
     let rank = ((p / 100.0 * n as f64).ceil() as usize).clamp(1, n.max(1));
     sorted.get(rank - 1).copied()
@@ -217,9 +217,20 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e}")
 }
 
-/// One operating-curve picture: ego-caused collisions against time in safe
-/// mode (left) and against elapsed time (right); `rows` in [`policies`]
-/// order for `thresholds`.
+/// One line of an operating-curve picture: a policy family at several
+/// settings, each point labelled (e.g. `p99`).
+pub struct CurveSeries<'a> {
+    /// Legend text.
+    pub name: String,
+    /// Colour.
+    pub colour: RGBColor,
+    /// The rows and their labels.
+    pub points: Vec<(&'a Row, String)>,
+}
+
+/// One operating-curve picture of the sweep: UALfD and UALfD2 at every
+/// threshold, MDN (K = 10) and Safe Mode as markers; `rows` in
+/// [`policies`] order for `thresholds`.
 ///
 /// # Errors
 /// Rows that do not match the thresholds, or plotting errors.
@@ -228,21 +239,45 @@ pub fn plot(path: &Path, rows: &[Row], thresholds: &[Threshold], title: &str) ->
     if rows.len() != 2 * n + 2 {
         return Err(anyhow!("{} rows for {n} thresholds", rows.len()));
     }
+    let family = |k: usize, name: &str, colour| CurveSeries {
+        name: name.into(),
+        colour,
+        points: rows[k * n..(k + 1) * n].iter().zip(thresholds).map(|(r, t)| (r, t.label())).collect(),
+    };
+    let series = [family(0, "UALfD (explained variance)", BLUE), family(1, "UALfD2 (unexplained variance)", RED)];
+    let markers = [(&rows[2 * n], GREEN, "MDN (K=10), gap gate only"), (&rows[2 * n + 1], BLACK, "Safe Mode")];
+    plot_curves(path, title, &series, &markers)
+}
+
+/// An operating-curve picture: ego-caused collisions against time in safe
+/// mode (left) and against elapsed time (right), a line per series and a
+/// triangle per marker.
+///
+/// # Errors
+/// Plotting errors.
+pub fn plot_curves(
+    path: &Path,
+    title: &str,
+    series: &[CurveSeries<'_>],
+    markers: &[(&Row, RGBColor, &str)],
+) -> Result<()> {
     let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (top, body) = root.split_vertically(40);
     top.titled(title, ("sans-serif", 22)).map_err(err)?;
     let panels = body.split_evenly((1, 2));
     let ego = |r: &Row| r.ego_caused_pct;
-    let max_y = rows.iter().map(ego).fold(1.0f64, f64::max) * 1.15;
+    let all: Vec<&Row> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).chain(markers.iter().map(|m| m.0)).collect();
+    let max_y = all.iter().map(|r| ego(r)).fold(1.0f64, f64::max) * 1.15;
     type Axis = (&'static str, fn(&Row) -> f64);
     let axes: [Axis; 2] = [
         ("time in safe mode [%]", |r| 100.0 * r.safe_share),
         ("elapsed time, completed episodes [s]", |r| r.elapsed_s),
     ];
     for (panel, (x_desc, x_of)) in panels.iter().zip(axes) {
-        let xs: Vec<f64> = rows.iter().map(x_of).filter(|v| v.is_finite()).collect();
+        let xs: Vec<f64> = all.iter().map(|r| x_of(r)).filter(|v| v.is_finite()).collect();
         let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
         let pad = ((hi - lo) * 0.08).max(0.5);
         let mut chart = ChartBuilder::on(panel)
             .margin(15)
@@ -251,19 +286,14 @@ pub fn plot(path: &Path, rows: &[Row], thresholds: &[Threshold], title: &str) ->
             .build_cartesian_2d((lo - pad)..(hi + pad), 0.0..max_y)
             .map_err(err)?;
         chart.configure_mesh().x_desc(x_desc).y_desc("collisions caused by the ego [%]").draw().map_err(err)?;
-        for (k, (name, colour)) in
-            [("UALfD (explained variance)", BLUE), ("UALfD2 (unexplained variance)", RED)].into_iter().enumerate()
-        {
-            let pts: Vec<(f64, f64, String)> = rows[k * n..(k + 1) * n]
-                .iter()
-                .zip(thresholds)
-                .filter(|(r, _)| x_of(r).is_finite())
-                .map(|(r, t)| (x_of(r), ego(r), t.label()))
-                .collect();
+        for s in series {
+            let colour = s.colour;
+            let pts: Vec<(f64, f64, String)> =
+                s.points.iter().filter(|(r, _)| x_of(r).is_finite()).map(|(r, l)| (x_of(r), ego(r), l.clone())).collect();
             chart
                 .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
                 .map_err(err)?
-                .label(name)
+                .label(s.name.as_str())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
             chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, colour.filled()))).map_err(err)?;
             chart
@@ -272,9 +302,7 @@ pub fn plot(path: &Path, rows: &[Row], thresholds: &[Threshold], title: &str) ->
                 }))
                 .map_err(err)?;
         }
-        for (r, colour, name) in
-            [(&rows[2 * n], GREEN, "MDN (K=10), gap gate only"), (&rows[2 * n + 1], BLACK, "Safe Mode")]
-        {
+        for &(r, colour, name) in markers {
             if x_of(r).is_finite() {
                 chart
                     .draw_series([TriangleMarker::new((x_of(r), ego(r)), 9, colour.filled())])
@@ -306,7 +334,7 @@ mod tests {
         assert_eq!(nearest_rank(&v, 50.0), Some(2.0));
         assert_eq!(nearest_rank(&v, 99.0), Some(4.0));
         assert_eq!(nearest_rank(&v, 0.0), Some(1.0));
-        assert_eq!(nearest_rank(&[], 50.0), None);
+        assert_eq!(nearest_rank::<f32>(&[], 50.0), None);
     }
 
     #[test]

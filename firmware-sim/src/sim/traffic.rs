@@ -61,6 +61,45 @@ pub struct TrafficConfig {
     pub entry: Entry,
     /// Stop-and-go arriving from downstream, if any.
     pub waves: Option<Waves>,
+    /// How the drivers change lanes (MOBIL's parameters).
+    pub lane_changing: LaneChanging,
+}
+
+/// MOBIL's lane-change parameters (Kesting, Treiber and Helbing 2007) and
+/// the gap a driver accepts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneChanging {
+    /// Weight of the other drivers' gain against the own (0 = selfish).
+    pub politeness: f32,
+    /// Least net gain in acceleration that makes a change worth it [m/s²].
+    pub threshold_m_s2: f32,
+    /// Hardest braking a change may force on the new follower [m/s²].
+    pub safe_decel_m_s2: f32,
+    /// Gap accepted ahead and behind in the target lane: the jam gap plus
+    /// this time at the own (or the follower's) speed [s].
+    pub accepted_gap_s: f32,
+    /// Time between a driver's lane-change decisions [s].
+    pub decision_period_s: f32,
+}
+
+impl LaneChanging {
+    /// The generator's usual drivers (every preset).
+    pub const NORMAL: LaneChanging = LaneChanging {
+        politeness: 0.3,
+        threshold_m_s2: 0.2,
+        safe_decel_m_s2: 3.0,
+        accepted_gap_s: 0.5,
+        decision_period_s: 1.0,
+    };
+    /// Selfish, eager drivers who squeeze into short gaps: many more cut-ins
+    /// (the distribution-shift study's `cut-ins` regime).
+    pub const AGGRESSIVE: LaneChanging = LaneChanging {
+        politeness: 0.0,
+        threshold_m_s2: 0.05,
+        safe_decel_m_s2: 4.5,
+        accepted_gap_s: 0.2,
+        decision_period_s: 0.5,
+    };
 }
 
 impl Default for TrafficConfig {
@@ -76,6 +115,7 @@ impl Default for TrafficConfig {
             start_speed_share: 0.6,
             entry: Entry::LaneMin,
             waves: None,
+            lane_changing: LaneChanging::NORMAL,
         }
     }
 }
@@ -228,10 +268,6 @@ const ACCEL: f32 = 1.2;
 const DECEL: f32 = 2.0;
 const HEADWAY_S: f32 = 1.2;
 const JAM_GAP_M: f32 = 2.0;
-// MOBIL parameters.
-const POLITENESS: f32 = 0.3;
-const CHANGE_THRESHOLD: f32 = 0.2;
-const SAFE_DECEL: f32 = 3.0;
 
 #[derive(Clone, Debug)]
 struct Car {
@@ -472,6 +508,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
         Some(_) => std::array::from_fn(|_| rng.random_range(0.0..1.0)),
         None => [0.0; LANES as usize],
     };
+    let mobil = cfg.lane_changing;
     let mut records = Vec::new();
     let mut time = 0.0f32;
     for step in 0..warmup + cfg.frames {
@@ -483,7 +520,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
             if cars[i].from.is_some() || time < cars[i].next_decision {
                 continue;
             }
-            cars[i].next_decision = time + 1.0;
+            cars[i].next_decision = time + mobil.decision_period_s;
             let (front, rear, speed, desired, lane) =
                 (cars[i].front, cars[i].rear(), cars[i].speed, cars[i].desired, cars[i].lane);
             let (lead_now, follow_now) = index.query(&cars, lane, front, rear, i);
@@ -494,7 +531,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                     continue;
                 }
                 let (lead, follow) = index.query(&cars, target, front, rear, i);
-                let room_ahead = lead.is_none_or(|(g, _)| g > JAM_GAP_M + speed * 0.5);
+                let room_ahead = lead.is_none_or(|(g, _)| g > JAM_GAP_M + speed * mobil.accepted_gap_s);
                 let (follow_ok, follow_gain) = match follow {
                     Some(f) => {
                         let fc = &cars[f];
@@ -502,7 +539,7 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                         let accel = |leader| law.accel(fc.front, target, fc.speed, fc.desired, leader);
                         let after = accel(Some((gap, speed)));
                         let before = accel(index.query(&cars, target, fc.front, fc.rear(), f).0);
-                        (gap > JAM_GAP_M + fc.speed * 0.5 && after > -SAFE_DECEL, after - before)
+                        (gap > JAM_GAP_M + fc.speed * mobil.accepted_gap_s && after > -mobil.safe_decel_m_s2, after - before)
                     }
                     None => (true, 0.0),
                 };
@@ -517,8 +554,8 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                     accel(lead_now.map(|(g, v)| (g + (front - fc.front) - cars[i].length, v))) - accel(without.0)
                 });
                 let gain = law.accel(front, target, speed, desired, lead) - a_now
-                    + POLITENESS * (follow_gain + old_follower_gain);
-                if gain > CHANGE_THRESHOLD && best.is_none_or(|(_, g)| gain > g) {
+                    + mobil.politeness * (follow_gain + old_follower_gain);
+                if gain > mobil.threshold_m_s2 && best.is_none_or(|(_, g)| gain > g) {
                     best = Some((target, gain));
                 }
             }
@@ -682,6 +719,22 @@ mod tests {
                 assert_eq!(stop_and_go, preset == TrafficPreset::Us101Late, "{preset}: {s}");
             }
         }
+    }
+
+    #[test]
+    fn aggressive_drivers_change_lanes_more_and_never_overlap() {
+        let lane_changes = |lc: LaneChanging| -> f64 {
+            (1..=3)
+                .map(|seed| {
+                    let cfg = TrafficConfig { seed, frames: 600, lane_changing: lc, ..TrafficConfig::default() };
+                    let rec = generate(&cfg);
+                    assert!(check_no_overlap(&rec) > 0);
+                    measure(&rec).lane_changes_per_vehicle_km
+                })
+                .sum::<f64>()
+        };
+        let (normal, aggressive) = (lane_changes(LaneChanging::NORMAL), lane_changes(LaneChanging::AGGRESSIVE));
+        assert!(aggressive > 2.0 * normal, "lane changes per vehicle-km: {aggressive} vs {normal}");
     }
 
     #[test]
