@@ -2,8 +2,12 @@
 
 use super::SENSING_RANGE_M;
 
-/// Number of policy features.
+/// Number of policy features of the paper's family.
 pub const FEATURES: usize = 7;
+/// Number of policy features of the speed-aware family (our extension): the
+/// paper's seven, then the ego's speed and the relative speeds of the cars
+/// closest ahead and behind in the own lane ([`SensorFrame::speed_features`]).
+pub const SPEED_FEATURES: usize = 10;
 
 /// Largest plausible |lateral deviation| [m]: beyond two lane widths (12 ft
 /// each) the sensor is wrong.
@@ -51,6 +55,16 @@ impl SensorFrame {
         let [fl, fc, fr] = self.front_m;
         let [bl, bc, br] = self.back_m;
         [fl, fc, fr, bl, bc, br, self.lane_dev_m]
+    }
+
+    /// The speed-aware family's 10 features: [`SensorFrame::features`], then
+    /// `v_ego` [m/s], `vF_C − v_ego` and `vB_C − v_ego` [m/s] (0 when no car
+    /// is in range there: no information, no relative motion assumed).
+    pub fn speed_features(&self) -> [f32; SPEED_FEATURES] {
+        let [a, b, c, d, e, f, g] = self.features();
+        let v = self.ego_speed_m_s;
+        let rel = |s: Option<f32>, gap: f32| s.filter(|_| gap < SENSING_RANGE_M).map_or(0.0, |s| s - v);
+        [a, b, c, d, e, f, g, v, rel(self.speed_front_m_s, self.front_m[1]), rel(self.speed_back_m_s, self.back_m[1])]
     }
 
     /// Checks every value: finite first, then in range.

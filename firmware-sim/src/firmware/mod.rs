@@ -26,7 +26,7 @@ pub mod policy;
 
 pub use control::{heading_controller, safe_controller, Command};
 pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
-pub use frame::{SensorFrame, FEATURES};
+pub use frame::{SensorFrame, FEATURES, SPEED_FEATURES};
 pub use policy::{Ensemble, Inference, PolicyNet};
 
 /// Sensing range of the gap features [m]: a gap with no car within it reads this.
