@@ -42,7 +42,7 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
     assert_eq!(csv.lines().count(), rows.len() + 1);
 
     train_models(&rows, &cfg, &dir.join("models"), false).unwrap();
-    assert!(load_models(&dir.join("models")).is_ok());
+    assert!(load_models::<7, 2>(&dir.join("models")).is_ok());
     let runs = [sparse(900, false), sparse(900, true)];
     let md = evaluate_and_report(&dir.join("models"), &dir, &runs, &eval_cfg(2, 1), false).unwrap();
     for p in POLICIES {
@@ -88,7 +88,7 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
     let mut bytes = std::fs::read(&bad).unwrap();
     bytes[100] ^= 1;
     std::fs::write(&bad, bytes).unwrap();
-    let err = load_models(&dir.join("models")).err().expect("corrupt blob rejected").to_string();
+    let err = load_models::<7, 2>(&dir.join("models")).err().expect("corrupt blob rejected").to_string();
     assert!(err.contains("mdn_k1.blob") && err.contains("checksum"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

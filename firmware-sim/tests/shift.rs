@@ -81,7 +81,7 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
 
 #[test]
 fn an_ensemble_policy_without_an_ensemble_is_a_typed_error() {
-    let models = load_models(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))).unwrap();
+    let models = load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))).unwrap();
     assert!(models.ensemble.is_none());
     let run = [Run {
         traffic: Traffic::Generated { name: "sparse".into(), cfg: TrafficConfig { frames: 900, ..TrafficConfig::default() } },

@@ -232,12 +232,15 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         let Some(net) = self.net else {
             return safe(Reason::NoNetwork, None);
         };
-        let Some(inference) = net.infer(&frame.features(), &mut self.scratch) else {
+        let Some(inference) = net.infer(&frame.speed_features(), &mut self.scratch) else {
             return safe(Reason::InferenceError, None);
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
-        let cruise = reachable_speed(CRUISE_SPEED_M_S, frame.ego_speed_m_s);
+        // The paper's family cruises at 90 km/h; the speed-aware one drives
+        // at its target speed. Either way a speed the car reaches in one tick.
+        let target = inference.speed_m_s.unwrap_or(CRUISE_SPEED_M_S);
+        let cruise = reachable_speed(target, frame.ego_speed_m_s);
         let front = stopping_gap(frame, cruise);
         let reason = match self.gate {
             Gate::Explained { ln_threshold, min_front_gap_m } => {

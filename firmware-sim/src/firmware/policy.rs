@@ -1,6 +1,15 @@
 //! What the controller needs from its network each tick, for both of
-//! mdn-core's evaluators: the f32 [`Network`] and the integer [`QNetwork`].
+//! mdn-core's evaluators: the f32 [`Network`] and the integer [`QNetwork`],
+//! of either policy family:
+//! * the paper's: [`FEATURES`] inputs, outputs `(cos θ, sin θ)`;
+//! * speed-aware (our extension): [`SPEED_FEATURES`] inputs, outputs
+//!   `(cos θ, sin θ, target speed [m/s])`.
+//!
+//! The family follows from the network's sizes, which the blob's header
+//! states and the loader checks: a network with another input count does
+//! not compile into a controller.
 
+use super::frame::{FEATURES, SPEED_FEATURES};
 use mdn_core::fixed::{q16_from_f32, QNetwork, QScratch};
 use mdn_core::{Network, Scratch};
 
@@ -9,8 +18,11 @@ use mdn_core::{Network, Scratch};
 pub struct Inference {
     /// `(cos θ, sin θ)` of the MAP component's heading.
     pub heading: [f32; 2],
-    /// The mixture mean of `(cos θ, sin θ)`.
-    pub mean: [f32; 2],
+    /// The MAP component's target speed [m/s] (speed-aware family only).
+    pub speed_m_s: Option<f32>,
+    /// The mixture mean of the outputs (`(cos θ, sin θ, 0)` for the
+    /// paper's family).
+    pub mean: [f32; 3],
     /// Explained, unexplained and total variance, summed over the outputs.
     pub variances: [f32; 3],
 }
@@ -19,46 +31,81 @@ pub struct Inference {
 pub trait PolicyNet {
     /// Its caller-owned activation memory.
     type Scratch;
+    /// How many of the frame's features it reads: [`FEATURES`] or [`SPEED_FEATURES`].
+    const FEATURES: usize;
     /// Fresh scratch.
     fn scratch() -> Self::Scratch;
-    /// One evaluation; `None` on an evaluator error.
-    fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference>;
+    /// One evaluation on the first [`PolicyNet::FEATURES`] of `features`
+    /// (the controller passes [`super::SensorFrame::speed_features`], whose
+    /// first seven are the paper's); `None` on an evaluator error or too few
+    /// features.
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference>;
 }
 
-impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for Network<7, H1, H2, K, 2> {
+/// Refuses, at compile time, a network whose sizes are no policy family's.
+struct Family<const IN: usize, const D: usize>;
+
+impl<const IN: usize, const D: usize> Family<IN, D> {
+    const CHECK: () = assert!(
+        (IN == FEATURES && D == 2) || (IN == SPEED_FEATURES && D == 3),
+        "a policy network has 7 inputs and 2 outputs, or 10 inputs and 3 outputs"
+    );
+}
+
+/// The first three of `v`, zero-padded.
+fn first3(v: &[f32]) -> [f32; 3] {
+    core::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0))
+}
+
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet
+    for Network<IN, H1, H2, K, D>
+{
     type Scratch = Scratch<H1, H2>;
+    const FEATURES: usize = IN;
 
     fn scratch() -> Self::Scratch {
         Scratch::new()
     }
 
-    fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference> {
-        let p = self.evaluate(features, scratch).ok()?;
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
+        let () = Family::<IN, D>::CHECK;
+        let x: &[f32; IN] = features.get(..IN)?.try_into().ok()?;
+        let p = self.evaluate(x, scratch).ok()?;
         let u = p.uncertainty;
+        let map = p.mixture.map_prediction();
         Some(Inference {
-            heading: p.mixture.map_prediction(),
-            mean: p.mixture.mean(),
+            heading: [*map.first()?, *map.get(1)?],
+            speed_m_s: map.get(2).copied(),
+            mean: first3(&p.mixture.mean()),
             variances: [u.explained_sum(), u.unexplained_sum(), u.total_sum()],
         })
     }
 }
 
-impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for QNetwork<7, H1, H2, K, 2> {
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet
+    for QNetwork<IN, H1, H2, K, D>
+{
     type Scratch = QScratch<H1, H2>;
+    const FEATURES: usize = IN;
 
     fn scratch() -> Self::Scratch {
         QScratch::new()
     }
 
     /// The integer network between two conversions: features to Q16.16 in,
-    /// heading (Q16.16) and variances (Q32) back to f32 out.
-    fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference> {
-        let p = self.evaluate(&features.map(q16_from_f32), scratch);
+    /// outputs (Q16.16) and variances (Q32) back to f32 out.
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
+        let () = Family::<IN, D>::CHECK;
+        let x = features.get(..IN)?;
+        let q: [i32; IN] = core::array::from_fn(|i| x.get(i).map_or(0, |&v| q16_from_f32(v)));
+        let p = self.evaluate(&q, scratch);
         let q16 = |v: i32| v as f32 / 65536.0;
         let q32 = |v: u64| v as f32 / 4_294_967_296.0;
+        let map = p.map_prediction().map(q16);
         Some(Inference {
-            heading: p.map_prediction().map(q16),
-            mean: p.mean.map(q16),
+            heading: [*map.first()?, *map.get(1)?],
+            speed_m_s: map.get(2).copied(),
+            mean: first3(&p.mean.map(q16)),
             variances: [q32(p.explained_sum()), q32(p.unexplained_sum()), q32(p.total_sum())],
         })
     }
@@ -69,8 +116,8 @@ impl<const H1: usize, const H2: usize, const K: usize> PolicyNet for QNetwork<7,
 /// study: it costs `M` inferences per tick where the explained variance
 /// costs one.
 ///
-/// The heading is the first member's (so the ensemble drives like that
-/// network); the variances, summed over the outputs, are those of the
+/// The heading (and target speed) is the first member's (so the ensemble
+/// drives like that network); the variances, summed over the outputs, are those of the
 /// uniform mixture of the members' predictive distributions (law of total
 /// variance):
 /// * `variances[0]`, the epistemic part: the variance of the members'
@@ -108,20 +155,21 @@ where
     B::Target: PolicyNet,
 {
     type Scratch = <B::Target as PolicyNet>::Scratch;
+    const FEATURES: usize = <B::Target as PolicyNet>::FEATURES;
 
     fn scratch() -> Self::Scratch {
         <B::Target as PolicyNet>::scratch()
     }
 
     /// `None` if there is no member or any member fails.
-    fn infer(&self, features: &[f32; 7], scratch: &mut Self::Scratch) -> Option<Inference> {
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
         let first = self.members.first()?.infer(features, scratch)?;
         // Welford's update over the members' means.
-        let (mut mean, mut m2, mut total) = (first.mean, [0.0f32; 2], first.variances[2]);
+        let (mut mean, mut m2, mut total) = (first.mean, [0.0f32; 3], first.variances[2]);
         for (i, member) in self.members.iter().enumerate().skip(1) {
             let m = member.infer(features, scratch)?;
             let n = (i + 1) as f32;
-            for d in 0..2 {
+            for d in 0..3 {
                 let delta = m.mean[d] - mean[d];
                 mean[d] += delta / n;
                 m2[d] += delta * (m.mean[d] - mean[d]);
@@ -129,9 +177,14 @@ where
             total += m.variances[2];
         }
         let n = M as f32;
-        let epistemic = (m2[0] + m2[1]) / n;
+        let epistemic = (m2[0] + m2[1] + m2[2]) / n;
         let aleatoric = total / n;
-        Some(Inference { heading: first.heading, mean, variances: [epistemic, aleatoric, epistemic + aleatoric] })
+        Some(Inference {
+            heading: first.heading,
+            speed_m_s: first.speed_m_s,
+            mean,
+            variances: [epistemic, aleatoric, epistemic + aleatoric],
+        })
     }
 }
 

@@ -27,8 +27,14 @@ pub const STARTS_PER_RECORDING: usize = 5;
 /// the requested episodes.
 pub const MAX_RECORDING_FACTOR: usize = 4;
 
+/// The driving networks of a policy family: `IN` features, 2 × 256 tanh,
+/// `K` components over `D` outputs.
+pub type FamilyNet<const IN: usize, const K: usize, const D: usize> = Network<IN, 256, 256, K, D>;
 /// The paper's driving network sizes.
-pub type Net<const K: usize> = Network<7, 256, 256, K, 2>;
+pub type Net<const K: usize> = FamilyNet<7, K, 2>;
+/// The speed-aware family's (our extension): 10 features, outputs
+/// `(cos θ, sin θ, target speed)`.
+pub type SpeedNet<const K: usize> = FamilyNet<10, K, 3>;
 
 /// Index of the MDN (K = 10) policy in [`POLICIES`].
 pub const MDN_K10: usize = 2;
@@ -80,23 +86,27 @@ impl Policy {
     }
 }
 
-/// The three trained networks the policies use.
-pub struct Models {
+/// The three trained networks the policies use, of the paper's family
+/// (`Models`) or the speed-aware one ([`SpeedModels`]).
+pub struct Models<const IN: usize = 7, const D: usize = 2> {
     /// MDN K = 10 (UALfD, UALfD2, MDN K = 10).
-    pub mdn10: Box<Net<10>>,
+    pub mdn10: Box<FamilyNet<IN, 10, D>>,
     /// Density network (MDN K = 1).
-    pub mdn1: Box<Net<1>>,
+    pub mdn1: Box<FamilyNet<IN, 1, D>>,
     /// RegNet (stored as K = 1).
-    pub regnet: Box<Net<1>>,
+    pub regnet: Box<FamilyNet<IN, 1, D>>,
     /// A deep ensemble of MDNs (K = 10) trained with different seeds, if
     /// loaded (the distribution-shift study trains one).
-    pub ensemble: Option<Ensemble<Box<Net<10>>, ENSEMBLE_M>>,
+    pub ensemble: Option<Ensemble<Box<FamilyNet<IN, 10, D>>, ENSEMBLE_M>>,
 }
+
+/// The speed-aware family's models.
+pub type SpeedModels = Models<10, 3>;
 
 /// Members of the deep ensemble.
 pub const ENSEMBLE_M: usize = 5;
 
-impl Models {
+impl<const IN: usize, const D: usize> Models<IN, D> {
     /// The firmware for policy `i` of [`POLICIES`] ([`STANDARD`]).
     pub fn firmware(&self, i: usize) -> Box<dyn Firmware + '_> {
         self.firmware_for(STANDARD.get(i).copied().unwrap_or(Policy::SafeMode))
@@ -396,8 +406,8 @@ type StartResults = Vec<Vec<EpisodeResult>>;
 /// where they are used: the MDN (K = 10) policy (warning AUROC), the first
 /// start (figures, `keep_first`), and everywhere if `cfg.keep_steps`.
 #[allow(clippy::too_many_arguments)]
-fn run_starts(
-    models: &Models,
+fn run_starts<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
     cfg: &EvalConfig,
     by_density: &[Recording],
     starts: &[Start],
@@ -452,8 +462,8 @@ fn at_densities(rec: &Recording, densities: &[f64], seed: u64) -> Vec<Recording>
 /// # Errors
 /// [`EvalError`]: no episodes, a bad density, no recording, a recording too
 /// short for the time limit, or no valid start at all.
-pub fn evaluate(
-    models: &Models,
+pub fn evaluate<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
     traffic: &Traffic<'_>,
     cfg: &EvalConfig,
     bar: &indicatif::ProgressBar,
@@ -528,8 +538,8 @@ pub fn evaluate(
 /// Built-in traffic: batches of recordings in parallel until the episodes
 /// are supplied or [`MAX_RECORDING_FACTOR`] times the planned recordings are
 /// used.
-fn run_generated(
-    models: &Models,
+fn run_generated<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
     tc: &TrafficConfig,
     cfg: &EvalConfig,
     limit_s: f32,
@@ -598,8 +608,8 @@ fn mean_stats(all: &[TrafficStats]) -> TrafficStats {
 }
 
 /// NGSIM files: the valid starts of all files, spread over `cfg.episodes`.
-fn run_recorded(
-    models: &Models,
+fn run_recorded<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
     recs: &[NamedRecording],
     cfg: &EvalConfig,
     bar: &indicatif::ProgressBar,

@@ -1,10 +1,10 @@
 //! From nothing to the driving tables: demonstrations → training (through
 //! the trainer library) → blobs → evaluation → report.
 
-use crate::firmware::PolicyNet;
+use crate::firmware::{PolicyNet, FEATURES};
 use crate::sim::episode::{run, Scene};
 use crate::sim::eval::{
-    evaluate, DensityResult, EvalConfig, Evaluation, Models, Net, Traffic, MDN_K10, POLICIES, WARNING_TICKS,
+    evaluate, DensityResult, EvalConfig, Evaluation, FamilyNet, Models, Traffic, MDN_K10, POLICIES, WARNING_TICKS,
 };
 use crate::sim::expert::{collect, Demo, DemoStats};
 use crate::sim::traffic::{generate, TrafficConfig};
@@ -59,6 +59,24 @@ impl PipelineConfig {
 
 /// Feature and target column names of the demonstration CSV.
 pub const DEMO_COLUMNS: [&str; 9] = ["dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB_R", "d_dev", "cos_theta", "sin_theta"];
+/// The same for the speed-aware family: its 10 features, then
+/// `(cos θ, sin θ, target speed [m/s])`.
+pub const SPEED_DEMO_COLUMNS: [&str; 13] = [
+    "dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB_R", "d_dev", "v_ego", "dv_F_C", "dv_B_C", "cos_theta", "sin_theta",
+    "v_target",
+];
+
+/// One demonstration row of either family: `IN` features, `D` targets.
+pub type Row<const IN: usize, const D: usize> = ([f32; IN], [f32; D]);
+
+/// The column names of a family's rows (features, then targets).
+fn columns(inputs: usize) -> &'static [&'static str] {
+    if inputs == SPEED_DEMO_COLUMNS.len() - 3 {
+        &SPEED_DEMO_COLUMNS
+    } else {
+        &DEMO_COLUMNS
+    }
+}
 
 /// A progress bar over `len` steps (hidden when `show` is false).
 pub fn progress_bar(len: usize, prefix: &str, show: bool) -> ProgressBar {
@@ -87,15 +105,28 @@ pub fn demonstrations_on(
     recordings: std::ops::Range<usize>,
     progress: bool,
 ) -> (Vec<Demo>, DemoStats) {
+    let demo_episodes = cfg.demo_episodes;
+    gather(recordings, progress, |i| {
+        let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10_000 + i as u64);
+        let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
+        collect(&rec, demo_episodes, seed)
+    })
+}
+
+/// Runs `demonstrate` for every recording index in `recordings` in
+/// parallel and concatenates the rows in recording order (the same rows on
+/// any number of threads), adding up the statistics; a progress bar over
+/// the recordings if `progress`.
+pub fn gather<R: Send>(
+    recordings: std::ops::Range<usize>,
+    progress: bool,
+    demonstrate: impl Fn(usize) -> (Vec<R>, DemoStats) + Sync,
+) -> (Vec<R>, DemoStats) {
     let bar = progress_bar(recordings.len(), "demonstrations", progress);
-    // In parallel, concatenated in recording order: the same rows on any
-    // number of threads.
-    let per_recording: Vec<(Vec<Demo>, DemoStats)> = recordings
+    let per_recording: Vec<(Vec<R>, DemoStats)> = recordings
         .into_par_iter()
         .map(|i| {
-            let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10_000 + i as u64);
-            let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
-            let out = collect(&rec, cfg.demo_episodes, seed);
+            let out = demonstrate(i);
             bar.inc(1);
             out
         })
@@ -116,11 +147,11 @@ pub fn demonstrations_on(
 ///
 /// # Errors
 /// I/O errors.
-pub fn write_demos(path: &Path, rows: &[Demo]) -> Result<()> {
+pub fn write_demos<const IN: usize, const D: usize>(path: &Path, rows: &[Row<IN, D>]) -> Result<()> {
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
     );
-    writeln!(f, "{}", DEMO_COLUMNS.join(","))?;
+    writeln!(f, "{}", columns(IN).join(","))?;
     for (x, y) in rows {
         let v: Vec<String> = x.iter().chain(y).map(|v| format!("{v}")).collect();
         writeln!(f, "{}", v.join(","))?;
@@ -129,13 +160,14 @@ pub fn write_demos(path: &Path, rows: &[Demo]) -> Result<()> {
 }
 
 /// The demonstrations as the trainer's data set.
-pub fn dataset(rows: &[Demo]) -> Dataset {
+pub fn dataset<const IN: usize, const D: usize>(rows: &[Row<IN, D>]) -> Dataset {
     let n = rows.len();
+    let names = columns(IN);
     Dataset {
-        input_names: DEMO_COLUMNS[..7].iter().map(|s| s.to_string()).collect(),
-        output_names: DEMO_COLUMNS[7..].iter().map(|s| s.to_string()).collect(),
-        x: DMatrix::from_fn(n, 7, |r, c| rows[r].0[c]),
-        y: DMatrix::from_fn(n, 2, |r, c| rows[r].1[c]),
+        input_names: names[..IN].iter().map(|s| s.to_string()).collect(),
+        output_names: names[IN..].iter().map(|s| s.to_string()).collect(),
+        x: DMatrix::from_fn(n, IN, |r, c| rows[r].0[c]),
+        y: DMatrix::from_fn(n, D, |r, c| rows[r].1[c]),
         hash: 0,
     }
 }
@@ -159,7 +191,12 @@ pub fn train_config(cfg: &PipelineConfig, progress: bool) -> TrainConfig {
 ///
 /// # Errors
 /// File errors.
-pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: bool) -> Result<()> {
+pub fn train_models<const IN: usize, const D: usize>(
+    rows: &[Row<IN, D>],
+    cfg: &PipelineConfig,
+    dir: &Path,
+    progress: bool,
+) -> Result<()> {
     std::fs::create_dir_all(dir)?;
     for (name, bytes) in train_blobs(rows, cfg, progress)? {
         std::fs::write(dir.join(name), bytes)?;
@@ -167,30 +204,44 @@ pub fn train_models(rows: &[Demo], cfg: &PipelineConfig, dir: &Path, progress: b
     Ok(())
 }
 
-/// Trains the three driving models: `(file name, blob)` for MDN (K = 10)
-/// with its calibrated threshold, MDN (K = 1) and RegNet, in [`KINDS`] order.
+/// Trains the three driving models of the rows' family: `(file name,
+/// blob)` for MDN (K = 10) with its calibrated threshold, MDN (K = 1) and
+/// RegNet, in [`KINDS`] order.
 ///
 /// # Errors
 /// Blob export errors.
-pub fn train_blobs(rows: &[Demo], cfg: &PipelineConfig, progress: bool) -> Result<Vec<(String, Vec<u8>)>> {
+pub fn train_blobs<const IN: usize, const D: usize>(
+    rows: &[Row<IN, D>],
+    cfg: &PipelineConfig,
+    progress: bool,
+) -> Result<Vec<(String, Vec<u8>)>> {
     let data = dataset(rows);
-    let mut out = Vec::new();
-    for (name, head) in [("mdn_k10", mdn_head(10)), ("mdn_k1", mdn_head(1)), ("regnet", Head::Linear { d: 2 })] {
-        let arch = Arch { input: 7, hidden: cfg.hidden, head };
-        let t = train(arch, &data, &train_config(cfg, progress));
-        let note = format!("driving {name} seed {}", cfg.seed);
-        let bytes = match name {
-            "mdn_k10" => calibrated_blob(&t, &data, &note, cfg.threshold_percentile)?.0,
-            _ => to_blob(&t, &note, None)?,
-        };
-        out.push((format!("{name}.blob"), bytes));
-    }
-    Ok(out)
+    let family = if IN == FEATURES { "" } else { "speed-aware " };
+    let heads = [("mdn_k10", mdn_head(10, D)), ("mdn_k1", mdn_head(1, D)), ("regnet", Head::Linear { d: D })];
+    // The three trainings are independent and each deterministic: in
+    // parallel, one bar over them.
+    let bar = progress_bar(heads.len(), "training", progress);
+    let out = heads
+        .into_par_iter()
+        .map(|(name, head)| {
+            let arch = Arch { input: IN, hidden: cfg.hidden, head };
+            let t = train(arch, &data, &train_config(cfg, false));
+            let note = format!("driving {family}{name} seed {}", cfg.seed);
+            let bytes = match name {
+                "mdn_k10" => calibrated_blob(&t, &data, &note, cfg.threshold_percentile)?.0,
+                _ => to_blob(&t, &note, None)?,
+            };
+            bar.inc(1);
+            Ok((format!("{name}.blob"), bytes))
+        })
+        .collect::<Result<Vec<_>>>();
+    bar.finish_and_clear();
+    out
 }
 
-/// The driving MDNs' head: `k` components over `(cos θ, sin θ)`, σ ≤ 5.
-pub fn mdn_head(k: usize) -> Head {
-    Head::Mixture { k, d: 2, sigma_max: 5.0, epsilon: None }
+/// The driving MDNs' head: `k` components over `d` outputs (z-scored), σ ≤ 5.
+pub fn mdn_head(k: usize, d: usize) -> Head {
+    Head::Mixture { k, d, sigma_max: 5.0, epsilon: None }
 }
 
 /// The model kinds each blob of the driving study may hold.
@@ -208,7 +259,10 @@ pub const KINDS: [(&str, &[ModelKind]); 3] = [
 ///
 /// # Errors
 /// Each of these, naming the file and the value found.
-pub fn load_model<const K: usize>(path: &Path, kinds: &[ModelKind]) -> Result<Box<Net<K>>> {
+pub fn load_model<const IN: usize, const K: usize, const D: usize>(
+    path: &Path,
+    kinds: &[ModelKind],
+) -> Result<Box<FamilyNet<IN, K, D>>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     model_from_bytes(&bytes, &path.display().to_string(), kinds)
 }
@@ -217,8 +271,12 @@ pub fn load_model<const K: usize>(path: &Path, kinds: &[ModelKind]) -> Result<Bo
 ///
 /// # Errors
 /// As [`load_model`].
-pub fn model_from_bytes<const K: usize>(bytes: &[u8], name: &str, kinds: &[ModelKind]) -> Result<Box<Net<K>>> {
-    let mut net = Box::new(Net::<K>::zeroed());
+pub fn model_from_bytes<const IN: usize, const K: usize, const D: usize>(
+    bytes: &[u8],
+    name: &str,
+    kinds: &[ModelKind],
+) -> Result<Box<FamilyNet<IN, K, D>>> {
+    let mut net = Box::new(FamilyNet::<IN, K, D>::zeroed());
     net.load_into(bytes).map_err(|e| anyhow!("{name}: {e}"))?;
     if !kinds.contains(&net.meta.kind) {
         return Err(anyhow!(
@@ -227,8 +285,16 @@ pub fn model_from_bytes<const K: usize>(bytes: &[u8], name: &str, kinds: &[Model
             kinds.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(" or ")
         ));
     }
-    let probes = [net.input_mean, [60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0], [60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2]];
-    let mut scratch = <Net<K> as PolicyNet>::scratch();
+    // The input mean, and with the paper's features replaced by an open road
+    // and by a car close ahead (any further features at their mean).
+    let with = |first: [f32; 7]| -> [f32; IN] {
+        let mut x = net.input_mean;
+        x.iter_mut().zip(first).for_each(|(v, f)| *v = f);
+        x
+    };
+    let probes =
+        [net.input_mean, with([60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0]), with([60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2])];
+    let mut scratch = <FamilyNet<IN, K, D> as PolicyNet>::scratch();
     for x in probes {
         let ok =
             net.infer(&x, &mut scratch).is_some_and(|i| i.heading.iter().chain(&i.variances).all(|v| v.is_finite()));
@@ -243,7 +309,7 @@ pub fn model_from_bytes<const K: usize>(bytes: &[u8], name: &str, kinds: &[Model
 ///
 /// # Errors
 /// A missing, invalid or wrong blob, named.
-pub fn load_models(dir: &Path) -> Result<Models> {
+pub fn load_models<const IN: usize, const D: usize>(dir: &Path) -> Result<Models<IN, D>> {
     Ok(Models {
         mdn10: load_model(&dir.join(KINDS[0].0), KINDS[0].1)?,
         mdn1: load_model(&dir.join(KINDS[1].0), KINDS[1].1)?,
@@ -456,7 +522,12 @@ pub fn slug(e: &Evaluation) -> String {
 ///
 /// # Errors
 /// The first run's [`crate::sim::eval::EvalError`].
-pub fn evaluate_runs(models: &Models, runs: &[Run<'_>], cfg: &EvalConfig, progress: bool) -> Result<Vec<Evaluation>> {
+pub fn evaluate_runs<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
+    runs: &[Run<'_>],
+    cfg: &EvalConfig,
+    progress: bool,
+) -> Result<Vec<Evaluation>> {
     runs.iter()
         .map(|run| {
             let bar = progress_bar(cfg.episodes, "episodes", progress);
@@ -484,7 +555,57 @@ pub fn evaluate_and_report(
     cfg: &EvalConfig,
     progress: bool,
 ) -> Result<String> {
-    let models = load_models(models_dir)?;
+    match family_of(models_dir)? {
+        Family::Paper => report_family(&load_models::<7, 2>(models_dir)?, out, runs, cfg, progress),
+        Family::SpeedAware => report_family(&load_models::<10, 3>(models_dir)?, out, runs, cfg, progress),
+    }
+}
+
+/// The policy family of a driving model set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// The paper's: 7 features, heading only, 90 km/h.
+    Paper,
+    /// Ours: 10 features, heading and target speed.
+    SpeedAware,
+}
+
+impl Family {
+    /// The CLI and report name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Paper => "paper",
+            Family::SpeedAware => "speed-aware",
+        }
+    }
+}
+
+/// The family of the models in `dir`, from the input and output counts in
+/// the header of its `mdn_k10.blob`.
+///
+/// # Errors
+/// A missing or unreadable blob, or counts of no family (named).
+pub fn family_of(dir: &Path) -> Result<Family> {
+    let path = dir.join(KINDS[0].0);
+    let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let blob = mdn_core::blob::Blob::parse(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    match (blob.header().dims.input, blob.header().dims.outputs) {
+        (7, 2) => Ok(Family::Paper),
+        (10, 3) => Ok(Family::SpeedAware),
+        (i, o) => Err(anyhow!(
+            "{}: {i} inputs and {o} outputs is no driving policy family (the paper's has 7 and 2, the speed-aware 10 and 3)",
+            path.display()
+        )),
+    }
+}
+
+fn report_family<const IN: usize, const D: usize>(
+    models: &Models<IN, D>,
+    out: &Path,
+    runs: &[Run<'_>],
+    cfg: &EvalConfig,
+    progress: bool,
+) -> Result<String> {
     let evaluations = evaluate_runs(&models, runs, cfg, progress)?;
     let threshold = match models.mdn10.safe_threshold {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
@@ -497,7 +618,7 @@ pub fn evaluate_and_report(
         md += &markdown(e);
         md += "\n";
     }
-    write_staged(out, |dir| write_report(dir, &md, &evaluations, &models))?;
+    write_staged(out, |dir| write_report(dir, &md, &evaluations, models))?;
     Ok(md)
 }
 
@@ -530,7 +651,12 @@ pub fn write_staged(out: &Path, write: impl FnOnce(&Path) -> Result<Vec<String>>
 }
 
 /// Writes the report files into `dir` (created); returns their names.
-fn write_report(dir: &Path, md: &str, evaluations: &[Evaluation], models: &Models) -> Result<Vec<String>> {
+fn write_report<const IN: usize, const D: usize>(
+    dir: &Path,
+    md: &str,
+    evaluations: &[Evaluation],
+    models: &Models<IN, D>,
+) -> Result<Vec<String>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = vec!["report.md".to_string(), "report.json".to_string()];
     std::fs::write(dir.join("report.md"), format!("# Driving evaluation\n\n{md}"))?;

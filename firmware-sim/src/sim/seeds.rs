@@ -55,7 +55,7 @@ pub fn train_and_evaluate(
         let (rows, _) = demonstrations(&pc, progress);
         let dir = work.join(format!("seed-{seed}"));
         train_models(&rows, &pc, &dir, progress)?;
-        let models = load_models(&dir)?;
+        let models = load_models::<7, 2>(&dir)?;
         let mut per_run = evaluate_runs(&models, runs, cfg, progress)?;
         for e in &mut per_run {
             // The pictures' episodes are not needed here.

@@ -585,18 +585,35 @@ pub fn train_study_models(demos: &[Demo], cfg: &ShiftConfig, progress: bool) -> 
     let blob = |name: &str| blobs.iter().find(|b| b.0 == name).map(|b| &b.1[..]).ok_or_else(|| anyhow!("no {name}"));
     let mdn10: Box<Net<10>> = model_from_bytes(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?;
     let data = dataset(demos);
-    let arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(10) };
-    let mut members = vec![model_from_bytes::<10>(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?];
-    for m in 1..ENSEMBLE_M {
-        let seed = pc.seed.wrapping_add(1000 * m as u64);
-        let t = train(arch, &data, &TrainConfig { seed, ..train_config(pc, progress) });
+    let arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(10, 2) };
+    // Members 1.. and the MC-dropout network: independent, deterministic
+    // trainings, in parallel.
+    let bar = progress_bar(ENSEMBLE_M, "ensemble and MC dropout", progress);
+    let trained: Vec<Trained> = (1..=ENSEMBLE_M)
+        .into_par_iter()
+        .map(|m| {
+            let t = match m {
+                ENSEMBLE_M => train(
+                    Arch { input: 7, hidden: pc.hidden, head: mdn_head(1, 2) },
+                    &data,
+                    &TrainConfig { dropout_keep: Some(MC_KEEP), ..train_config(pc, false) },
+                ),
+                _ => train(arch, &data, &TrainConfig { seed: pc.seed.wrapping_add(1000 * m as u64), ..train_config(pc, false) }),
+            };
+            bar.inc(1);
+            t
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut trained = trained.into_iter();
+    let mut members = vec![model_from_bytes::<7, 10, 2>(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?];
+    for (m, t) in (1..ENSEMBLE_M).zip(trained.by_ref()) {
         let name = format!("ensemble member {m}");
         members.push(model_from_bytes(&to_blob(&t, &name, None)?, &name, &[ModelKind::Mdn])?);
     }
+    let mc = trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?;
     let members: [Box<Net<10>>; ENSEMBLE_M] =
         members.try_into().map_err(|_| anyhow!("the ensemble needs {ENSEMBLE_M} members"))?;
-    let mc_arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(1) };
-    let mc = train(mc_arch, &data, &TrainConfig { dropout_keep: Some(MC_KEEP), ..train_config(pc, progress) });
     let models = Models {
         mdn10,
         mdn1: model_from_bytes(blob(KINDS[1].0)?, KINDS[1].0, KINDS[1].1)?,
@@ -646,16 +663,18 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         policies: policies.iter().map(|p| p.policy).collect(),
         keep_steps,
     };
-    let bar = progress_bar(regimes.len(), "regimes", progress);
     let mut results = Vec::new();
-    for regime in regimes {
+    for (i, regime) in regimes.iter().enumerate() {
+        if progress {
+            eprintln!("regime {}/{}: {}", i + 1, regimes.len(), regime.name);
+        }
         let run = [Run { traffic: clone_traffic(&regime.traffic), reactive: cfg.reactive }];
-        let mut kept = evaluate_runs(&models.models, &run, &eval(&table, true), false)?;
+        let mut kept = evaluate_runs(&models.models, &run, &eval(&table, true), progress)?;
         let e = kept.pop().ok_or_else(|| anyhow!("{}: no evaluation", regime.name))?;
         let d = e.densities.into_iter().next().ok_or_else(|| anyhow!("{}: no density", regime.name))?;
         let analyses = d.episodes.iter().map(|eps| analyse(&models, &reference, eps)).collect();
         let mut rows = d.rows;
-        let curve_eval = evaluate_runs(&models.models, &run, &eval(&curve, false), false)?;
+        let curve_eval = evaluate_runs(&models.models, &run, &eval(&curve, false), progress)?;
         rows.extend(curve_eval.into_iter().flat_map(|e| e.densities.into_iter().flat_map(|d| d.rows)));
         results.push(RegimeResult {
             name: regime.name.clone(),
@@ -667,9 +686,7 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
             rows,
             analyses,
         });
-        bar.inc(1);
     }
-    bar.finish_and_clear();
     let probe: Vec<[f32; 7]> = held_out.iter().take(2000).map(|d| d.0).collect();
     Ok(Study {
         cfg: *cfg,
@@ -797,12 +814,52 @@ fn summary(s: &Study) -> String {
         );
     }
     md += &format!(
-        "\nBest far-from-data AUROC: explained {} , unexplained {}, ensemble {}, MC dropout {} of {} regimes.\n",
+        "\nBest far-from-data AUROC: explained {}, unexplained {}, ensemble {}, MC dropout {} of {} regimes.\n",
         wins[0],
         wins[1],
         wins[2],
         wins[3],
         s.regimes.len()
+    );
+    md += &versus_ensemble(s);
+    md
+}
+
+/// The single-pass explained variance against the ensemble it is meant to
+/// replace: AUROC differences per regime, on the MDN (K = 10) policy's ticks.
+fn versus_ensemble(s: &Study) -> String {
+    let mut md = String::from(
+        "\n**The explained variance against the deep ensemble** (AUROC of the explained variance minus the \
+         ensemble's, on MDN (K=10)'s ticks; positive: the single pass is better):\n\n\
+         | regime | far | collision within 1 s |\n|---|---|---|\n",
+    );
+    let (mut far, mut warn) = (Vec::new(), Vec::new());
+    for g in &s.regimes {
+        let Some(a) = g.plan.iter().position(|p| p.policy == Policy::Mdn10).and_then(|i| g.analyses.get(i)) else {
+            continue;
+        };
+        let d_far = a.signals[0].auroc_far - a.signals[2].auroc_far;
+        let d_warn = a.signals[0].auroc_collision - a.signals[2].auroc_collision;
+        far.push((g.name.as_str(), d_far));
+        warn.push((g.name.as_str(), d_warn));
+        md += &format!("| {} | {:+.3} | {:+.3} |\n", g.name, d_far, d_warn);
+    }
+    let wins = |v: &[(&str, f64)]| -> String {
+        let w: Vec<&str> = v.iter().filter(|x| x.1 > 0.0).map(|x| x.0).collect();
+        if w.is_empty() {
+            "in no regime".into()
+        } else {
+            format!("in {}", w.join(", "))
+        }
+    };
+    let mut d: Vec<f64> = far.iter().map(|x| x.1).collect();
+    d.sort_by(f64::total_cmp);
+    md += &format!(
+        "\nFar from the demonstrations, the explained variance beats the ensemble {} (median difference {}); \
+         before collisions {}.\n",
+        wins(&far),
+        nearest_rank(&d, 50.0).map_or("–".into(), |m| format!("{m:+.3}")),
+        wins(&warn)
     );
     md
 }

@@ -123,7 +123,7 @@ pub struct Curve {
 /// # Errors
 /// Model, threshold, evaluation, file or plotting errors.
 pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, progress: bool) -> Result<String> {
-    let models = load_models(models_dir)?;
+    let models = load_models::<7, 2>(models_dir)?;
     let seed = models.mdn10.meta.seed;
     let thresholds = validation_thresholds(&models, seed, progress)?;
     let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
