@@ -530,4 +530,31 @@ mod tests {
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::InferenceError));
         assert!(t.command.v_m_s.is_finite() && t.command.w_deg_s.abs() <= W_MAX_DEG_S);
     }
+
+    #[test]
+    fn the_speed_aware_family_drives_at_its_target_speed() {
+        // 10 features, outputs (cos θ, sin θ, target speed): one component at 12 m/s.
+        let mut n = Network::<10, 4, 4, 1, 3>::zeroed();
+        n.mean_b = [[1.0, 0.0, 12.0]];
+        n.var_b = [[-20.0; 3]];
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        let f = frame(); // the ego at 11 m/s, a car 30 m ahead
+        let t = c.tick(Some(&f));
+        assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
+        assert_eq!(t.command.v_m_s, reachable_speed(12.0, f.ego_speed_m_s));
+        // A target far above what the car reaches in a tick is limited to it.
+        n.mean_b = [[1.0, 0.0, 40.0]];
+        let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s + crate::firmware::ACCEL_MAX_M_S2 * TICK_S);
+        // The paper's family cruises at 90 km/h, reached within the car's limits.
+        let t = Controller::new(Some(&net(0.0, -20.0)), Gate::FRONT_GAP).tick(Some(&f));
+        assert_eq!(t.command.v_m_s, reachable_speed(CRUISE_SPEED_M_S, f.ego_speed_m_s));
+        // The gap gate tests the gap the learned speed leaves: 30 m ahead of a
+        // 10 m/s car is ample at 12 m/s and the gate stays open; behind a
+        // stopped car 3 m ahead it is not.
+        let close = SensorFrame { front_m: [60.0, 3.0, 60.0], speed_front_m_s: Some(0.0), ..f };
+        n.mean_b = [[1.0, 0.0, 12.0]];
+        let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&close));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::FrontGap));
+    }
 }
