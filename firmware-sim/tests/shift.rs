@@ -3,10 +3,7 @@
 
 use firmware_sim::sim::eval::{EvalConfig, EvalError, Policy, Traffic};
 use firmware_sim::sim::pipeline::{evaluate_runs, load_models, PipelineConfig, Run};
-use firmware_sim::sim::shift::{
-    built_in_regimes, run, Regime, ShiftConfig, Signal, CURVE_PERCENTILES,
-    GAP_GATES_M,
-};
+use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig, Signal, CURVE_PERCENTILES, GAP_GATES_M};
 use firmware_sim::sim::traffic::TrafficConfig;
 
 fn small() -> ShiftConfig {
@@ -81,10 +78,14 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
 
 #[test]
 fn an_ensemble_policy_without_an_ensemble_is_a_typed_error() {
-    let models = load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))).unwrap();
+    let models =
+        load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))).unwrap();
     assert!(models.ensemble.is_none());
     let run = [Run {
-        traffic: Traffic::Generated { name: "sparse".into(), cfg: TrafficConfig { frames: 900, ..TrafficConfig::default() } },
+        traffic: Traffic::Generated {
+            name: "sparse".into(),
+            cfg: TrafficConfig { frames: 900, ..TrafficConfig::default() },
+        },
         reactive: false,
     }];
     let cfg = EvalConfig { policies: vec![Policy::Ensemble(-3.0)], ..EvalConfig::paper(1, 1) };

@@ -477,7 +477,8 @@ pub fn evaluate<const IN: usize, const D: usize>(
     if cfg.policies.is_empty() || cfg.densities.is_empty() {
         return Err(EvalError::NothingToRun);
     }
-    if let Some(p) = cfg.policies.iter().find(|p| matches!(p, Policy::Ensemble(_))).filter(|_| models.ensemble.is_none())
+    if let Some(p) =
+        cfg.policies.iter().find(|p| matches!(p, Policy::Ensemble(_))).filter(|_| models.ensemble.is_none())
     {
         return Err(EvalError::NoEnsemble(p.name()));
     }
@@ -645,9 +646,7 @@ fn run_recorded<const IN: usize, const D: usize>(
     let results: Vec<StartResults> = chosen
         .par_iter()
         .enumerate()
-        .flat_map_iter(|(k, (i, s))| {
-            run_starts(models, cfg, &by_density[*i], &[*s], limit_s, k == 0, bar)
-        })
+        .flat_map_iter(|(k, (i, s))| run_starts(models, cfg, &by_density[*i], &[*s], limit_s, k == 0, bar))
         .collect();
     let sample = chosen.get(pick_sample(&results)).map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
     Ok((results, report, limit_s, speed, sample))

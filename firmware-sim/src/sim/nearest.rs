@@ -85,7 +85,8 @@ fn search<const D: usize>(points: &[[f32; D]], depth: usize, q: &[f32; D], best:
     let split = &points[mid];
     *best = best.min(squared(split, q));
     let diff = q[axis] - split[axis];
-    let (near, far) = if diff < 0.0 { (&points[..mid], &points[mid + 1..]) } else { (&points[mid + 1..], &points[..mid]) };
+    let (near, far) =
+        if diff < 0.0 { (&points[..mid], &points[mid + 1..]) } else { (&points[mid + 1..], &points[..mid]) };
     search(near, depth + 1, q, best);
     if diff * diff < *best {
         search(far, depth + 1, q, best);

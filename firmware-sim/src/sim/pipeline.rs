@@ -62,7 +62,18 @@ pub const DEMO_COLUMNS: [&str; 9] = ["dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB
 /// The same for the speed-aware family: its 10 features, then
 /// `(cos θ, sin θ, target speed [m/s])`.
 pub const SPEED_DEMO_COLUMNS: [&str; 13] = [
-    "dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB_R", "d_dev", "v_ego", "dv_F_C", "dv_B_C", "cos_theta", "sin_theta",
+    "dF_L",
+    "dF_C",
+    "dF_R",
+    "dB_L",
+    "dB_C",
+    "dB_R",
+    "d_dev",
+    "v_ego",
+    "dv_F_C",
+    "dv_B_C",
+    "cos_theta",
+    "sin_theta",
     "v_target",
 ];
 
@@ -292,8 +303,11 @@ pub fn model_from_bytes<const IN: usize, const K: usize, const D: usize>(
         x.iter_mut().zip(first).for_each(|(v, f)| *v = f);
         x
     };
-    let probes =
-        [net.input_mean, with([60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0]), with([60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2])];
+    let probes = [
+        net.input_mean,
+        with([60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0]),
+        with([60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2]),
+    ];
     let mut scratch = <FamilyNet<IN, K, D> as PolicyNet>::scratch();
     for x in probes {
         let ok =
@@ -606,7 +620,7 @@ fn report_family<const IN: usize, const D: usize>(
     cfg: &EvalConfig,
     progress: bool,
 ) -> Result<String> {
-    let evaluations = evaluate_runs(&models, runs, cfg, progress)?;
+    let evaluations = evaluate_runs(models, runs, cfg, progress)?;
     let threshold = match models.mdn10.safe_threshold {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
         None => {

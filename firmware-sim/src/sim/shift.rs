@@ -41,8 +41,8 @@ use crate::sim::eval::{warning_label, EvalConfig, Models, Net, Policy, Row, Traf
 use crate::sim::expert::Demo;
 use crate::sim::nearest::KdTree;
 use crate::sim::pipeline::{
-    dataset, demonstrations, demonstrations_on, evaluate_runs, mdn_head, model_from_bytes, progress_bar,
-    train_blobs, train_config, write_staged, PipelineConfig, Run, KINDS,
+    dataset, demonstrations, demonstrations_on, evaluate_runs, mdn_head, model_from_bytes, progress_bar, train_blobs,
+    train_config, write_staged, PipelineConfig, Run, KINDS,
 };
 use crate::sim::start::StartReport;
 use crate::sim::sweep::{nearest_rank, plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
@@ -142,14 +142,11 @@ impl StudyModels {
         let Some(ensemble) = self.models.ensemble.as_ref() else { return vec![None; x.len()] };
         let nets: Vec<Option<[f64; 3]>> = x
             .par_iter()
-            .map_init(
-                || <Net<10> as PolicyNet>::scratch(),
-                |s, f| {
-                    let m = self.models.mdn10.infer(f, s)?;
-                    let e = ensemble.infer(f, s)?;
-                    Some([m.variances[0], m.variances[1], e.variances[0]].map(|v| f64::from(v).ln()))
-                },
-            )
+            .map_init(<Net<10> as PolicyNet>::scratch, |s, f| {
+                let m = self.models.mdn10.infer(f, s)?;
+                let e = ensemble.infer(f, s)?;
+                Some([m.variances[0], m.variances[1], e.variances[0]].map(|v| f64::from(v).ln()))
+            })
             .collect();
         const CHUNK: usize = 8192;
         let mc: Vec<f64> = x
@@ -245,8 +242,7 @@ pub fn reference(study: &StudyModels, demos: &[Demo], held_out: &[Demo]) -> Resu
     if used == 0 {
         return Err(anyhow!("no held-out demonstration row has four finite signals"));
     }
-    let mut distances: Vec<f64> =
-        x.par_iter().filter_map(|r| tree.nearest_distance(&z(r)).map(f64::from)).collect();
+    let mut distances: Vec<f64> = x.par_iter().filter_map(|r| tree.nearest_distance(&z(r)).map(f64::from)).collect();
     distances.sort_by(f64::total_cmp);
     let percentiles = study_percentiles();
     let thresholds = columns.map(|mut c| {
@@ -298,7 +294,8 @@ pub fn table_policies(r: &Reference) -> Vec<Planned> {
 /// (K = 10) behind the gap gates [`GAP_GATES_M`].
 pub fn curve_policies(r: &Reference) -> Vec<Planned> {
     let mut v = Vec::new();
-    for (family, signal) in [("UALfD", Signal::Explained), ("UALfD2", Signal::Unexplained), ("ensemble", Signal::Ensemble)]
+    for (family, signal) in
+        [("UALfD", Signal::Explained), ("UALfD2", Signal::Unexplained), ("ensemble", Signal::Ensemble)]
     {
         for p in CURVE_PERCENTILES {
             let Some(t) = r.threshold(signal, p) else { continue };
@@ -316,9 +313,11 @@ pub fn curve_policies(r: &Reference) -> Vec<Planned> {
             _ => {}
         }
     }
-    v.extend(
-        GAP_GATES_M.iter().map(|&m| Planned { policy: Policy::GapGate(m), family: "gap gate", label: format!("{m} m") }),
-    );
+    v.extend(GAP_GATES_M.iter().map(|&m| Planned {
+        policy: Policy::GapGate(m),
+        family: "gap gate",
+        label: format!("{m} m"),
+    }));
     v
 }
 
@@ -488,8 +487,16 @@ pub fn built_in_regimes() -> Vec<Regime<'static>> {
             "sparse traffic of selfish, eager lane changers who accept short gaps (LaneChanging::AGGRESSIVE)",
             TrafficConfig { lane_changing: LaneChanging::AGGRESSIVE, ..base },
         ),
-        generated("us101-0750", TrafficPreset::Us101Early.description(), TrafficPreset::Us101Early.config(1, REGIME_FRAMES)),
-        generated("us101-0805", TrafficPreset::Us101Late.description(), TrafficPreset::Us101Late.config(1, REGIME_FRAMES)),
+        generated(
+            "us101-0750",
+            TrafficPreset::Us101Early.description(),
+            TrafficPreset::Us101Early.config(1, REGIME_FRAMES),
+        ),
+        generated(
+            "us101-0805",
+            TrafficPreset::Us101Late.description(),
+            TrafficPreset::Us101Late.config(1, REGIME_FRAMES),
+        ),
     ]
 }
 
@@ -598,7 +605,11 @@ pub fn train_study_models(demos: &[Demo], cfg: &ShiftConfig, progress: bool) -> 
                     &data,
                     &TrainConfig { dropout_keep: Some(MC_KEEP), ..train_config(pc, false) },
                 ),
-                _ => train(arch, &data, &TrainConfig { seed: pc.seed.wrapping_add(1000 * m as u64), ..train_config(pc, false) }),
+                _ => train(
+                    arch,
+                    &data,
+                    &TrainConfig { seed: pc.seed.wrapping_add(1000 * m as u64), ..train_config(pc, false) },
+                ),
             };
             bar.inc(1);
             t
@@ -777,7 +788,12 @@ fn summary(s: &Study) -> String {
                 continue;
             };
             let at = at_equal_safe_time(&curve, row.safe_share);
-            md += &format!(" {} / {} | {} |", f(100.0 * row.safe_share, 1), f(row.ego_caused_pct, 1), at.map_or("outside".into(), |v| f(v, 1)));
+            md += &format!(
+                " {} / {} | {} |",
+                f(100.0 * row.safe_share, 1),
+                f(row.ego_caused_pct, 1),
+                at.map_or("outside".into(), |v| f(v, 1))
+            );
             if family == "UALfD" {
                 if let Some(v) = at {
                     compared += 1;

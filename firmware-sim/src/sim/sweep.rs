@@ -267,7 +267,8 @@ pub fn plot_curves(
     top.titled(title, ("sans-serif", 22)).map_err(err)?;
     let panels = body.split_evenly((1, 2));
     let ego = |r: &Row| r.ego_caused_pct;
-    let all: Vec<&Row> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).chain(markers.iter().map(|m| m.0)).collect();
+    let all: Vec<&Row> =
+        series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).chain(markers.iter().map(|m| m.0)).collect();
     let max_y = all.iter().map(|r| ego(r)).fold(1.0f64, f64::max) * 1.15;
     type Axis = (&'static str, fn(&Row) -> f64);
     let axes: [Axis; 2] = [
@@ -288,8 +289,12 @@ pub fn plot_curves(
         chart.configure_mesh().x_desc(x_desc).y_desc("collisions caused by the ego [%]").draw().map_err(err)?;
         for s in series {
             let colour = s.colour;
-            let pts: Vec<(f64, f64, String)> =
-                s.points.iter().filter(|(r, _)| x_of(r).is_finite()).map(|(r, l)| (x_of(r), ego(r), l.clone())).collect();
+            let pts: Vec<(f64, f64, String)> = s
+                .points
+                .iter()
+                .filter(|(r, _)| x_of(r).is_finite())
+                .map(|(r, l)| (x_of(r), ego(r), l.clone()))
+                .collect();
             chart
                 .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
                 .map_err(err)?

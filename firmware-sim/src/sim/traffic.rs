@@ -539,7 +539,10 @@ fn run<N: Neighbours>(cfg: &TrafficConfig) -> Recording {
                         let accel = |leader| law.accel(fc.front, target, fc.speed, fc.desired, leader);
                         let after = accel(Some((gap, speed)));
                         let before = accel(index.query(&cars, target, fc.front, fc.rear(), f).0);
-                        (gap > JAM_GAP_M + fc.speed * mobil.accepted_gap_s && after > -mobil.safe_decel_m_s2, after - before)
+                        (
+                            gap > JAM_GAP_M + fc.speed * mobil.accepted_gap_s && after > -mobil.safe_decel_m_s2,
+                            after - before,
+                        )
                     }
                     None => (true, 0.0),
                 };
