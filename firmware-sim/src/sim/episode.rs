@@ -227,7 +227,7 @@ pub struct Scene<'a> {
 /// from `cars` to `next`: its leader (in the lanes it occupies) braked harder
 /// than [`DECEL_COMFORT_M_S2`] in the tick, or was outside those lanes at
 /// some tick of `recent` (it cut in).
-fn braking_forced(ego: &Ego, cars: &[Vehicle], next: &[Vehicle], recent: &[Vec<Vehicle>]) -> bool {
+pub fn braking_forced(ego: &Ego, cars: &[Vehicle], next: &[Vehicle], recent: &[Vec<Vehicle>]) -> bool {
     let Some(lead) = leader(ego, cars) else { return false };
     let braked = next
         .iter()

@@ -4,7 +4,8 @@
 //! ([`traffic_stats`]), starts by vehicle replacement ([`start`]), the
 //! replayed or reactive traffic of an episode ([`reactive`]), the episode
 //! runner with the paper's metrics ([`episode`]), the expert with its
-//! demonstrations ([`expert`]), the six-policy evaluation ([`eval`]), fault
+//! demonstrations ([`expert`]) and its speed-aware variant for dense traffic
+//! ([`speed_expert`]), the six-policy evaluation ([`eval`]), fault
 //! injection ([`faults`]), the pipeline and report ([`pipeline`]), the
 //! tables over several training seeds ([`seeds`]), the variance gate's
 //! operating curve ([`sweep`]) and the figures ([`plot`]). The rules are in `docs/driving/method.md`.
@@ -20,6 +21,7 @@ pub mod plot;
 pub mod reactive;
 pub mod seeds;
 pub mod shift;
+pub mod speed_expert;
 pub mod start;
 pub mod sweep;
 pub mod traffic;
