@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use firmware_sim::sim::eval::{EvalConfig, NamedRecording, Traffic};
+use firmware_sim::sim::expert::DemoStats;
 use firmware_sim::sim::ngsim::Recording;
 use firmware_sim::sim::pipeline::{
     demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig, Run,
@@ -66,6 +67,15 @@ impl Replay {
     }
 }
 
+/// The policy family a pipeline trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum FamilyArg {
+    /// The paper's.
+    Paper,
+    /// Speed-aware (our extension).
+    Speed,
+}
+
 /// Frames of a generated recording (150 s at 10 Hz).
 const GENERATED_FRAMES: u32 = 1500;
 
@@ -103,6 +113,11 @@ enum Command {
         /// validation rows, stored in mdn_k10.blob.
         #[arg(long, default_value_t = 99.0)]
         percentile: f64,
+        /// Policy family: the paper's (7 features, steering at 90 km/h, trained and evaluated on
+        /// the sparse preset) or speed-aware (our extension: 10 features, steering and target
+        /// speed, trained on all presets and evaluated on all of them).
+        #[arg(long, value_enum, default_value_t = FamilyArg::Paper)]
+        family: FamilyArg,
     },
     /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob); by default the
     /// shipped ones, made by `firmware-sim pipeline --seed 1` (see firmware-sim/models/README.md).
@@ -293,7 +308,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let eval_cfg = |episodes: usize, seed: u64| EvalConfig::paper(episodes, seed);
     let result = match &cli.command {
-        Command::Pipeline { out, seed, episodes, percentile } => (|| {
+        Command::Pipeline { out, seed, episodes, percentile, family } => (|| {
             if *episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
@@ -304,17 +319,32 @@ fn main() -> ExitCode {
                 ..PipelineConfig::full(*seed)
             };
             std::fs::create_dir_all(out)?;
-            eprintln!("[1/3] expert demonstrations");
-            let (rows, stats) = demonstrations(&cfg, true);
-            eprintln!(
-                "      {} rows from {} episodes ({} discarded for a collision)",
-                stats.rows, stats.episodes, stats.discarded
-            );
-            write_demos(&out.join("demos.csv"), &rows)?;
-            eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
-            train_models(&rows, &cfg, &out.join("models"), true)?;
+            eprintln!("[1/3] expert demonstrations ({family:?} family)");
+            let demos_done = |stats: DemoStats| {
+                eprintln!(
+                    "      {} rows from {} episodes ({} discarded for a collision)",
+                    stats.rows, stats.episodes, stats.discarded
+                );
+                eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
+            };
+            let traffic = match family {
+                FamilyArg::Paper => {
+                    let (rows, stats) = demonstrations(&cfg, true);
+                    write_demos(&out.join("demos.csv"), &rows)?;
+                    demos_done(stats);
+                    train_models(&rows, &cfg, &out.join("models"), true)?;
+                    TrafficPreset::Sparse.to_string()
+                }
+                FamilyArg::Speed => {
+                    let (rows, stats) = firmware_sim::sim::speed_family::demonstrations(&cfg, true);
+                    write_demos(&out.join("demos.csv"), &rows)?;
+                    demos_done(stats);
+                    train_models(&rows, &cfg, &out.join("models"), true)?;
+                    "all".to_string()
+                }
+            };
             eprintln!("[3/3] evaluation ({:.0} s so far)", start.elapsed().as_secs_f64());
-            let runs = preset_runs(&[TrafficPreset::Sparse.to_string()], Replay::NonReactive)?;
+            let runs = preset_runs(&[traffic], Replay::NonReactive)?;
             report(&out.join("models"), out, &runs, &eval_cfg(cfg.eval_episodes, *seed))?;
             say(&format!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64()))?;
             Ok(())

@@ -5,10 +5,13 @@
 //! replayed or reactive traffic of an episode ([`reactive`]), the episode
 //! runner with the paper's metrics ([`episode`]), the expert with its
 //! demonstrations ([`expert`]) and its speed-aware variant for dense traffic
-//! ([`speed_expert`]), the six-policy evaluation ([`eval`]), fault
-//! injection ([`faults`]), the pipeline and report ([`pipeline`]), the
-//! tables over several training seeds ([`seeds`]), the variance gate's
-//! operating curve ([`sweep`]) and the figures ([`plot`]). The rules are in `docs/driving/method.md`.
+//! ([`speed_expert`]) with that family's demonstrations ([`speed_family`]),
+//! the six-policy evaluation ([`eval`]), fault injection ([`faults`]), the
+//! pipeline and report ([`pipeline`]), the tables over several training
+//! seeds ([`seeds`]), the variance gate's operating curve ([`sweep`]), the
+//! distribution-shift study ([`shift`]) with its nearest-demonstration index
+//! ([`nearest`]), and the figures ([`plot`]). The rules are in
+//! `docs/driving/method.md`.
 
 pub mod episode;
 pub mod eval;
@@ -22,6 +25,7 @@ pub mod reactive;
 pub mod seeds;
 pub mod shift;
 pub mod speed_expert;
+pub mod speed_family;
 pub mod start;
 pub mod sweep;
 pub mod traffic;

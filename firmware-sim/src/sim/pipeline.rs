@@ -627,7 +627,14 @@ fn report_family<const IN: usize, const D: usize>(
             "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into()
         }
     };
-    let mut md = format!("{threshold}; UALfD2 at ln(unexplained variance) > -2. Seed {}.\n\n", cfg.seed);
+    let family = match IN {
+        FEATURES => "the paper's (7 features; the policies steer at a fixed 90 km/h)",
+        _ => "speed-aware, our extension (10 features; the policies steer and set their speed)",
+    };
+    let mut md = format!(
+        "Policy family: {family}. {threshold}; UALfD2 at ln(unexplained variance) > -2. Seed {}.\n\n",
+        cfg.seed
+    );
     for e in &evaluations {
         md += &markdown(e);
         md += "\n";
