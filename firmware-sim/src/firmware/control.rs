@@ -77,13 +77,24 @@ pub fn safe_controller(f: &SensorFrame, lane_speed_m_s: f32) -> Command {
     } else {
         0.5 * (v_front + v_back)
     };
+    let w = -5.0 * f.heading_dev_deg + 50.0 * f.lane_dev_m;
+    Command { v_m_s: within_stopping_caps(f, rule), w_deg_s: w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S) }
+}
+
+/// `wanted` [m/s] within the car's stopping envelope: steps 2–5 of
+/// [`safe_controller`] (the comfortable cap behind the car ahead in range,
+/// braking no harder than comfortable unless the emergency cap needs it,
+/// what the car reaches in one tick). The safe controller's rule goes
+/// through it, and so does the speed-aware family's learned speed.
+pub fn within_stopping_caps(f: &SensorFrame, wanted: f32) -> f32 {
+    let front = f.front_m[1];
+    let ahead = f.speed_front_m_s.filter(|_| front < SENSING_RANGE_M);
     let cap = |gap_m: f32, decel: f32| ahead.map_or(f32::INFINITY, |v| max_following_speed(front - gap_m, v, decel));
-    let v = rule
+    let v = wanted
         .min(cap(SAFE_GAP_M, DECEL_COMFORT_M_S2))
         .max(f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S)
         .min(cap(EMERGENCY_GAP_M, DECEL_MAX_M_S2));
-    let w = -5.0 * f.heading_dev_deg + 50.0 * f.lane_dev_m;
-    Command { v_m_s: reachable_speed(v, f.ego_speed_m_s), w_deg_s: w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S) }
+    reachable_speed(v, f.ego_speed_m_s)
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@
 //! back; without the hold a gap gate lets the car leave safe mode at
 //! exactly the gate's gap and cover it at 90 km/h in the next tick.
 
-use super::control::{heading_controller, safe_controller, Command};
+use super::control::{heading_controller, safe_controller, within_stopping_caps, Command};
 use super::frame::{FrameFault, SensorFrame};
 use super::policy::PolicyNet;
 use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
@@ -237,10 +237,14 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
-        // The paper's family cruises at 90 km/h; the speed-aware one drives
-        // at its target speed. Either way a speed the car reaches in one tick.
-        let target = inference.speed_m_s.unwrap_or(CRUISE_SPEED_M_S);
-        let cruise = reachable_speed(target, frame.ego_speed_m_s);
+        // The paper's family cruises at 90 km/h (reachable in one tick). The
+        // speed-aware one accelerates as its network says, within the same
+        // stopping envelope as the safe controller: no harder braking than
+        // comfortable unless the emergency cap needs it.
+        let cruise = match inference.accel_m_s2 {
+            Some(a) => within_stopping_caps(frame, frame.ego_speed_m_s + a * TICK_S),
+            None => reachable_speed(CRUISE_SPEED_M_S, frame.ego_speed_m_s),
+        };
         let front = stopping_gap(frame, cruise);
         let reason = match self.gate {
             Gate::Explained { ln_threshold, min_front_gap_m } => {
@@ -532,28 +536,32 @@ mod tests {
     }
 
     #[test]
-    fn the_speed_aware_family_drives_at_its_target_speed() {
-        // 10 features, outputs (cos θ, sin θ, target speed): one component at 12 m/s.
+    fn the_speed_aware_family_drives_at_its_acceleration() {
+        // 10 features, outputs (cos θ, sin θ, acceleration): one component at +1.5 m/s².
         let mut n = Network::<10, 4, 4, 1, 3>::zeroed();
-        n.mean_b = [[1.0, 0.0, 12.0]];
+        n.mean_b = [[1.0, 0.0, 1.5]];
         n.var_b = [[-20.0; 3]];
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
         let f = frame(); // the ego at 11 m/s, a car 30 m ahead
         let t = c.tick(Some(&f));
         assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
-        assert_eq!(t.command.v_m_s, reachable_speed(12.0, f.ego_speed_m_s));
-        // A target far above what the car reaches in a tick is limited to it.
+        assert_eq!(t.command.v_m_s, reachable_speed(f.ego_speed_m_s + 0.15, f.ego_speed_m_s));
+        // An acceleration beyond the car's is limited to it.
         n.mean_b = [[1.0, 0.0, 40.0]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, f.ego_speed_m_s + crate::firmware::ACCEL_MAX_M_S2 * TICK_S);
+        // Hard braking without a reason ahead is limited to comfortable braking.
+        n.mean_b = [[1.0, 0.0, -8.0]];
+        let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s - crate::firmware::DECEL_COMFORT_M_S2 * TICK_S);
         // The paper's family cruises at 90 km/h, reached within the car's limits.
         let t = Controller::new(Some(&net(0.0, -20.0)), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, reachable_speed(CRUISE_SPEED_M_S, f.ego_speed_m_s));
         // The gap gate tests the gap the learned speed leaves: 30 m ahead of a
-        // 10 m/s car is ample at 12 m/s and the gate stays open; behind a
-        // stopped car 3 m ahead it is not.
+        // 10 m/s car is ample and the gate stays open; behind a stopped car
+        // 3 m ahead it is not.
         let close = SensorFrame { front_m: [60.0, 3.0, 60.0], speed_front_m_s: Some(0.0), ..f };
-        n.mean_b = [[1.0, 0.0, 12.0]];
+        n.mean_b = [[1.0, 0.0, 1.5]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&close));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::FrontGap));
     }

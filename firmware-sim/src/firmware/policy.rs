@@ -3,7 +3,7 @@
 //! of either policy family:
 //! * the paper's: [`FEATURES`] inputs, outputs `(cos θ, sin θ)`;
 //! * speed-aware (our extension): [`SPEED_FEATURES`] inputs, outputs
-//!   `(cos θ, sin θ, target speed [m/s])`.
+//!   `(cos θ, sin θ, acceleration [m/s²])`.
 //!
 //! The family follows from the network's sizes, which the blob's header
 //! states and the loader checks: a network with another input count does
@@ -18,8 +18,8 @@ use mdn_core::{Network, Scratch};
 pub struct Inference {
     /// `(cos θ, sin θ)` of the MAP component's heading.
     pub heading: [f32; 2],
-    /// The MAP component's target speed [m/s] (speed-aware family only).
-    pub speed_m_s: Option<f32>,
+    /// The MAP component's acceleration [m/s²] (speed-aware family only).
+    pub accel_m_s2: Option<f32>,
     /// The mixture mean of the outputs (`(cos θ, sin θ, 0)` for the
     /// paper's family).
     pub mean: [f32; 3],
@@ -75,7 +75,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         let map = p.mixture.map_prediction();
         Some(Inference {
             heading: [*map.first()?, *map.get(1)?],
-            speed_m_s: map.get(2).copied(),
+            accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mixture.mean()),
             variances: [u.explained_sum(), u.unexplained_sum(), u.total_sum()],
         })
@@ -104,7 +104,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         let map = p.map_prediction().map(q16);
         Some(Inference {
             heading: [*map.first()?, *map.get(1)?],
-            speed_m_s: map.get(2).copied(),
+            accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean.map(q16)),
             variances: [q32(p.explained_sum()), q32(p.unexplained_sum()), q32(p.total_sum())],
         })
@@ -116,7 +116,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
 /// study: it costs `M` inferences per tick where the explained variance
 /// costs one.
 ///
-/// The heading (and target speed) is the first member's (so the ensemble
+/// The heading (and acceleration) is the first member's (so the ensemble
 /// drives like that network); the variances, summed over the outputs, are those of the
 /// uniform mixture of the members' predictive distributions (law of total
 /// variance):
@@ -181,7 +181,7 @@ where
         let aleatoric = total / n;
         Some(Inference {
             heading: first.heading,
-            speed_m_s: first.speed_m_s,
+            accel_m_s2: first.accel_m_s2,
             mean,
             variances: [epistemic, aleatoric, epistemic + aleatoric],
         })

@@ -33,7 +33,7 @@ pub type FamilyNet<const IN: usize, const K: usize, const D: usize> = Network<IN
 /// The paper's driving network sizes.
 pub type Net<const K: usize> = FamilyNet<7, K, 2>;
 /// The speed-aware family's (our extension): 10 features, outputs
-/// `(cos θ, sin θ, target speed)`.
+/// `(cos θ, sin θ, acceleration)`.
 pub type SpeedNet<const K: usize> = FamilyNet<10, K, 3>;
 
 /// Index of the MDN (K = 10) policy in [`POLICIES`].

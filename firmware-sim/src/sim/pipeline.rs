@@ -60,7 +60,7 @@ impl PipelineConfig {
 /// Feature and target column names of the demonstration CSV.
 pub const DEMO_COLUMNS: [&str; 9] = ["dF_L", "dF_C", "dF_R", "dB_L", "dB_C", "dB_R", "d_dev", "cos_theta", "sin_theta"];
 /// The same for the speed-aware family: its 10 features, then
-/// `(cos θ, sin θ, target speed [m/s])`.
+/// `(cos θ, sin θ, acceleration [m/s²])`.
 pub const SPEED_DEMO_COLUMNS: [&str; 13] = [
     "dF_L",
     "dF_C",
@@ -74,7 +74,7 @@ pub const SPEED_DEMO_COLUMNS: [&str; 13] = [
     "dv_B_C",
     "cos_theta",
     "sin_theta",
-    "v_target",
+    "accel",
 ];
 
 /// One demonstration row of either family: `IN` features, `D` targets.
@@ -580,7 +580,7 @@ pub fn evaluate_and_report(
 pub enum Family {
     /// The paper's: 7 features, heading only, 90 km/h.
     Paper,
-    /// Ours: 10 features, heading and target speed.
+    /// Ours: 10 features, heading and acceleration.
     SpeedAware,
 }
 
@@ -629,7 +629,7 @@ fn report_family<const IN: usize, const D: usize>(
     };
     let family = match IN {
         FEATURES => "the paper's (7 features; the policies steer at a fixed 90 km/h)",
-        _ => "speed-aware, our extension (10 features; the policies steer and set their speed)",
+        _ => "speed-aware, our extension (10 features; the policies steer and accelerate)",
     };
     let mut md = format!(
         "Policy family: {family}. {threshold}; UALfD2 at ln(unexplained variance) > -2. Seed {}.\n\n",

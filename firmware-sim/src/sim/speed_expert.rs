@@ -136,8 +136,13 @@ const MIN_ACCEL_M_S2: f32 = -DECEL_MAX_M_S2;
 const MAX_ACCEL_M_S2: f32 = ACCEL_MAX_M_S2;
 
 /// One demonstration row: [`crate::firmware::SensorFrame::speed_features`]
-/// and `(cos θ, sin θ, v)` of the command: desired heading θ, commanded
-/// speed v [m/s].
+/// and `(cos θ, sin θ, a)` of the command: desired heading θ and the
+/// commanded acceleration a = (v_cmd − v_ego) / TICK_S [m/s²], within
+/// −8 … +3. The acceleration rather than the speed: a speed target is
+/// almost the ego's own speed, so a network learns "keep the speed" and
+/// its small bias integrates into a drift (measured: a 0.02 m/s too low
+/// target per tick slowed the car from 8.8 to 6.6 m/s behind free road
+/// until the recorded follower hit it).
 pub type SpeedDemo = ([f32; SPEED_FEATURES], [f32; 3]);
 
 /// A car with what one tick of history tells of its motion.
@@ -609,7 +614,8 @@ pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertE
         let cars = past.last().map_or(&[][..], |c| &c[..]);
         let (heading, speed) = expert.decide(&ego, cars);
         let r = heading.to_radians();
-        out.rows.push((sense(&ego, cars).speed_features(), [r.cos(), r.sin(), speed]));
+        let accel = (speed - ego.speed_m_s) / TICK_S;
+        out.rows.push((sense(&ego, cars).speed_features(), [r.cos(), r.sin(), accel]));
         let before = ego;
         ego.step(speed, yaw_rate(heading, ego.heading_deg), TICK_S);
         let next = replay.advance(t, cars, &before, &ego);

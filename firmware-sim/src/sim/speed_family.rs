@@ -4,7 +4,7 @@
 //! as well as its lane, and its networks read
 //! [`crate::firmware::SPEED_FEATURES`] features (the paper's seven, the
 //! ego's speed and the own lane's relative speeds) and output
-//! `(cos θ, sin θ, target speed)`. The firmware is the same: the
+//! `(cos θ, sin θ, acceleration)`. The firmware is the same: the
 //! [`crate::firmware::Controller`] takes the family from the network's
 //! sizes, and the six policies are the paper's six on these networks.
 //!
