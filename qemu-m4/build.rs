@@ -1,7 +1,10 @@
 //! Bakes the golden blob into a flash `static` (no copy to RAM at run time)
 //! and the golden vectors into constant tables.
 
-use std::{env, fs, path::PathBuf};
+use std::{
+    env, fs,
+    path::{Path, PathBuf},
+};
 
 #[path = "../tests/src/golden.rs"]
 #[allow(dead_code)]
@@ -47,30 +50,17 @@ fn main() {
     g.push(']');
     fs::write(out.join("golden_fixed_cases.rs"), g).unwrap();
 
-    // The recorded drive and its two driving networks.
-    let drive_f32 = root.join("../firmware-sim/models/mdn_k10.blob");
-    let drive_fixed = root.join("../tests/golden/driving_mdn_k10_fixed.blob");
-    let replay_path = root.join("../tests/golden/replay.txt");
-    for p in [&drive_f32, &drive_fixed, &replay_path] {
-        println!("cargo:rerun-if-changed={}", p.display());
-    }
-    let mut dnet = Box::new(mdn_core::PaperNetwork::zeroed());
-    dnet.load_into(&fs::read(&drive_f32).unwrap()).expect("driving blob is valid");
-    let mut src = String::new();
-    mdn_core::codegen::write_expr(&dnet, &mut src).unwrap();
-    fs::write(out.join("drive_net.rs"), src).unwrap();
-    let mut dq = Box::new(mdn_core::fixed::QPaperNetwork::zeroed());
-    dq.load_into(&fs::read(&drive_fixed).unwrap()).expect("fixed driving blob is valid");
-    let mut src = String::new();
-    mdn_core::codegen::write_qexpr(&dq, &mut src).unwrap();
-    fs::write(out.join("drive_qnet.rs"), src).unwrap();
-    let ticks = replay::parse(&fs::read_to_string(&replay_path).unwrap()).expect("replay file parses");
-    let mut g = String::from("&[\n");
-    for t in ticks {
-        g.push_str(&format!("({:?}, {:?}, {:?}),\n", t.frame, t.f32, t.fixed));
-    }
-    g.push(']');
-    fs::write(out.join("replay_ticks.rs"), g).unwrap();
+    // The recorded drives and their driving networks: the paper's family and
+    // the speed-aware one.
+    drive::<7, 2>(&root, &out, "firmware-sim/models/mdn_k10.blob", "tests/golden/driving_mdn_k10_fixed.blob", "tests/golden/replay.txt", "drive");
+    drive::<10, 3>(
+        &root,
+        &out,
+        "firmware-sim/models/speed/mdn_k10.blob",
+        "tests/golden/driving_speed_mdn_k10_fixed.blob",
+        "tests/golden/replay_speed.txt",
+        "speed",
+    );
 
     let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
     let mut g = String::from("&[\n");
@@ -83,4 +73,32 @@ fn main() {
     }
     g.push(']');
     fs::write(out.join("golden_cases.rs"), g).unwrap();
+}
+
+/// Writes `<name>_net.rs`, `<name>_qnet.rs` and `<name>_replay_ticks.rs`
+/// (`drive_*`: `drive_net.rs`, `drive_qnet.rs`, `replay_ticks.rs`) for one
+/// recorded drive.
+fn drive<const IN: usize, const D: usize>(root: &Path, out: &Path, f32_blob: &str, fixed_blob: &str, replay: &str, name: &str) {
+    let (f, q, r) = (root.join("..").join(f32_blob), root.join("..").join(fixed_blob), root.join("..").join(replay));
+    for p in [&f, &q, &r] {
+        println!("cargo:rerun-if-changed={}", p.display());
+    }
+    let mut net = Box::new(mdn_core::Network::<IN, 256, 256, 10, D>::zeroed());
+    net.load_into(&fs::read(&f).unwrap()).expect("driving blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_expr(&net, &mut src).unwrap();
+    fs::write(out.join(format!("{name}_net.rs")), src).unwrap();
+    let mut qnet = Box::new(mdn_core::fixed::QNetwork::<IN, 256, 256, 10, D>::zeroed());
+    qnet.load_into(&fs::read(&q).unwrap()).expect("fixed driving blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_qexpr(&qnet, &mut src).unwrap();
+    fs::write(out.join(format!("{name}_qnet.rs")), src).unwrap();
+    let ticks = replay::parse(&fs::read_to_string(&r).unwrap()).expect("replay file parses");
+    let mut g = String::from("&[\n");
+    for t in ticks {
+        g.push_str(&format!("({:?}, {:?}, {:?}),\n", t.frame, t.f32, t.fixed));
+    }
+    g.push(']');
+    let ticks_file = if name == "drive" { "replay_ticks.rs".to_string() } else { format!("{name}_replay_ticks.rs") };
+    fs::write(out.join(ticks_file), g).unwrap();
 }

@@ -34,6 +34,33 @@ static DRIVE_QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_qne
 type ReplayTick = (Option<[u32; 14]>, [u32; 4], [u32; 4]);
 static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/replay_ticks.rs"));
 
+/// The speed-aware family's driving network (10 features, 3 outputs) and its drive.
+type SpeedNetwork = mdn_core::Network<10, 256, 256, 10, 3>;
+type QSpeedNetwork = mdn_core::fixed::QNetwork<10, 256, 256, 10, 3>;
+static SPEED_NET: SpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_net.rs"));
+static SPEED_QNET: QSpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_qnet.rs"));
+static SPEED_REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/speed_replay_ticks.rs"));
+
+/// Replays `ticks` through the controller with the f32 network `f` and the
+/// fixed-point network `q`, both behind UALfD's gate at `f`'s calibrated
+/// threshold; returns the ticks whose telemetry differs from the host's.
+fn replay_drive<F: PolicyNet, Q: PolicyNet>(f: &F, q: &Q, threshold: Option<f32>, ticks: &[ReplayTick]) -> u32 {
+    let gate = Gate::UALFD.with_threshold(threshold);
+    let mut cf = Controller::new(Some(f), gate);
+    let mut cq = Controller::new(Some(q), gate);
+    let mut failures = 0u32;
+    for (i, (frame, want_f32, want_fixed)) in ticks.iter().enumerate() {
+        let frame = frame.as_ref().map(replay_words::frame_of);
+        let a = replay_words::telemetry_words(&cf.tick(frame.as_ref()));
+        let b = replay_words::telemetry_words(&cq.tick(frame.as_ref()));
+        if a != *want_f32 || b != *want_fixed {
+            failures += 1;
+            hprintln!("MISMATCH replay tick {} (f32 {}, fixed {})", i, a == *want_f32, b == *want_fixed);
+        }
+    }
+    failures
+}
+
 /// The float ABI of this build: the same source runs hard- and soft-float.
 const TARGET: &str =
     if cfg!(target_abi = "eabihf") { "thumbv7em-none-eabihf (FPU)" } else { "thumbv7em-none-eabi (soft-float)" };
@@ -350,26 +377,21 @@ fn main() -> ! {
         QScratch::<256, 256>::SIZE_BYTES
     );
 
-    // 7. Replay of a recorded drive through the controller firmware: every
-    //    command bit for bit, f32 and fixed point.
-    let gate = Gate::UALFD.with_threshold(DRIVE_NET.safe_threshold);
-    let mut cf = Controller::new(Some(&DRIVE_NET), gate);
-    let mut cq = Controller::new(Some(&DRIVE_QNET), gate);
+    // 7. Replay of the recorded drives (one per policy family) through the
+    //    controller firmware: every command bit for bit, f32 and fixed point.
     let mut replay_failures = 0u32;
-    for (i, (frame, want_f32, want_fixed)) in REPLAY.iter().enumerate() {
-        let frame = frame.as_ref().map(replay_words::frame_of);
-        let a = replay_words::telemetry_words(&cf.tick(frame.as_ref()));
-        let b = replay_words::telemetry_words(&cq.tick(frame.as_ref()));
-        if a != *want_f32 || b != *want_fixed {
-            replay_failures += 1;
-            hprintln!("MISMATCH replay tick {} (f32 {}, fixed {})", i, a == *want_f32, b == *want_fixed);
-        }
+    for (name, ticks, failures) in [
+        ("the paper's", REPLAY, replay_drive(&DRIVE_NET, &DRIVE_QNET, DRIVE_NET.safe_threshold, REPLAY)),
+        ("the speed-aware", SPEED_REPLAY, replay_drive(&SPEED_NET, &SPEED_QNET, SPEED_NET.safe_threshold, SPEED_REPLAY)),
+    ] {
+        hprintln!(
+            "replay: {}/{} ticks of {} recorded drive give the host's commands bit for bit (f32 and fixed point)",
+            ticks.len() as u32 - failures,
+            ticks.len(),
+            name
+        );
+        replay_failures += failures;
     }
-    hprintln!(
-        "replay: {}/{} ticks of the recorded drive give the host's commands bit for bit (f32 and fixed point)",
-        REPLAY.len() as u32 - replay_failures,
-        REPLAY.len()
-    );
 
     // 8. Worst case of a whole controller tick over 1200 inputs: once with a
     // gate that never switches (every valid frame runs the full learned path),

@@ -12,16 +12,32 @@ use mdn_tests::replay_words::{frame_of, telemetry_words};
 const BLOB: &[u8] = include_bytes!("../../firmware-sim/models/mdn_k10.blob");
 const QBLOB: &[u8] = include_bytes!("../golden/driving_mdn_k10_fixed.blob");
 const TEXT: &str = include_str!("../golden/replay.txt");
+const SPEED_BLOB: &[u8] = include_bytes!("../../firmware-sim/models/speed/mdn_k10.blob");
+const SPEED_QBLOB: &[u8] = include_bytes!("../golden/driving_speed_mdn_k10_fixed.blob");
+const SPEED_TEXT: &str = include_str!("../golden/replay_speed.txt");
 
 #[test]
 fn the_host_replays_every_command_bit_for_bit() {
-    let mut f = Box::new(Network::<7, 256, 256, 10, 2>::zeroed());
-    f.load_into(BLOB).unwrap();
-    let mut q = Box::new(QNetwork::<7, 256, 256, 10, 2>::zeroed());
-    q.load_into(QBLOB).unwrap();
+    replay::<7, 2>(BLOB, QBLOB, TEXT);
+}
+
+#[test]
+fn the_host_replays_the_speed_aware_drive_bit_for_bit() {
+    replay::<10, 3>(SPEED_BLOB, SPEED_QBLOB, SPEED_TEXT);
+    // The speed-aware policy sets its own speed: the learned ticks do not all cruise at 25 m/s.
+    let ticks = parse(SPEED_TEXT).unwrap();
+    let learned_speeds: Vec<u32> = ticks.iter().filter(|t| t.f32[0] == 0).map(|t| t.f32[2]).collect();
+    assert!(learned_speeds.iter().any(|&v| f32::from_bits(v) < 24.0), "{learned_speeds:?}");
+}
+
+fn replay<const IN: usize, const D: usize>(blob: &[u8], qblob: &[u8], text: &str) {
+    let mut f = Box::new(Network::<IN, 256, 256, 10, D>::zeroed());
+    f.load_into(blob).unwrap();
+    let mut q = Box::new(QNetwork::<IN, 256, 256, 10, D>::zeroed());
+    q.load_into(qblob).unwrap();
     let gate = Gate::UALFD.with_threshold(f.safe_threshold);
     let (mut cf, mut cq) = (Controller::new(Some(&*f), gate), Controller::new(Some(&*q), gate));
-    let ticks = parse(TEXT).unwrap();
+    let ticks = parse(text).unwrap();
     assert!(ticks.len() >= 120);
     assert!(ticks.iter().any(|t| t.frame.is_none()), "lost frames are part of the replay");
     let mut same_mode = 0;
@@ -39,7 +55,9 @@ fn the_host_replays_every_command_bit_for_bit() {
 }
 
 #[test]
-fn the_fixed_blob_is_the_quantised_shipped_blob() {
-    let (q, _) = trainer::quantise::quantise(BLOB, None).unwrap();
-    assert!(q == QBLOB, "rerun gen-replay and commit");
+fn the_fixed_blobs_are_the_quantised_shipped_blobs() {
+    for (blob, qblob) in [(BLOB, QBLOB), (SPEED_BLOB, SPEED_QBLOB)] {
+        let (q, _) = trainer::quantise::quantise(blob, None).unwrap();
+        assert!(q == qblob, "rerun gen-replay and commit");
+    }
 }

@@ -1,39 +1,73 @@
-//! Records the drive that `qemu-m4` replays: UALfD with the shipped driving
-//! MDN (`firmware-sim/models/mdn_k10.blob`) on generated traffic, with 5 %
-//! NaN dropouts and 5 % lost frames injected, and for every tick the
-//! telemetry of the f32 controller and of the fixed-point controller (the
-//! same blob quantised, written beside it) on the same frames.
+//! Records the drives that `qemu-m4` replays: UALfD with a shipped driving
+//! MDN on generated traffic, with 5 % NaN dropouts and 5 % lost frames
+//! injected, and for every tick the telemetry of the f32 controller and of
+//! the fixed-point controller (the same blob quantised, written beside it)
+//! on the same frames. One drive per policy family: the paper's
+//! (`firmware-sim/models/mdn_k10.blob`, sparse traffic) and the speed-aware
+//! one (`firmware-sim/models/speed/mdn_k10.blob`, `us101-0750` traffic).
 //!
-//! Writes `tests/golden/driving_mdn_k10_fixed.blob` and `tests/golden/replay.txt`.
+//! Writes `tests/golden/driving_mdn_k10_fixed.blob`, `tests/golden/replay.txt`,
+//! `tests/golden/driving_speed_mdn_k10_fixed.blob` and `tests/golden/replay_speed.txt`.
 //! Usage: `cargo run --release -p mdn-tests --bin gen-replay`
 
 use firmware_sim::firmware::{Controller, Gate};
 use firmware_sim::sim::episode::{limit_ticks, run_with_sensors, Scene};
 use firmware_sim::sim::faults::{Fault, Injector};
 use firmware_sim::sim::start::valid_starts;
-use firmware_sim::sim::traffic::{generate, TrafficConfig};
+use firmware_sim::sim::traffic::{generate, TrafficConfig, TrafficPreset};
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;
 use mdn_tests::replay::{format, Tick};
 use mdn_tests::replay_words::{frame_words, telemetry_words};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Time limit of the recorded drive [s].
 const LIMIT_S: f32 = 60.0;
 
+/// One recorded drive: the f32 blob it drives with, where its quantisation
+/// and the replay go, and its traffic.
+struct Drive {
+    blob: &'static str,
+    fixed: &'static str,
+    replay: &'static str,
+    traffic: fn(u64) -> TrafficConfig,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let blob = std::fs::read(root.join("firmware-sim/models/mdn_k10.blob"))?;
+    record::<7, 2>(
+        &root,
+        &Drive {
+            blob: "firmware-sim/models/mdn_k10.blob",
+            fixed: "tests/golden/driving_mdn_k10_fixed.blob",
+            replay: "tests/golden/replay.txt",
+            traffic: |seed| TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() },
+        },
+    )?;
+    // The speed-aware family (10 features, 3 outputs) on US-101 density.
+    record::<10, 3>(
+        &root,
+        &Drive {
+            blob: "firmware-sim/models/speed/mdn_k10.blob",
+            fixed: "tests/golden/driving_speed_mdn_k10_fixed.blob",
+            replay: "tests/golden/replay_speed.txt",
+            traffic: |seed| TrafficPreset::Us101Early.config(seed, 1500),
+        },
+    )
+}
+
+fn record<const IN: usize, const D: usize>(root: &Path, drive: &Drive) -> Result<(), Box<dyn std::error::Error>> {
+    let blob = std::fs::read(root.join(drive.blob))?;
     let (qblob, _) = trainer::quantise::quantise(&blob, None)?;
-    std::fs::write(root.join("tests/golden/driving_mdn_k10_fixed.blob"), &qblob)?;
-    let mut f = Box::new(Network::<7, 256, 256, 10, 2>::zeroed());
+    std::fs::write(root.join(drive.fixed), &qblob)?;
+    let mut f = Box::new(Network::<IN, 256, 256, 10, D>::zeroed());
     f.load_into(&blob)?;
-    let mut q = Box::new(QNetwork::<7, 256, 256, 10, 2>::zeroed());
+    let mut q = Box::new(QNetwork::<IN, 256, 256, 10, D>::zeroed());
     q.load_into(&qblob)?;
     let gate = Gate::UALFD.with_threshold(f.safe_threshold);
     // The first seed whose drive lasts at least 12 s.
     for seed in 1..200u64 {
-        let rec = generate(&TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() });
+        let rec = generate(&(drive.traffic)(seed));
         let Some(&start) = valid_starts(&rec, limit_ticks(LIMIT_S), 1).0.first() else { continue };
         let mut dropout = Injector::new(Fault::Dropout { rate: 0.05 }, seed);
         let mut lost = Injector::new(Fault::LostFrame { rate: 0.05 }, seed + 1);
@@ -60,20 +94,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         let header = format!(
             "replay of one UALfD drive: traffic seed {seed}, vehicle {} replaced at frame {}, {} ticks, 5 % NaN dropout and 5 % lost frames\n\
-             networks: firmware-sim/models/mdn_k10.blob (f32) and tests/golden/driving_mdn_k10_fixed.blob (its quantisation)\n\
+             networks: {} (f32) and {} (its quantisation)\n\
              regenerate: cargo run --release -p mdn-tests --bin gen-replay\n\
              frame (14 words) or LOST | f32 telemetry: mode reason v w | fixed telemetry: mode reason v w",
             start.vehicle,
             start.frame,
-            ticks.len()
+            ticks.len(),
+            drive.blob,
+            drive.fixed
         );
-        std::fs::write(root.join("tests/golden/replay.txt"), format(&ticks, &header))?;
+        std::fs::write(root.join(drive.replay), format(&ticks, &header))?;
         let differ = ticks.iter().filter(|t| t.f32 != t.fixed).count();
         println!(
-            "wrote replay.txt: seed {seed}, {} ticks ({differ} where the fixed-point command differs from f32)",
+            "wrote {}: seed {seed}, {} ticks ({differ} where the fixed-point command differs from f32)",
+            drive.replay,
             ticks.len()
         );
         return Ok(());
     }
-    Err("no drive of 12 s found".into())
+    Err(format!("{}: no drive of 12 s found", drive.blob).into())
 }
