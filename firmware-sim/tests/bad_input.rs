@@ -1,4 +1,4 @@
-//! Bad input to `firmware-sim eval`, each case found by trying it: a clear
+//! Bad input to `firmware-sim eval` and `shift`, each case found by trying it: a clear
 //! error naming the file and the value (exit 1), never a panic (exit 101),
 //! and no output folder left behind.
 
@@ -150,4 +150,42 @@ fn a_closed_stdout_is_a_normal_end() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("report.md").exists(), "the report was still written");
     std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn models_of_two_families_or_of_none_are_refused() {
+    let d = temp("families");
+    // The speed-aware MDN beside the paper's density network and RegNet.
+    let m = models_with(&d, |m| {
+        std::fs::copy(Path::new(SHIPPED).join("speed/mdn_k10.blob"), m.join("mdn_k10.blob")).unwrap();
+    });
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k1.blob"]);
+    // A network of 8 inputs is no policy family.
+    let net = mdn_core::Network::<8, 4, 4, 2, 2>::zeroed();
+    let mut bytes = vec![0u8; net.blob_len().unwrap()];
+    let n = net.write_blob(&mut bytes).unwrap();
+    bytes.truncate(n);
+    std::fs::write(m.join("mdn_k10.blob"), bytes).unwrap();
+    fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k10.blob", "8 inputs"]);
+}
+
+/// Runs `firmware-sim shift ARGS --out OUT`: exit 1 naming every `needle`,
+/// before any training, and no output folder.
+fn shift_fails_cleanly(args: &[&str], needles: &[&str]) {
+    let d = temp("shift");
+    let out = d.join("out");
+    let o = Command::new(BIN).arg("shift").args(args).arg("--out").arg(&out).output().expect("run firmware-sim");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "exit code for {args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr for {args:?} lacks '{n}': {err}");
+    }
+    assert!(!out.exists(), "{args:?} left an output folder");
+}
+
+#[test]
+fn the_shift_study_refuses_bad_arguments_before_training() {
+    shift_fails_cleanly(&["--episodes", "0"], &["--episodes", "0"]);
+    shift_fails_cleanly(&["--regimes", "train,rush-hour"], &["rush-hour", "cut-ins", "us101-0805"]);
+    shift_fails_cleanly(&["--ngsim", "/nonexistent/us101.txt"], &["/nonexistent/us101.txt"]);
 }
