@@ -152,12 +152,26 @@ pub const DEMO_LIMIT_S: f32 = 35.0;
 /// ([`crate::sim::start`]); a recording with fewer valid starts gives fewer
 /// episodes.
 pub fn collect(rec: &Recording, episodes: usize, seed: u64) -> (Vec<Demo>, DemoStats) {
-    let (valid, _) = valid_starts(rec, limit_ticks(DEMO_LIMIT_S), episodes);
+    collect_with(rec, episodes, seed, DEMO_LIMIT_S, demonstrate)
+}
+
+/// Up to `episodes` runs of `demonstrate` (an expert episode of at most
+/// `limit_s` seconds: its rows, or `None` when it is discarded) from valid
+/// starts spread over `rec`; episode `e` gets the seed `seed ^ e`. Every
+/// expert's demonstrations are collected this way.
+pub fn collect_with<R>(
+    rec: &Recording,
+    episodes: usize,
+    seed: u64,
+    limit_s: f32,
+    demonstrate: impl Fn(&Recording, &Start, u64, f32) -> Option<Vec<R>>,
+) -> (Vec<R>, DemoStats) {
+    let (valid, _) = valid_starts(rec, limit_ticks(limit_s), episodes);
     let starts = spread(&valid, episodes);
     let mut rows = Vec::new();
     let mut discarded = 0;
     for (e, start) in starts.iter().enumerate() {
-        match demonstrate(rec, start, seed ^ e as u64, DEMO_LIMIT_S) {
+        match demonstrate(rec, start, seed ^ e as u64, limit_s) {
             Some(r) => rows.extend(r),
             None => discarded += 1,
         }

@@ -57,7 +57,7 @@ use crate::firmware::{
     DECEL_MAX_M_S2, SPEED_FEATURES, TICK_S,
 };
 use crate::sim::episode::{braking_forced, limit_ticks, time_limit_s};
-use crate::sim::expert::{heading_to_lane, DemoStats};
+use crate::sim::expert::{collect_with, heading_to_lane, DemoStats};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::{spread, valid_starts, Start};
@@ -661,19 +661,7 @@ pub fn limit_for(rec: &Recording) -> f32 {
 /// starts by vehicle replacement spread over the recording, each limited to
 /// [`limit_for`] (a recording with fewer valid starts gives fewer episodes).
 pub fn collect(rec: &Recording, episodes: usize, seed: u64) -> (Vec<SpeedDemo>, DemoStats) {
-    let limit_s = limit_for(rec);
-    let (valid, _) = valid_starts(rec, limit_ticks(limit_s), episodes);
-    let starts = spread(&valid, episodes);
-    let mut rows = Vec::new();
-    let mut discarded = 0;
-    for (e, start) in starts.iter().enumerate() {
-        match demonstrate(rec, start, seed ^ e as u64, limit_s) {
-            Some(r) => rows.extend(r),
-            None => discarded += 1,
-        }
-    }
-    let n = rows.len();
-    (rows, DemoStats { episodes: starts.len(), discarded, rows: n })
+    collect_with(rec, episodes, seed, limit_for(rec), demonstrate)
 }
 
 /// What the expert did over a set of episodes.
