@@ -52,7 +52,14 @@ fn main() {
 
     // The recorded drives and their driving networks: the paper's family and
     // the speed-aware one.
-    drive::<7, 2>(&root, &out, "firmware-sim/models/mdn_k10.blob", "tests/golden/driving_mdn_k10_fixed.blob", "tests/golden/replay.txt", "drive");
+    drive::<7, 2>(
+        &root,
+        &out,
+        "firmware-sim/models/mdn_k10.blob",
+        "tests/golden/driving_mdn_k10_fixed.blob",
+        "tests/golden/replay.txt",
+        "drive",
+    );
     drive::<10, 3>(
         &root,
         &out,
@@ -75,10 +82,16 @@ fn main() {
     fs::write(out.join("golden_cases.rs"), g).unwrap();
 }
 
-/// Writes `<name>_net.rs`, `<name>_qnet.rs` and `<name>_replay_ticks.rs`
-/// (`drive_*`: `drive_net.rs`, `drive_qnet.rs`, `replay_ticks.rs`) for one
-/// recorded drive.
-fn drive<const IN: usize, const D: usize>(root: &Path, out: &Path, f32_blob: &str, fixed_blob: &str, replay: &str, name: &str) {
+/// Writes `<name>_net.rs`, `<name>_qnet.rs` and `<name>_replay_ticks.rs` for
+/// one recorded drive.
+fn drive<const IN: usize, const D: usize>(
+    root: &Path,
+    out: &Path,
+    f32_blob: &str,
+    fixed_blob: &str,
+    replay: &str,
+    name: &str,
+) {
     let (f, q, r) = (root.join("..").join(f32_blob), root.join("..").join(fixed_blob), root.join("..").join(replay));
     for p in [&f, &q, &r] {
         println!("cargo:rerun-if-changed={}", p.display());
@@ -99,6 +112,5 @@ fn drive<const IN: usize, const D: usize>(root: &Path, out: &Path, f32_blob: &st
         g.push_str(&format!("({:?}, {:?}, {:?}),\n", t.frame, t.f32, t.fixed));
     }
     g.push(']');
-    let ticks_file = if name == "drive" { "replay_ticks.rs".to_string() } else { format!("{name}_replay_ticks.rs") };
-    fs::write(out.join(ticks_file), g).unwrap();
+    fs::write(out.join(format!("{name}_replay_ticks.rs")), g).unwrap();
 }

@@ -32,7 +32,7 @@ static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_c
 static DRIVE_NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_net.rs"));
 static DRIVE_QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/drive_qnet.rs"));
 type ReplayTick = (Option<[u32; 14]>, [u32; 4], [u32; 4]);
-static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/replay_ticks.rs"));
+static REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/drive_replay_ticks.rs"));
 
 /// The speed-aware family's driving network (10 features, 3 outputs) and its drive.
 type SpeedNetwork = mdn_core::Network<10, 256, 256, 10, 3>;
@@ -382,7 +382,11 @@ fn main() -> ! {
     let mut replay_failures = 0u32;
     for (name, ticks, failures) in [
         ("the paper's", REPLAY, replay_drive(&DRIVE_NET, &DRIVE_QNET, DRIVE_NET.safe_threshold, REPLAY)),
-        ("the speed-aware", SPEED_REPLAY, replay_drive(&SPEED_NET, &SPEED_QNET, SPEED_NET.safe_threshold, SPEED_REPLAY)),
+        (
+            "the speed-aware",
+            SPEED_REPLAY,
+            replay_drive(&SPEED_NET, &SPEED_QNET, SPEED_NET.safe_threshold, SPEED_REPLAY),
+        ),
     ] {
         hprintln!(
             "replay: {}/{} ticks of {} recorded drive give the host's commands bit for bit (f32 and fixed point)",
