@@ -717,7 +717,7 @@ fn clone_traffic<'a>(t: &Traffic<'a>) -> Traffic<'a> {
 
 /// Instructions of one f32 MDN inference on Cortex-M4F under QEMU (the
 /// README's table, `qemu-m4/run.sh`): the ensemble costs [`ENSEMBLE_M`] of them.
-pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 200_920;
+pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 202_840;
 
 fn f(v: f64, digits: usize) -> String {
     if v.is_finite() {
