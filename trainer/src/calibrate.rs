@@ -55,8 +55,7 @@ pub fn explained_percentile(blob: &[u8], x: &DMatrix<f32>, rows: &[usize], perce
     let column = p.header().iter().position(|h| h == "ln_explained_sum").unwrap_or(0);
     let mut ln: Vec<f64> = p.rows.iter().map(|r| r[column]).collect();
     ln.sort_by(f64::total_cmp);
-    let rank = ((percentile / 100.0 * ln.len() as f64).ceil() as usize).clamp(1, ln.len());
-    let t = ln[rank - 1] as f32;
+    let t = crate::stats::nearest_rank(&ln, percentile).unwrap_or(f64::NAN) as f32;
     if !t.is_finite() {
         bail!("the {percentile}th percentile of ln(explained variance) is {t}");
     }

@@ -28,5 +28,6 @@ pub mod model;
 pub mod predict;
 pub mod quantise;
 pub mod scalar;
+pub mod stats;
 pub mod study;
 pub mod train;

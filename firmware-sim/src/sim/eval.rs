@@ -19,7 +19,7 @@ use crate::sim::world::{Blame, Contact};
 use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use trainer::study::metrics::auroc;
+use trainer::stats::auroc;
 
 /// Episodes drawn from one generated recording.
 pub const STARTS_PER_RECORDING: usize = 5;

@@ -10,18 +10,7 @@ use crate::sim::pipeline::{PipelineConfig, Run};
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::path::Path;
-
-/// Median and range of `v` (NaN-free values; NaN if empty).
-pub fn median_range(v: &[f64]) -> (f64, f64, f64) {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if s.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
-    (median, s[0], s[n - 1])
-}
+use trainer::stats::median_range;
 
 fn cell(v: &[f64], digits: usize) -> String {
     let (m, lo, hi) = median_range(v);
@@ -132,11 +121,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn median_and_range() {
-        assert_eq!(median_range(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
-        assert_eq!(median_range(&[4.0, 1.0, 2.0, 3.0]), (2.5, 1.0, 4.0));
-        assert_eq!(median_range(&[f64::NAN, 5.0]), (5.0, 5.0, 5.0), "NaN (no completed episode) is skipped");
-        assert!(median_range(&[]).0.is_nan());
+    fn a_cell_is_median_and_range() {
         assert_eq!(cell(&[1.0, 2.0, 4.0], 1), "2.0 [1.0–4.0]");
+        assert_eq!(cell(&[f64::NAN, 5.0], 0), "5 [5–5]", "NaN (no completed episode) is skipped");
     }
 }

@@ -45,7 +45,7 @@ use crate::sim::pipeline::{
     train_config, write_staged, PipelineConfig, Run, KINDS,
 };
 use crate::sim::start::StartReport;
-use crate::sim::sweep::{nearest_rank, plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
+use crate::sim::sweep::{plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
 use crate::sim::traffic::{LaneChanging, TrafficConfig, TrafficPreset};
 use crate::sim::traffic_stats::TrafficStats;
 use anyhow::{anyhow, Result};
@@ -57,7 +57,7 @@ use serde_json::json;
 use std::path::Path;
 use trainer::export::to_blob;
 use trainer::model::Arch;
-use trainer::study::metrics::{auroc, spearman};
+use trainer::stats::{auroc, nearest_rank, spearman};
 use trainer::train::{train, TrainConfig, Trained};
 
 /// Further recordings of the training regime whose demonstrations are held

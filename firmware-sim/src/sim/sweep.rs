@@ -22,6 +22,7 @@ use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use serde_json::json;
 use std::path::Path;
+use trainer::stats::nearest_rank;
 use trainer::train::validation_split;
 
 /// The percentiles of the sweep (0–100).
@@ -45,13 +46,6 @@ impl Threshold {
     pub fn label(&self) -> String {
         self.percentile.map_or("paper -2".into(), |p| format!("p{p}"))
     }
-}
-
-/// The `p`-th percentile (nearest rank) of sorted `v`.
-pub fn nearest_rank<T: Copy>(sorted: &[T], p: f64) -> Option<T> {
-    let n = sorted.len();
-    let rank = ((p / 100.0 * n as f64).ceil() as usize).clamp(1, n.max(1));
-    sorted.get(rank - 1).copied()
 }
 
 /// The sweep's thresholds for the MDN of `models`: [`PERCENTILES`] of the
@@ -329,18 +323,8 @@ pub fn plot_curves(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::firmware::{Controller, Gate, Mode};
     use crate::sim::eval::Net;
-
-    #[test]
-    fn nearest_rank_percentiles() {
-        let v = [1.0f32, 2.0, 3.0, 4.0];
-        assert_eq!(nearest_rank(&v, 50.0), Some(2.0));
-        assert_eq!(nearest_rank(&v, 99.0), Some(4.0));
-        assert_eq!(nearest_rank(&v, 0.0), Some(1.0));
-        assert_eq!(nearest_rank::<f32>(&[], 50.0), None);
-    }
 
     #[test]
     fn safe_time_falls_as_the_threshold_rises_on_fixed_frames() {

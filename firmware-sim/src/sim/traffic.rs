@@ -693,7 +693,7 @@ mod tests {
     }
 
     fn median(v: Vec<f64>) -> f64 {
-        crate::sim::seeds::median_range(&v).0
+        trainer::stats::median_range(&v).0
     }
 
     /// Median density and speed over `seeds` × 1 500 frames.
@@ -829,7 +829,7 @@ mod tests {
             ];
             for (name, get) in columns {
                 let v: Vec<f64> = stats.iter().map(get).collect();
-                let (m, lo, hi) = crate::sim::seeds::median_range(&v);
+                let (m, lo, hi) = trainer::stats::median_range(&v);
                 println!("  {name:24} median {m:7.3}  range {lo:7.3} … {hi:7.3}");
             }
             let mut thirds = [(0usize, 0usize); 3];

@@ -21,14 +21,15 @@ use std::path::PathBuf;
 use trainer::export::to_blob;
 use trainer::model::{Arch, Head};
 use trainer::quantise::{from_q16, from_q32, quantise, to_q16};
-use trainer::study::metrics::auroc;
+use trainer::stats::{auroc, nearest_rank};
 use trainer::study::scenario::{self, Scenario};
 use trainer::study::StudyConfig;
 use trainer::train::{train, TrainConfig};
 
+/// The nearest-rank percentile `p` of `v` (sorted in place; NaN if empty).
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
-    v[((p / 100.0 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+    nearest_rank(v, p).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

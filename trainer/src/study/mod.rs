@@ -8,13 +8,13 @@
 //! MDNs are evaluated with `mdn-core`, MC dropout with the trainer's batched
 //! forward pass (`mdn-core` has no dropout).
 
-pub mod metrics;
 pub mod plot;
 pub mod scenario;
 
 use crate::export::to_blob;
 use crate::mc_dropout;
 use crate::model::{Arch, Head};
+use crate::stats;
 use crate::train::{evaluate_loss, train, TrainConfig, Trained};
 use anyhow::{Context, Result};
 use mdn_core::{Blob, DynNetwork, DynPrediction};
@@ -176,7 +176,7 @@ fn summarise(scenario: Scenario, eval: &GridEval, x: &DMatrix<f32>) -> Vec<Measu
                 inside: i,
                 outside: o,
                 ratio: if o > 0.0 { i / o } else { f64::INFINITY },
-                auroc: metrics::auroc(v, &inside),
+                auroc: stats::auroc(v, &inside),
             }
         })
         .collect()
@@ -376,8 +376,8 @@ pub fn run(config: &StudyConfig, out: &Path, progress: bool) -> Result<serde_jso
             composition = json!({
                 "test_nll_mdn_k10": nll(&mdn),
                 "test_nll_mdn_k1": nll(&single),
-                "spearman_explained_vs_abs_f": metrics::spearman(&ex, &abs_f),
-                "spearman_unexplained_vs_abs_f": metrics::spearman(&un, &abs_f),
+                "spearman_explained_vs_abs_f": stats::spearman(&ex, &abs_f),
+                "spearman_unexplained_vs_abs_f": stats::spearman(&un, &abs_f),
             });
             // Reconstruction along x2 = 0 (the middle grid row when g is odd).
             let mid = g / 2;

@@ -1,4 +1,7 @@
-//! Rank statistics of the study: AUROC and Spearman correlation.
+//! The statistics every study of the project reports: AUROC, Spearman
+//! correlation, nearest-rank percentiles, median and range. The synthetic
+//! study (`study`), the driving studies (`firmware-sim`) and the fixed-point
+//! accuracy report use these and no other copies.
 
 /// Ranks 1..=n with ties given their average rank.
 fn ranks(v: &[f64]) -> Vec<f64> {
@@ -33,6 +36,28 @@ pub fn auroc(score: &[f64], positive: &[bool]) -> f64 {
     (sum - n_pos * (n_pos + 1.0) / 2.0) / (n_pos * n_neg)
 }
 
+/// The `p`-th percentile (0–100) of ascending `sorted` by nearest rank: the
+/// value at rank `⌈p/100 · n⌉` (at least 1); `None` if empty.
+pub fn nearest_rank<T: Copy>(sorted: &[T], p: f64) -> Option<T> {
+    let n = sorted.len();
+    let rank = ((p / 100.0 * n as f64).ceil() as usize).clamp(1, n.max(1));
+    sorted.get(rank - 1).copied()
+}
+
+/// Median and range `(median, min, max)` of the finite values of `v` (the
+/// median of an even count is the mean of the two middle values); NaN if
+/// there are none.
+pub fn median_range(v: &[f64]) -> (f64, f64, f64) {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+    (median, s[0], s[n - 1])
+}
+
 /// Spearman rank correlation of `a` and `b`.
 pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
     let (ra, rb) = (ranks(a), ranks(b));
@@ -59,6 +84,22 @@ mod tests {
         // One of the four positive/negative pairs is misordered.
         assert_eq!(auroc(&[0.1, 0.5, 0.4, 0.9], &[false, false, true, true]), 0.75);
         assert_eq!(auroc(&[0.3], &[true]), 0.5);
+    }
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let v = [1.0f32, 2.0, 3.0, 4.0];
+        assert_eq!(nearest_rank(&v, 50.0), Some(2.0));
+        assert_eq!(nearest_rank(&v, 99.0), Some(4.0));
+        assert_eq!(nearest_rank(&v, 0.0), Some(1.0));
+        assert_eq!(nearest_rank::<f32>(&[], 50.0), None);
+    }
+
+    #[test]
+    fn median_and_range() {
+        assert_eq!(median_range(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
+        assert_eq!(median_range(&[4.0, 1.0, f64::NAN, 2.0, 3.0]), (2.5, 1.0, 4.0));
+        assert!(median_range(&[]).0.is_nan());
     }
 
     #[test]
