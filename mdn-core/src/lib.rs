@@ -62,8 +62,8 @@
 //! ## RAM
 //!
 //! An evaluation needs a [`Scratch`] (`4·(H1+H2)` bytes, 2 KiB for the paper's
-//! network) and a little stack for the outputs; see the README for the
-//! measured figure on Cortex-M4F.
+//! network) and a little stack for the outputs; the README's measured figures
+//! give the Cortex-M4F one.
 #![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]

@@ -213,7 +213,7 @@ pub fn parse_csv(bytes: &[u8], name: &str, inputs: &Columns, outputs: &Columns) 
 }
 
 /// Per-column z-score statistics: `z = (v − mean) / std`, `std` including
-/// the project's `+1e-8` convention (blob format, README).
+/// the project's `+1e-8` convention (blob format, docs/blob-format.md).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Normaliser {
     /// Column means.

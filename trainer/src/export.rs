@@ -159,7 +159,7 @@ pub fn kind_name(kind: ModelKind) -> &'static str {
 
 /// The JSON export of a blob: header, normalisation, and every layer as a
 /// logical input-major matrix (`w[j][i]`: input j → output i), enough to
-/// recompute the forward pass in numpy (layout in the README).
+/// recompute the forward pass in numpy (layout in docs/trainer.md).
 ///
 /// # Errors
 /// If the blob is invalid.

@@ -9,7 +9,7 @@
 //! which is what the Cortex-M4 dual 16-bit multiply-accumulate (`SMLAD`)
 //! needs; two outputs are computed per pass so that each input pair is
 //! loaded once for both. (LLVM currently emits `SMLABB`, one 16 × 16
-//! multiply-accumulate, for this loop; the README has the measured cost.)
+//! multiply-accumulate, for this loop; docs/fixed-point/README.md has the measured cost.)
 //!
 //! # No overflow, by construction
 //!

@@ -44,7 +44,7 @@
 //! # Error against the f32 path
 //!
 //! Measured on the driving model and the synthetic study, with the commands,
-//! in the README ("Fixed-point path").
+//! in docs/fixed-point/README.md.
 //!
 //! ```
 //! use mdn_core::fixed::{QNetwork, QScratch};

@@ -43,7 +43,7 @@ enum Command {
     },
     /// Quantise an f32 blob into a fixed-point blob (format v2) for mdn-core's integer-only
     /// evaluator: i16 weights with a per-output exponent chosen so the i32 accumulator can never
-    /// overflow, Q16.16 inputs and means, Q32 variances (formats in the README).
+    /// overflow, Q16.16 inputs and means, Q32 variances (formats in docs/fixed-point/README.md).
     Quantise {
         /// The f32 weight blob.
         blob: PathBuf,
@@ -58,7 +58,7 @@ enum Command {
         columns: ColumnArgs,
     },
     /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
-    /// (layout in the README), enough to recompute the forward pass in numpy.
+    /// (layout in docs/trainer.md), enough to recompute the forward pass in numpy.
     Export {
         /// The weight blob.
         blob: PathBuf,

@@ -61,7 +61,7 @@ pub struct StudyConfig {
 }
 
 impl StudyConfig {
-    /// The full study (about 3 minutes here; see the README).
+    /// The full study (about 3 minutes here; see docs/study/README.md).
     pub fn full(seed: u64) -> Self {
         StudyConfig {
             samples: 5000,
