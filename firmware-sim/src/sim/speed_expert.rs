@@ -48,7 +48,8 @@
 //! [`collect`] keep the rows of the episodes it finishes. Measured (the
 //! ignored test `measurement_table`, 360 starts per preset): no collision
 //! the ego caused on any preset; the collisions left are replayed cars
-//! driving into it (a few % on US-101 8:05, mostly where the replaced
+//! driving into it (3, 6 and 29 of 360 on sparse, US-101 7:50 and 8:05;
+//! on 8:05 mostly where the replaced
 //! driver had changed lanes and its recorded follower closes the gap it
 //! left, or a recorded car merges into a gap the ego now fills).
 
