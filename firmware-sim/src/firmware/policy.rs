@@ -31,14 +31,12 @@ pub struct Inference {
 pub trait PolicyNet {
     /// Its caller-owned activation memory.
     type Scratch;
-    /// How many of the frame's features it reads: [`FEATURES`] or [`SPEED_FEATURES`].
-    const FEATURES: usize;
     /// Fresh scratch.
     fn scratch() -> Self::Scratch;
-    /// One evaluation on the first [`PolicyNet::FEATURES`] of `features`
-    /// (the controller passes [`super::SensorFrame::speed_features`], whose
-    /// first seven are the paper's); `None` on an evaluator error or too few
-    /// features.
+    /// One evaluation on the first inputs of `features`, as many as the
+    /// network has ([`FEATURES`] or [`SPEED_FEATURES`]; the controller passes
+    /// [`super::SensorFrame::speed_features`], whose first seven are the
+    /// paper's); `None` on an evaluator error or too few features.
     fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference>;
 }
 
@@ -61,7 +59,6 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     for Network<IN, H1, H2, K, D>
 {
     type Scratch = Scratch<H1, H2>;
-    const FEATURES: usize = IN;
 
     fn scratch() -> Self::Scratch {
         Scratch::new()
@@ -86,7 +83,6 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     for QNetwork<IN, H1, H2, K, D>
 {
     type Scratch = QScratch<H1, H2>;
-    const FEATURES: usize = IN;
 
     fn scratch() -> Self::Scratch {
         QScratch::new()
@@ -155,7 +151,6 @@ where
     B::Target: PolicyNet,
 {
     type Scratch = <B::Target as PolicyNet>::Scratch;
-    const FEATURES: usize = <B::Target as PolicyNet>::FEATURES;
 
     fn scratch() -> Self::Scratch {
         <B::Target as PolicyNet>::scratch()

@@ -144,6 +144,7 @@ pub struct NamedRecording {
 }
 
 /// Where the episodes' traffic comes from.
+#[derive(Clone)]
 pub enum Traffic<'a> {
     /// The built-in generator: `cfg` with one seed per recording.
     Generated {

@@ -679,7 +679,7 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         if progress {
             eprintln!("regime {}/{}: {}", i + 1, regimes.len(), regime.name);
         }
-        let run = [Run { traffic: clone_traffic(&regime.traffic), reactive: cfg.reactive }];
+        let run = [Run { traffic: regime.traffic.clone(), reactive: cfg.reactive }];
         let mut kept = evaluate_runs(&models.models, &run, &eval(&table, true), progress)?;
         let e = kept.pop().ok_or_else(|| anyhow!("{}: no evaluation", regime.name))?;
         let d = e.densities.into_iter().next().ok_or_else(|| anyhow!("{}: no density", regime.name))?;
@@ -706,13 +706,6 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         regimes: results,
         host_ns: host_cost(&models.models, &probe, 7),
     })
-}
-
-fn clone_traffic<'a>(t: &Traffic<'a>) -> Traffic<'a> {
-    match t {
-        Traffic::Generated { name, cfg } => Traffic::Generated { name: name.clone(), cfg: *cfg },
-        Traffic::Recorded(r) => Traffic::Recorded(r),
-    }
 }
 
 /// Instructions of one f32 MDN inference on Cortex-M4F under QEMU (the
