@@ -7,7 +7,7 @@ use firmware_sim::sim::eval::{EvalConfig, NamedRecording, Traffic};
 use firmware_sim::sim::expert::DemoStats;
 use firmware_sim::sim::ngsim::Recording;
 use firmware_sim::sim::pipeline::{
-    demonstrations, evaluate_and_report, train_models, write_demos, PipelineConfig, Run,
+    demonstrations, evaluate_and_report, train_models, write_demos, Family, PipelineConfig, Run,
 };
 use firmware_sim::sim::traffic::TrafficPreset;
 use std::path::{Path, PathBuf};
@@ -67,15 +67,6 @@ impl Replay {
     }
 }
 
-/// The policy family a pipeline trains.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum FamilyArg {
-    /// The paper's.
-    Paper,
-    /// Speed-aware (our extension).
-    Speed,
-}
-
 /// Frames of a generated recording (150 s at 10 Hz).
 const GENERATED_FRAMES: u32 = 1500;
 
@@ -114,10 +105,10 @@ enum Command {
         #[arg(long, default_value_t = 99.0)]
         percentile: f64,
         /// Policy family: the paper's (7 features, steering at 90 km/h, trained and evaluated on
-        /// the sparse preset) or speed-aware (our extension: 10 features, steering and target
-        /// speed, trained on all presets and evaluated on all of them).
-        #[arg(long, value_enum, default_value_t = FamilyArg::Paper)]
-        family: FamilyArg,
+        /// the sparse preset) or speed-aware (our extension: 10 features, steering and
+        /// acceleration, trained on all presets and evaluated on all of them).
+        #[arg(long, value_enum, default_value_t = Family::Paper)]
+        family: Family,
     },
     /// Evaluate the blobs in a folder (mdn_k10.blob, mdn_k1.blob, regnet.blob); by default the
     /// shipped ones, made by `firmware-sim pipeline --seed 1` (see firmware-sim/models/README.md).
@@ -328,14 +319,14 @@ fn main() -> ExitCode {
                 eprintln!("[2/3] training MDN K=10, MDN K=1, RegNet ({:.0} s so far)", start.elapsed().as_secs_f64());
             };
             let traffic = match family {
-                FamilyArg::Paper => {
+                Family::Paper => {
                     let (rows, stats) = demonstrations(&cfg, true);
                     write_demos(&out.join("demos.csv"), &rows)?;
                     demos_done(stats);
                     train_models(&rows, &cfg, &out.join("models"), true)?;
                     TrafficPreset::Sparse.to_string()
                 }
-                FamilyArg::Speed => {
+                Family::SpeedAware => {
                     let (rows, stats) = firmware_sim::sim::speed_family::demonstrations(&cfg, true);
                     write_demos(&out.join("demos.csv"), &rows)?;
                     demos_done(stats);

@@ -1,7 +1,7 @@
 //! From nothing to the driving tables: demonstrations → training (through
 //! the trainer library) → blobs → evaluation → report.
 
-use crate::firmware::{PolicyNet, FEATURES};
+use crate::firmware::{PolicyNet, FEATURES, SPEED_FEATURES};
 use crate::sim::episode::{run, Scene};
 use crate::sim::eval::{
     evaluate, DensityResult, EvalConfig, Evaluation, FamilyNet, Models, Traffic, MDN_K10, POLICIES, WARNING_TICKS,
@@ -78,15 +78,59 @@ pub const SPEED_DEMO_COLUMNS: [&str; 13] = [
 ];
 
 /// One demonstration row of either family: `IN` features, `D` targets.
-pub type Row<const IN: usize, const D: usize> = ([f32; IN], [f32; D]);
+pub type DemoRow<const IN: usize, const D: usize> = ([f32; IN], [f32; D]);
 
-/// The column names of a family's rows (features, then targets).
-fn columns(inputs: usize) -> &'static [&'static str] {
-    if inputs == SPEED_DEMO_COLUMNS.len() - 3 {
-        &SPEED_DEMO_COLUMNS
-    } else {
-        &DEMO_COLUMNS
+/// The policy family of a driving model set or of demonstration rows; it
+/// follows from the input and output counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Family {
+    /// The paper's: 7 features, heading only, 90 km/h.
+    Paper,
+    /// Ours: 10 features, heading and acceleration.
+    #[value(name = "speed")]
+    SpeedAware,
+}
+
+impl Family {
+    /// The family of `inputs` features and `outputs` targets, if any.
+    pub fn from_sizes(inputs: usize, outputs: usize) -> Option<Family> {
+        match (inputs, outputs) {
+            (FEATURES, 2) => Some(Family::Paper),
+            (SPEED_FEATURES, 3) => Some(Family::SpeedAware),
+            _ => None,
+        }
     }
+
+    /// Its demonstration columns: features, then targets.
+    pub fn columns(self) -> &'static [&'static str] {
+        match self {
+            Family::Paper => &DEMO_COLUMNS,
+            Family::SpeedAware => &SPEED_DEMO_COLUMNS,
+        }
+    }
+
+    /// What the report says of it.
+    pub fn description(self) -> &'static str {
+        match self {
+            Family::Paper => "the paper's (7 features; the policies steer at a fixed 90 km/h)",
+            Family::SpeedAware => "speed-aware, our extension (10 features; the policies steer and accelerate)",
+        }
+    }
+
+    /// The prefix of its blobs' notes (`driving speed-aware mdn_k10 seed 1`).
+    fn note_prefix(self) -> &'static str {
+        match self {
+            Family::Paper => "",
+            Family::SpeedAware => "speed-aware ",
+        }
+    }
+}
+
+/// The error for sizes of no family.
+fn no_family(what: &str, inputs: usize, outputs: usize) -> anyhow::Error {
+    anyhow!(
+        "{what}: {inputs} inputs and {outputs} outputs is no driving policy family (the paper's has 7 and 2, the speed-aware 10 and 3)"
+    )
 }
 
 /// A progress bar over `len` steps (hidden when `show` is false).
@@ -157,12 +201,13 @@ pub fn gather<R: Send>(
 /// Writes demonstrations as the trainer's CSV.
 ///
 /// # Errors
-/// I/O errors.
-pub fn write_demos<const IN: usize, const D: usize>(path: &Path, rows: &[Row<IN, D>]) -> Result<()> {
+/// Rows of no family (before anything is written), or I/O errors.
+pub fn write_demos<const IN: usize, const D: usize>(path: &Path, rows: &[DemoRow<IN, D>]) -> Result<()> {
+    let family = Family::from_sizes(IN, D).ok_or_else(|| no_family(&path.display().to_string(), IN, D))?;
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
     );
-    writeln!(f, "{}", columns(IN).join(","))?;
+    writeln!(f, "{}", family.columns().join(","))?;
     for (x, y) in rows {
         let v: Vec<String> = x.iter().chain(y).map(|v| format!("{v}")).collect();
         writeln!(f, "{}", v.join(","))?;
@@ -171,12 +216,18 @@ pub fn write_demos<const IN: usize, const D: usize>(path: &Path, rows: &[Row<IN,
 }
 
 /// The demonstrations as the trainer's data set.
-pub fn dataset<const IN: usize, const D: usize>(rows: &[Row<IN, D>]) -> Dataset {
+/// The columns are named by the rows' family (`x0…`, `y0…` for sizes of
+/// none).
+pub fn dataset<const IN: usize, const D: usize>(rows: &[DemoRow<IN, D>]) -> Dataset {
     let n = rows.len();
-    let names = columns(IN);
+    let names: Vec<String> = match Family::from_sizes(IN, D) {
+        Some(f) => f.columns().iter().map(|s| s.to_string()).collect(),
+        None => (0..IN).map(|i| format!("x{i}")).chain((0..D).map(|i| format!("y{i}"))).collect(),
+    };
+    let (inputs, outputs) = names.split_at(IN);
     Dataset {
-        input_names: names[..IN].iter().map(|s| s.to_string()).collect(),
-        output_names: names[IN..].iter().map(|s| s.to_string()).collect(),
+        input_names: inputs.to_vec(),
+        output_names: outputs.to_vec(),
         x: DMatrix::from_fn(n, IN, |r, c| rows[r].0[c]),
         y: DMatrix::from_fn(n, D, |r, c| rows[r].1[c]),
         hash: 0,
@@ -203,7 +254,7 @@ pub fn train_config(cfg: &PipelineConfig, progress: bool) -> TrainConfig {
 /// # Errors
 /// File errors.
 pub fn train_models<const IN: usize, const D: usize>(
-    rows: &[Row<IN, D>],
+    rows: &[DemoRow<IN, D>],
     cfg: &PipelineConfig,
     dir: &Path,
     progress: bool,
@@ -220,14 +271,14 @@ pub fn train_models<const IN: usize, const D: usize>(
 /// RegNet, in [`KINDS`] order.
 ///
 /// # Errors
-/// Blob export errors.
+/// Sizes of no family, or blob export errors.
 pub fn train_blobs<const IN: usize, const D: usize>(
-    rows: &[Row<IN, D>],
+    rows: &[DemoRow<IN, D>],
     cfg: &PipelineConfig,
     progress: bool,
 ) -> Result<Vec<(String, Vec<u8>)>> {
     let data = dataset(rows);
-    let family = if IN == FEATURES { "" } else { "speed-aware " };
+    let family = Family::from_sizes(IN, D).ok_or_else(|| no_family("the demonstrations", IN, D))?.note_prefix();
     let heads = [("mdn_k10", mdn_head(10, D)), ("mdn_k1", mdn_head(1, D)), ("regnet", Head::Linear { d: D })];
     // The three trainings are independent and each deterministic: in
     // parallel, one bar over them.
@@ -520,10 +571,15 @@ pub struct Run<'a> {
     pub reactive: bool,
 }
 
+/// `name` as a file-name part: ASCII letters, digits and `-` kept, anything
+/// else `_`, at most 40 characters.
+pub fn file_part(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect()
+}
+
 /// A file name part for a run: the traffic's name, `-reactive` if so.
 pub fn slug(e: &Evaluation) -> String {
-    let base: String =
-        e.traffic.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect();
+    let base = file_part(&e.traffic);
     if e.reactive {
         format!("{base}-reactive")
     } else {
@@ -575,25 +631,6 @@ pub fn evaluate_and_report(
     }
 }
 
-/// The policy family of a driving model set.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Family {
-    /// The paper's: 7 features, heading only, 90 km/h.
-    Paper,
-    /// Ours: 10 features, heading and acceleration.
-    SpeedAware,
-}
-
-impl Family {
-    /// The CLI and report name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Family::Paper => "paper",
-            Family::SpeedAware => "speed-aware",
-        }
-    }
-}
-
 /// The family of the models in `dir`, from the input and output counts in
 /// the header of its `mdn_k10.blob`.
 ///
@@ -603,14 +640,8 @@ pub fn family_of(dir: &Path) -> Result<Family> {
     let path = dir.join(KINDS[0].0);
     let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let blob = mdn_core::blob::Blob::parse(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    match (blob.header().dims.input, blob.header().dims.outputs) {
-        (7, 2) => Ok(Family::Paper),
-        (10, 3) => Ok(Family::SpeedAware),
-        (i, o) => Err(anyhow!(
-            "{}: {i} inputs and {o} outputs is no driving policy family (the paper's has 7 and 2, the speed-aware 10 and 3)",
-            path.display()
-        )),
-    }
+    let (inputs, outputs) = (blob.header().dims.input as usize, blob.header().dims.outputs as usize);
+    Family::from_sizes(inputs, outputs).ok_or_else(|| no_family(&path.display().to_string(), inputs, outputs))
 }
 
 fn report_family<const IN: usize, const D: usize>(
@@ -627,10 +658,7 @@ fn report_family<const IN: usize, const D: usize>(
             "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into()
         }
     };
-    let family = match IN {
-        FEATURES => "the paper's (7 features; the policies steer at a fixed 90 km/h)",
-        _ => "speed-aware, our extension (10 features; the policies steer and accelerate)",
-    };
+    let family = Family::from_sizes(IN, D).ok_or_else(|| no_family("the models", IN, D))?.description();
     let mut md = format!(
         "Policy family: {family}. {threshold}; UALfD2 at ln(unexplained variance) > -2. Seed {}.\n\n",
         cfg.seed

@@ -41,8 +41,8 @@ use crate::sim::eval::{warning_label, EvalConfig, Models, Net, Policy, Row, Traf
 use crate::sim::expert::Demo;
 use crate::sim::nearest::KdTree;
 use crate::sim::pipeline::{
-    dataset, demonstrations, demonstrations_on, evaluate_runs, mdn_head, model_from_bytes, progress_bar, train_blobs,
-    train_config, write_staged, PipelineConfig, Run, KINDS,
+    dataset, demonstrations, demonstrations_on, evaluate_runs, file_part, mdn_head, model_from_bytes, progress_bar,
+    train_blobs, train_config, write_staged, PipelineConfig, Run, KINDS,
 };
 use crate::sim::start::StartReport;
 use crate::sim::sweep::{plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
@@ -905,7 +905,7 @@ fn regime_markdown(g: &RegimeResult) -> String {
             f(100.0 * b.sensor, 1)
         );
     }
-    md += &format!("\n![operating curve](curve_{}.png)\n\n", slug(&g.name));
+    md += &format!("\n![operating curve](curve_{}.png)\n\n", file_part(&g.name));
     md += "Signals on each table policy's ticks: AUROC for far / for a collision within 1 s, per signal; far share; \
            ticks (last-second / clear).\n\n\
            | policy | ticks | far | explained | unexplained | ensemble | MC dropout | ρ(explained, distance) |\n\
@@ -961,11 +961,6 @@ fn cost(s: &Study) -> String {
         );
     }
     md + "\n"
-}
-
-/// A file-name part for a regime.
-pub fn slug(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(40).collect()
 }
 
 /// The study as JSON.
@@ -1068,7 +1063,7 @@ pub fn run(cfg: &ShiftConfig, regimes: &[Regime<'_>], out: &Path, command: &str,
         std::fs::write(dir.join("shift.json"), serde_json::to_string_pretty(&to_json(&s))?)?;
         let mut files = vec!["shift.md".to_string(), "shift.json".to_string()];
         for g in &s.regimes {
-            let name = format!("curve_{}.png", slug(&g.name));
+            let name = format!("curve_{}.png", file_part(&g.name));
             plot_regime(&dir.join(&name), g)?;
             files.push(name);
         }
@@ -1096,6 +1091,6 @@ mod tests {
     fn shares_and_labels() {
         assert_eq!(share([true, false, false, true].into_iter()), 0.5);
         assert_eq!(share(std::iter::empty()), 0.0);
-        assert_eq!(slug("us101 0750/x"), "us101_0750_x");
+        assert_eq!(file_part("us101 0750/x"), "us101_0750_x");
     }
 }

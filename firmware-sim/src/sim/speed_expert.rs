@@ -865,7 +865,7 @@ mod tests {
     /// starts per preset; for comparison, how many of the same starts the
     /// paper's fixed-speed expert does not finish (collision or time-out).
     #[test]
-    #[ignore]
+    #[ignore = "the 1 080-start measurement behind the module docs; run in release with --nocapture"]
     fn measurement_table() {
         println!("| preset | starts | completed | ego-caused | traffic-caused | timed out | mean elapsed [s] | lane changes L/R | paper expert not finished |");
         println!("|---|---|---|---|---|---|---|---|---|");
