@@ -156,6 +156,10 @@ enum Command {
         /// The first training seed.
         #[arg(long, default_value_t = 1)]
         first: u64,
+        /// Policy family: the paper's or the speed-aware one (our extension), trained by the
+        /// pipeline as `pipeline --family` does.
+        #[arg(long, value_enum, default_value_t = Family::Paper)]
+        family: Family,
         #[command(flatten)]
         study: StudyArgs,
     },
@@ -384,7 +388,7 @@ fn main() -> ExitCode {
             say(&md)?;
             say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
-        Command::Seeds { out, count, first, study } => (|| {
+        Command::Seeds { out, count, first, family, study } => (|| {
             let (episodes, seed) = (study.episodes, study.seed);
             let cfg = eval_cfg(episodes, seed);
             if cfg.episodes == 0 || *count == 0 {
@@ -394,12 +398,13 @@ fn main() -> ExitCode {
             let runs = preset_runs(&study.traffic, study.replay)?;
             let seeds: Vec<u64> = (*first..first.saturating_add(*count)).collect();
             let work = std::env::temp_dir().join(format!("firmware-sim-seeds-{}", std::process::id()));
-            let all = firmware_sim::sim::seeds::train_and_evaluate(&seeds, &runs, &cfg, &work, true);
+            let all = firmware_sim::sim::seeds::train_and_evaluate(*family, &seeds, &runs, &cfg, &work, true);
             std::fs::remove_dir_all(&work).ok();
             let all = all?;
-            let md = firmware_sim::sim::seeds::markdown(&seeds, &all);
+            let md = firmware_sim::sim::seeds::markdown(*family, &seeds, &all);
             let title = format!(
-                "# Driving tables over training seeds\n\n`firmware-sim seeds --count {count} --first {first} --episodes {episodes} --seed {seed}` ({:.0} s)\n\n",
+                "# Driving tables over training seeds\n\n`firmware-sim seeds --family {} --count {count} --first {first} --episodes {episodes} --seed {seed}` ({:.0} s)\n\n",
+                family.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string()),
                 start.elapsed().as_secs_f64()
             );
             std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;

@@ -2,11 +2,12 @@
 //! pipeline trains its own three models (demonstrations and training seeded
 //! by it), and every model set drives the same evaluation episodes (one
 //! evaluation seed), so the spread is the training's. Reported as median and
-//! range over the seeds, with how often the paper's ordering holds.
+//! range over the seeds, with how often the paper's ordering holds. Either
+//! policy family ([`Family`]).
 
 use crate::sim::eval::{EvalConfig, Evaluation, Row, POLICIES};
 use crate::sim::pipeline::{demonstrations, evaluate_runs, load_models, ordering, run_title, train_models};
-use crate::sim::pipeline::{PipelineConfig, Run};
+use crate::sim::pipeline::{Family, PipelineConfig, Run};
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::path::Path;
@@ -17,13 +18,14 @@ fn cell(v: &[f64], digits: usize) -> String {
     format!("{m:.digits$} [{lo:.digits$}–{hi:.digits$}]")
 }
 
-/// Trains the models of every seed in `seeds` (in a scratch folder under
-/// `work`, removed afterwards) and evaluates each on every run; returns the
-/// evaluations, `[seed][run]`.
+/// Trains the `family`'s models of every seed in `seeds` (in a scratch
+/// folder under `work`, removed afterwards) and evaluates each on every run;
+/// returns the evaluations, `[seed][run]`.
 ///
 /// # Errors
 /// Training, file or evaluation errors.
 pub fn train_and_evaluate(
+    family: Family,
     seeds: &[u64],
     runs: &[Run<'_>],
     cfg: &EvalConfig,
@@ -41,11 +43,17 @@ pub fn train_and_evaluate(
             );
         }
         let pc = PipelineConfig::full(seed);
-        let (rows, _) = demonstrations(&pc, progress);
         let dir = work.join(format!("seed-{seed}"));
-        train_models(&rows, &pc, &dir, progress)?;
-        let models = load_models::<7, 2>(&dir)?;
-        let mut per_run = evaluate_runs(&models, runs, cfg, progress)?;
+        let mut per_run = match family {
+            Family::Paper => {
+                train_models(&demonstrations(&pc, progress).0, &pc, &dir, progress)?;
+                evaluate_runs(&load_models::<7, 2>(&dir)?, runs, cfg, progress)?
+            }
+            Family::SpeedAware => {
+                train_models(&crate::sim::speed_family::demonstrations(&pc, progress).0, &pc, &dir, progress)?;
+                evaluate_runs(&load_models::<10, 3>(&dir)?, runs, cfg, progress)?
+            }
+        };
         for e in &mut per_run {
             // The pictures' episodes are not needed here.
             for d in &mut e.densities {
@@ -61,10 +69,11 @@ pub fn train_and_evaluate(
 
 /// Markdown of the seed study: per run and density, each policy's median
 /// [range] over the seeds, and in how many seeds the paper's ordering holds.
-pub fn markdown(seeds: &[u64], all: &[Vec<Evaluation>]) -> String {
+pub fn markdown(family: Family, seeds: &[u64], all: &[Vec<Evaluation>]) -> String {
     let mut s = format!(
-        "Training seeds {:?} (each trains its own MDN K=10, MDN K=1 and RegNet with the whole pipeline); the same \
-         evaluation episodes for every seed. Median [min–max] over the {} seeds.\n",
+        "Policy family: {}. Training seeds {:?} (each trains its own MDN K=10, MDN K=1 and RegNet with the whole \
+         pipeline); the same evaluation episodes for every seed. Median [min–max] over the {} seeds.\n",
+        family.description(),
         seeds,
         seeds.len()
     );

@@ -48,7 +48,7 @@
 //! [`collect`] keep the rows of the episodes it finishes. Measured (the
 //! ignored test `measurement_table`, 360 starts per preset): no collision
 //! the ego caused on any preset; the collisions left are replayed cars
-//! driving into it (3, 6 and 29 of 360 on sparse, US-101 7:50 and 8:05;
+//! driving into it (2, 5 and 30 of 360 on sparse, US-101 7:50 and 8:05;
 //! on 8:05 mostly where the replaced
 //! driver had changed lanes and its recorded follower closes the gap it
 //! left, or a recorded car merges into a gap the ego now fills).
@@ -83,8 +83,11 @@ pub const FLOW_MARGIN_M_S: f32 = 2.0;
 /// Least IDM free-road term: above the desired speed the ego decelerates at
 /// most this share of [`IDM_ACCEL_M_S2`].
 pub const OVER_SPEED_TERM: f32 = 0.5;
-/// IDM time headway [s] (the traffic generator's drivers keep 1.2 s too).
-pub const HEADWAY_S: f32 = 1.2;
+/// IDM time headway [s]. Shorter than the traffic generator's 1.2 s: at 1.2 s
+/// the expert fell behind Safe Mode in dense traffic (US-101 7:50, 495 paired
+/// starts: 21.10 s against 21.04 s), whose equal-braking cap follows closer;
+/// at 0.9 s it is ahead (20.72 s) and the caps keep it collision-free.
+pub const HEADWAY_S: f32 = 0.9;
 /// IDM jam gap [m], also the gap the comfortable cap keeps.
 pub const JAM_GAP_M: f32 = 2.0;
 /// IDM maximum acceleration [m/s²] (the car could do [`ACCEL_MAX_M_S2`]).
@@ -834,7 +837,9 @@ mod tests {
         }
     }
 
-    /// Ego-caused collisions and completions on a small sample of every preset.
+    /// Ego-caused collisions, time-outs and the collisions replayed cars
+    /// cause, on a small sample of every preset (30 starts; over 360 the
+    /// traffic caused 0.6–8.3 %, see the module docs: at most a quarter here).
     #[test]
     fn the_speed_expert_drives_every_preset_without_causing_a_collision() {
         for (preset, frames) in
@@ -845,7 +850,8 @@ mod tests {
             println!("{preset}: {s:?}");
             assert!(s.starts >= 25, "{preset}: {s:?}");
             assert_eq!(s.blamed(Blame::Ego), 0, "{preset}: {s:?}");
-            assert!(s.completed_pct() >= 90.0, "{preset}: {s:?}");
+            assert_eq!(s.timed_out, 0, "it never gets stuck: {preset}: {s:?}");
+            assert!(s.blamed(Blame::Traffic) * 4 <= s.starts, "{preset}: {s:?}");
         }
     }
 
