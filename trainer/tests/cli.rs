@@ -214,3 +214,48 @@ fn quantise_writes_a_fixed_point_blob_that_inspect_reads() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unsupported blob format version 2"));
 }
+
+/// Runs mdn-train with ARGS and a standard output whose reader has gone away
+/// (`mdn-train … | head -c 0`); returns the output (stderr captured).
+fn run_with_closed_stdout(args: &[&str]) -> Output {
+    let mut child = bin()
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run mdn-train");
+    drop(child.stdout.take());
+    child.wait_with_output().unwrap()
+}
+
+/// A small trained MDN (K = 3, 2 -> 8 -> 8) and its training data, in `d`.
+fn small_mdn(d: &Path) -> (PathBuf, PathBuf) {
+    let (data, blob) = (d.join("train.csv"), d.join("mdn.blob"));
+    write_data(&data, 200);
+    let args = ["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "8,8", "--epochs", "2", "--quiet"];
+    let out = run(&[&args[..], &["--mixtures", "3", "--out", s(&blob)]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    (data, blob)
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_exit_0() {
+    let d = dir("pipe");
+    let (data, blob) = small_mdn(&d);
+    for args in [
+        vec!["export", s(&blob)],
+        vec!["inspect", s(&blob)],
+        vec!["predict", "--model", s(&blob), "--data", s(&data)],
+        vec!["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "4,4", "--epochs", "1", "--quiet", "--out"],
+    ] {
+        let mut args = args.clone();
+        let extra = d.join("pipe.blob");
+        if args[0] == "train" {
+            args.push(s(&extra));
+        }
+        let out = run_with_closed_stdout(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?} wrote to stderr: {err}");
+    }
+}

@@ -13,17 +13,7 @@ use firmware_sim::sim::traffic::TrafficPreset;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-
-/// Prints `text` and a newline to stdout. A closed stdout (`… | head`) is a
-/// normal end of the output, not an error.
-fn say(text: &str) -> Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match writeln!(out, "{text}").and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
-        _ => Ok(()),
-    }
-}
+use trainer::cli::say;
 
 /// The committed default weights.
 const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
@@ -427,11 +417,5 @@ fn main() -> ExitCode {
             report(models, out, &runs, &cfg)
         })(),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    trainer::cli::exit_code(result)
 }

@@ -7,6 +7,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+use trainer::cli::say;
 use trainer::data::{read_csv, Columns, Dataset};
 use trainer::export::{from_blob, kind_name, to_blob, to_json};
 use trainer::model::{Arch, Head};
@@ -304,14 +305,16 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
     let bytes = match a.calibrate_percentile {
         Some(p) => {
             let (bytes, threshold) = trainer::calibrate::calibrated_blob(&t, &data, &note, p)?;
-            println!("safe-mode threshold: ln(explained variance) > {threshold:.4} ({p}th percentile of validation)");
+            say(&format!(
+                "safe-mode threshold: ln(explained variance) > {threshold:.4} ({p}th percentile of validation)"
+            ))?;
             bytes
         }
         None => to_blob(&t, &note, None)?,
     };
     std::fs::write(&a.out, &bytes).with_context(|| format!("cannot write {}", a.out.display()))?;
     let best = t.history[t.best_epoch];
-    println!(
+    say(&format!(
         "{}: {} rows ({} in, {} out), {} epochs in {:.1} s, best epoch {} (train loss {:.4}, validation {:.4}); wrote {} ({} bytes)",
         kind_name(trainer::export::kind_of(&t)),
         data.x.nrows(),
@@ -324,7 +327,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         best.val,
         a.out.display(),
         bytes.len()
-    );
+    ))?;
     Ok(())
 }
 
@@ -364,15 +367,15 @@ fn cmd_quantise(path: &PathBuf, out: &PathBuf, data: Option<&PathBuf>, columns: 
     };
     let (q, report) = trainer::quantise::quantise(&bytes, calibration.as_ref())?;
     std::fs::write(out, &q).with_context(|| format!("cannot write {}", out.display()))?;
-    println!(
+    say(&format!(
         "wrote {} ({} bytes, {:.1} % of the f32 blob); weight exponents per layer (min, max): {:?}",
         out.display(),
         q.len(),
         100.0 * q.len() as f64 / bytes.len() as f64,
         report.exponents
-    );
+    ))?;
     if let Some(s) = report.saturated_inputs {
-        println!("calibration: {:.4} % of the normalised inputs saturate the Q3.12 range (|z| >= 8)", 100.0 * s);
+        say(&format!("calibration: {:.4} % of the normalised inputs saturate the Q3.12 range (|z| >= 8)", 100.0 * s))?;
     }
     Ok(())
 }
@@ -382,13 +385,13 @@ fn cmd_inspect(path: &PathBuf) -> Result<()> {
     if let Ok(q) = mdn_core::fixed::QBlob::parse(&bytes) {
         let h = q.header();
         let d = h.dims;
-        println!("file:        {} ({} bytes)", path.display(), bytes.len());
-        println!("format:      mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION);
-        println!("kind:        {}", kind_name(h.meta.kind));
-        println!(
+        say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
+        say(&format!("format:      mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION))?;
+        say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
+        say(&format!(
             "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
             d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
-        );
+        ))?;
         let mut scalars = q.section(0);
         let (sigma, flag, lo, hi) = (
             scalars.next().unwrap_or(0),
@@ -396,40 +399,44 @@ fn cmd_inspect(path: &PathBuf) -> Result<()> {
             scalars.next().unwrap_or(0) as u32,
             scalars.next().unwrap_or(0) as u32,
         );
-        println!("sigma_max:   {} (Q16 {sigma})", sigma as f64 / 65536.0);
+        say(&format!("sigma_max:   {} (Q16 {sigma})", sigma as f64 / 65536.0))?;
         if flag == 1 {
             let t = (u64::from(lo) | (u64::from(hi) << 32)) as f64 / 4294967296.0;
-            println!("threshold:   explained variance > {t:e} (ln {:.4})", t.ln());
+            say(&format!("threshold:   explained variance > {t:e} (ln {:.4})", t.ln()))?;
         } else {
-            println!("threshold:   none");
+            say("threshold:   none")?;
         }
-        println!("seed:        {}", h.meta.seed);
-        println!("note:        {}", h.meta.note.as_str());
+        say(&format!("seed:        {}", h.meta.seed))?;
+        say(&format!("note:        {}", h.meta.note.as_str()))?;
         return Ok(());
     }
     let blob =
         mdn_core::Blob::parse(&bytes).map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?;
     let h = blob.header();
     let d = h.dims;
-    println!("file:        {} ({} bytes)", path.display(), bytes.len());
-    println!("format:      mdn-core weight blob v{}, checksum OK (CRC-32 {:#010x})", mdn_core::blob::FORMAT_VERSION, {
-        let n = bytes.len();
-        u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]])
-    });
-    println!("kind:        {}", kind_name(h.meta.kind));
-    println!(
+    say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
+    say(&format!(
+        "format:      mdn-core weight blob v{}, checksum OK (CRC-32 {:#010x})",
+        mdn_core::blob::FORMAT_VERSION,
+        {
+            let n = bytes.len();
+            u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]])
+        }
+    ))?;
+    say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
+    say(&format!(
         "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
         d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
-    );
-    println!("parameters:  {}", d.parameters().unwrap_or(0));
-    println!("sigma_max:   {}", h.sigma_max);
+    ))?;
+    say(&format!("parameters:  {}", d.parameters().unwrap_or(0)))?;
+    say(&format!("sigma_max:   {}", h.sigma_max))?;
     match h.safe_threshold {
-        Some(t) => println!("threshold:   ln(explained variance) > {t}"),
-        None => println!("threshold:   none"),
+        Some(t) => say(&format!("threshold:   ln(explained variance) > {t}"))?,
+        None => say("threshold:   none")?,
     }
-    println!("seed:        {}", h.meta.seed);
-    println!("data hash:   {:016x}", h.meta.data_hash);
-    println!("note:        {}", h.meta.note.as_str());
+    say(&format!("seed:        {}", h.meta.seed))?;
+    say(&format!("data hash:   {:016x}", h.meta.data_hash))?;
+    say(&format!("note:        {}", h.meta.note.as_str()))?;
     Ok(())
 }
 
@@ -438,32 +445,32 @@ fn cmd_export(path: &PathBuf, out: &Option<PathBuf>) -> Result<()> {
     let json = serde_json::to_string_pretty(&to_json(&bytes)?)?;
     match out {
         Some(o) => std::fs::write(o, json).with_context(|| format!("cannot write {}", o.display()))?,
-        None => println!("{json}"),
+        None => say(&json)?,
     }
     Ok(())
 }
 
 fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Result<()> {
     let report = trainer::train::throughput(samples, epochs, batch, threads);
-    println!(
+    say(&format!(
         "training throughput, paper-sized MDN (7 -> 256 -> 256, K = 10, D = 2), Adam, batch {batch}, {samples} samples, \
          {threads} thread(s): median epoch {:.3} s = {:.0} samples/s (epochs: {})",
         report.median_epoch_s,
         samples as f64 / report.median_epoch_s,
         report.epoch_s.iter().map(|s| format!("{s:.3}")).collect::<Vec<_>>().join(", ")
-    );
+    ))?;
     Ok(())
 }
 
 fn cmd_study(out: &std::path::Path, seed: u64, quick: bool, quiet: bool) -> Result<()> {
     let config = if quick { trainer::study::StudyConfig::quick(seed) } else { trainer::study::StudyConfig::full(seed) };
     let report = trainer::study::run(&config, out, !quiet)?;
-    println!(
+    say(&format!(
         "study written to {} in {:.1} s: metrics.md, metrics.json, {} figures, models/",
         out.display(),
         report["elapsed_s"].as_f64().unwrap_or(0.0),
         report["figures"].as_array().map_or(0, |f| f.len())
-    );
+    ))?;
     Ok(())
 }
 
@@ -478,11 +485,5 @@ fn main() -> ExitCode {
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    trainer::cli::exit_code(result)
 }
