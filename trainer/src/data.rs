@@ -1,8 +1,12 @@
 //! Reading training and prediction data from CSV, and z-score statistics.
 //!
-//! A CSV has a header row. Input and output columns are chosen by name or as
-//! "the first N columns are inputs, the rest outputs". Every value must parse
-//! as a finite number; the first bad row is an error naming its line.
+//! A CSV has a header row (or is read as headerless, [`HeaderRow::Absent`]),
+//! and its columns are separated by commas. Input and output columns are
+//! chosen by name or as "the first N columns are inputs, the rest outputs".
+//! Every value must parse as a finite f32 (a value beyond f32's range or one
+//! that would round to 0 is refused, not turned into ∞ or 0); the first bad
+//! row is an error naming its line. Errors echo values from the file cut to
+//! [`ECHO_CHARS`] characters.
 
 use nalgebra::DMatrix;
 use std::path::Path;
@@ -19,7 +23,29 @@ pub enum Columns {
     Rest,
 }
 
-/// What is wrong with a row.
+/// Whether a CSV's first line names its columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeaderRow {
+    /// The first line is a header; one that holds only numbers is refused
+    /// ([`DataError::NoHeader`]), since it is almost surely the first data row.
+    Present,
+    /// Every line is data; the columns are named `1`, `2`, … (1-based).
+    Absent,
+}
+
+/// Longest echo of a value from the file in an error, in characters.
+pub const ECHO_CHARS: usize = 40;
+
+/// `text` cut to [`ECHO_CHARS`] characters, with "…" when it was longer.
+pub fn shorten(text: &str) -> String {
+    match text.char_indices().nth(ECHO_CHARS) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
+}
+
+/// What is wrong with a row. Values from the file are echoed cut to
+/// [`ECHO_CHARS`] characters.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RowError {
     /// The row has another number of fields than the header.
@@ -29,6 +55,13 @@ pub enum RowError {
         expected: usize,
         /// Fields in the row.
         found: usize,
+    },
+    /// A quote opened in this row is not closed on it, so the field runs on
+    /// over the following lines.
+    #[error("has an unterminated quote: its quoted field runs on over {lines} more line(s)")]
+    UnterminatedQuote {
+        /// Lines the quoted field swallowed.
+        lines: usize,
     },
     /// A field is not a number.
     #[error("column '{column}': '{value}' is not a number")]
@@ -41,6 +74,25 @@ pub enum RowError {
     /// A field is NaN or infinite.
     #[error("column '{column}': {value} is not finite")]
     NonFinite {
+        /// Column name.
+        column: String,
+        /// The text found.
+        value: String,
+    },
+    /// A number beyond f32's range (|v| > 3.4028235e38), which would become ±∞.
+    #[error("column '{column}': {value} is outside the f32 range (magnitude at most 3.4028235e38)")]
+    OutOfRange {
+        /// Column name.
+        column: String,
+        /// The text found.
+        value: String,
+    },
+    /// A non-zero number below f32's smallest positive value (1.4e-45),
+    /// which would silently become 0.
+    #[error(
+        "column '{column}': {value} is too small for f32 (below 1.4e-45) and would become 0; write 0 if 0 is meant"
+    )]
+    Underflow {
         /// Column name.
         column: String,
         /// The text found.
@@ -59,13 +111,36 @@ pub enum DataError {
         /// The OS error.
         source: std::io::Error,
     },
-    /// The CSV is malformed (e.g. bad quoting).
+    /// The CSV is malformed (e.g. invalid UTF-8).
     #[error("{path}: malformed CSV: {source}")]
     Csv {
         /// The file.
         path: String,
         /// The parser's error.
         source: csv::Error,
+    },
+    /// The first line, expected to be the header, holds only numbers.
+    #[error(
+        "{path}: the first line '{first}' holds numbers, not column names: give the file a header row naming \
+         its columns (the inputs in the model's order), or read it as headerless (--no-header)"
+    )]
+    NoHeader {
+        /// The file.
+        path: String,
+        /// The first line (shortened).
+        first: String,
+    },
+    /// The header is a single column that contains another common delimiter.
+    #[error(
+        "{path}: the header '{header}' is one column; columns must be separated by ',' but it contains {delimiter:?}"
+    )]
+    Delimiter {
+        /// The file.
+        path: String,
+        /// The header (shortened).
+        header: String,
+        /// The delimiter found.
+        delimiter: char,
     },
     /// A requested column is not in the header.
     #[error("{path}: no column named '{name}' (header: {header})")]
@@ -74,7 +149,7 @@ pub enum DataError {
         path: String,
         /// The missing name.
         name: String,
-        /// The header, comma-separated.
+        /// The header, comma-separated (shortened).
         header: String,
     },
     /// The column selection is impossible (e.g. more inputs than columns).
@@ -123,93 +198,221 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
-/// Reads `path` with the given column choice.
+/// Reads the whole of `path` with the given column choice.
 ///
 /// # Errors
 /// A [`DataError`] naming the file, and for a bad row its line and reason.
-pub fn read_csv(path: &Path, inputs: &Columns, outputs: &Columns) -> Result<Dataset, DataError> {
+pub fn read_csv(path: &Path, inputs: &Columns, outputs: &Columns, header: HeaderRow) -> Result<Dataset, DataError> {
     let shown = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| DataError::Io { path: shown.clone(), source })?;
-    parse_csv(&bytes, &shown, inputs, outputs)
+    parse_csv(&bytes, &shown, inputs, outputs, header)
 }
 
 /// [`read_csv`] over bytes already in memory; `name` is used in errors.
 ///
 /// # Errors
 /// As [`read_csv`].
-pub fn parse_csv(bytes: &[u8], name: &str, inputs: &Columns, outputs: &Columns) -> Result<Dataset, DataError> {
-    let path = name.to_string();
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(true).trim(csv::Trim::All).from_reader(bytes);
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|source| DataError::Csv { path: path.clone(), source })?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let find = |name: &str| {
-        header.iter().position(|h| h == name).ok_or_else(|| DataError::MissingColumn {
-            path: path.clone(),
-            name: name.to_string(),
-            header: header.join(","),
-        })
-    };
-    let selection_error = |reason: String| DataError::Selection { path: path.clone(), reason };
-    let in_idx: Vec<usize> = match inputs {
-        Columns::Names(n) => n.iter().map(|n| find(n)).collect::<Result<_, _>>()?,
-        Columns::First(n) if *n <= header.len() => (0..*n).collect(),
-        Columns::First(n) => {
-            return Err(selection_error(format!("{n} input columns asked, the file has {}", header.len())))
-        }
-        Columns::Rest => return Err(selection_error("inputs must be named or counted".into())),
-    };
-    let out_idx: Vec<usize> = match outputs {
-        Columns::Names(n) => n.iter().map(|n| find(n)).collect::<Result<_, _>>()?,
-        Columns::First(0) => Vec::new(),
-        Columns::First(n) => (0..header.len()).filter(|i| !in_idx.contains(i)).take(*n).collect(),
-        Columns::Rest => (0..header.len()).filter(|i| !in_idx.contains(i)).collect(),
-    };
-    if in_idx.is_empty() {
-        return Err(selection_error("no input columns".into()));
-    }
-    let mut xs: Vec<f32> = Vec::new();
-    let mut ys: Vec<f32> = Vec::new();
-    let mut record = csv::StringRecord::new();
-    loop {
-        match reader.read_record(&mut record) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(source) => return Err(DataError::Csv { path: path.clone(), source }),
-        }
-        let line = record.position().map_or(0, |p| p.line());
-        let row_error = |reason| DataError::Row { path: path.clone(), line, reason };
-        if record.len() != header.len() {
-            return Err(row_error(RowError::ColumnCount { expected: header.len(), found: record.len() }));
-        }
-        for (idx, dst) in [(&in_idx, &mut xs), (&out_idx, &mut ys)] {
-            for &c in idx.iter() {
-                let text = record.get(c).unwrap_or("");
-                let column = header[c].clone();
-                let v: f32 = text
-                    .parse()
-                    .map_err(|_| row_error(RowError::NotANumber { column: column.clone(), value: text.into() }))?;
-                if !v.is_finite() {
-                    return Err(row_error(RowError::NonFinite { column, value: text.into() }));
-                }
-                dst.push(v);
-            }
-        }
-    }
-    let n = xs.len() / in_idx.len();
+pub fn parse_csv(
+    bytes: &[u8],
+    name: &str,
+    inputs: &Columns,
+    outputs: &Columns,
+    header: HeaderRow,
+) -> Result<Dataset, DataError> {
+    let mut rows = CsvRows::new(bytes, name, inputs, outputs, header)?;
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    while rows.next_row(&mut xs, &mut ys)? {}
+    let n = xs.len() / rows.inputs.len();
     if n == 0 {
-        return Err(DataError::Empty { path });
+        return Err(DataError::Empty { path: name.to_string() });
     }
     Ok(Dataset {
-        input_names: in_idx.iter().map(|&i| header[i].clone()).collect(),
-        output_names: out_idx.iter().map(|&i| header[i].clone()).collect(),
-        x: DMatrix::from_row_slice(n, in_idx.len(), &xs),
-        y: DMatrix::from_row_slice(n, out_idx.len(), &ys),
+        input_names: rows.input_names(),
+        output_names: rows.output_names(),
+        x: DMatrix::from_row_slice(n, rows.inputs.len(), &xs),
+        y: DMatrix::from_row_slice(n, rows.outputs.len(), &ys),
         hash: fnv1a64(bytes),
     })
+}
+
+/// Opens `path` for reading row by row ([`CsvRows`]), buffered.
+///
+/// # Errors
+/// As [`CsvRows::new`], and [`DataError::Io`] if the file cannot be opened.
+pub fn open_csv(
+    path: &Path,
+    inputs: &Columns,
+    outputs: &Columns,
+    header: HeaderRow,
+) -> Result<CsvRows<std::io::BufReader<std::fs::File>>, DataError> {
+    let shown = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| DataError::Io { path: shown.clone(), source })?;
+    CsvRows::new(std::io::BufReader::new(file), &shown, inputs, outputs, header)
+}
+
+/// A CSV read one row at a time, so a file of any length takes constant
+/// memory: the header and the column choice are checked at the start, every
+/// row when it is read.
+pub struct CsvRows<R: std::io::Read> {
+    reader: csv::Reader<R>,
+    path: String,
+    header: Vec<String>,
+    inputs: Vec<usize>,
+    outputs: Vec<usize>,
+    record: csv::StringRecord,
+    line: u64,
+}
+
+impl<R: std::io::Read> CsvRows<R> {
+    /// Reads the header of `source` (named `name` in errors) and resolves the columns.
+    ///
+    /// # Errors
+    /// [`DataError::NoHeader`] for a `Present` header of numbers only,
+    /// [`DataError::Delimiter`] for a one-column header containing `;`, tab
+    /// or `|`, [`DataError::MissingColumn`] or [`DataError::Selection`] for a
+    /// column choice the file cannot meet, [`DataError::Csv`] if it cannot be parsed.
+    pub fn new(
+        source: R,
+        name: &str,
+        inputs: &Columns,
+        outputs: &Columns,
+        header: HeaderRow,
+    ) -> Result<Self, DataError> {
+        let path = name.to_string();
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(header == HeaderRow::Present)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(source);
+        let first: Vec<String> = reader
+            .headers()
+            .map_err(|source| DataError::Csv { path: path.clone(), source })?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if let [only] = first.as_slice() {
+            if let Some(delimiter) = [';', '\t', '|'].into_iter().find(|&c| only.contains(c)) {
+                return Err(DataError::Delimiter { path, header: shorten(only), delimiter });
+            }
+        }
+        let names: Vec<String> = match header {
+            HeaderRow::Present if !first.is_empty() && first.iter().all(|f| f.parse::<f64>().is_ok()) => {
+                return Err(DataError::NoHeader { path, first: shorten(&first.join(",")) })
+            }
+            HeaderRow::Present => first,
+            HeaderRow::Absent => (1..=first.len()).map(|i| i.to_string()).collect(),
+        };
+        let find = |name: &str| {
+            names.iter().position(|h| h == name).ok_or_else(|| DataError::MissingColumn {
+                path: path.clone(),
+                name: shorten(name),
+                header: shorten(&names.join(",")),
+            })
+        };
+        let selection_error = |reason: String| DataError::Selection { path: path.clone(), reason };
+        let in_idx: Vec<usize> = match inputs {
+            Columns::Names(n) => n.iter().map(|n| find(n)).collect::<Result<_, _>>()?,
+            Columns::First(n) if *n <= names.len() => (0..*n).collect(),
+            Columns::First(n) => {
+                return Err(selection_error(format!("{n} input columns asked, the file has {}", names.len())))
+            }
+            Columns::Rest => return Err(selection_error("inputs must be named or counted".into())),
+        };
+        let out_idx: Vec<usize> = match outputs {
+            Columns::Names(n) => n.iter().map(|n| find(n)).collect::<Result<_, _>>()?,
+            Columns::First(0) => Vec::new(),
+            Columns::First(n) => (0..names.len()).filter(|i| !in_idx.contains(i)).take(*n).collect(),
+            Columns::Rest => (0..names.len()).filter(|i| !in_idx.contains(i)).collect(),
+        };
+        if in_idx.is_empty() {
+            return Err(selection_error("no input columns".into()));
+        }
+        Ok(CsvRows {
+            reader,
+            path,
+            header: names,
+            inputs: in_idx,
+            outputs: out_idx,
+            record: csv::StringRecord::new(),
+            line: 0,
+        })
+    }
+
+    /// Names of the input columns, in the order read.
+    pub fn input_names(&self) -> Vec<String> {
+        self.inputs.iter().map(|&i| self.header[i].clone()).collect()
+    }
+
+    /// Names of the output columns, in the order read.
+    pub fn output_names(&self) -> Vec<String> {
+        self.outputs.iter().map(|&i| self.header[i].clone()).collect()
+    }
+
+    /// 1-based line number of the last row read (0 before the first).
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// Bytes of the file read so far, up to the start of the last row read.
+    pub fn bytes_read(&self) -> u64 {
+        self.record.position().map_or(0, |p| p.byte())
+    }
+
+    /// Reads the next row, appending its inputs to `x` and its outputs to
+    /// `y`; `false` at the end of the file.
+    ///
+    /// # Errors
+    /// [`DataError::Row`] naming the line: a wrong field count, an
+    /// unterminated quote, or a field that is not a finite f32 (not a number,
+    /// NaN/∞, beyond f32's range, or a non-zero value that would become 0).
+    /// [`DataError::Csv`] if the parser fails.
+    pub fn next_row(&mut self, x: &mut Vec<f32>, y: &mut Vec<f32>) -> Result<bool, DataError> {
+        match self.reader.read_record(&mut self.record) {
+            Ok(false) => return Ok(false),
+            Ok(true) => {}
+            Err(source) => return Err(DataError::Csv { path: self.path.clone(), source }),
+        }
+        self.line = self.record.position().map_or(0, |p| p.line());
+        let row_error = |reason| DataError::Row { path: self.path.clone(), line: self.line, reason };
+        let swallowed: usize = self.record.iter().map(|f| f.matches('\n').count()).sum();
+        if swallowed > 0 {
+            return Err(row_error(RowError::UnterminatedQuote { lines: swallowed }));
+        }
+        if self.record.len() != self.header.len() {
+            return Err(row_error(RowError::ColumnCount { expected: self.header.len(), found: self.record.len() }));
+        }
+        for (idx, dst) in [(&self.inputs, &mut *x), (&self.outputs, &mut *y)] {
+            for &c in idx.iter() {
+                let text = self.record.get(c).unwrap_or("");
+                dst.push(number(text, &self.header[c]).map_err(row_error)?);
+            }
+        }
+        Ok(true)
+    }
+}
+
+/// The f32 value of `text` in column `column`.
+///
+/// # Errors
+/// A [`RowError`] if it is not a number, NaN or infinite, beyond f32's range,
+/// or non-zero but below f32's smallest positive value.
+fn number(text: &str, column: &str) -> Result<f32, RowError> {
+    let (column, value) = (column.to_string(), shorten(text));
+    let v: f32 = match text.parse() {
+        Ok(v) => v,
+        Err(_) => return Err(RowError::NotANumber { column, value }),
+    };
+    if v.is_nan() || (v.is_infinite() && text.to_ascii_lowercase().contains("inf")) {
+        return Err(RowError::NonFinite { column, value });
+    }
+    if v.is_infinite() {
+        return Err(RowError::OutOfRange { column, value });
+    }
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    if v == 0.0 && mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b)) {
+        return Err(RowError::Underflow { column, value });
+    }
+    Ok(v)
 }
 
 /// Per-column z-score statistics: `z = (v − mean) / std`, `std` including
@@ -254,7 +457,7 @@ mod tests {
     use super::*;
 
     fn parse(text: &str, i: Columns, o: Columns) -> Result<Dataset, DataError> {
-        parse_csv(text.as_bytes(), "t.csv", &i, &o)
+        parse_csv(text.as_bytes(), "t.csv", &i, &o, HeaderRow::Present)
     }
 
     #[test]
@@ -284,6 +487,62 @@ mod tests {
         assert_eq!(e, "t.csv: no data rows");
         let e = parse("a,y\n1,2\n", Columns::Names(vec!["q".into()]), Columns::Rest).unwrap_err().to_string();
         assert!(e.contains("no column named 'q'"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_header_or_another_delimiter_is_named() {
+        let e = parse("1,2,3\n4,5,6\n", Columns::First(2), Columns::Rest).unwrap_err().to_string();
+        assert!(
+            e.starts_with("t.csv: the first line '1,2,3' holds numbers, not column names") && e.contains("--no-header"),
+            "{e}"
+        );
+        let d = parse_csv(b"1,2,3\n4,5,6\n", "t.csv", &Columns::First(2), &Columns::Rest, HeaderRow::Absent).unwrap();
+        assert_eq!(
+            (d.x.nrows(), d.input_names.clone(), d.output_names.clone()),
+            (2, vec!["1".into(), "2".into()], vec!["3".into()])
+        );
+        assert_eq!(d.x[(0, 0)], 1.0);
+        for (text, delimiter) in [("a;b;y\n1;2;3\n", ";"), ("a\tb\ty\n1\t2\t3\n", "\\t")] {
+            let e = parse(text, Columns::First(2), Columns::Rest).unwrap_err().to_string();
+            assert!(e.contains("is one column") && e.contains(&format!("contains '{delimiter}'")), "{e}");
+        }
+    }
+
+    #[test]
+    fn values_outside_f32_and_broken_quotes_are_refused_by_name() {
+        let err = |text: &str| parse(text, Columns::First(1), Columns::Rest).unwrap_err().to_string();
+        assert_eq!(
+            err("a,y\n1,1e39\n"),
+            "t.csv, line 2: row column 'y': 1e39 is outside the f32 range (magnitude at most 3.4028235e38)"
+        );
+        for tiny in ["1e-50", "-2.5e-46", "1e-400"] {
+            let e = err(&format!("a,y\n1,{tiny}\n"));
+            assert!(e.contains(&format!("{tiny} is too small for f32")) && e.contains("would become 0"), "{e}");
+        }
+        let d = parse("a,y\n1,1e-40\n2,0e-50\n", Columns::First(1), Columns::Rest).unwrap();
+        assert!(d.y[(0, 0)] > 0.0 && d.y[(1, 0)] == 0.0, "a subnormal is kept, a written 0 is 0");
+        assert_eq!(
+            err("a,y\n1,2\n1,\"2\n3,4\n5,6\n"),
+            "t.csv, line 3: row has an unterminated quote: its quoted field runs on over 2 more line(s)"
+        );
+        let e = err(&format!("a,y\n1,{}\n", "x".repeat(1_000_000)));
+        assert!(e.len() < 200 && e.contains(&format!("'{}…'", "x".repeat(ECHO_CHARS))), "{}", &e[..200.min(e.len())]);
+        assert_eq!(shorten("ab"), "ab");
+        assert_eq!(shorten(&"é".repeat(41)), format!("{}…", "é".repeat(40)));
+    }
+
+    #[test]
+    fn rows_stream_one_at_a_time() {
+        let text = "a,y\n1,2\n3,4\n5,x\n";
+        let mut rows =
+            CsvRows::new(text.as_bytes(), "t.csv", &Columns::First(1), &Columns::Rest, HeaderRow::Present).unwrap();
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        assert!(rows.next_row(&mut x, &mut y).unwrap() && rows.next_row(&mut x, &mut y).unwrap());
+        assert_eq!(
+            (x.as_slice(), y.as_slice(), rows.line(), rows.bytes_read()),
+            (&[1.0, 3.0][..], &[2.0, 4.0][..], 3, 8)
+        );
+        assert!(rows.next_row(&mut x, &mut y).unwrap_err().to_string().contains("line 4"));
     }
 
     #[test]

@@ -259,3 +259,22 @@ fn a_closed_stdout_ends_quietly_with_exit_0() {
         assert!(err.is_empty(), "{args:?} wrote to stderr: {err}");
     }
 }
+
+#[test]
+fn predict_refuses_a_file_without_a_header_unless_told() {
+    let d = dir("noheader");
+    let (data, blob) = small_mdn(&d);
+    let text = std::fs::read_to_string(&data).unwrap();
+    let headerless = d.join("rows.csv");
+    std::fs::write(&headerless, text.split_once('\n').unwrap().1).unwrap();
+    let out = run(&["predict", "--model", s(&blob), "--data", s(&headerless)]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rows.csv: the first line") && err.contains("--no-header"), "{err}");
+    // With --no-header every line is predicted, in order: the same numbers as with the header.
+    let with = run(&["predict", "--model", s(&blob), "--data", s(&data)]);
+    let without = run(&["predict", "--model", s(&blob), "--data", s(&headerless), "--no-header"]);
+    assert!(without.status.success(), "{}", String::from_utf8_lossy(&without.stderr));
+    assert_eq!(String::from_utf8_lossy(&without.stdout), String::from_utf8_lossy(&with.stdout));
+    assert_eq!(String::from_utf8_lossy(&with.stdout).lines().count(), 201);
+}

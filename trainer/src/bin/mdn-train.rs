@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use trainer::cli::say;
-use trainer::data::{read_csv, Columns, Dataset};
+use trainer::data::{read_csv, Columns, Dataset, HeaderRow};
 use trainer::export::{from_blob, kind_name, to_blob, to_json};
 use trainer::model::{Arch, Head};
 use trainer::predict::{predict, McOptions};
@@ -122,6 +122,20 @@ struct ColumnArgs {
     /// Number of leading columns that are inputs (used when --inputs is not given).
     #[arg(long)]
     n_inputs: Option<usize>,
+    /// The CSV has no header row: every line is data, and the columns are named 1, 2, ... for
+    /// --inputs and --outputs. Without it, a first line of numbers only is refused as a missing header.
+    #[arg(long)]
+    no_header: bool,
+}
+
+impl ColumnArgs {
+    fn header(&self) -> HeaderRow {
+        if self.no_header {
+            HeaderRow::Absent
+        } else {
+            HeaderRow::Present
+        }
+    }
 }
 
 #[derive(Args)]
@@ -264,7 +278,7 @@ fn check_train_args(a: &TrainArgs) -> Result<()> {
 fn cmd_train(a: &TrainArgs) -> Result<()> {
     check_train_args(a)?;
     let outputs = a.outputs.clone().map_or(Columns::Rest, Columns::Names);
-    let data = read_csv(&a.data, &input_columns(&a.columns, None)?, &outputs)?;
+    let data = read_csv(&a.data, &input_columns(&a.columns, None)?, &outputs, a.columns.header())?;
     if data.y.ncols() == 0 {
         bail!("{}: no output columns", a.data.display());
     }
@@ -337,7 +351,12 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
     }
     let bytes = std::fs::read(&a.model).with_context(|| format!("cannot read {}", a.model.display()))?;
     let imported = from_blob(&bytes)?;
-    let data: Dataset = read_csv(&a.data, &input_columns(&a.columns, Some(imported.arch.input))?, &Columns::First(0))?;
+    let data: Dataset = read_csv(
+        &a.data,
+        &input_columns(&a.columns, Some(imported.arch.input))?,
+        &Columns::First(0),
+        a.columns.header(),
+    )?;
     let p = predict(&bytes, &data.x, McOptions { passes: a.passes, keep: a.keep, seed: a.seed })?;
     let sink: Box<dyn Write> = match &a.out {
         Some(path) => {
@@ -362,7 +381,9 @@ fn cmd_quantise(path: &PathBuf, out: &PathBuf, data: Option<&PathBuf>, columns: 
         .dims
         .input as usize;
     let calibration = match data {
-        Some(d) => Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]))?.x),
+        Some(d) => {
+            Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]), columns.header())?.x)
+        }
         None => None,
     };
     let (q, report) = trainer::quantise::quantise(&bytes, calibration.as_ref())?;
