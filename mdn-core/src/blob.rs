@@ -438,6 +438,17 @@ impl<'a> Blob<'a> {
     }
 }
 
+/// The dimensions and σ_max stored in a blob's header, before the range
+/// checks of [`Blob::parse`]: for tools that explain why a blob was refused.
+/// `None` if the bytes do not start with the magic and a decodable header.
+pub fn stored_fields(bytes: &[u8]) -> Option<(Dims, f32)> {
+    if bytes.get(..MAGIC.len())? != MAGIC {
+        return None;
+    }
+    let (wire, _) = postcard::take_from_bytes::<WireHeader>(bytes).ok()?;
+    Some((wire.dims, wire.sigma_max))
+}
+
 /// Bytes needed to encode a blob with this header.
 pub fn encoded_len(header: &Header) -> Result<usize, BlobError> {
     let payload =

@@ -89,6 +89,26 @@ pub enum Field {
     FixedPoint,
 }
 
+impl fmt::Display for Field {
+    /// The field and its allowed range.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Field::Activation => f.write_str("activation code (only 0, tanh, is known)"),
+            Field::SigmaMax => f.write_str("sigma_max (must be finite and > 0)"),
+            Field::SafeThreshold => f.write_str("safe-mode threshold (must be finite)"),
+            Field::ModelKind => f.write_str("model kind code (not one this version knows)"),
+            Field::Note => write!(f, "note length (at most {} bytes)", crate::blob::NOTE_CAPACITY),
+            Field::Dimension => {
+                write!(f, "a dimension (input, hidden widths, K and D must each be 1 to {})", crate::blob::MAX_DIM)
+            }
+            Field::NormStd => f.write_str("a normalisation standard deviation (must be > 0)"),
+            Field::FixedPoint => f.write_str(
+                "a fixed-point value (exponent, shift, scale or flag out of range, or a layer that could overflow)",
+            ),
+        }
+    }
+}
+
 /// Why a weight blob was rejected. Loading never panics and never changes the
 /// destination when it returns one of these.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -165,7 +185,7 @@ impl fmt::Display for BlobError {
             }
             BlobError::MalformedHeader => write!(f, "blob header could not be decoded"),
             BlobError::InvalidField(field) => {
-                write!(f, "blob header field out of range: {field:?}")
+                write!(f, "blob header field out of range: {field}")
             }
             BlobError::ChecksumMismatch { stored, computed } => {
                 write!(f, "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}")

@@ -156,3 +156,21 @@ fn sections_cover_the_payload() {
         assert_eq!(blob.section(i).collect::<Vec<_>>(), s.to_vec(), "section {}", blob::SECTIONS[i].0);
     }
 }
+
+#[test]
+fn a_refused_header_field_is_named_with_its_range_and_its_stored_value_can_be_read() {
+    let mut bytes = encode(&network(&[0.2], None, 4));
+    // Bytes 5..10 are the varint dimensions 3, 8, 6, 3, 2: make K 5000 (varint 0x88 0x27).
+    assert_eq!(&bytes[5..10], &[3, 8, 6, 3, 2]);
+    bytes.splice(8..9, [0x88, 0x27]);
+    let e = Blob::parse(&bytes).unwrap_err();
+    assert_eq!(e, BlobError::InvalidField(mdn_core::Field::Dimension));
+    assert_eq!(
+        e.to_string(),
+        "blob header field out of range: a dimension (input, hidden widths, K and D must each be 1 to 4096)"
+    );
+    let (dims, sigma_max) = blob::stored_fields(&bytes).unwrap();
+    assert_eq!((dims.input, dims.mixtures, dims.outputs, sigma_max), (3, 5000, 2, 5.0));
+    assert_eq!(blob::stored_fields(b"MDNX"), None);
+    assert_eq!(blob::stored_fields(&bytes[..7]), None);
+}

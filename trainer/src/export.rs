@@ -8,9 +8,10 @@
 use crate::data::Normaliser;
 use crate::model::{Arch, Head, Params};
 use crate::train::Trained;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use mdn_core::blob::{self, Blob, Dims, Header, Metadata, ModelKind, Note, SECTIONS};
 use mdn_core::kernel::{tiled_index, tiled_order};
+use mdn_core::{BlobError, Dim, Field};
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
 
@@ -29,27 +30,51 @@ fn tiled(m: &DMatrix<f32>, col0: usize, cols: usize) -> impl Iterator<Item = f32
     tiled_order(m.nrows(), cols).map(move |(j, i)| m[(j, col0 + i)])
 }
 
+/// The blob's K, D and σ_max for `arch` (a RegNet is stored as K = 1 with
+/// σ_max 5, which means nothing for it).
+fn head_fields(arch: &Arch) -> (usize, usize, f64) {
+    match arch.head {
+        Head::Mixture { k, d, sigma_max, .. } => (k, d, sigma_max),
+        Head::Linear { d } => (1, d, 5.0),
+    }
+}
+
+/// The blob dimensions of `arch`, after checking that the blob format can hold
+/// them, so a training run can be refused before it starts.
+///
+/// # Errors
+/// A size outside 1 to [`blob::MAX_DIM`] (named, e.g. "mixture count K 5000"),
+/// or a σ_max that is not a positive finite f32 (the blob stores it as f32:
+/// 1e-50 would become 0, 1e39 infinite).
+pub fn blob_dims(arch: &Arch) -> Result<Dims> {
+    let (k, d, sigma_max) = head_fields(arch);
+    let [h1, h2] = arch.hidden;
+    let dims =
+        [(Dim::Input, arch.input), (Dim::Hidden1, h1), (Dim::Hidden2, h2), (Dim::Mixtures, k), (Dim::Outputs, d)].map(
+            |(name, v)| match u32::try_from(v) {
+                Ok(v) if (1..=blob::MAX_DIM).contains(&v) => Ok(v),
+                _ => Err(anyhow::anyhow!("{name} {v} is outside the blob format's range 1 to {}", blob::MAX_DIM)),
+            },
+        );
+    let [input, hidden1, hidden2, mixtures, outputs] = dims;
+    let sigma = sigma_max as f32;
+    if !(sigma.is_finite() && sigma > 0.0) {
+        bail!("sigma_max {sigma_max:e} is not a positive finite f32 (the blob stores it as f32: 1.4e-45 to 3.4e38)");
+    }
+    Ok(Dims { input: input?, hidden1: hidden1?, hidden2: hidden2?, mixtures: mixtures?, outputs: outputs? })
+}
+
 /// Blob bytes of a trained model; `safe_threshold` is stored as given.
 ///
 /// # Errors
-/// If the sizes do not fit the format (a dimension above 4096).
+/// As [`blob_dims`]: sizes or σ_max the format cannot hold.
 pub fn to_blob(t: &Trained, note: &str, safe_threshold: Option<f32>) -> Result<Vec<u8>> {
     let [h1, h2] = t.arch.hidden;
-    let (k, d, sigma_max) = match t.arch.head {
-        Head::Mixture { k, d, sigma_max, .. } => (k, d, sigma_max as f32),
-        Head::Linear { d } => (1, d, 5.0),
-    };
-    let dim = |v: usize| u32::try_from(v).context("dimension too large");
+    let (k, d, sigma_max) = head_fields(&t.arch);
     let header = Header {
-        dims: Dims {
-            input: dim(t.arch.input)?,
-            hidden1: dim(h1)?,
-            hidden2: dim(h2)?,
-            mixtures: dim(k)?,
-            outputs: dim(d)?,
-        },
+        dims: blob_dims(&t.arch)?,
         activation: blob::Activation::Tanh,
-        sigma_max,
+        sigma_max: sigma_max as f32,
         safe_threshold,
         meta: Metadata { kind: kind_of(t), seed: t.config.seed, data_hash: t.data_hash, note: Note::new(note) },
     };
@@ -84,6 +109,55 @@ pub fn to_blob(t: &Trained, note: &str, safe_threshold: Option<f32>) -> Result<V
     Ok(bytes)
 }
 
+/// `e`, the reason `bytes` were refused as a blob, with the stored value of
+/// a header field that is out of range (`mdn-core`'s error names the field and
+/// its allowed range, not the value).
+pub fn explain(bytes: &[u8], e: BlobError) -> String {
+    let Some((dims, sigma_max)) = blob::stored_fields(bytes) else { return e.to_string() };
+    let found = match e {
+        BlobError::InvalidField(Field::Dimension) => format!(
+            "input {}, hidden {} and {}, K {}, D {}",
+            dims.input, dims.hidden1, dims.hidden2, dims.mixtures, dims.outputs
+        ),
+        BlobError::InvalidField(Field::SigmaMax) => format!("sigma_max {sigma_max}"),
+        BlobError::InvalidField(Field::NormStd) => match stored_std(bytes, &dims) {
+            Some((name, i, v)) => format!("{name}[{i}] = {v}"),
+            None => return e.to_string(),
+        },
+        _ => return e.to_string(),
+    };
+    format!("{e}; the blob has {found}")
+}
+
+/// The first normalisation std ≤ 0 of a blob whose length matches `dims`:
+/// section name, index and value.
+fn stored_std(bytes: &[u8], dims: &Dims) -> Option<(&'static str, usize, f32)> {
+    let lens = dims.section_lens()?;
+    let payload = bytes.len().checked_sub(4)?.checked_sub(4 * dims.payload_len()?)?;
+    let value = |i: usize| {
+        let b = bytes.get(payload + 4 * i..payload + 4 * i + 4)?;
+        Some(f32::from_le_bytes(b.try_into().ok()?))
+    };
+    [(1usize, lens[0]), (3, lens[0] + lens[1] + lens[2])].into_iter().find_map(|(section, start)| {
+        (0..lens[section]).find_map(|i| value(start + i).filter(|&v| v <= 0.0).map(|v| (SECTIONS[section].0, i, v)))
+    })
+}
+
+/// Checks that a blob's kind agrees with its sizes: a RegNet and a density
+/// network have exactly one component (K = 1).
+///
+/// # Errors
+/// The kind and the K found.
+pub fn check_kind(header: &Header) -> Result<()> {
+    let k = header.dims.mixtures;
+    match header.meta.kind {
+        ModelKind::RegNet | ModelKind::DensityNet if k != 1 => {
+            bail!("a {} blob must have K = 1, this one has K = {k}", kind_name(header.meta.kind))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// A model read back from a blob.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Imported {
@@ -111,12 +185,22 @@ pub fn sections(blob: &Blob<'_>) -> Vec<Vec<f32>> {
     (0..SECTIONS.len()).map(|i| blob.section(i).collect()).collect()
 }
 
-/// Reads a blob (validated by `mdn-core`) back into trainer parameters.
+/// `bytes` as an f32 blob, validated by `mdn-core` and by [`check_kind`].
+///
+/// # Errors
+/// Why it was refused: [`explain`]'s text of the [`BlobError`], or [`check_kind`]'s.
+pub fn parse(bytes: &[u8]) -> Result<Blob<'_>> {
+    let blob = Blob::parse(bytes).map_err(|e| anyhow::anyhow!("invalid weight blob: {}", explain(bytes, e)))?;
+    check_kind(blob.header())?;
+    Ok(blob)
+}
+
+/// Reads a blob (validated by [`parse`]) back into trainer parameters.
 ///
 /// # Errors
 /// The blob's [`mdn_core::BlobError`], as text.
 pub fn from_blob(bytes: &[u8]) -> Result<Imported> {
-    let blob = Blob::parse(bytes).map_err(|e| anyhow::anyhow!("invalid weight blob: {e}"))?;
+    let blob = parse(bytes)?;
     let h = *blob.header();
     let s = sections(&blob);
     let d = h.dims;
@@ -124,9 +208,6 @@ pub fn from_blob(bytes: &[u8]) -> Result<Imported> {
         (d.input as usize, d.hidden1 as usize, d.hidden2 as usize, d.mixtures as usize, d.outputs as usize);
     let row = |v: &[f32]| DMatrix::from_row_slice(1, v.len(), v);
     let (head, w3, b3) = if h.meta.kind == ModelKind::RegNet {
-        if k != 1 {
-            bail!("a RegNet blob must have K = 1, found {k}");
-        }
         (Head::Linear { d: o }, untile(&s[10], h2, o), row(&s[11]))
     } else {
         let mut w3 = DMatrix::zeros(h2, k * (1 + 2 * o));
@@ -164,7 +245,7 @@ pub fn kind_name(kind: ModelKind) -> &'static str {
 /// # Errors
 /// If the blob is invalid.
 pub fn to_json(bytes: &[u8]) -> Result<Value> {
-    let blob = Blob::parse(bytes).map_err(|e| anyhow::anyhow!("invalid weight blob: {e}"))?;
+    let blob = parse(bytes)?;
     let h = *blob.header();
     let s = sections(&blob);
     let d = h.dims;
@@ -201,4 +282,41 @@ pub fn to_json(bytes: &[u8]) -> Result<Value> {
                     var[k][d] = sigma_max * sigmoid(clip((h2 @ var_w + var_b)[k*D + d], -80, 80)) * output_std[d]**2; \
                     mean = sum_k pi_k mu_k; explained = sum_k pi_k (mu_k - mean)**2; unexplained = sum_k pi_k var_k",
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valid blob of a 1 -> 1 -> 1 network, K = 1, D = 1, written by
+    /// mdn-core's writer, with payload value `index` set to `value` and a
+    /// correct checksum (the writer does not check the std's sign).
+    fn blob_with(index: usize, value: f32) -> Vec<u8> {
+        let header = Header {
+            dims: Dims { input: 1, hidden1: 1, hidden2: 1, mixtures: 1, outputs: 1 },
+            activation: blob::Activation::Tanh,
+            sigma_max: 5.0,
+            safe_threshold: None,
+            meta: Metadata { kind: ModelKind::Mdn, seed: 0, data_hash: 0, note: Note::new("") },
+        };
+        let mut values = vec![1.0f32; header.dims.payload_len().unwrap()];
+        values[index] = value;
+        let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
+        blob::write(&header, values, &mut bytes).unwrap();
+        bytes
+    }
+
+    #[test]
+    fn refused_fields_are_explained_with_their_stored_value() {
+        let e = parse(&blob_with(3, -2.0)).unwrap_err().to_string();
+        assert!(e.ends_with("(must be > 0); the blob has output_std[0] = -2"), "{e}");
+        let e = parse(&blob_with(1, 0.0)).unwrap_err().to_string();
+        assert!(e.ends_with("the blob has input_std[0] = 0"), "{e}");
+        // σ_max is the f32 after the magic, version, five dimensions and activation.
+        let mut bytes = blob_with(0, 0.0);
+        bytes[11..15].copy_from_slice(&(-1.5f32).to_le_bytes());
+        let e = parse(&bytes).unwrap_err().to_string();
+        assert!(e.contains("sigma_max (must be finite and > 0); the blob has sigma_max -1.5"), "{e}");
+        assert!(parse(&blob_with(0, 0.0)).is_ok());
+    }
 }

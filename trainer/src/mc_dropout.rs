@@ -20,9 +20,13 @@ pub struct McPrediction {
     pub aleatoric: DMatrix<f64>,
 }
 
+/// Rows that share one dropout mask draw: [`predict_with`] over several
+/// calls with chunks of this many rows gives the same numbers as one call.
+pub const CHUNK: usize = 2048;
+
 /// Runs `passes` dropout passes (keep probability `keep`) over the raw
-/// inputs `x`. A pass's sample is its mixture mean and total variance (for
-/// the paper's density network, K = 1, simply μ and Σ).
+/// inputs `x`, masks seeded by `seed`. A pass's sample is its mixture mean
+/// and total variance (for the paper's density network, K = 1, simply μ and Σ).
 ///
 /// # Panics
 /// If `arch` has no mixture head.
@@ -37,10 +41,26 @@ pub fn predict(
     keep: f64,
     seed: u64,
 ) -> McPrediction {
+    predict_with(arch, params, input_norm, output_norm, x, passes, keep, &mut StdRng::seed_from_u64(seed))
+}
+
+/// [`predict`] drawing the masks from `rng`, which goes on where it stopped.
+///
+/// # Panics
+/// If `arch` has no mixture head.
+#[allow(clippy::too_many_arguments)]
+pub fn predict_with(
+    arch: &Arch,
+    params: &Params<f32>,
+    input_norm: &Normaliser,
+    output_norm: &Normaliser,
+    x: &DMatrix<f32>,
+    passes: usize,
+    keep: f64,
+    rng: &mut StdRng,
+) -> McPrediction {
     let Head::Mixture { k, d, sigma_max, .. } = arch.head else { panic!("MC dropout needs a mixture head") };
-    const CHUNK: usize = 2048;
     let n = x.nrows();
-    let mut rng = StdRng::seed_from_u64(seed);
     let (mut s1, mut s2, mut sv) =
         (DMatrix::<f64>::zeros(n, d), DMatrix::<f64>::zeros(n, d), DMatrix::<f64>::zeros(n, d));
     let mut z = vec![0.0f32; arch.input];
@@ -54,7 +74,7 @@ pub fn predict(
             }
         }
         for _ in 0..passes {
-            ws.set_dropout(Some(keep), &mut rng);
+            ws.set_dropout(Some(keep), rng);
             forward(params, &mut ws);
             for r in 0..rows {
                 let m = row_mixture(&ws.out, r, k, d, sigma_max);

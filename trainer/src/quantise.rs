@@ -22,7 +22,6 @@ use anyhow::{anyhow, bail, Result};
 use mdn_core::blob::{Header, SECTIONS};
 use mdn_core::fixed::kernel::qweight_order;
 use mdn_core::kernel::tiled_index;
-use mdn_core::Blob;
 use nalgebra::DMatrix;
 
 /// What quantisation chose and measured.
@@ -86,7 +85,7 @@ fn layer(
 /// An invalid f32 blob, weights or statistics that do not fit the formats
 /// (named), or calibration data with the wrong column count.
 pub fn quantise(f32_blob: &[u8], calibration: Option<&DMatrix<f32>>) -> Result<(Vec<u8>, QuantReport)> {
-    let blob = Blob::parse(f32_blob).map_err(|e| anyhow!("invalid weight blob: {e}"))?;
+    let blob = crate::export::parse(f32_blob)?;
     let h = *blob.header();
     let s = sections(&blob);
     assert_eq!(s.len(), SECTIONS.len());

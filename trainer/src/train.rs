@@ -91,6 +91,9 @@ pub struct Trained {
     pub history: Vec<EpochLoss>,
     /// Index of the epoch whose parameters were kept.
     pub best_epoch: usize,
+    /// Validation loss of the initial parameters (the training rows' loss
+    /// when there is no validation split): the reference of [`check_converged`].
+    pub untrained_val: f64,
     /// The configuration used.
     pub config: TrainConfig,
     /// Hash of the training data.
@@ -303,6 +306,8 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
         Head::Linear { .. } => "regnet".to_string(),
     });
 
+    let reference_rows = if val_rows.is_empty() { &train_rows[..] } else { val_rows };
+    let untrained_val = evaluate_loss(&arch, &params, &x, &y, reference_rows);
     let mut history = Vec::new();
     let mut best = (f64::INFINITY, 0usize, params.clone());
     for epoch in 0..config.epochs {
@@ -325,7 +330,72 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
     }
     bar.finish_and_clear();
     let (_, best_epoch, params) = best;
-    Trained { arch, params, input_norm, output_norm, history, best_epoch, config: config.clone(), data_hash: data.hash }
+    Trained {
+        arch,
+        params,
+        input_norm,
+        output_norm,
+        history,
+        best_epoch,
+        untrained_val,
+        config: config.clone(),
+        data_hash: data.hash,
+    }
+}
+
+/// How far above the untrained network's loss the kept epoch's validation
+/// loss may be before [`check_converged`] calls the run diverged: this factor
+/// times max(1, |untrained loss|).
+pub const DIVERGED_FACTOR: f64 = 1000.0;
+
+/// A training run whose result is unusable.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum Diverged {
+    /// The kept epoch's validation loss is NaN, infinite or beyond f32's
+    /// range (mdn-core evaluates in f32).
+    #[error(
+        "training diverged: the validation loss is {val:e} (epoch {epoch}), not finite in f32 (magnitude at most \
+         3.4e38); try a smaller learning rate, a larger sigma_max or normalised outputs, and check the data's scale"
+    )]
+    NonFinite {
+        /// 1-based epoch kept.
+        epoch: usize,
+        /// Its validation loss.
+        val: f64,
+    },
+    /// The kept epoch's validation loss is far above the untrained network's.
+    #[error(
+        "training diverged: the best validation loss {val:e} (epoch {epoch}) is more than {DIVERGED_FACTOR} x \
+         max(1, |{untrained:e}|), the untrained network's; try a smaller learning rate"
+    )]
+    Exploded {
+        /// 1-based epoch kept.
+        epoch: usize,
+        /// Its validation loss.
+        val: f64,
+        /// The untrained network's validation loss.
+        untrained: f64,
+    },
+}
+
+/// Checks that a run converged: the kept epoch's validation loss is finite
+/// in f32 (|loss| ≤ 3.4e38: mdn-core evaluates in f32, so a larger loss, e.g.
+/// from an output of 1e30, cannot be represented where the blob runs) and at
+/// most [`DIVERGED_FACTOR`] × max(1, |untrained loss|) (not exploded, as
+/// 8.7e19 after a learning rate of 1e10).
+///
+/// # Errors
+/// [`Diverged`], naming the loss and the epoch.
+pub fn check_converged(t: &Trained) -> Result<(), Diverged> {
+    let epoch = t.best_epoch + 1;
+    let val = t.history.get(t.best_epoch).map_or(f64::NAN, |e| e.val);
+    if val.is_nan() || val.abs() > f64::from(f32::MAX) {
+        return Err(Diverged::NonFinite { epoch, val });
+    }
+    if val > DIVERGED_FACTOR * t.untrained_val.abs().max(1.0) {
+        return Err(Diverged::Exploded { epoch, val, untrained: t.untrained_val });
+    }
+    Ok(())
 }
 
 /// Timing of [`throughput`].

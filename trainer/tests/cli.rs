@@ -278,3 +278,203 @@ fn predict_refuses_a_file_without_a_header_unless_told() {
     assert_eq!(String::from_utf8_lossy(&without.stdout), String::from_utf8_lossy(&with.stdout));
     assert_eq!(String::from_utf8_lossy(&with.stdout).lines().count(), 201);
 }
+
+/// Runs `mdn-train ARGS`; asserts exit 1 and that stderr holds every needle; returns stderr.
+fn fails(args: &[&str], needles: &[&str]) -> String {
+    let out = run(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks '{n}': {err}");
+    }
+    err
+}
+
+#[test]
+fn diverged_training_fails_and_writes_no_blob() {
+    let d = dir("diverged");
+    let data = d.join("train.csv");
+    write_data(&data, 200);
+    let mut text = std::fs::read_to_string(&data).unwrap();
+    text.push_str("0.5,0.5,1e30,0\n");
+    let huge = d.join("huge.csv");
+    std::fs::write(&huge, text).unwrap();
+    let blob = d.join("m.blob");
+    let base = ["train", "--n-inputs", "2", "--hidden", "8,8", "--epochs", "3", "--quiet", "--out", s(&blob)];
+    for (file, extra, needle) in [
+        (&data, &["--lr", "1e10"][..], "training diverged"),
+        (&data, &["--sigma-max", "1e-45"][..], "training diverged"),
+        (&huge, &["--val-fraction", "0"][..], "training diverged"),
+        (&huge, &["--normalise-outputs"][..], "no finite output at the input mean"),
+    ] {
+        fails(&[&base[..], &["--data", s(file)], extra].concat(), &[needle, "no blob written"]);
+        assert!(!blob.exists(), "{extra:?} wrote a blob");
+    }
+}
+
+#[test]
+fn sizes_the_blob_cannot_hold_are_refused_before_training() {
+    let d = dir("sizes");
+    let data = d.join("train.csv");
+    write_data(&data, 100);
+    let blob = d.join("m.blob");
+    let base = ["train", "--data", s(&data), "--n-inputs", "2", "--epochs", "100000", "--quiet", "--out", s(&blob)];
+    let t0 = std::time::Instant::now();
+    fails(&[&base[..], &["--mixtures", "5000", "--hidden", "8,8"]].concat(), &["mixture count K 5000", "1 to 4096"]);
+    fails(&[&base[..], &["--hidden", "5000,8"]].concat(), &["hidden layer 1 width 5000", "1 to 4096"]);
+    fails(&[&base[..], &["--sigma-max", "1e-50"]].concat(), &["sigma_max 1e-50", "f32"]);
+    assert!(t0.elapsed().as_secs() < 20, "refused only after training: {:?}", t0.elapsed());
+    assert!(!blob.exists());
+    // Calibrating on validation rows needs some.
+    fails(
+        &[&base[..], &["--hidden", "8,8", "--mixtures", "3", "--calibrate-percentile", "99", "--val-fraction", "0"]]
+            .concat(),
+        &["--calibrate-percentile", "--val-fraction > 0"],
+    );
+    assert!(!blob.exists());
+}
+
+/// A `Network` blob with `kind`, written by mdn-core: second hidden layer
+/// tanh(1) everywhere, every mean weight `mean_w`.
+fn forged<const K: usize>(kind: mdn_core::blob::ModelKind, mean_w: f32) -> Vec<u8> {
+    let mut net = Box::new(mdn_core::Network::<2, 4, 4, K, 2>::zeroed());
+    net.meta.kind = kind;
+    net.b2 = [1.0; 4];
+    for row in net.mean_w.iter_mut() {
+        for w in row.iter_mut() {
+            *w = [mean_w; 2];
+        }
+    }
+    let mut out = vec![0u8; net.blob_len().unwrap()];
+    let n = net.write_blob(&mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
+#[test]
+fn inconsistent_or_unusable_blobs_are_refused_by_every_command() {
+    let d = dir("forged");
+    let data = d.join("in.csv");
+    write_data(&data, 20);
+    let regnet = d.join("regnet10.blob");
+    std::fs::write(&regnet, forged::<10>(mdn_core::blob::ModelKind::RegNet, 0.0)).unwrap();
+    let q = d.join("q.blob");
+    for args in [
+        vec!["inspect", s(&regnet)],
+        vec!["export", s(&regnet)],
+        vec!["quantise", s(&regnet), "--out", s(&q)],
+        vec!["predict", s(&regnet), "--data", s(&data)],
+    ] {
+        fails(&args, &["regnet10.blob", "a regnet blob must have K = 1, this one has K = 10"]);
+    }
+    assert!(!q.exists());
+    // Well-formed, but every output overflows: inspect says so and fails.
+    let broken = d.join("overflow.blob");
+    std::fs::write(&broken, forged::<3>(mdn_core::blob::ModelKind::Mdn, 3.0e38)).unwrap();
+    let out = run(&["inspect", s(&broken)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("checksum OK"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("overflow.blob: well-formed but unusable: no finite output at the input mean"), "{err}");
+    let good = d.join("good.blob");
+    std::fs::write(&good, forged::<3>(mdn_core::blob::ModelKind::Mdn, 0.5)).unwrap();
+    let out = run(&["inspect", s(&good)]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("finite at the input mean"));
+}
+
+#[test]
+fn blob_errors_name_the_file_and_the_stored_value() {
+    let d = dir("fields");
+    let (data, blob) = small_mdn(&d);
+    let mut bytes = std::fs::read(&blob).unwrap();
+    assert_eq!(&bytes[5..10], &[2, 8, 8, 3, 2], "the varint dimensions");
+    bytes.splice(8..9, [0x88, 0x27]); // K = 5000
+    let bad = d.join("k5000.blob");
+    std::fs::write(&bad, &bytes).unwrap();
+    let needles = ["k5000.blob", "must each be 1 to 4096", "K 5000"];
+    for args in [vec!["inspect", s(&bad)], vec!["export", s(&bad)], vec!["predict", s(&bad), "--data", s(&data)]] {
+        fails(&args, &needles);
+    }
+    let missing = d.join("absent.blob");
+    fails(&["predict", s(&missing), "--data", s(&data)], &["cannot read", "absent.blob"]);
+    fails(&["export", s(&missing)], &["cannot read", "absent.blob"]);
+}
+
+#[test]
+fn help_documents_exit_codes_and_usage_errors_exit_2() {
+    let text = String::from_utf8_lossy(&run(&["--help"]).stdout).into_owned();
+    assert!(text.contains("0 on success") && text.contains("1 for an error") && text.contains("2 for a usage error"));
+    assert_eq!(run(&["train", "--epochs", "x"]).status.code(), Some(2));
+    let text = String::from_utf8_lossy(&run(&["train", "--help"]).stdout).into_owned();
+    assert!(text.contains("[default: 256,256]") && text.contains("--kind") && text.contains("3.4e38"), "{text}");
+}
+
+#[test]
+fn old_flag_spellings_still_work() {
+    let d = dir("aliases");
+    let (data, blob) = small_mdn(&d);
+    let base = ["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "4,4", "--epochs", "1", "--quiet"];
+    for (extra, kind) in [
+        (["--kind", "density", "--normalise-outputs"], "density"),
+        (["--model", "regnet", "--normalize-outputs"], "regnet"),
+    ] {
+        let out_blob = d.join(format!("{kind}.blob"));
+        let out = run(&[&base[..], &extra[..], &["--out", s(&out_blob)]].concat());
+        assert!(out.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let shown = String::from_utf8_lossy(&run(&["inspect", s(&out_blob)]).stdout).into_owned();
+        assert!(shown.contains(&format!("kind:        {kind}")), "{shown}");
+    }
+    let new = run(&["predict", s(&blob), "--data", s(&data)]);
+    let old = run(&["predict", "--model", s(&blob), "--data", s(&data)]);
+    assert!(new.status.success() && !new.stdout.is_empty());
+    assert_eq!(new.stdout, old.stdout);
+    assert_eq!(run(&["predict", s(&blob), "--model", s(&blob), "--data", s(&data)]).status.code(), Some(2));
+}
+
+#[test]
+fn predict_streams_and_a_bad_row_leaves_no_half_written_file() {
+    let d = dir("stream");
+    let (_, blob) = small_mdn(&d);
+    let data = d.join("many.csv");
+    write_data(&data, 5000);
+    let out_csv = d.join("pred.csv");
+    let out = run(&["predict", s(&blob), "--data", s(&data), "--out", s(&out_csv)]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("predicted 5000 rows of ") && err.contains("pred.csv"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let good = std::fs::read_to_string(&out_csv).unwrap();
+    assert_eq!(good.lines().count(), 5001);
+    // The same rows through the library, all at once: the same text.
+    let x = trainer::data::read_csv(
+        &data,
+        &trainer::data::Columns::First(2),
+        &trainer::data::Columns::First(0),
+        trainer::data::HeaderRow::Present,
+    )
+    .unwrap()
+    .x;
+    let p = trainer::predict::predict(&std::fs::read(&blob).unwrap(), &x, Default::default()).unwrap();
+    assert_eq!(
+        good.lines().nth(4321).unwrap(),
+        p.rows[4320].iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",")
+    );
+    // Line 4500 is bad: --out keeps the previous predictions, stdout has the 4498 rows before it.
+    let mut lines: Vec<String> = std::fs::read_to_string(&data).unwrap().lines().map(String::from).collect();
+    lines[4499] = "1,oops".into();
+    std::fs::write(&data, lines.join("\n")).unwrap();
+    let needles = ["many.csv, line 4500", "has 2 fields"];
+    fails(&["predict", s(&blob), "--data", s(&data), "--out", s(&out_csv)], &needles);
+    assert_eq!(std::fs::read_to_string(&out_csv).unwrap(), good);
+    let leftovers: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let out = run(&["predict", s(&blob), "--data", s(&data)]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), 4499);
+    assert!(good.starts_with(&*text), "stdout is the good prefix");
+}

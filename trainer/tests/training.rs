@@ -9,7 +9,7 @@ use trainer::data::Dataset;
 use trainer::export::{from_blob, to_blob};
 use trainer::loss::row_mixture;
 use trainer::model::{forward, Arch, Head, Workspace};
-use trainer::train::{evaluate_loss, train, TrainConfig};
+use trainer::train::{check_converged, evaluate_loss, train, Diverged, TrainConfig, DIVERGED_FACTOR};
 
 /// y = ±g(x), g(x) = 1 + x, each branch with probability ½, x ∈ [−1, 1].
 fn bimodal(n: usize, seed: u64) -> Dataset {
@@ -184,6 +184,33 @@ fn early_stopping_keeps_the_best_epoch() {
         "stopped {} epochs after the best",
         t.history.len() - t.best_epoch - 1
     );
+}
+
+#[test]
+fn a_diverged_run_is_named_and_a_converged_one_passes() {
+    let data = bimodal(300, 9);
+    let arch =
+        |sigma_max| Arch { input: 1, hidden: [8, 8], head: Head::Mixture { k: 2, d: 1, sigma_max, epsilon: None } };
+    let good = train(arch(5.0), &data, &config(5));
+    assert_eq!(check_converged(&good), Ok(()));
+    assert!(good.untrained_val.is_finite() && good.history[good.best_epoch].val < good.untrained_val);
+    // A learning rate of 1e10 explodes the loss; a σ_max of 1e-45 makes it infinite.
+    let exploded = train(arch(5.0), &data, &TrainConfig { lr: 1e10, ..config(3) });
+    let e = check_converged(&exploded).unwrap_err();
+    match e {
+        Diverged::Exploded { val, untrained, .. } => assert!(val > DIVERGED_FACTOR * untrained.abs().max(1.0)),
+        Diverged::NonFinite { val, .. } => assert!(val.is_nan() || val.abs() > 3.4e38),
+    }
+    assert!(e.to_string().starts_with("training diverged: "), "{e}");
+    let tiny = train(arch(1e-45), &data, &config(3));
+    let e = check_converged(&tiny).unwrap_err();
+    assert!(matches!(e, Diverged::NonFinite { .. }), "{e:?}");
+    assert!(e.to_string().contains("not finite in f32"), "{e}");
+    // An output of 1e30 in the data: the loss is beyond f32.
+    let mut huge = bimodal(300, 9);
+    huge.y[(0, 0)] = 1e30;
+    let t = train(arch(5.0), &huge, &config(3));
+    assert!(check_converged(&t).is_err(), "{:?} {}", t.history, t.untrained_val);
 }
 
 #[test]

@@ -1,18 +1,20 @@
 //! `mdn-train`: train MDNs and the paper's baselines on CSV data, export
 //! `mdn-core` weight blobs, inspect them, and predict through `mdn-core`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use std::io::Write;
-use std::path::PathBuf;
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::DMatrix;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use trainer::cli::say;
-use trainer::data::{read_csv, Columns, Dataset, HeaderRow};
-use trainer::export::{from_blob, kind_name, to_blob, to_json};
+use trainer::data::{open_csv, read_csv, Columns, CsvRows, HeaderRow};
+use trainer::export::{blob_dims, check_kind, kind_name, to_blob, to_json};
 use trainer::model::{Arch, Head};
-use trainer::predict::{predict, McOptions};
-use trainer::train::{train, TrainConfig};
+use trainer::predict::{at_input_mean, McOptions, Predictor, RowFailure};
+use trainer::train::{check_converged, train, validation_split, TrainConfig};
 
 #[derive(Parser)]
 #[command(
@@ -23,7 +25,11 @@ use trainer::train::{train, TrainConfig};
                   regression networks (RegNet) and MC-dropout density networks on CSV data, export them as \
                   mdn-core weight blobs, inspect blobs, and predict through mdn-core's evaluator with the \
                   sampling-free variance decomposition (explained = epistemic, unexplained = aleatoric).\n\n\
-                  Every run is reproducible from --seed. Errors go to stderr with exit code 1."
+                  Every run is reproducible from --seed. Every command that reads a blob takes it as its first \
+                  argument.\n\n\
+                  Exit codes: 0 on success, also when the reader of standard output closes it early (`| head`); \
+                  1 for an error, reported on stderr naming the file and the value; 2 for a usage error (an \
+                  unknown option or an unparsable value), reported by the argument parser."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -33,11 +39,22 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Train a model on a CSV file (with a header row) and write its weight blob.
+    ///
+    /// A run that diverges writes no blob and fails: the kept epoch's validation loss is NaN, infinite or
+    /// beyond f32 (|loss| > 3.4e38), or more than 1000 x max(1, |the untrained network's loss|);
+    /// so does a network whose output at the input mean is not finite.
     Train(TrainArgs),
     /// Predict every row of a CSV file with a blob: mixture mean, MAP prediction, explained,
     /// unexplained and total variance (per output and summed), as CSV.
+    ///
+    /// Rows are read, predicted and
+    /// written in chunks (constant memory), with a progress bar on a terminal and a summary line
+    /// on stderr. On a bad row the error names its line: --out then keeps its old content (the
+    /// output goes to a temporary file renamed at the end), standard output has every row before it.
     Predict(PredictArgs),
     /// Print a blob's header, sizes and checksum status.
+    ///
+    /// It is also evaluated once at its input mean: a blob that gives no finite output there is reported as an error.
     Inspect {
         /// The weight blob.
         blob: PathBuf,
@@ -151,16 +168,16 @@ struct TrainArgs {
     /// Where to write the weight blob.
     #[arg(long, short)]
     out: PathBuf,
-    /// Which model to train.
-    #[arg(long, value_enum, default_value_t = ModelChoice::Mdn)]
-    model: ModelChoice,
-    /// Mixture components K of an MDN (density and MC-dropout models use 1).
+    /// Which kind of model to train (the kind `inspect` shows; `--model` is the old spelling).
+    #[arg(long, alias = "model", value_enum, default_value_t = ModelChoice::Mdn)]
+    kind: ModelChoice,
+    /// Mixture components K of an MDN (density and MC-dropout models use 1); at most 4096.
     #[arg(long, default_value_t = 10)]
     mixtures: usize,
-    /// Hidden layer widths (two, tanh).
-    #[arg(long, value_delimiter = ',', default_values_t = [256, 256])]
+    /// Hidden layer widths, two, comma-separated (tanh); each at most 4096.
+    #[arg(long, value_delimiter = ',', default_value = "256,256")]
     hidden: Vec<usize>,
-    /// Largest component variance σ_max (paper eq. 3), normalised units.
+    /// Largest component variance σ_max (paper eq. 3), normalised units; stored as f32.
     #[arg(long, default_value_t = 5.0)]
     sigma_max: f64,
     /// Train the paper's −ln(p + ε) form with this ε (e.g. 1e-6) instead of the exact −ln p.
@@ -187,7 +204,8 @@ struct TrainArgs {
     /// L2 weight decay λ (loss += λ·Σw² over weight matrices); the paper compares 1e-8, 1e-6, 1e-2.
     #[arg(long, default_value_t = 1e-6)]
     weight_decay: f64,
-    /// Share of rows held out for validation and early stopping (0 disables both).
+    /// Share of rows held out for validation and early stopping (0 disables both; the divergence
+    /// check then uses the training loss).
     #[arg(long, default_value_t = 0.1)]
     val_fraction: f64,
     /// Stop after this many epochs without a better validation loss (0 = never stop early).
@@ -197,8 +215,9 @@ struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Also z-score the outputs (the blob de-normalises, so predictions stay in raw units).
-    #[arg(long)]
-    normalize_outputs: bool,
+    /// `--normalize-outputs` is the old spelling.
+    #[arg(long, alias = "normalize-outputs")]
+    normalise_outputs: bool,
     /// Dropout keep probability of the MC-dropout model.
     #[arg(long, default_value_t = 0.8)]
     keep: f64,
@@ -207,8 +226,9 @@ struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     threads: usize,
     /// Store a safe-mode threshold in the blob: this percentile (0-100) of ln(summed explained
-    /// variance) over the validation rows, evaluated through mdn-core (MDN with K >= 2 only).
-    /// Firmware using the blob's threshold switches to safe mode above it.
+    /// variance) over the validation rows, evaluated through mdn-core (MDN with K >= 2 only; needs
+    /// validation rows, so --val-fraction 0 is refused). Firmware using the blob's threshold
+    /// switches to safe mode above it.
     #[arg(long, value_name = "PERCENT")]
     calibrate_percentile: Option<f64>,
     /// No progress bar.
@@ -219,8 +239,11 @@ struct TrainArgs {
 #[derive(Args)]
 struct PredictArgs {
     /// The weight blob.
-    #[arg(long)]
-    model: PathBuf,
+    #[arg(required_unless_present = "model")]
+    blob: Option<PathBuf>,
+    /// The weight blob, old spelling of the positional BLOB.
+    #[arg(long, hide = true, conflicts_with = "blob")]
+    model: Option<PathBuf>,
     /// Inputs: CSV with a header row (default: its first columns, as many as the network has inputs).
     #[arg(long)]
     data: PathBuf,
@@ -238,6 +261,9 @@ struct PredictArgs {
     /// MC-dropout blobs only: seed of the dropout masks.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// No progress bar and no summary line.
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
@@ -250,7 +276,7 @@ fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
 
 /// Rejects option values the trainer cannot use, with the option's name.
 fn check_train_args(a: &TrainArgs) -> Result<()> {
-    let checks: [(bool, &str); 11] = [
+    let checks: [(bool, &str); 12] = [
         (a.epochs >= 1, "--epochs must be at least 1"),
         (a.batch >= 1, "--batch must be at least 1"),
         (a.mixtures >= 1, "--mixtures must be at least 1"),
@@ -265,8 +291,12 @@ fn check_train_args(a: &TrainArgs) -> Result<()> {
             "--calibrate-percentile must be in [0, 100]",
         ),
         (
-            a.calibrate_percentile.is_none() || (a.model == ModelChoice::Mdn && a.mixtures >= 2),
-            "--calibrate-percentile needs an explained variance: use it with --model mdn and --mixtures >= 2",
+            a.calibrate_percentile.is_none() || (a.kind == ModelChoice::Mdn && a.mixtures >= 2),
+            "--calibrate-percentile needs an explained variance: use it with --kind mdn and --mixtures >= 2",
+        ),
+        (
+            a.calibrate_percentile.is_none() || a.val_fraction > 0.0,
+            "--calibrate-percentile is calibrated on the validation rows: it needs --val-fraction > 0",
         ),
     ];
     match checks.iter().find(|(ok, _)| !ok) {
@@ -282,18 +312,19 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
     if data.y.ncols() == 0 {
         bail!("{}: no output columns", a.data.display());
     }
-    let [h1, h2] =
-        <[usize; 2]>::try_from(a.hidden.as_slice()).map_err(|_| anyhow::anyhow!("--hidden takes two widths"))?;
+    let [h1, h2] = <[usize; 2]>::try_from(a.hidden.as_slice())
+        .map_err(|_| anyhow!("--hidden takes two widths, comma-separated (e.g. 256,256)"))?;
     let d = data.y.ncols();
-    let k = match a.model {
+    let k = match a.kind {
         ModelChoice::Mdn => a.mixtures,
         _ => 1,
     };
-    let head = match a.model {
+    let head = match a.kind {
         ModelChoice::Regnet => Head::Linear { d },
         _ => Head::Mixture { k, d, sigma_max: a.sigma_max, epsilon: a.nll_epsilon },
     };
     let arch = Arch { input: data.x.ncols(), hidden: [h1, h2], head };
+    blob_dims(&arch).context("the weight blob cannot hold this network")?;
     let config = TrainConfig {
         epochs: a.epochs,
         batch: a.batch,
@@ -305,28 +336,41 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         val_fraction: a.val_fraction,
         patience: (a.patience > 0).then_some(a.patience),
         seed: a.seed,
-        normalise_outputs: a.normalize_outputs,
-        dropout_keep: (a.model == ModelChoice::McDropout).then_some(a.keep),
+        normalise_outputs: a.normalise_outputs,
+        dropout_keep: (a.kind == ModelChoice::McDropout).then_some(a.keep),
         progress: !a.quiet,
         threads: a.threads,
     };
+    let validation_rows = validation_split(data.x.nrows(), &config).0.len();
+    if a.calibrate_percentile.is_some() && validation_rows == 0 {
+        bail!(
+            "--calibrate-percentile: --val-fraction {} of {} rows leaves no validation row",
+            a.val_fraction,
+            data.x.nrows()
+        );
+    }
     let start = Instant::now();
     let t = train(arch, &data, &config);
-    let note = match a.model {
+    check_converged(&t).with_context(|| format!("{}: no blob written", a.data.display()))?;
+    let note = match a.kind {
         ModelChoice::McDropout => format!("mc-dropout keep={}", a.keep),
         _ => format!("mdn-train wd={:e}", a.weight_decay),
     };
-    let bytes = match a.calibrate_percentile {
+    let (bytes, threshold) = match a.calibrate_percentile {
         Some(p) => {
             let (bytes, threshold) = trainer::calibrate::calibrated_blob(&t, &data, &note, p)?;
-            say(&format!(
-                "safe-mode threshold: ln(explained variance) > {threshold:.4} ({p}th percentile of validation)"
-            ))?;
-            bytes
+            (bytes, Some((p, threshold)))
         }
-        None => to_blob(&t, &note, None)?,
+        None => (to_blob(&t, &note, None)?, None),
     };
+    at_input_mean(&bytes)
+        .with_context(|| format!("the trained network is unusable, no blob written to {}", a.out.display()))?;
     std::fs::write(&a.out, &bytes).with_context(|| format!("cannot write {}", a.out.display()))?;
+    if let Some((p, threshold)) = threshold {
+        say(&format!(
+            "safe-mode threshold: ln(explained variance) > {threshold:.4} ({p}th percentile of the {validation_rows} validation rows)"
+        ))?;
+    }
     let best = t.history[t.best_epoch];
     say(&format!(
         "{}: {} rows ({} in, {} out), {} epochs in {:.1} s, best epoch {} (train loss {:.4}, validation {:.4}); wrote {} ({} bytes)",
@@ -341,52 +385,152 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         best.val,
         a.out.display(),
         bytes.len()
-    ))?;
-    Ok(())
+    ))
+}
+
+/// The bytes of the blob at `path`, checked: an f32 blob valid for
+/// `mdn-core` or a fixed-point one, whose kind agrees with its sizes.
+/// Errors name the file.
+fn load(path: &Path) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    match mdn_core::fixed::QBlob::parse(&bytes) {
+        Ok(q) => check_kind(q.header()),
+        Err(_) => trainer::export::parse(&bytes).map(|_| ()),
+    }
+    .with_context(|| path.display().to_string())?;
+    Ok(bytes)
+}
+
+/// A progress bar over `len` bytes on stderr, shown only on a terminal.
+fn byte_bar(len: u64, quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("predict [{bar:30}] {bytes}/{total_bytes} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Reads, predicts and writes `rows` chunk by chunk into `sink` (CSV with a
+/// header); returns the number of rows. On a bad row, every row before it
+/// has been written and flushed, and the error names its line.
+fn stream_predictions<R: std::io::Read>(
+    predictor: &mut Predictor,
+    rows: &mut CsvRows<R>,
+    data: &Path,
+    sink: impl Write,
+    bar: &ProgressBar,
+) -> Result<u64> {
+    let mut w = csv::Writer::from_writer(sink);
+    let (mut xs, mut no_outputs, mut lines) = (Vec::new(), Vec::new(), Vec::new());
+    let mut written = 0u64;
+    loop {
+        xs.clear();
+        lines.clear();
+        let mut failure = None;
+        while lines.len() < Predictor::CHUNK {
+            match rows.next_row(&mut xs, &mut no_outputs) {
+                Ok(true) => lines.push(rows.line()),
+                Ok(false) => break,
+                Err(e) => {
+                    failure = Some(e);
+                    break;
+                }
+            }
+        }
+        if !lines.is_empty() {
+            if written == 0 {
+                w.write_record(predictor.header())?;
+            }
+            let x = DMatrix::from_row_slice(lines.len(), predictor.inputs(), &xs);
+            let predicted = predictor.predict(&x).map_err(|e| match e.downcast_ref::<RowFailure>() {
+                Some(f) => anyhow!("{}, line {}: {}", data.display(), lines[f.row], f.source),
+                None => e.context(data.display().to_string()),
+            })?;
+            for row in &predicted {
+                w.write_record(row.iter().map(|v| format!("{v}")))?;
+            }
+            written += lines.len() as u64;
+            bar.set_position(rows.bytes_read());
+        }
+        if let Some(e) = failure {
+            w.flush()?;
+            return Err(e.into());
+        }
+        if lines.len() < Predictor::CHUNK {
+            break;
+        }
+    }
+    if written == 0 {
+        bail!("{}: no data rows", data.display());
+    }
+    w.flush()?;
+    Ok(written)
 }
 
 fn cmd_predict(a: &PredictArgs) -> Result<()> {
     if !(a.keep > 0.0 && a.keep <= 1.0) {
         bail!("--keep must be in (0, 1]");
     }
-    let bytes = std::fs::read(&a.model).with_context(|| format!("cannot read {}", a.model.display()))?;
-    let imported = from_blob(&bytes)?;
-    let data: Dataset = read_csv(
-        &a.data,
-        &input_columns(&a.columns, Some(imported.arch.input))?,
-        &Columns::First(0),
-        a.columns.header(),
-    )?;
-    let p = predict(&bytes, &data.x, McOptions { passes: a.passes, keep: a.keep, seed: a.seed })?;
-    let sink: Box<dyn Write> = match &a.out {
-        Some(path) => {
-            Box::new(std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?)
+    let blob = a.blob.as_ref().or(a.model.as_ref()).context("name the weight blob")?;
+    let start = Instant::now();
+    let bytes = load(blob)?;
+    let mut predictor = Predictor::new(&bytes, McOptions { passes: a.passes, keep: a.keep, seed: a.seed })
+        .with_context(|| blob.display().to_string())?;
+    let columns = input_columns(&a.columns, Some(predictor.inputs()))?;
+    let mut rows = open_csv(&a.data, &columns, &Columns::First(0), a.columns.header())?;
+    let bar = byte_bar(std::fs::metadata(&a.data).map_or(0, |m| m.len()), a.quiet);
+    let (n, shown) = match &a.out {
+        Some(out) => {
+            // Written beside the target and renamed at the end, so an error leaves no half-written file.
+            let name = out.file_name().map_or_else(|| "predictions".into(), |n| n.to_string_lossy().into_owned());
+            let partial = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+            let file =
+                std::fs::File::create(&partial).with_context(|| format!("cannot create {}", partial.display()))?;
+            let result = stream_predictions(&mut predictor, &mut rows, &a.data, std::io::BufWriter::new(file), &bar)
+                .and_then(|n| {
+                    std::fs::rename(&partial, out).with_context(|| format!("cannot write {}", out.display()))?;
+                    Ok(n)
+                });
+            if result.is_err() {
+                std::fs::remove_file(&partial).ok();
+            }
+            (result?, out.display().to_string())
         }
-        None => Box::new(std::io::stdout().lock()),
+        None => (
+            stream_predictions(&mut predictor, &mut rows, &a.data, std::io::stdout().lock(), &bar)?,
+            "standard output".to_string(),
+        ),
     };
-    let mut w = csv::Writer::from_writer(sink);
-    w.write_record(p.header())?;
-    for row in &p.rows {
-        w.write_record(row.iter().map(|v| format!("{v}")))?;
+    bar.finish_and_clear();
+    if !a.quiet {
+        let s = start.elapsed().as_secs_f64();
+        eprintln!(
+            "predicted {n} rows of {} with {} in {s:.1} s ({:.0} rows/s); wrote {shown}",
+            a.data.display(),
+            blob.display(),
+            n as f64 / s.max(1e-9)
+        );
     }
-    w.flush()?;
     Ok(())
 }
 
-fn cmd_quantise(path: &PathBuf, out: &PathBuf, data: Option<&PathBuf>, columns: &ColumnArgs) -> Result<()> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let inputs = mdn_core::Blob::parse(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?
-        .header()
-        .dims
-        .input as usize;
+fn cmd_quantise(path: &Path, out: &Path, data: Option<&PathBuf>, columns: &ColumnArgs) -> Result<()> {
+    let bytes = load(path)?;
+    let inputs =
+        trainer::export::parse(&bytes).with_context(|| path.display().to_string())?.header().dims.input as usize;
     let calibration = match data {
         Some(d) => {
             Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]), columns.header())?.x)
         }
         None => None,
     };
-    let (q, report) = trainer::quantise::quantise(&bytes, calibration.as_ref())?;
+    let (q, report) =
+        trainer::quantise::quantise(&bytes, calibration.as_ref()).with_context(|| path.display().to_string())?;
     std::fs::write(out, &q).with_context(|| format!("cannot write {}", out.display()))?;
     say(&format!(
         "wrote {} ({} bytes, {:.1} % of the f32 blob); weight exponents per layer (min, max): {:?}",
@@ -401,18 +545,24 @@ fn cmd_quantise(path: &PathBuf, out: &PathBuf, data: Option<&PathBuf>, columns: 
     Ok(())
 }
 
-fn cmd_inspect(path: &PathBuf) -> Result<()> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+/// The lines `inspect` prints for any blob: file, format, kind, network.
+fn inspect_head(path: &Path, bytes: &[u8], format: &str, h: &mdn_core::blob::Header) -> Result<()> {
+    let d = h.dims;
+    say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
+    say(&format!("format:      {format}"))?;
+    say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
+    say(&format!(
+        "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
+        d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
+    ))
+}
+
+fn cmd_inspect(path: &Path) -> Result<()> {
+    let bytes = load(path)?;
     if let Ok(q) = mdn_core::fixed::QBlob::parse(&bytes) {
         let h = q.header();
-        let d = h.dims;
-        say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
-        say(&format!("format:      mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION))?;
-        say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
-        say(&format!(
-            "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
-            d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
-        ))?;
+        let format = format!("mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION);
+        inspect_head(path, &bytes, &format, h)?;
         let mut scalars = q.section(0);
         let (sigma, flag, lo, hi) = (
             scalars.next().unwrap_or(0),
@@ -428,28 +578,15 @@ fn cmd_inspect(path: &PathBuf) -> Result<()> {
             say("threshold:   none")?;
         }
         say(&format!("seed:        {}", h.meta.seed))?;
-        say(&format!("note:        {}", h.meta.note.as_str()))?;
-        return Ok(());
+        return say(&format!("note:        {}", h.meta.note.as_str()));
     }
-    let blob =
-        mdn_core::Blob::parse(&bytes).map_err(|e| anyhow::anyhow!("{}: invalid weight blob: {e}", path.display()))?;
+    let blob = trainer::export::parse(&bytes).with_context(|| path.display().to_string())?;
     let h = blob.header();
-    let d = h.dims;
-    say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
-    say(&format!(
-        "format:      mdn-core weight blob v{}, checksum OK (CRC-32 {:#010x})",
-        mdn_core::blob::FORMAT_VERSION,
-        {
-            let n = bytes.len();
-            u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]])
-        }
-    ))?;
-    say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
-    say(&format!(
-        "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
-        d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
-    ))?;
-    say(&format!("parameters:  {}", d.parameters().unwrap_or(0)))?;
+    let n = bytes.len();
+    let crc = u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]]);
+    let format = format!("mdn-core weight blob v{}, checksum OK (CRC-32 {crc:#010x})", mdn_core::blob::FORMAT_VERSION);
+    inspect_head(path, &bytes, &format, h)?;
+    say(&format!("parameters:  {}", h.dims.parameters().unwrap_or(0)))?;
     say(&format!("sigma_max:   {}", h.sigma_max))?;
     match h.safe_threshold {
         Some(t) => say(&format!("threshold:   ln(explained variance) > {t}"))?,
@@ -458,12 +595,13 @@ fn cmd_inspect(path: &PathBuf) -> Result<()> {
     say(&format!("seed:        {}", h.meta.seed))?;
     say(&format!("data hash:   {:016x}", h.meta.data_hash))?;
     say(&format!("note:        {}", h.meta.note.as_str()))?;
-    Ok(())
+    at_input_mean(&bytes).with_context(|| format!("{}: well-formed but unusable", path.display()))?;
+    say("output:      finite at the input mean")
 }
 
-fn cmd_export(path: &PathBuf, out: &Option<PathBuf>) -> Result<()> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let json = serde_json::to_string_pretty(&to_json(&bytes)?)?;
+fn cmd_export(path: &Path, out: &Option<PathBuf>) -> Result<()> {
+    let bytes = load(path)?;
+    let json = serde_json::to_string_pretty(&to_json(&bytes).with_context(|| path.display().to_string())?)?;
     match out {
         Some(o) => std::fs::write(o, json).with_context(|| format!("cannot write {}", o.display()))?,
         None => say(&json)?,
