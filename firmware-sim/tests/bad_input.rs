@@ -189,3 +189,52 @@ fn the_shift_study_refuses_bad_arguments_before_training() {
     shift_fails_cleanly(&["--regimes", "train,rush-hour"], &["rush-hour", "cut-ins", "us101-0805"]);
     shift_fails_cleanly(&["--ngsim", "/nonexistent/us101.txt"], &["/nonexistent/us101.txt"]);
 }
+
+/// Runs `firmware-sim ARGS` in `cwd`; returns (exit code, stdout, stderr).
+fn run_in(cwd: &Path, args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(BIN).args(args).current_dir(cwd).output().expect("run firmware-sim");
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (o.status.code().unwrap_or(-1), text(&o.stdout), text(&o.stderr))
+}
+
+#[test]
+fn the_shipped_models_are_looked_up_at_run_time_not_baked_in() {
+    let (_, help, _) = run_in(Path::new("."), &["eval", "--help"]);
+    assert!(help.contains("firmware-sim/models, looked up"), "{help}");
+    assert!(!help.contains(env!("CARGO_MANIFEST_DIR")), "the build path is in the help: {help}");
+    // From a folder inside the repository the default is found...
+    let d = temp("lookup");
+    let out = d.join("out");
+    let inside = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let (code, _, err) = run_in(&inside, &["eval", "--episodes", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.join("report.md").exists());
+    // ... and outside it the error says where it looked and how to name the folder.
+    for (args, flag) in
+        [(vec!["eval", "--episodes", "1"], "--models DIR"), (vec!["faults", "--episodes", "1"], "--blob FILE")]
+    {
+        let (code, _, err) = run_in(&d, &[&args[..], &["--out", out.to_str().unwrap()]].concat());
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains("no firmware-sim/models") && err.contains(flag), "{err}");
+    }
+}
+
+#[test]
+fn old_flag_spellings_are_aliases() {
+    let d = temp("aliases");
+    let missing = d.join("absent.blob");
+    for flag in ["--blob", "--model"] {
+        let (code, _, err) = run_in(&d, &["faults", flag, missing.to_str().unwrap(), "--episodes", "1"]);
+        assert_eq!(code, 1, "{flag}: {err}");
+        assert!(err.contains("cannot read") && err.contains("absent.blob"), "{flag}: {err}");
+    }
+    for flag in ["--calibrate-percentile", "--percentile"] {
+        let (code, _, err) = run_in(&d, &["pipeline", flag, "99", "--episodes", "0"]);
+        assert_eq!(code, 1, "{flag} must parse, then --episodes 0 is refused: {err}");
+        assert!(err.contains("--episodes"), "{err}");
+    }
+    let (code, _, _) = run_in(&d, &["eval", "--episodes", "x"]);
+    assert_eq!(code, 2, "a usage error exits with 2, as --help says");
+    let (_, help, _) = run_in(&d, &["--help"]);
+    assert!(help.contains("2 for a usage error"), "{help}");
+}

@@ -15,8 +15,24 @@ use std::process::ExitCode;
 use std::time::Instant;
 use trainer::cli::say;
 
-/// The committed default weights.
-const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+/// The committed default weights, relative to the repository root.
+const SHIPPED_MODELS: &str = "firmware-sim/models";
+
+/// `given`, or else the shipped path `rel` (relative to the repository root)
+/// looked up in the current folder and then each folder above it, so the
+/// default works from the repository root and from anywhere inside it.
+///
+/// # Errors
+/// No such path in any of those folders; the message names `flag`.
+fn shipped(given: &Option<PathBuf>, rel: &str, flag: &str) -> Result<PathBuf> {
+    if let Some(p) = given {
+        return Ok(p.clone());
+    }
+    let here = std::env::current_dir().context("cannot read the current folder")?;
+    here.ancestors().map(|d| d.join(rel)).find(|p| p.exists()).with_context(|| {
+        format!("no {rel} in {} or a folder above it: run from the repository, or give {flag}", here.display())
+    })
+}
 
 #[derive(Parser)]
 #[command(
@@ -28,7 +44,10 @@ const SHIPPED_MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
                   as recorded or reactive. Policies: UALfD (K=10, explained-variance gate), UALfD2 (unexplained), MDN (K=10), \
                   MDN (K=1), RegNet and Safe Mode, all on the same valid starts at 100 % and 80 % density. Writes report.md \
                   (Tables 3-4 with the paper's numbers, starts, completion, collisions by kind), report.json, PNG figures \
-                  and an animated GIF. The rules: docs/driving/method.md."
+                  and an animated GIF. The rules: docs/driving/method.md.\n\n\
+                  Exit codes: 0 on success, also when the reader of standard output closes it early (`| head`); \
+                  1 for an error, reported on stderr; 2 for a usage error (an unknown option or an unparsable \
+                  value), reported by the argument parser."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -91,9 +110,10 @@ enum Command {
         #[arg(long, default_value_t = 500)]
         episodes: usize,
         /// UALfD's threshold: this percentile (0-100) of ln(explained variance) on the MDN's
-        /// validation rows, stored in mdn_k10.blob.
-        #[arg(long, default_value_t = 99.0)]
-        percentile: f64,
+        /// validation rows, stored in mdn_k10.blob (as `mdn-train train --calibrate-percentile`;
+        /// `--percentile` is the old spelling).
+        #[arg(long, alias = "percentile", default_value_t = 99.0)]
+        calibrate_percentile: f64,
         /// Policy family: the paper's (7 features, steering at 90 km/h, trained and evaluated on
         /// the sparse preset) or speed-aware (our extension: 10 features, steering and
         /// acceleration, trained on all presets and evaluated on all of them).
@@ -109,9 +129,10 @@ enum Command {
     /// valid, skipped and distinct episodes, the time limit (3 x the segment at the traffic's
     /// mean speed, at least 60 s), completion and time-outs, and blames every collision.
     Eval {
-        /// Folder with the three blobs.
-        #[arg(long, default_value = SHIPPED_MODELS)]
-        models: PathBuf,
+        /// Folder with the three blobs [default: firmware-sim/models, looked up in the current folder
+        /// and the folders above it].
+        #[arg(long, value_name = "DIR")]
+        models: Option<PathBuf>,
         /// Output folder of the report (written only when everything succeeded).
         #[arg(long, short, default_value = "eval-out")]
         out: PathBuf,
@@ -155,9 +176,10 @@ enum Command {
     /// sweep.json and one sweep_<run>.png per run (ego-caused collisions against time in safe
     /// mode and against elapsed time).
     Sweep {
-        /// Folder with the three blobs.
-        #[arg(long, default_value = SHIPPED_MODELS)]
-        models: PathBuf,
+        /// Folder with the three blobs [default: firmware-sim/models, looked up in the current folder
+        /// and the folders above it].
+        #[arg(long, value_name = "DIR")]
+        models: Option<PathBuf>,
         /// Output folder (written only when everything succeeded).
         #[arg(long, short, default_value = "sweep-out")]
         out: PathBuf,
@@ -197,9 +219,10 @@ enum Command {
     /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
     /// blob at start-up; writes a table of collisions, time in safe mode, NaN commands and reasons.
     Faults {
-        /// The UALfD blob.
-        #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/mdn_k10.blob"))]
-        model: PathBuf,
+        /// The UALfD blob [default: firmware-sim/models/mdn_k10.blob, looked up in the current folder
+        /// and the folders above it]. `--model` is the old spelling.
+        #[arg(long, alias = "model", value_name = "FILE")]
+        blob: Option<PathBuf>,
         /// Output folder (faults.md).
         #[arg(long, short, default_value = "faults-out")]
         out: PathBuf,
@@ -261,12 +284,13 @@ fn report(models: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig) -> Resu
     ))
 }
 
-fn faults(model: &Path, out: &Path, episodes: usize, seed: u64) -> Result<()> {
+fn faults(blob: &Option<PathBuf>, out: &Path, episodes: usize, seed: u64) -> Result<()> {
     if episodes == 0 {
         anyhow::bail!("--episodes must be at least 1 (got 0)");
     }
+    let model = shipped(blob, &format!("{SHIPPED_MODELS}/mdn_k10.blob"), "--blob FILE")?;
     let start = Instant::now();
-    let blob = std::fs::read(model).with_context(|| format!("cannot read {}", model.display()))?;
+    let blob = std::fs::read(&model).with_context(|| format!("cannot read {}", model.display()))?;
     let (rows, skipped) = firmware_sim::sim::faults::campaign(&blob, episodes, seed);
     let md = firmware_sim::sim::faults::markdown(&rows);
     let title = format!(
@@ -289,14 +313,14 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let eval_cfg = |episodes: usize, seed: u64| EvalConfig::paper(episodes, seed);
     let result = match &cli.command {
-        Command::Pipeline { out, seed, episodes, percentile, family } => (|| {
+        Command::Pipeline { out, seed, episodes, calibrate_percentile, family } => (|| {
             if *episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
             let start = Instant::now();
             let cfg = PipelineConfig {
                 eval_episodes: *episodes,
-                threshold_percentile: *percentile,
+                threshold_percentile: *calibrate_percentile,
                 ..PipelineConfig::full(*seed)
             };
             std::fs::create_dir_all(out)?;
@@ -330,7 +354,7 @@ fn main() -> ExitCode {
             say(&format!("pipeline finished in {:.1} s", start.elapsed().as_secs_f64()))?;
             Ok(())
         })(),
-        Command::Faults { model, out, episodes, seed } => faults(model, out, *episodes, *seed),
+        Command::Faults { blob, out, episodes, seed } => faults(blob, out, *episodes, *seed),
         Command::Shift { out, seed, episodes, ngsim, regimes, reactive } => (|| {
             use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig};
             if *episodes == 0 {
@@ -370,7 +394,8 @@ fn main() -> ExitCode {
             }
             let start = Instant::now();
             let runs = preset_runs(&study.traffic, study.replay)?;
-            let md = firmware_sim::sim::sweep::run(models, out, &runs, &cfg, true)?;
+            let models = shipped(models, SHIPPED_MODELS, "--models DIR")?;
+            let md = firmware_sim::sim::sweep::run(&models, out, &runs, &cfg, true)?;
             say(&md)?;
             say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
@@ -414,7 +439,7 @@ fn main() -> ExitCode {
             } else {
                 runs.extend(replay.modes().iter().map(|&reactive| Run { traffic: Traffic::Recorded(&recs), reactive }));
             }
-            report(models, out, &runs, &cfg)
+            report(&shipped(models, SHIPPED_MODELS, "--models DIR")?, out, &runs, &cfg)
         })(),
     };
     trainer::cli::exit_code(result)
