@@ -41,24 +41,29 @@ pub fn predict(
     keep: f64,
     seed: u64,
 ) -> McPrediction {
-    predict_with(arch, params, input_norm, output_norm, x, passes, keep, &mut StdRng::seed_from_u64(seed))
+    let net = McNet { arch, params, input_norm, output_norm };
+    predict_with(net, x, passes, keep, &mut StdRng::seed_from_u64(seed))
+}
+
+/// A network for MC dropout: sizes, parameters and normalisation.
+#[derive(Clone, Copy)]
+pub struct McNet<'a> {
+    /// Sizes and head (a mixture head).
+    pub arch: &'a Arch,
+    /// Parameters.
+    pub params: &'a Params<f32>,
+    /// Input statistics.
+    pub input_norm: &'a Normaliser,
+    /// Output statistics.
+    pub output_norm: &'a Normaliser,
 }
 
 /// [`predict`] drawing the masks from `rng`, which goes on where it stopped.
 ///
 /// # Panics
-/// If `arch` has no mixture head.
-#[allow(clippy::too_many_arguments)]
-pub fn predict_with(
-    arch: &Arch,
-    params: &Params<f32>,
-    input_norm: &Normaliser,
-    output_norm: &Normaliser,
-    x: &DMatrix<f32>,
-    passes: usize,
-    keep: f64,
-    rng: &mut StdRng,
-) -> McPrediction {
+/// If the network has no mixture head.
+pub fn predict_with(net: McNet<'_>, x: &DMatrix<f32>, passes: usize, keep: f64, rng: &mut StdRng) -> McPrediction {
+    let McNet { arch, params, input_norm, output_norm } = net;
     let Head::Mixture { k, d, sigma_max, .. } = arch.head else { panic!("MC dropout needs a mixture head") };
     let n = x.nrows();
     let (mut s1, mut s2, mut sv) =

@@ -193,8 +193,13 @@ impl Predictor {
                     .collect()
             }
             Engine::McDropout { model: m, rng, mc } => {
-                let (i, o) = (&m.input_norm, &m.output_norm);
-                let p = mc_dropout::predict_with(&m.arch, &m.params, i, o, x, mc.passes, mc.keep, rng);
+                let net = mc_dropout::McNet {
+                    arch: &m.arch,
+                    params: &m.params,
+                    input_norm: &m.input_norm,
+                    output_norm: &m.output_norm,
+                };
+                let p = mc_dropout::predict_with(net, x, mc.passes, mc.keep, rng);
                 let d = self.outputs;
                 Ok((0..x.nrows())
                     .map(|r| {
