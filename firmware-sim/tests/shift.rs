@@ -71,7 +71,10 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
             assert!((sum - p["safe_share"].as_f64().unwrap()).abs() < 1e-6, "{name}: reasons add up: {p}");
         }
         let safe = policies.iter().find(|p| p["family"] == "Safe Mode").unwrap();
-        assert_eq!(safe["safe_by_reason"]["other"].as_f64(), Some(1.0), "Safe Mode is safe by policy");
+        // Safe Mode is always safe: by policy, or on a frame the sensor checks refused.
+        assert_eq!(safe["safe_share"].as_f64(), Some(1.0), "{safe}");
+        let by = &safe["safe_by_reason"];
+        assert!(by["other"].as_f64().unwrap() > 0.9 && by["gap"] == 0.0 && by["variance"] == 0.0, "{safe}");
     }
     std::fs::remove_dir_all(&out).ok();
 }

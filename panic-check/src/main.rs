@@ -1,8 +1,10 @@
-//! Panic freedom of mdn-core, shown by the linker.
+//! Panic freedom of mdn-core and of the controller tick, shown by the linker.
 //!
 //! This binary calls every public loading and evaluation function of
-//! `mdn-core` — f32 and fixed point, typed and run-time sized — on data the
-//! optimiser cannot see through (`core::hint::black_box`). The panic handler
+//! `mdn-core` — f32 and fixed point, typed and run-time sized — and
+//! `Controller::tick` of firmware-sim's `no_std` controller with an f32 and a
+//! fixed-point policy, every gate, and a frame or none, on data the optimiser
+//! cannot see through (`core::hint::black_box`). The panic handler
 //! calls `mdn_core_reached_a_panic`, a symbol defined nowhere. With LTO the
 //! compiler drops every panic path it can prove unreachable; if any panic
 //! were still reachable from these calls, the handler would be referenced and
@@ -17,6 +19,7 @@
 use core::hint::black_box;
 use core::panic::PanicInfo;
 use cortex_m_rt::entry;
+use firmware_sim::firmware::{Controller, Gate, SensorFrame};
 use mdn_core::fixed::{QBlob, QPaperNetwork, QScratch};
 use mdn_core::{Blob, DynNetwork, DynPrediction, PaperNetwork, Scratch};
 
@@ -73,6 +76,33 @@ fn main() -> ! {
             let _ = black_box(dynet.evaluate(x.get(..black_box(7)).unwrap_or(&[]), &mut s, &mut p));
         }
     }
+
+    // The controller: any gate, any frame values and counter, or no frame.
+    let v: [f32; 13] = black_box([0.0; 13]);
+    let frame = SensorFrame {
+        front_m: [v[0], v[1], v[2]],
+        back_m: [v[3], v[4], v[5]],
+        lane_dev_m: v[6],
+        heading_dev_deg: v[7],
+        speed_front_m_s: black_box(Some(v[8])),
+        speed_back_m_s: black_box(Some(v[9])),
+        ego_speed_m_s: v[10],
+        counter: black_box(0),
+    };
+    let frame = black_box(Some(&frame));
+    let gates = [
+        Gate::Explained { ln_threshold: v[11], min_front_gap_m: v[12] },
+        Gate::Unexplained { ln_threshold: v[11], min_front_gap_m: v[12] },
+        Gate::FrontGap { min_front_gap_m: v[12] },
+        Gate::AlwaysSafe,
+    ];
+    let gate = black_box(gates.get(black_box(0)).copied().unwrap_or(Gate::AlwaysSafe));
+    let mut controller = Controller::new(black_box(Some(&*net)), gate);
+    let _ = black_box(controller.tick(frame));
+    let _ = black_box(controller.tick(black_box(None)));
+    let mut qcontroller = Controller::new(black_box(Some(&*qnet)), gate);
+    let _ = black_box(qcontroller.tick(frame));
+    let _ = black_box(qcontroller.tick(black_box(None)));
 
     #[cfg(feature = "negative-control")]
     {

@@ -200,6 +200,22 @@ struct Wcet {
     ran: u32,
 }
 
+/// The frame one tick before `f` that `f` plausibly follows: the own lane's
+/// gaps and the lateral deviation moved back by the measured speeds and the
+/// heading, as `firmware::plausibility` predicts them.
+fn one_tick_before(f: &SensorFrame) -> SensorFrame {
+    let dt = firmware_sim::firmware::TICK_S;
+    let mut p = SensorFrame { counter: f.counter.wrapping_sub(1), ..*f };
+    if let Some(v) = f.speed_front_m_s {
+        p.front_m[1] = f.front_m[1] - (v - f.ego_speed_m_s) * dt;
+    }
+    if let Some(v) = f.speed_back_m_s {
+        p.back_m[1] = f.back_m[1] + (v - f.ego_speed_m_s) * dt;
+    }
+    p.lane_dev_m = f.lane_dev_m + f.ego_speed_m_s * libm::sinf(f.heading_dev_deg.to_radians()) * dt;
+    p
+}
+
 /// Instructions of one controller tick for each WCET input, and of the
 /// network call inside it.
 fn wcet<N: PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
@@ -209,8 +225,13 @@ fn wcet<N: PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
     let mut scratch = N::scratch();
     for i in 0..N_INPUTS {
         let frame = wcet_frame(&mut rng, i, N_INPUTS);
-        // A fresh controller each time: the tick's cost does not depend on history.
+        // A fresh controller each time, primed with the frame one tick
+        // earlier that this one plausibly follows: the measured tick then runs
+        // the plausibility comparison (a controller's first frame skips it).
         let mut c = Controller::new(Some(net), gate);
+        if let Some(f) = frame {
+            c.tick(Some(&one_tick_before(&f)));
+        }
         let (t, ticks) = instructions(syst, || c.tick(core::hint::black_box(frame.as_ref())));
         let n = ticks * INSTRUCTIONS_PER_TICK;
         w.all_hi = w.all_hi.max(n);

@@ -5,7 +5,13 @@
 //! A frame that is lost, non-finite, out of range or stale (it repeats the
 //! previous frame's alive counter) puts the tick in safe mode on the last
 //! valid frame, which is dead-reckoned by each such tick's command
-//! ([`dead_reckon`]), so a sensor outage does not freeze the yaw rate.
+//! ([`dead_reckon`]), so a sensor outage does not freeze the yaw rate. So
+//! does a frame that is implausible after the previous one
+//! ([`super::plausibility`]: a gap or the lateral deviation jumped, or the
+//! alive counter skipped), for up to [`IMPLAUSIBLE_DEAD_RECKON_TICKS`] ticks
+//! in a row; in a longer run of implausible frames the sensor is degraded,
+//! the last plausible frame grows old, and the safe controller drives on the
+//! newest frame (still in safe mode, with the implausibility as its reason).
 //!
 //! Leaving safe mode is debounced: after any safe tick the learned policy
 //! takes over again only once the gate has been clear for
@@ -16,6 +22,7 @@
 
 use super::control::{heading_controller, safe_controller, within_stopping_caps, Command};
 use super::frame::{FrameFault, SensorFrame};
+use super::plausibility::{Implausible, Plausibility};
 use super::policy::PolicyNet;
 use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
 
@@ -24,6 +31,9 @@ use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, 
 pub const SAFE_HOLD_TICKS: u8 = 5;
 /// Time constant of the lane-speed estimate [s] (see [`Controller`]).
 pub const LANE_SPEED_TAU_S: f32 = 2.0;
+/// Implausible frames in a row the safe controller bridges on the last
+/// plausible frame, dead-reckoned (0.3 s); beyond, it drives on the newest.
+pub const IMPLAUSIBLE_DEAD_RECKON_TICKS: u8 = 3;
 
 /// When the learned policy hands over to the safe controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,6 +120,25 @@ pub enum Reason {
     /// The frame repeats the previous frame's alive counter: the sensor is
     /// frozen (the last valid frame drives the safe controller).
     StaleFrame = 10,
+    /// The own lane's gap ahead or behind changed faster than the cars can
+    /// move ([`Implausible::GapJump`]).
+    ImplausibleGap = 11,
+    /// The lateral deviation changed faster than the ego can move
+    /// ([`Implausible::LaneDevJump`]).
+    ImplausibleLaneDev = 12,
+    /// The alive counter skipped frames that cannot have been sent
+    /// ([`Implausible::CounterJump`]).
+    CounterJump = 13,
+}
+
+impl From<Implausible> for Reason {
+    fn from(i: Implausible) -> Reason {
+        match i {
+            Implausible::GapJump => Reason::ImplausibleGap,
+            Implausible::LaneDevJump => Reason::ImplausibleLaneDev,
+            Implausible::CounterJump => Reason::CounterJump,
+        }
+    }
 }
 
 /// The fixed-size record every tick reports.
@@ -128,7 +157,8 @@ pub struct Telemetry {
 
 /// The firmware's state: the network (borrowed, e.g. from flash; f32
 /// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
-/// gate, the last valid frame, and the lane-speed estimate.
+/// gate, the last valid frame, the previous fresh frame for the
+/// plausibility check, and the lane-speed estimate.
 ///
 /// The lane-speed estimate [m/s] is what the safe controller assumes for a
 /// car ahead that is not in range: a first-order filter (time constant
@@ -144,6 +174,9 @@ pub struct Controller<'n, N: PolicyNet> {
     /// Clear ticks still needed before the learned policy drives again.
     hold: u8,
     lane_speed_m_s: Option<f32>,
+    plausibility: Plausibility,
+    /// Implausible frames in a row.
+    implausible_run: u8,
 }
 
 /// A stop: the command when nothing trustworthy is known.
@@ -153,7 +186,16 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     /// A controller for `net` (`None` when the blob was missing or invalid:
     /// every tick is then safe mode with [`Reason::NoNetwork`]).
     pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
-        Controller { net, scratch: N::scratch(), gate, last_valid: None, hold: 0, lane_speed_m_s: None }
+        Controller {
+            net,
+            scratch: N::scratch(),
+            gate,
+            last_valid: None,
+            hold: 0,
+            lane_speed_m_s: None,
+            plausibility: Plausibility::new(),
+            implausible_run: 0,
+        }
     }
 
     /// The lane-speed estimate [m/s] (`None` before the first valid frame).
@@ -195,10 +237,23 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     /// frame, which is then dead-reckoned by the command (see
     /// [`dead_reckon`]); a stop if there has been none.
     fn safe_on_last(&mut self, reason: Reason) -> Telemetry {
+        self.safe_on_last_with(reason, None)
+    }
+
+    /// [`Controller::safe_on_last`], but with `implausible`'s gaps where they
+    /// are shorter (for this tick's command only): a car that cut in must
+    /// not wait for the confirming frame; a jump away does.
+    fn safe_on_last_with(&mut self, reason: Reason, implausible: Option<&SensorFrame>) -> Telemetry {
         let lane_speed = self.lane_speed_m_s;
         let command = match self.last_valid.as_mut() {
             Some(last) => {
-                let command = safe_controller(last, lane_speed.unwrap_or(last.ego_speed_m_s));
+                let mut seen = *last;
+                if let Some(f) = implausible {
+                    for (g, n) in seen.front_m.iter_mut().zip(f.front_m).chain(seen.back_m.iter_mut().zip(f.back_m)) {
+                        *g = g.min(n);
+                    }
+                }
+                let command = safe_controller(&seen, lane_speed.unwrap_or(last.ego_speed_m_s));
                 dead_reckon(last, command);
                 command
             }
@@ -207,18 +262,48 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         Telemetry { mode: Mode::Safe, reason, variances: None, command }
     }
 
-    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
-        let Some(frame) = frame else {
-            return self.safe_on_last(Reason::LostFrame);
-        };
-        match frame.validate() {
-            Err(FrameFault::NonFinite) => return self.safe_on_last(Reason::NonFiniteSensor),
-            Err(FrameFault::OutOfRange) => return self.safe_on_last(Reason::OutOfRangeSensor),
-            Ok(()) if self.last_valid.is_some_and(|last| last.counter == frame.counter) => {
-                return self.safe_on_last(Reason::StaleFrame)
+    /// The reason a frame cannot drive this tick, if any: lost, invalid,
+    /// stale, or implausible after the previous fresh frame.
+    fn screen(&mut self, frame: Option<&SensorFrame>) -> Option<Reason> {
+        let fault = match frame.map(|f| (f, f.validate())) {
+            None => Reason::LostFrame,
+            Some((_, Err(FrameFault::NonFinite))) => Reason::NonFiniteSensor,
+            Some((_, Err(FrameFault::OutOfRange))) => Reason::OutOfRangeSensor,
+            Some((f, Ok(()))) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
+            Some((f, Ok(()))) => {
+                let verdict = self.plausibility.check(f);
+                self.implausible_run = if verdict.is_ok() { 0 } else { self.implausible_run.saturating_add(1) };
+                return verdict.err().map(Reason::from);
             }
-            Ok(()) => self.last_valid = Some(*frame),
-        }
+        };
+        self.plausibility.no_fresh_frame();
+        Some(fault)
+    }
+
+    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
+        let reason = self.screen(frame);
+        let bridged = self.implausible_run <= IMPLAUSIBLE_DEAD_RECKON_TICKS && self.last_valid.is_some();
+        let frame = match (reason, frame) {
+            (None, Some(f)) => f,
+            // A long run of implausible frames: the newest is the best there is.
+            (Some(r @ (Reason::ImplausibleGap | Reason::ImplausibleLaneDev | Reason::CounterJump)), Some(f))
+                if !bridged =>
+            {
+                self.last_valid = Some(*f);
+                let lane_speed = self.update_lane_speed(f);
+                return Telemetry {
+                    mode: Mode::Safe,
+                    reason: r,
+                    variances: None,
+                    command: safe_controller(f, lane_speed),
+                };
+            }
+            (Some(r @ (Reason::ImplausibleGap | Reason::ImplausibleLaneDev | Reason::CounterJump)), f) => {
+                return self.safe_on_last_with(r, f)
+            }
+            (r, _) => return self.safe_on_last(r.unwrap_or(Reason::LostFrame)),
+        };
+        self.last_valid = Some(*frame);
         let lane_speed = self.update_lane_speed(frame);
         let safe = |reason, variances| Telemetry {
             mode: Mode::Safe,
@@ -428,16 +513,54 @@ mod tests {
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
         let close = SensorFrame { front_m: [60.0, 1.0, 60.0], ..frame_no(0) };
         assert_eq!(c.tick(Some(&close)).reason, Reason::FrontGap);
+        // The next frames arrive 3 s later, the car ahead 30 m away (a jump
+        // the plausibility check allows in 3 s).
+        for _ in 0..29 {
+            assert_eq!(c.tick(None).reason, Reason::LostFrame);
+        }
         for i in 1..=SAFE_HOLD_TICKS {
-            let t = c.tick(Some(&frame_no(i)));
+            let t = c.tick(Some(&frame_no(29 + i)));
             assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Hold), "clear tick {i}");
             assert!(t.variances.is_some(), "the network still runs");
             assert_eq!(t.command, safe_controller(&frame(), 11.0));
         }
-        assert_eq!(c.tick(Some(&frame_no(SAFE_HOLD_TICKS + 1))).mode, Mode::Learned);
+        assert_eq!(c.tick(Some(&frame_no(30 + SAFE_HOLD_TICKS))).mode, Mode::Learned);
         // Any safe tick restarts the hold, a lost frame too.
         assert_eq!(c.tick(None).reason, Reason::LostFrame);
-        assert_eq!(c.tick(Some(&frame_no(SAFE_HOLD_TICKS + 2))).reason, Reason::Hold);
+        assert_eq!(c.tick(Some(&frame_no(32 + SAFE_HOLD_TICKS))).reason, Reason::Hold);
+    }
+
+    #[test]
+    fn an_implausible_frame_is_bridged_on_the_last_plausible_one_then_the_newest_drives() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        assert_eq!(c.tick(Some(&frame_no(0))).mode, Mode::Learned);
+        // The car ahead reads 12 m instead of 29.9 m: a cut-in, or a bad reading.
+        let jump = SensorFrame { front_m: [60.0, 12.0, 60.0], ..frame_no(1) };
+        let t = c.tick(Some(&jump));
+        assert_eq!((t.mode, t.reason, t.variances), (Mode::Safe, Reason::ImplausibleGap, None));
+        assert_eq!(t.command, safe_controller(&jump, 11.0), "the shorter gap is believed at once");
+        // A jump away is not believed: the safe controller keeps the last plausible gap.
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        let near = SensorFrame { front_m: [60.0, 5.0, 60.0], ..frame_no(0) };
+        c.tick(Some(&near));
+        let away = SensorFrame { front_m: [60.0, 50.0, 60.0], ..frame_no(1) };
+        assert_eq!(c.tick(Some(&away)).command, safe_controller(&near, 11.0));
+        // Jumping every frame: bridged for IMPLAUSIBLE_DEAD_RECKON_TICKS, then the newest drives.
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
+        c.tick(Some(&frame_no(0)));
+        for i in 1..=IMPLAUSIBLE_DEAD_RECKON_TICKS + 2 {
+            let gap = if i % 2 == 0 { 40.0 } else { 15.0 };
+            let f = SensorFrame { front_m: [60.0, gap, 60.0], ..frame_no(i) };
+            let t = c.tick(Some(&f));
+            assert_eq!(t.reason, Reason::ImplausibleGap, "tick {i}");
+            if i > IMPLAUSIBLE_DEAD_RECKON_TICKS {
+                assert_eq!(t.command, safe_controller(&f, c.lane_speed_m_s().unwrap()), "tick {i}");
+            }
+        }
+        // A jumping alive counter.
+        let t = c.tick(Some(&SensorFrame { front_m: [60.0, 40.0, 60.0], ..frame_no(100) }));
+        assert_eq!(t.reason, Reason::CounterJump);
     }
 
     #[test]
@@ -446,7 +569,7 @@ mod tests {
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
         assert_eq!(c.tick(Some(&frame_no(7))).mode, Mode::Learned);
         // A frozen sensor repeats its last frame, counter included.
-        let moved = SensorFrame { front_m: [60.0, 12.0, 60.0], ..frame_no(8) };
+        let moved = SensorFrame { front_m: [60.0, 29.9, 60.0], ..frame_no(8) };
         assert_eq!(c.tick(Some(&moved)).mode, Mode::Learned);
         let t = c.tick(Some(&moved));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::StaleFrame));

@@ -22,11 +22,13 @@
 pub mod control;
 pub mod controller;
 pub mod frame;
+pub mod plausibility;
 pub mod policy;
 
 pub use control::{heading_controller, safe_controller, Command};
 pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
 pub use frame::{SensorFrame, FEATURES, SPEED_FEATURES};
+pub use plausibility::{Implausible, Plausibility, LANE_WIDTH_M};
 pub use policy::{Ensemble, Inference, PolicyNet};
 
 /// Sensing range of the gap features [m]: a gap with no car within it reads this.
@@ -50,12 +52,15 @@ pub const DECEL_MAX_M_S2: f32 = 8.0;
 pub const DECEL_COMFORT_M_S2: f32 = 3.0;
 
 /// `target` [m/s] limited to what the car reaches in one tick from
-/// `current` [m/s]: within `−DECEL_MAX_M_S2 … +ACCEL_MAX_M_S2`, never below 0.
+/// `current` [m/s]: within `−DECEL_MAX_M_S2 … +ACCEL_MAX_M_S2`, never below 0
+/// and never above [`frame::MAX_SPEED_M_S`], the largest speed a frame may
+/// report (without that bound, ticks that dead-reckon the last frame through
+/// an outage could raise the command by one tick's acceleration each).
 pub fn reachable_speed(target: f32, current: f32) -> f32 {
     let lo = (current - DECEL_MAX_M_S2 * TICK_S).max(0.0);
     let hi = current + ACCEL_MAX_M_S2 * TICK_S;
     // max/min rather than clamp: no panic even if `current` is not finite.
-    target.max(lo).min(hi).max(0.0)
+    target.max(lo).min(hi.min(frame::MAX_SPEED_M_S)).max(0.0)
 }
 
 /// The highest speed [m/s] at which the car, after one more tick at that

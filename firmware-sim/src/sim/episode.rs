@@ -140,9 +140,13 @@ impl SafeReasons {
             Reason::FrontGap => &mut self.gap,
             Reason::Hold => &mut self.hold,
             Reason::Uncertain => &mut self.variance,
-            Reason::NonFiniteSensor | Reason::OutOfRangeSensor | Reason::LostFrame | Reason::StaleFrame => {
-                &mut self.sensor
-            }
+            Reason::NonFiniteSensor
+            | Reason::OutOfRangeSensor
+            | Reason::LostFrame
+            | Reason::StaleFrame
+            | Reason::ImplausibleGap
+            | Reason::ImplausibleLaneDev
+            | Reason::CounterJump => &mut self.sensor,
             Reason::SafePolicy | Reason::NoNetwork | Reason::InferenceError => &mut self.other,
         };
         *slot += 1.0;

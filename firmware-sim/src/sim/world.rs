@@ -15,7 +15,7 @@ use crate::firmware::{
 };
 
 /// Lane width: 12 ft [m].
-pub const LANE_WIDTH_M: f32 = 12.0 * crate::sim::ngsim::FT_TO_M;
+pub const LANE_WIDTH_M: f32 = crate::firmware::LANE_WIDTH_M;
 /// Main lanes.
 pub const LANES: u8 = 5;
 /// Length of the study area [m].

@@ -1,7 +1,9 @@
 //! Writes the seed corpora of the fuzz targets to `fuzz/corpus/<target>/`:
 //! small valid blobs (f32 and fixed point, the 2 → 4 → 4, K = 2, D = 1 shape
 //! the loader targets use), golden inputs as evaluator bytes, the committed
-//! NGSIM samples and a small CSV.
+//! NGSIM samples, a small CSV, and frame sequences for the controller target
+//! (plausible driving; then a cut-in, a lost frame and a NaN). Files named
+//! `regression-*` beside them are inputs the fuzzer found, kept as found.
 //!
 //! Usage: `cargo run -p mdn-tests --bin gen-fuzz-corpus`
 
@@ -38,6 +40,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let bytes: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
         write("evaluate", &format!("golden_{i}.bin"), &bytes)?;
     }
+    write("controller", "drive.bin", &controller_seed(false))?;
+    write("controller", "faults.bin", &controller_seed(true))?;
     let data = root.join("firmware-sim/tests/data");
     for f in ["us101_sample.txt", "us101_sample.csv"] {
         let text = std::fs::read(data.join(f))?;
@@ -48,4 +52,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write("csv", "small.csv", b"a,b,y\n1,2,3\n-0.5,1e3,0.25\n4,5,6\n")?;
     println!("wrote the seed corpora to {}", corpus.display());
     Ok(())
+}
+
+/// 50 ticks of plausible driving in the controller target's record layout
+/// (see `fuzz/fuzz_targets/controller.rs`), UALfD's gate; with `faults`, a
+/// cut-in at tick 20, a lost frame at 30 and a NaN gap at 40.
+fn controller_seed(faults: bool) -> Vec<u8> {
+    let mut out = vec![0u8];
+    for t in 0..50u8 {
+        let gap = 30.0 - 0.1 * f32::from(t);
+        let ahead = if faults && t >= 20 { 8.0 } else { gap };
+        let front = if faults && t == 40 { f32::NAN } else { ahead };
+        let values = [60.0, front, 60.0, 60.0, 20.0, 60.0, 0.1, 0.0, 10.0, 12.0, 11.0f32];
+        out.push(if faults && t == 30 { 1 } else { 6 });
+        out.push(t);
+        out.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    }
+    out
 }
