@@ -110,7 +110,7 @@ fn the_same_seed_gives_the_same_report_bytes_twice() {
     assert!(read(&dirs[0])[1] != read(&dirs[1])[1], "another seed must give another report");
 }
 
-/// Cars (id, front at frame 0 [m], length [m]) in lane 3 at 10 m/s, 1000 frames.
+/// Cars (id, front at frame 0 \[m\], length \[m\]) in lane 3 at 10 m/s, 1000 frames.
 fn lane3(cars: &[(u32, f32, f32)]) -> firmware_sim::sim::ngsim::Recording {
     use firmware_sim::sim::ngsim::{steady_track, Record, Recording};
     let tracks = cars.iter().flat_map(|&(id, front0, length_m)| {

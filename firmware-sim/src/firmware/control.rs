@@ -15,13 +15,13 @@ pub struct Command {
     pub w_deg_s: f32,
 }
 
-/// Gap below which the safe controller reacts to the car ahead or behind [m];
+/// Gap below which the safe controller reacts to the car ahead or behind \[m\];
 /// also the gap its comfortable-braking cap keeps to the car ahead.
 pub const SAFE_GAP_M: f32 = 3.0;
-/// Gap its emergency-braking cap keeps to the car ahead [m].
+/// Gap its emergency-braking cap keeps to the car ahead \[m\].
 pub const EMERGENCY_GAP_M: f32 = 1.0;
 
-/// Wraps an angle [deg] to `(−180, 180]`.
+/// Wraps an angle \[deg\] to `(−180, 180]`.
 pub fn wrap_deg(a: f32) -> f32 {
     let r = a - 360.0 * libm::floorf((a + 180.0) / 360.0);
     // r ∈ [−180, 180); map −180 to +180.

@@ -29,7 +29,7 @@ use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, 
 /// Ticks the gate must stay clear after a safe tick before the learned
 /// policy drives again (0.5 s at 10 Hz).
 pub const SAFE_HOLD_TICKS: u8 = 5;
-/// Time constant of the lane-speed estimate [s] (see [`Controller`]).
+/// Time constant of the lane-speed estimate \[s\] (see [`Controller`]).
 pub const LANE_SPEED_TAU_S: f32 = 2.0;
 /// Implausible frames in a row the safe controller bridges on the last
 /// plausible frame, dead-reckoned (0.3 s); beyond, it drives on the newest.
@@ -43,19 +43,19 @@ pub enum Gate {
     Explained {
         /// Threshold on the natural log of the explained variance.
         ln_threshold: f32,
-        /// Gap ahead [m] below which to hand over regardless.
+        /// Gap ahead \[m\] below which to hand over regardless.
         min_front_gap_m: f32,
     },
     /// UALfD2: the same with the unexplained variance.
     Unexplained {
         /// Threshold on the natural log of the unexplained variance.
         ln_threshold: f32,
-        /// Gap ahead [m] below which to hand over regardless.
+        /// Gap ahead \[m\] below which to hand over regardless.
         min_front_gap_m: f32,
     },
     /// MDN (K = 10), MDN (K = 1), RegNet: only on the gap ahead.
     FrontGap {
-        /// Gap ahead [m] below which to hand over.
+        /// Gap ahead \[m\] below which to hand over.
         min_front_gap_m: f32,
     },
     /// Safe Mode: always the rule-based controller.
@@ -366,7 +366,7 @@ pub fn dead_reckon(frame: &mut SensorFrame, command: Command) {
     frame.lane_dev_m -= command.v_m_s * libm::sinf(frame.heading_dev_deg.to_radians()) * TICK_S;
 }
 
-/// The gap ahead [m] that would be left if the car drove one more tick at
+/// The gap ahead \[m\] that would be left if the car drove one more tick at
 /// `v_next_m_s` and then braked at [`DECEL_MAX_M_S2`] to the speed of the
 /// car ahead, which is assumed to keep its measured speed (the gap itself
 /// when no car is in range). The gates test this rather than the gap now:

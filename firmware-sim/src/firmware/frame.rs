@@ -9,10 +9,10 @@ pub const FEATURES: usize = 7;
 /// closest ahead and behind in the own lane ([`SensorFrame::speed_features`]).
 pub const SPEED_FEATURES: usize = 10;
 
-/// Largest plausible |lateral deviation| [m]: beyond two lane widths (12 ft
+/// Largest plausible |lateral deviation| \[m\]: beyond two lane widths (12 ft
 /// each) the sensor is wrong.
 pub const MAX_LANE_DEV_M: f32 = 7.5;
-/// Largest plausible |heading deviation| [deg].
+/// Largest plausible |heading deviation| \[deg\].
 pub const MAX_HEADING_DEV_DEG: f32 = 90.0;
 /// Largest plausible speed of the ego or a neighbouring car [m/s].
 pub const MAX_SPEED_M_S: f32 = 60.0;
@@ -20,13 +20,13 @@ pub const MAX_SPEED_M_S: f32 = 60.0;
 /// What the sensors report at one tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorFrame {
-    /// Gaps ahead in the left, own, right lane [m], `0..=SENSING_RANGE_M`.
+    /// Gaps ahead in the left, own, right lane \[m\], `0..=SENSING_RANGE_M`.
     pub front_m: [f32; 3],
-    /// Gaps behind in the left, own, right lane [m], `0..=SENSING_RANGE_M`.
+    /// Gaps behind in the left, own, right lane \[m\], `0..=SENSING_RANGE_M`.
     pub back_m: [f32; 3],
-    /// Lateral deviation from the lane centre [m], positive = right.
+    /// Lateral deviation from the lane centre \[m\], positive = right.
     pub lane_dev_m: f32,
-    /// Heading relative to the road [deg], positive = turned left.
+    /// Heading relative to the road \[deg\], positive = turned left.
     pub heading_dev_deg: f32,
     /// Speed of the closest car ahead in the own lane [m/s], `None` if none in range.
     pub speed_front_m_s: Option<f32>,

@@ -2,8 +2,8 @@
 //! deviations in `docs/driving/method.md`):
 //!
 //! * Features, 7-dim: `(dF_L, dF_C, dF_R, dB_L, dB_C, dB_R, d_dev)` — gaps
-//!   [m] to the closest car ahead / behind in the left, own and right lane,
-//!   and the signed lateral deviation [m] from the lane centre (positive =
+//!   \[m\] to the closest car ahead / behind in the left, own and right lane,
+//!   and the signed lateral deviation \[m\] from the lane centre (positive =
 //!   right of centre). A lane that does not exist reads 0 (blocked); no car
 //!   within [`SENSING_RANGE_M`] reads the range.
 //! * Policy output: `(cos θ, sin θ)` of the desired heading relative to the
@@ -31,13 +31,13 @@ pub use frame::{SensorFrame, FEATURES, SPEED_FEATURES};
 pub use plausibility::{Implausible, Plausibility, LANE_WIDTH_M};
 pub use policy::{Ensemble, Inference, PolicyNet};
 
-/// Sensing range of the gap features [m]: a gap with no car within it reads this.
+/// Sensing range of the gap features \[m\]: a gap with no car within it reads this.
 pub const SENSING_RANGE_M: f32 = 60.0;
 /// Largest yaw rate either controller commands [deg/s].
 pub const W_MAX_DEG_S: f32 = 30.0;
 /// Speed of the learned policies: 90 km/h [m/s].
 pub const CRUISE_SPEED_M_S: f32 = 25.0;
-/// Control period [s] (10 Hz).
+/// Control period \[s\] (10 Hz).
 pub const TICK_S: f32 = 0.1;
 /// Largest acceleration of the car [m/s²]: a passenger car's full throttle at
 /// highway speed (0–100 km/h in about 9 s). Both controllers command speeds
@@ -64,7 +64,7 @@ pub fn reachable_speed(target: f32, current: f32) -> f32 {
 }
 
 /// The highest speed [m/s] at which the car, after one more tick at that
-/// speed, can still stop `room_m` [m] short of where the car ahead, now at
+/// speed, can still stop `room_m` \[m\] short of where the car ahead, now at
 /// `v_front_m_s` [m/s], would stop if both braked at `decel_m_s2` [m/s²]:
 /// the positive root of `v·TICK_S + v²/(2·decel) = room + v_front²/(2·decel)`
 /// (0 when the right-hand side is ≤ 0). Assuming the car ahead may brake as

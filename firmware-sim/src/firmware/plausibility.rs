@@ -28,9 +28,9 @@
 use super::frame::SensorFrame;
 use super::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
 
-/// Width of a lane [m] (12 ft, the US-101's and the simulator's).
+/// Width of a lane \[m\] (12 ft, the US-101's and the simulator's).
 pub const LANE_WIDTH_M: f32 = 12.0 * 0.3048;
-/// Measurement tolerance of a gap [m] beyond what the cars' motion explains.
+/// Measurement tolerance of a gap \[m\] beyond what the cars' motion explains.
 pub const GAP_TOLERANCE_M: f32 = 1.0;
 /// Measurement tolerance of the lateral deviation [m per elapsed tick]
 /// beyond what the ego's own motion explains.

@@ -6,11 +6,11 @@
 //! Metrics of an episode (the evaluation averages them over episodes):
 //! * **collision**: the ego rectangle overlapped a vehicle or left the road;
 //!   each is blamed on the ego or on the traffic ([`contact`]);
-//! * **min distance to cars** [m]: the smallest distance, over the episode,
+//! * **min distance to cars** \[m\]: the smallest distance, over the episode,
 //!   between the ego's bounding box and any vehicle's box (0 when touching);
-//! * **lane deviation** [mm] and [deg]: the mean over ticks of |lateral
+//! * **lane deviation** \[mm\] and \[deg\]: the mean over ticks of |lateral
 //!   distance to the centre of the lane the ego is in| and of |heading|;
-//! * **elapsed time** [s]: from the start until the ego's front reaches the
+//! * **elapsed time** \[s\]: from the start until the ego's front reaches the
 //!   goal (episodes that collide or time out have none);
 //! * **time-out**: neither a collision nor the goal within the limit;
 //! * **lane changes**: how often the lane under the ego's centre changed.
@@ -29,12 +29,12 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::collections::HashSet;
 
-/// Shortest time limit of an episode [s].
+/// Shortest time limit of an episode \[s\].
 pub const MIN_TIME_LIMIT_S: f32 = 60.0;
-/// Longest time limit of an episode [s] (traffic at a standstill).
+/// Longest time limit of an episode \[s\] (traffic at a standstill).
 pub const MAX_TIME_LIMIT_S: f32 = 300.0;
 
-/// The time limit [s] for traffic whose space-mean speed is
+/// The time limit \[s\] for traffic whose space-mean speed is
 /// `mean_speed_m_s`: three times the time the segment takes at that speed,
 /// within [`MIN_TIME_LIMIT_S`] … [`MAX_TIME_LIMIT_S`].
 pub fn time_limit_s(mean_speed_m_s: f64) -> f32 {
@@ -94,7 +94,7 @@ pub fn thin(rec: &Recording, keep: f64, seed: u64) -> Recording {
     Recording::from_records(rec.records().iter().filter(|r| kept.contains(&r.vehicle)).copied().collect())
 }
 
-/// Distance between the ego's bounding box and a vehicle's box [m].
+/// Distance between the ego's bounding box and a vehicle's box \[m\].
 pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
     let (xs, ys): (Vec<f32>, Vec<f32>) = ego.corners().iter().copied().unzip();
     let (ex0, ex1) =
@@ -186,15 +186,15 @@ pub struct EpisodeResult {
     pub contact: Option<Contact>,
     /// The tick (0-based) at whose end the collision happened.
     pub collision_tick: Option<usize>,
-    /// Time to the goal [s], if reached.
+    /// Time to the goal \[s\], if reached.
     pub elapsed_s: Option<f32>,
     /// Neither collided nor reached the goal within the time limit.
     pub timed_out: bool,
-    /// Smallest box distance to any vehicle [m].
+    /// Smallest box distance to any vehicle \[m\].
     pub min_distance_m: f32,
-    /// Mean |lateral deviation| [mm].
+    /// Mean |lateral deviation| \[mm\].
     pub lane_dev_mm: f32,
-    /// Mean |heading| [deg].
+    /// Mean |heading| \[deg\].
     pub lane_dev_deg: f32,
     /// Lane changes.
     pub lane_changes: u32,
@@ -219,7 +219,7 @@ pub struct Scene<'a> {
     pub rec: &'a Recording,
     /// The start (the replaced vehicle is removed from the recording).
     pub start: Start,
-    /// Time limit [s].
+    /// Time limit \[s\].
     pub limit_s: f32,
     /// Replayed cars become IDM-controlled near the ego ([`crate::sim::reactive`]).
     pub reactive: bool,

@@ -182,7 +182,7 @@ pub enum EvalError {
         name: String,
         /// Its frames.
         frames: usize,
-        /// The time limit [s].
+        /// The time limit \[s\].
         limit_s: f32,
         /// Ticks of an episode.
         ticks: u32,
@@ -217,13 +217,13 @@ pub struct Row {
     /// Share of episodes with a collision the ego caused [%] (the rest were
     /// replayed cars driving into it; see [`crate::sim::world::blame`]).
     pub ego_caused_pct: f64,
-    /// Mean of the per-episode minimum distance to cars [m].
+    /// Mean of the per-episode minimum distance to cars \[m\].
     pub min_distance_m: f64,
-    /// Mean lateral deviation from the lane centre [mm].
+    /// Mean lateral deviation from the lane centre \[mm\].
     pub lane_dev_mm: f64,
-    /// Mean |heading| relative to the road [deg].
+    /// Mean |heading| relative to the road \[deg\].
     pub lane_dev_deg: f64,
-    /// Mean time to the goal over episodes that reached it [s] (NaN if none;
+    /// Mean time to the goal over episodes that reached it \[s\] (NaN if none;
     /// read it with [`Row::completed_pct`]).
     pub elapsed_s: f64,
     /// Mean number of lane changes.
@@ -354,7 +354,7 @@ pub struct Evaluation {
     pub densities: Vec<DensityResult>,
     /// What the start search found (over all recordings searched).
     pub starts: StartReport,
-    /// Time limit of every episode [s].
+    /// Time limit of every episode \[s\].
     pub limit_s: f32,
     /// Statistics of the traffic: of the first recording (built-in
     /// traffic, whose space-mean speed sets the time limit) or of all files

@@ -22,16 +22,16 @@ use crate::sim::world::{collides, lane_centre_m, lane_of, sense, Ego, Vehicle, G
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// Planning horizon [s].
+/// Planning horizon \[s\].
 pub const HORIZON_S: f32 = 5.0;
-/// Look-ahead distance of the lane-following heading [m].
+/// Look-ahead distance of the lane-following heading \[m\].
 pub const LOOKAHEAD_M: f32 = 15.0;
-/// Largest desired heading [deg].
+/// Largest desired heading \[deg\].
 pub const MAX_HEADING_DEG: f32 = 15.0;
-/// Safety margin of the planner's conflict test [m].
+/// Safety margin of the planner's conflict test \[m\].
 pub const MARGIN_M: f32 = 1.0;
 /// Two lanes whose times to conflict differ by less than this are "about
-/// equally good" [s].
+/// equally good" \[s\].
 pub const TIE_S: f32 = 0.3;
 
 /// The expert's state: its seeded coin and its committed target lane.
@@ -40,7 +40,7 @@ pub struct Expert {
     target: Option<u8>,
 }
 
-/// Desired heading [deg] towards the centre of `lane` from `ego`.
+/// Desired heading \[deg\] towards the centre of `lane` from `ego`.
 pub fn heading_to_lane(ego: &Ego, lane: u8) -> f32 {
     let dy = lane_centre_m(lane) - ego.y_m;
     libm::atan2f(-dy, LOOKAHEAD_M).to_degrees().clamp(-MAX_HEADING_DEG, MAX_HEADING_DEG)
@@ -51,7 +51,7 @@ fn yaw_rate(desired_deg: f32, heading_deg: f32) -> f32 {
     heading_controller([r.cos(), r.sin()], heading_deg)
 }
 
-/// Time [s] until the ego, driving at cruise speed and steering for `lane`,
+/// Time \[s\] until the ego, driving at cruise speed and steering for `lane`,
 /// first comes within [`MARGIN_M`] of a constant-speed prediction of a car
 /// or leaves the road; [`HORIZON_S`] if neither happens within the horizon.
 pub fn time_to_conflict(ego: &Ego, cars: &[Vehicle], lane: u8) -> f32 {
@@ -75,7 +75,7 @@ impl Expert {
         Expert { rng: StdRng::seed_from_u64(seed), target: None }
     }
 
-    /// The desired heading [deg] for this tick (see the module docs).
+    /// The desired heading \[deg\] for this tick (see the module docs).
     pub fn decide(&mut self, ego: &Ego, cars: &[Vehicle]) -> f32 {
         let Some(lane) = lane_of(ego.y_m) else { return 0.0 };
         let keep = self.target.unwrap_or(lane);
@@ -144,7 +144,7 @@ pub struct DemoStats {
     pub rows: usize,
 }
 
-/// Longest expert episode [s].
+/// Longest expert episode \[s\].
 pub const DEMO_LIMIT_S: f32 = 35.0;
 
 /// Demonstrations from up to `episodes` expert runs on `rec`, from valid

@@ -32,23 +32,23 @@ pub enum Fault {
     StuckAt {
         /// Per-tick probability that a freeze starts.
         rate: f64,
-        /// Length of a freeze [ticks].
+        /// Length of a freeze \[ticks\].
         ticks: u32,
     },
     /// Every gap reads `gap_m` more (cars look farther away), the lateral
     /// deviation `dev_m` more.
     Bias {
-        /// Added to every gap [m].
+        /// Added to every gap \[m\].
         gap_m: f32,
-        /// Added to the lateral deviation [m].
+        /// Added to the lateral deviation \[m\].
         dev_m: f32,
     },
     /// Gaussian noise on every value (gaps clipped to the sensing range, as a
     /// saturating sensor would).
     Noise {
-        /// Std of the gap noise [m].
+        /// Std of the gap noise \[m\].
         gap_m: f32,
-        /// Std of the lateral-deviation noise [m].
+        /// Std of the lateral-deviation noise \[m\].
         dev_m: f32,
     },
     /// With probability `rate` per tick, one value is far outside its range.

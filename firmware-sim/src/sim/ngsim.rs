@@ -31,14 +31,14 @@ use std::io::{BufRead, Write};
 /// One foot in metres.
 pub const FT_TO_M: f32 = 0.3048;
 
-/// Largest plausible |`Local_X`| and |`Local_Y`| [ft] (30 km; the US-101
+/// Largest plausible |`Local_X`| and |`Local_Y`| \[ft\] (30 km; the US-101
 /// study area is 2 100 ft long and 6 lanes wide).
 pub const MAX_ABS_POSITION_FT: f64 = 1e5;
 /// Largest plausible `v_Vel` [ft/s] (about 330 km/h); speeds are never negative.
 pub const MAX_SPEED_FT_S: f64 = 300.0;
-/// Largest plausible `v_Length` [ft] (a road train); lengths must be positive.
+/// Largest plausible `v_Length` \[ft\] (a road train); lengths must be positive.
 pub const MAX_LENGTH_FT: f64 = 250.0;
-/// Largest plausible `v_Width` [ft] (an oversize load); widths must be positive.
+/// Largest plausible `v_Width` \[ft\] (an oversize load); widths must be positive.
 pub const MAX_WIDTH_FT: f64 = 50.0;
 
 /// The 18 column names, in the text layout's order.
@@ -70,13 +70,13 @@ pub struct Record {
     pub vehicle: u32,
     /// Frame number (10 Hz).
     pub frame: u32,
-    /// Lateral position of the front centre from the left road edge [m].
+    /// Lateral position of the front centre from the left road edge \[m\].
     pub lateral_m: f32,
-    /// Longitudinal position of the vehicle's front [m].
+    /// Longitudinal position of the vehicle's front \[m\].
     pub front_m: f32,
-    /// Length [m].
+    /// Length \[m\].
     pub length_m: f32,
-    /// Width [m].
+    /// Width \[m\].
     pub width_m: f32,
     /// 1 motorcycle, 2 auto, 3 truck.
     pub class: u8,
@@ -402,7 +402,7 @@ impl Recording {
 }
 
 /// A 4.5 m × 1.8 m car at a constant `speed_m_s` [m/s] in the centre of
-/// `lane`, its front at `front0_m` [m] in frame 0, for `frames` frames: the
+/// `lane`, its front at `front0_m` \[m\] in frame 0, for `frames` frames: the
 /// building block of hand-made recordings in tests and examples.
 pub fn steady_track(vehicle: u32, lane: u8, front0_m: f32, speed_m_s: f32, frames: u32) -> Vec<Record> {
     (0..frames)

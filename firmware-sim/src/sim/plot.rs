@@ -121,7 +121,7 @@ const TRAFFIC: RGBColor = RGBColor(85, 85, 100);
 /// Colour of the road surface.
 const ROAD: RGBColor = RGBColor(205, 205, 205);
 
-/// Road shown around the ego in an episode picture [m]: behind it, ahead of it.
+/// Road shown around the ego in an episode picture \[m\]: behind it, ahead of it.
 const WINDOW_M: (f32, f32) = (40.0, 80.0);
 /// Panels of [`episode_snapshots`].
 const SNAPSHOTS: usize = 4;
@@ -145,7 +145,7 @@ fn mode_name(mode: Mode) -> &'static str {
     }
 }
 
-/// Time after step `i` [s] (each step is the state after its tick).
+/// Time after step `i` \[s\] (each step is the state after its tick).
 fn time_s(i: usize) -> f32 {
     (i + 1) as f32 * TICK_S
 }
@@ -357,7 +357,7 @@ fn short_status(steps: &[Step], i: usize) -> String {
 }
 
 /// Snapshots of one episode, as the paper's driving snapshots: a PNG of
-/// [`SNAPSHOTS`] stacked panels (fewer for a shorter episode), each a top
+/// `SNAPSHOTS` stacked panels (fewer for a shorter episode), each a top
 /// view of 120 m of road around the ego (x along the road, lane 1 at the
 /// top) at an instant spread over the episode (at a quarter, half,
 /// three quarters and the end): the traffic boxes at that instant, the ego's
@@ -390,7 +390,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 }
 
 /// An animated GIF of one episode: a 120 m window of road following the
-/// ego (as in [`episode_snapshots`]), one frame every [`GIF_TICKS`] ticks
+/// ego (as in [`episode_snapshots`]), one frame every `GIF_TICKS` ticks
 /// and the last tick, played in real time, with the time, place and mode
 /// above and a timeline of the modes so far below.
 ///

@@ -15,27 +15,27 @@ use crate::sim::ngsim::Recording;
 use crate::sim::world::{Ego, Vehicle, EGO_LENGTH_M, EGO_WIDTH_M, LANES};
 use std::collections::BTreeMap;
 
-/// IDM jam distance s0 [m] (Huang et al.).
+/// IDM jam distance s0 \[m\] (Huang et al.).
 pub const IDM_JAM_GAP_M: f32 = 1.0;
-/// IDM time headway T [s].
+/// IDM time headway T \[s\].
 pub const IDM_HEADWAY_S: f32 = 0.5;
 /// IDM maximum acceleration a [m/s²].
 pub const IDM_ACCEL_M_S2: f32 = 5.0;
 /// IDM comfortable deceleration b [m/s²].
 pub const IDM_DECEL_M_S2: f32 = 3.0;
 /// Cars further than this behind the ego or a switched car are not checked
-/// for switching [m] (beyond it no desired gap is reached below 60 m/s).
+/// for switching \[m\] (beyond it no desired gap is reached below 60 m/s).
 pub const SWITCH_RANGE_M: f32 = 60.0;
 /// The id the ego has when it is a leader of a switched car.
 pub const EGO_ID: u32 = u32::MAX;
 
-/// IDM's desired gap s* [m] for a car at `v` [m/s] closing at `dv` [m/s].
+/// IDM's desired gap s* \[m\] for a car at `v` [m/s] closing at `dv` [m/s].
 pub fn desired_gap_m(v: f32, dv: f32) -> f32 {
     IDM_JAM_GAP_M + (v * IDM_HEADWAY_S + v * dv / (2.0 * (IDM_ACCEL_M_S2 * IDM_DECEL_M_S2).sqrt())).max(0.0)
 }
 
 /// IDM acceleration [m/s²] at `v` with desired speed `v0` behind `leader`
-/// (gap [m], speed [m/s]), limited to `−DECEL_MAX_M_S2 … IDM_ACCEL_M_S2`.
+/// (gap \[m\], speed [m/s]), limited to `−DECEL_MAX_M_S2 … IDM_ACCEL_M_S2`.
 pub fn idm_accel(v: f32, v0: f32, leader: Option<(f32, f32)>) -> f32 {
     let free = 1.0 - (v / v0.max(0.1)).powi(4);
     let interaction = leader.map_or(0.0, |(gap, vl)| (desired_gap_m(v, v - vl) / gap.max(0.1)).powi(2));
@@ -58,7 +58,7 @@ fn share_lane(a: &Vehicle, b: &Vehicle) -> bool {
     (1..=LANES).any(|l| a.occupies(l) && b.occupies(l))
 }
 
-/// The nearest of `others` ahead of `car` in a lane they share: (it, gap [m]).
+/// The nearest of `others` ahead of `car` in a lane they share: (it, gap \[m\]).
 fn leader<'v>(car: &Vehicle, others: impl Iterator<Item = &'v Vehicle>) -> Option<(&'v Vehicle, f32)> {
     others
         .filter(|o| o.id != car.id && o.front_m > car.front_m && share_lane(car, o))

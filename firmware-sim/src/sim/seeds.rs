@@ -68,7 +68,7 @@ pub fn train_and_evaluate(
 }
 
 /// Markdown of the seed study: per run and density, each policy's median
-/// [range] over the seeds, and in how many seeds the paper's ordering holds.
+/// \[range\] over the seeds, and in how many seeds the paper's ordering holds.
 pub fn markdown(family: Family, seeds: &[u64], all: &[Vec<Evaluation>]) -> String {
     let mut s = format!(
         "Policy family: {}. Training seeds {:?} (each trains its own MDN K=10, MDN K=1 and RegNet with the whole \

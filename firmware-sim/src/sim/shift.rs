@@ -75,7 +75,7 @@ pub const FAR_PERCENTILE: f64 = 99.0;
 pub const TABLE_PERCENTILE: f64 = 99.0;
 /// The other percentiles of the operating curves.
 pub const CURVE_PERCENTILES: [f64; 4] = [90.0, 95.0, 99.5, 99.9];
-/// The other gap gates [m] of MDN (K = 10), the curve without variance
+/// The other gap gates \[m\] of MDN (K = 10), the curve without variance
 /// (its own is 2.5 m). 1.5 m is UALfD's own gap gate: MDN (K = 10) there is
 /// UALfD without its variance gate.
 pub const GAP_GATES_M: [f32; 6] = [0.0, 1.5, 5.0, 10.0, 20.0, 40.0];
@@ -530,7 +530,7 @@ pub struct RegimeResult {
     pub traffic: TrafficStats,
     /// The start search.
     pub starts: StartReport,
-    /// Time limit [s].
+    /// Time limit \[s\].
     pub limit_s: f32,
     /// Every policy, [`table_policies`] then [`curve_policies`].
     pub plan: Vec<Planned>,
@@ -558,7 +558,7 @@ impl RegimeResult {
     }
 }
 
-/// Host cost of one tick's network: median time [ns] of one MDN inference
+/// Host cost of one tick's network: median time \[ns\] of one MDN inference
 /// and of one ensemble inference, over `reps` interleaved rounds of the
 /// rows `x`.
 pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 2]> {
@@ -644,7 +644,7 @@ pub struct Study {
     pub reference: Reference,
     /// Per regime.
     pub regimes: Vec<RegimeResult>,
-    /// Host time of one MDN and one ensemble inference [ns] (median).
+    /// Host time of one MDN and one ensemble inference \[ns\] (median).
     pub host_ns: Option<[f64; 2]>,
 }
 

@@ -76,61 +76,61 @@ pub const DESIRED_SPEED_M_S: f32 = CRUISE_SPEED_M_S;
 /// Traffic this dense around the ego is congested [vehicles/km/lane]
 /// ([`desired_speed_m_s`]).
 pub const CONGESTED_PER_KM: f32 = 25.0;
-/// Half the length of road over which the flow is measured [m].
+/// Half the length of road over which the flow is measured \[m\].
 pub const FLOW_RANGE_M: f32 = 50.0;
 /// How much faster than congested traffic around it the ego wants to drive [m/s].
 pub const FLOW_MARGIN_M_S: f32 = 2.0;
 /// Least IDM free-road term: above the desired speed the ego decelerates at
 /// most this share of [`IDM_ACCEL_M_S2`].
 pub const OVER_SPEED_TERM: f32 = 0.5;
-/// IDM time headway [s]. Shorter than the traffic generator's 1.2 s: at 1.2 s
+/// IDM time headway \[s\]. Shorter than the traffic generator's 1.2 s: at 1.2 s
 /// the expert fell behind Safe Mode in dense traffic (US-101 7:50, 495 paired
 /// starts: 21.10 s against 21.04 s), whose equal-braking cap follows closer;
 /// at 0.9 s it is ahead (20.72 s) and the caps keep it collision-free.
 pub const HEADWAY_S: f32 = 0.9;
-/// IDM jam gap [m], also the gap the comfortable cap keeps.
+/// IDM jam gap \[m\], also the gap the comfortable cap keeps.
 pub const JAM_GAP_M: f32 = 2.0;
 /// IDM maximum acceleration [m/s²] (the car could do [`ACCEL_MAX_M_S2`]).
 pub const IDM_ACCEL_M_S2: f32 = 2.0;
 /// IDM comfortable deceleration [m/s²].
 pub const IDM_DECEL_M_S2: f32 = DECEL_COMFORT_M_S2;
-/// Gap the hard cap keeps after an emergency stop behind the car ahead [m].
+/// Gap the hard cap keeps after an emergency stop behind the car ahead \[m\].
 pub const HARD_GAP_M: f32 = 1.0;
 /// A car whose predicted position reaches the ego's lanes within this is
-/// followed before it arrives [s].
+/// followed before it arrives \[s\].
 pub const CUT_IN_S: f32 = 1.0;
 /// The ego makes room when the car behind, at its speed, would come within
-/// [`HARD_GAP_M`] of it within this [s].
+/// [`HARD_GAP_M`] of it within this \[s\].
 pub const REAR_S: f32 = 2.0;
-/// How long a measured acceleration is extrapolated [s].
+/// How long a measured acceleration is extrapolated \[s\].
 pub const ACCEL_PREDICTION_S: f32 = 2.0;
-/// Planning horizon of the lane scores [s].
+/// Planning horizon of the lane scores \[s\].
 pub const HORIZON_S: f32 = 6.0;
-/// A target lane must keep the rollout clear of every car for this long [s]:
+/// A target lane must keep the rollout clear of every car for this long \[s\]:
 /// the time to enter it plus the blame window ([`BLAME_WINDOW_S`]).
 pub const SAFE_S: f32 = 4.0;
-/// Box distance below which a rollout is in conflict with a car [m].
+/// Box distance below which a rollout is in conflict with a car \[m\].
 pub const MARGIN_M: f32 = 1.0;
 /// Score deducted from a lane whose rollout comes into conflict with a car
-/// ahead or beside [m].
+/// ahead or beside \[m\].
 pub const CONFLICT_PENALTY_M: f32 = 50.0;
 /// Least score gain that makes a lane change worth it [m over
 /// [`HORIZON_S`], i.e. 1 m/s on average].
 pub const GAIN_M: f32 = 6.0;
 /// Two neighbours whose scores differ by less than this are "about equally
-/// good" [m].
+/// good" \[m\].
 pub const TIE_M: f32 = 3.0;
 /// No lane change is started below this speed [m/s] (the unicycle's
 /// lateral speed is proportional to its speed).
 pub const MIN_CHANGE_SPEED_M_S: f32 = 4.0;
-/// Smallest bumper gap to the new follower that a lane change accepts [m].
+/// Smallest bumper gap to the new follower that a lane change accepts \[m\].
 pub const MIN_GAP_BEHIND_M: f32 = 3.0;
 /// MOBIL's safety criterion: hardest braking a lane change may ask of the new
 /// follower, by the ego's own IDM [m/s²].
 pub const MOBIL_SAFE_DECEL_M_S2: f32 = 2.0;
-/// Time after a lane change (or an abort) before the next decision [s].
+/// Time after a lane change (or an abort) before the next decision \[s\].
 pub const COOLDOWN_S: f32 = 3.0;
-/// Cars further behind [m] or ahead [m] of the ego's centre are not planned against.
+/// Cars further behind \[m\] or ahead \[m\] of the ego's centre are not planned against.
 const PLAN_BEHIND_M: f32 = 100.0;
 const PLAN_AHEAD_M: f32 = 200.0;
 /// Largest plausible lateral speed [m/s] and acceleration range [m/s²] of a
@@ -162,7 +162,7 @@ struct Track {
 }
 
 impl Track {
-    /// The car `t` [s] from now: the measured acceleration for
+    /// The car `t` \[s\] from now: the measured acceleration for
     /// [`ACCEL_PREDICTION_S`], then constant speed (never backwards); the
     /// lateral speed until the next lane centre it is moving towards.
     fn at(&self, t: f32) -> Vehicle {
@@ -178,7 +178,7 @@ impl Track {
         Vehicle { front_m: c.front_m + dist, y_m: c.y_m + self.lateral_offset_m(t), speed_m_s: speed, ..c }
     }
 
-    /// Lateral displacement [m] after `t` [s]: at the measured lateral speed
+    /// Lateral displacement \[m\] after `t` \[s\]: at the measured lateral speed
     /// until the next lane centre in that direction.
     fn lateral_offset_m(&self, t: f32) -> f32 {
         let vy = self.vy_m_s;
@@ -197,7 +197,7 @@ impl Track {
     }
 }
 
-/// Box distance [m] between the ego's rotated box (its bounding box) and an
+/// Box distance \[m\] between the ego's rotated box (its bounding box) and an
 /// axis-aligned car, as [`crate::sim::episode::box_distance`] without allocating.
 fn box_gap(ego: &Ego, car: &Vehicle) -> f32 {
     let corners = ego.corners();
@@ -216,13 +216,13 @@ fn yaw_rate(desired_deg: f32, heading_deg: f32) -> f32 {
     heading_controller([r.cos(), r.sin()], heading_deg)
 }
 
-/// Front bumper `x` [m] of the ego.
+/// Front bumper `x` \[m\] of the ego.
 fn ego_front(ego: &Ego) -> f32 {
     ego.x_m + EGO_LENGTH_M / 2.0
 }
 
 /// IDM acceleration [m/s²] at `v` [m/s] with desired speed `v0` [m/s] behind
-/// `leader` (bumper gap [m], speed [m/s]), or on a free road.
+/// `leader` (bumper gap \[m\], speed [m/s]), or on a free road.
 pub fn idm_accel_m_s2(v: f32, v0: f32, leader: Option<(f32, f32)>) -> f32 {
     // Above the desired speed it slows down gently (IDM's term alone would brake hard).
     let free = (1.0 - (v / v0.max(1.0)).powi(4)).max(-OVER_SPEED_TERM);
@@ -264,7 +264,7 @@ impl SpeedPlan {
         }
     }
 
-    /// Adds a leader at bumper gap `gap_m` [m] moving at `v_lead` [m/s].
+    /// Adds a leader at bumper gap `gap_m` \[m\] moving at `v_lead` [m/s].
     fn behind(self, v: f32, gap_m: f32, v_lead: f32, bound: Bound) -> SpeedPlan {
         let a = idm_accel_m_s2(v, self.v0, Some((gap_m, v_lead))).max(-IDM_DECEL_M_S2);
         let comfort =
@@ -324,35 +324,35 @@ pub fn desired_speed_m_s(ego: &Ego, cars: &[Vehicle]) -> f32 {
 /// A rollout of the ego steering for one lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Rollout {
-    /// Distance covered [m] (up to the first conflict ahead or beside).
+    /// Distance covered \[m\] (up to the first conflict ahead or beside).
     distance_m: f32,
-    /// Time of the first conflict with a car ahead or beside, or off the road [s].
+    /// Time of the first conflict with a car ahead or beside, or off the road \[s\].
     conflict_ahead_s: Option<f32>,
-    /// Time of the first conflict with a car from behind [s].
+    /// Time of the first conflict with a car from behind \[s\].
     conflict_behind_s: Option<f32>,
     /// Time of the first conflict with a car in the lane beyond the target
-    /// lane, were it to move into the target lane too [s].
+    /// lane, were it to move into the target lane too \[s\].
     conflict_far_s: Option<f32>,
 }
 
 impl Rollout {
-    /// The lane's score [m].
+    /// The lane's score \[m\].
     fn score(&self) -> f32 {
         self.distance_m - if self.conflict_ahead_s.is_some() { CONFLICT_PENALTY_M } else { 0.0 }
     }
 
-    /// Time of the first conflict of any kind [s], if any.
+    /// Time of the first conflict of any kind \[s\], if any.
     fn first_conflict_s(&self) -> Option<f32> {
         [self.conflict_ahead_s, self.conflict_behind_s, self.conflict_far_s].into_iter().flatten().reduce(f32::min)
     }
 
-    /// Whether no car comes within [`MARGIN_M`] for `safe_s` [s].
+    /// Whether no car comes within [`MARGIN_M`] for `safe_s` \[s\].
     fn clear_for(&self, safe_s: f32) -> bool {
         self.first_conflict_s().is_none_or(|t| t > safe_s)
     }
 }
 
-/// Rolls `ego` forward for `horizon_s` [s], steering for `lane` and
+/// Rolls `ego` forward for `horizon_s` \[s\], steering for `lane` and
 /// following by [`plan_speed`] with desired speed `v0` [m/s], against the
 /// predictions of `tracks`. When `lane` is a neighbour of the ego's lane,
 /// the cars in the lane beyond it are also checked as if they moved into it
@@ -529,7 +529,7 @@ impl SpeedExpert {
         choice
     }
 
-    /// The command of this tick: desired heading [deg] and commanded speed
+    /// The command of this tick: desired heading \[deg\] and commanded speed
     /// [m/s] (reachable from the ego's speed in one tick). See the module docs.
     pub fn decide(&mut self, ego: &Ego, cars: &[Vehicle]) -> (f32, f32) {
         let tracks = self.track(ego, cars);
@@ -582,7 +582,7 @@ pub struct ExpertEpisode {
     pub rows: Vec<SpeedDemo>,
     /// The collision's kind ([`contact`]), if the episode ended in one.
     pub contact: Option<Contact>,
-    /// Time to the goal [s], if reached.
+    /// Time to the goal \[s\], if reached.
     pub elapsed_s: Option<f32>,
     /// Lane changes (of the lane under the ego's centre) to the left and to the right.
     pub lane_changes: [u32; 2],
@@ -601,7 +601,7 @@ impl ExpertEpisode {
 }
 
 /// Drives one expert episode from `start` in non-reactive replay, for at
-/// most `limit_s` [s], stepping and blaming exactly as
+/// most `limit_s` \[s\], stepping and blaming exactly as
 /// [`crate::sim::episode::run_with_sensors`] does: it ends at the first
 /// contact or when the ego's front reaches the goal.
 pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertEpisode {
@@ -648,14 +648,14 @@ pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertE
 }
 
 /// The rows of one expert episode from `start` (its vehicle replaced by the
-/// ego) if it reached the goal without a collision within `max_s` [s],
+/// ego) if it reached the goal without a collision within `max_s` \[s\],
 /// `None` otherwise (whoever was at fault).
 pub fn demonstrate(rec: &Recording, start: &Start, seed: u64, max_s: f32) -> Option<Vec<SpeedDemo>> {
     let e = drive(rec, start, seed, max_s);
     (e.contact.is_none() && e.elapsed_s.is_some()).then_some(e.rows)
 }
 
-/// The time limit [s] of an expert episode on `rec`: from its traffic's
+/// The time limit \[s\] of an expert episode on `rec`: from its traffic's
 /// space-mean speed ([`time_limit_s`]).
 pub fn limit_for(rec: &Recording) -> f32 {
     time_limit_s(measure(rec).space_mean_speed_m_s)
@@ -679,7 +679,7 @@ pub struct DriveStats {
     pub timed_out: usize,
     /// Collisions by kind.
     pub contacts: BTreeMap<Contact, usize>,
-    /// Sum of the completed episodes' times to the goal [s].
+    /// Sum of the completed episodes' times to the goal \[s\].
     pub elapsed_sum_s: f64,
     /// Lane changes to the left and to the right.
     pub lane_changes: [u64; 2],
@@ -710,7 +710,7 @@ impl DriveStats {
         100.0 * self.completed as f64 / self.starts.max(1) as f64
     }
 
-    /// Mean time to the goal of the completed episodes [s].
+    /// Mean time to the goal of the completed episodes \[s\].
     pub fn mean_elapsed_s(&self) -> f64 {
         self.elapsed_sum_s / self.completed.max(1) as f64
     }

@@ -26,10 +26,10 @@ use crate::sim::ngsim::Recording;
 use crate::sim::world::{collides, lane_of, sense, Ego, EGO_LENGTH_M, GOAL_X_M, START_X_M};
 use std::collections::{BTreeMap, HashMap, HashSet};
 
-/// Smallest distance [m] between the ego's box and any vehicle's box at the
+/// Smallest distance \[m\] between the ego's box and any vehicle's box at the
 /// start, and smallest gap left after an emergency stop behind the car ahead.
 pub const START_MIN_GAP_M: f32 = 1.0;
-/// Largest start heading [deg] (NGSIM has no heading: it is taken from the
+/// Largest start heading \[deg\] (NGSIM has no heading: it is taken from the
 /// replaced vehicle's motion over the start frame and clamped to this).
 pub const MAX_START_HEADING_DEG: f32 = 10.0;
 /// Start lanes in the order they are used.
@@ -74,7 +74,7 @@ impl Invalid {
     }
 }
 
-/// The ego's x [m] (centre) at the nominal start: rear on the segment start.
+/// The ego's x \[m\] (centre) at the nominal start: rear on the segment start.
 pub fn start_centre_m() -> f32 {
     START_X_M + EGO_LENGTH_M / 2.0
 }

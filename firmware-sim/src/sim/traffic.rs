@@ -22,15 +22,15 @@ use rand::{Rng, SeedableRng};
 use std::fmt;
 use std::str::FromStr;
 
-/// Simulation step: 10 Hz, as NGSIM [s].
+/// Simulation step: 10 Hz, as NGSIM \[s\].
 pub const DT_S: f32 = 0.1;
-/// Smallest bumper-to-bumper gap the guard allows [m].
+/// Smallest bumper-to-bumper gap the guard allows \[m\].
 pub const MIN_GAP_M: f32 = 0.5;
-/// The simulated stretch starts this far upstream of the study area [m]…
+/// The simulated stretch starts this far upstream of the study area \[m\]…
 pub const UPSTREAM_M: f32 = 150.0;
-/// …and ends this far downstream [m].
+/// …and ends this far downstream \[m\].
 pub const DOWNSTREAM_M: f32 = 150.0;
-/// Duration of a lane change [s].
+/// Duration of a lane change \[s\].
 pub const LANE_CHANGE_S: f32 = 2.0;
 
 /// Settings of the generator. [`Default`] is the [`TrafficPreset::Sparse`]
@@ -41,7 +41,7 @@ pub struct TrafficConfig {
     pub seed: u64,
     /// Frames to record after the warm-up.
     pub frames: u32,
-    /// Warm-up before recording [s].
+    /// Warm-up before recording \[s\].
     pub warmup_s: f32,
     /// Mean desired speed [m/s] (spread ±30 %, trucks 15 % slower).
     pub desired_speed_m_s: f32,
@@ -76,9 +76,9 @@ pub struct LaneChanging {
     /// Hardest braking a change may force on the new follower [m/s²].
     pub safe_decel_m_s2: f32,
     /// Gap accepted ahead and behind in the target lane: the jam gap plus
-    /// this time at the own (or the follower's) speed [s].
+    /// this time at the own (or the follower's) speed \[s\].
     pub accepted_gap_s: f32,
-    /// Time between a driver's lane-change decisions [s].
+    /// Time between a driver's lane-change decisions \[s\].
     pub decision_period_s: f32,
 }
 
@@ -142,9 +142,9 @@ pub enum Entry {
 pub struct Waves {
     /// The stop line [m, the study area's axis].
     pub at_m: f32,
-    /// Period [s].
+    /// Period \[s\].
     pub period_s: f32,
-    /// Time closed per period [s].
+    /// Time closed per period \[s\].
     pub stop_s: f32,
 }
 
@@ -345,7 +345,7 @@ fn idm(speed: f32, desired: f32, leader: Option<(f32, f32)>) -> f32 {
     }
 }
 
-/// What a car sees in one lane: its leader's (bumper gap [m], speed [m/s])
+/// What a car sees in one lane: its leader's (bumper gap \[m\], speed [m/s])
 /// and its follower's index.
 type Seen = (Option<(f32, f32)>, Option<usize>);
 
@@ -369,7 +369,7 @@ trait Neighbours: Default {
 struct LaneIndex {
     /// Lane `l`'s cars at `[l - 1]`.
     lanes: Vec<Vec<usize>>,
-    /// The longest car [m]: a car whose front is more than this beyond the
+    /// The longest car \[m\]: a car whose front is more than this beyond the
     /// best rear so far cannot have a nearer rear.
     longest: f32,
 }

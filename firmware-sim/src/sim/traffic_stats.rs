@@ -14,7 +14,7 @@ use std::fmt;
 use crate::sim::ngsim::Recording;
 use crate::sim::world::{LANES, ROAD_LENGTH_M};
 
-/// Duration of one frame [s].
+/// Duration of one frame \[s\].
 pub const FRAME_S: f64 = 0.1;
 /// A vehicle-frame slower than this counts as (nearly) stopped [m/s].
 pub const SLOW_M_S: f64 = 2.0;

@@ -1,6 +1,6 @@
 //! The road, the ego car and its sensors.
 //!
-//! Coordinates: `x` [m] along the road (direction of travel), `y` [m] across
+//! Coordinates: `x` \[m\] along the road (direction of travel), `y` \[m\] across
 //! it from the left edge, increasing to the right (as NGSIM's `Local_X`).
 //! Headings are relative to the road in degrees, counter-clockwise positive
 //! (= turned left, towards smaller `y`).
@@ -14,24 +14,24 @@ use crate::firmware::{
     SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S,
 };
 
-/// Lane width: 12 ft [m].
+/// Lane width: 12 ft \[m\].
 pub const LANE_WIDTH_M: f32 = crate::firmware::LANE_WIDTH_M;
 /// Main lanes.
 pub const LANES: u8 = 5;
-/// Length of the study area [m].
+/// Length of the study area \[m\].
 pub const ROAD_LENGTH_M: f32 = 640.0;
-/// Start of the second segment: where the ego starts [m].
+/// Start of the second segment: where the ego starts \[m\].
 pub const START_X_M: f32 = ROAD_LENGTH_M / 3.0;
-/// Start of the third segment: the goal [m].
+/// Start of the third segment: the goal \[m\].
 pub const GOAL_X_M: f32 = 2.0 * ROAD_LENGTH_M / 3.0;
 /// The ego's start lane (1 = leftmost).
 pub const START_LANE: u8 = 3;
-/// Ego size [m].
+/// Ego size \[m\].
 pub const EGO_LENGTH_M: f32 = 4.5;
-/// Ego width [m].
+/// Ego width \[m\].
 pub const EGO_WIDTH_M: f32 = 1.8;
 
-/// Centre `y` of lane `lane` (1-based) [m].
+/// Centre `y` of lane `lane` (1-based) \[m\].
 pub fn lane_centre_m(lane: u8) -> f32 {
     (f32::from(lane) - 0.5) * LANE_WIDTH_M
 }
@@ -47,26 +47,26 @@ pub fn lane_of(y_m: f32) -> Option<u8> {
 pub struct Vehicle {
     /// Id (NGSIM `Vehicle_ID`).
     pub id: u32,
-    /// Longitudinal position of its front [m].
+    /// Longitudinal position of its front \[m\].
     pub front_m: f32,
-    /// Lateral position of its centre [m].
+    /// Lateral position of its centre \[m\].
     pub y_m: f32,
-    /// Length [m].
+    /// Length \[m\].
     pub length_m: f32,
-    /// Width [m].
+    /// Width \[m\].
     pub width_m: f32,
     /// Speed [m/s].
     pub speed_m_s: f32,
 }
 
 /// How far a vehicle's side must reach into a lane for it to count as in
-/// that lane [m]. A car changing lanes is seen in both lanes as soon as it
+/// that lane \[m\]. A car changing lanes is seen in both lanes as soon as it
 /// crosses the marking by this much, as a radar tracking the lane corridor
 /// would see it; a car centred in its lane reaches no neighbour.
 pub const INTRUSION_M: f32 = 0.3;
 
 impl Vehicle {
-    /// Longitudinal position of its rear [m].
+    /// Longitudinal position of its rear \[m\].
     pub fn rear_m(&self) -> f32 {
         self.front_m - self.length_m
     }
@@ -82,11 +82,11 @@ impl Vehicle {
 /// speed that follows the command within the car's limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ego {
-    /// Longitudinal position of the centre [m].
+    /// Longitudinal position of the centre \[m\].
     pub x_m: f32,
-    /// Lateral position of the centre [m].
+    /// Lateral position of the centre \[m\].
     pub y_m: f32,
-    /// Heading relative to the road [deg], positive = left.
+    /// Heading relative to the road \[deg\], positive = left.
     pub heading_deg: f32,
     /// Speed [m/s], ≥ 0.
     pub speed_m_s: f32,
@@ -105,7 +105,7 @@ impl Ego {
         }
     }
 
-    /// Integrates the command `v` [m/s] and `w` [deg/s] over `dt` [s]: the
+    /// Integrates the command `v` [m/s] and `w` [deg/s] over `dt` \[s\]: the
     /// speed moves towards `v` by at most [`ACCEL_MAX_M_S2`]·dt up and
     /// [`DECEL_MAX_M_S2`]·dt down (never below 0), then explicit Euler on the
     /// heading and the position, as a 10 Hz unicycle.
@@ -119,7 +119,7 @@ impl Ego {
         self.y_m -= self.speed_m_s * th.sin() * dt_s;
     }
 
-    /// Lateral extent of the body [m]: smallest and largest `y` of its corners.
+    /// Lateral extent of the body \[m\]: smallest and largest `y` of its corners.
     pub fn y_extent(&self) -> (f32, f32) {
         self.corners().iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(_, y)| (lo.min(y), hi.max(y)))
     }
@@ -144,7 +144,7 @@ impl Ego {
         (1..=LANES).filter(|&l| self.occupies(l)).count() > 1
     }
 
-    /// Front and rear bumper `x` [m] (along the road, ignoring the small heading).
+    /// Front and rear bumper `x` \[m\] (along the road, ignoring the small heading).
     fn front_rear(&self) -> (f32, f32) {
         (self.x_m + EGO_LENGTH_M / 2.0, self.x_m - EGO_LENGTH_M / 2.0)
     }
@@ -258,9 +258,9 @@ pub enum Blame {
 }
 
 /// After entering a lane or braking harder than comfortable, the ego is at
-/// fault for being hit from behind for this long [s].
+/// fault for being hit from behind for this long \[s\].
 pub const BLAME_WINDOW_S: f32 = 2.0;
-/// A heading beyond this [deg] counts as changing lanes for the blame.
+/// A heading beyond this \[deg\] counts as changing lanes for the blame.
 pub const LANE_CHANGE_HEADING_DEG: f32 = 2.0;
 /// Below this speed [m/s] the ego counts as stopped.
 pub const STOPPED_M_S: f32 = 0.1;

@@ -21,7 +21,7 @@ use mdn_tests::replay::{format, Tick};
 use mdn_tests::replay_words::{frame_words, telemetry_words};
 use std::path::{Path, PathBuf};
 
-/// Time limit of the recorded drive [s].
+/// Time limit of the recorded drive \[s\].
 const LIMIT_S: f32 = 60.0;
 
 /// One recorded drive: the f32 blob it drives with, where its quantisation
