@@ -276,11 +276,15 @@ pub fn to_json(bytes: &[u8]) -> Result<Value> {
             "mean_w": matrix(&s[10], h2, k * o), "mean_b": s[11],
             "var_w": matrix(&s[12], h2, k * o), "var_b": s[13],
         },
-        "forward": "z = clip((x - input_mean) / input_std, -1e4, 1e4); h1 = tanh(z @ w1 + b1); \
-                    h2 = tanh(h1 @ w2 + b2); pi = softmax(h2 @ logit_w + logit_b); \
-                    mu[k][d] = (h2 @ mean_w + mean_b)[k*D + d] * output_std[d] + output_mean[d]; \
-                    var[k][d] = sigma_max * sigmoid(clip((h2 @ var_w + var_b)[k*D + d], -80, 80)) * output_std[d]**2; \
-                    mean = sum_k pi_k mu_k; explained = sum_k pi_k (mu_k - mean)**2; unexplained = sum_k pi_k var_k",
+        "forward": format!(
+            "z = clip((x - input_mean) / input_std, -{n}, {n}); h1 = tanh(z @ w1 + b1); \
+             h2 = tanh(h1 @ w2 + b2); pi = softmax(h2 @ logit_w + logit_b); \
+             mu[k][d] = (h2 @ mean_w + mean_b)[k*D + d] * output_std[d] + output_mean[d]; \
+             var[k][d] = sigma_max * sigmoid(clip((h2 @ var_w + var_b)[k*D + d], -{c}, {c})) * output_std[d]**2; \
+             mean = sum_k pi_k mu_k; explained = sum_k pi_k (mu_k - mean)**2; unexplained = sum_k pi_k var_k",
+            n = mdn_core::network::NORM_CLAMP,
+            c = mdn_core::activation::SIGMOID_CLAMP
+        ),
     }))
 }
 

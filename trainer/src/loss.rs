@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 
 /// Raw variances are clamped to `±RAW_CLAMP` before the sigmoid, exactly as
 /// `mdn-core` does (its gradient is zero beyond).
-pub const RAW_CLAMP: f64 = 80.0;
+pub const RAW_CLAMP: f64 = mdn_core::activation::SIGMOID_CLAMP as f64;
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// The parameters of one row's mixture, in `f64`.
