@@ -155,6 +155,16 @@ pub struct Telemetry {
     pub command: Command,
 }
 
+/// A tick's frame after [`Controller::screen`].
+enum Screened<'f> {
+    /// Valid, new and plausible: it drives the tick.
+    Fresh(&'f SensorFrame),
+    /// Valid and new, but implausible after the previous fresh frame.
+    Implausible(&'f SensorFrame, Reason),
+    /// Lost, invalid or stale, for this reason.
+    Unusable(Reason),
+}
+
 /// The firmware's state: the network (borrowed, e.g. from flash; f32
 /// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
 /// gate, the last valid frame, the previous fresh frame for the
@@ -262,46 +272,42 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         Telemetry { mode: Mode::Safe, reason, variances: None, command }
     }
 
-    /// The reason a frame cannot drive this tick, if any: lost, invalid,
-    /// stale, or implausible after the previous fresh frame.
-    fn screen(&mut self, frame: Option<&SensorFrame>) -> Option<Reason> {
+    /// What this tick's frame is: fresh and plausible, implausible after the
+    /// previous fresh frame, or no use at all (lost, invalid, stale).
+    fn screen<'f>(&mut self, frame: Option<&'f SensorFrame>) -> Screened<'f> {
         let fault = match frame.map(|f| (f, f.validate())) {
             None => Reason::LostFrame,
             Some((_, Err(FrameFault::NonFinite))) => Reason::NonFiniteSensor,
             Some((_, Err(FrameFault::OutOfRange))) => Reason::OutOfRangeSensor,
             Some((f, Ok(()))) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
             Some((f, Ok(()))) => {
-                let verdict = self.plausibility.check(f);
-                self.implausible_run = if verdict.is_ok() { 0 } else { self.implausible_run.saturating_add(1) };
-                return verdict.err().map(Reason::from);
+                return match self.plausibility.check(f) {
+                    Ok(()) => {
+                        self.implausible_run = 0;
+                        Screened::Fresh(f)
+                    }
+                    Err(why) => {
+                        self.implausible_run = self.implausible_run.saturating_add(1);
+                        Screened::Implausible(f, Reason::from(why))
+                    }
+                }
             }
         };
         self.plausibility.no_fresh_frame();
-        Some(fault)
+        Screened::Unusable(fault)
     }
 
     fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
-        let reason = self.screen(frame);
-        let bridged = self.implausible_run <= IMPLAUSIBLE_DEAD_RECKON_TICKS && self.last_valid.is_some();
-        let frame = match (reason, frame) {
-            (None, Some(f)) => f,
-            // A long run of implausible frames: the newest is the best there is.
-            (Some(r @ (Reason::ImplausibleGap | Reason::ImplausibleLaneDev | Reason::CounterJump)), Some(f))
-                if !bridged =>
+        let (frame, implausible) = match self.screen(frame) {
+            Screened::Fresh(f) => (f, None),
+            Screened::Unusable(reason) => return self.safe_on_last(reason),
+            Screened::Implausible(f, reason)
+                if self.implausible_run <= IMPLAUSIBLE_DEAD_RECKON_TICKS && self.last_valid.is_some() =>
             {
-                self.last_valid = Some(*f);
-                let lane_speed = self.update_lane_speed(f);
-                return Telemetry {
-                    mode: Mode::Safe,
-                    reason: r,
-                    variances: None,
-                    command: safe_controller(f, lane_speed),
-                };
+                return self.safe_on_last_with(reason, Some(f))
             }
-            (Some(r @ (Reason::ImplausibleGap | Reason::ImplausibleLaneDev | Reason::CounterJump)), f) => {
-                return self.safe_on_last_with(r, f)
-            }
-            (r, _) => return self.safe_on_last(r.unwrap_or(Reason::LostFrame)),
+            // A long run of implausible frames: the newest is the best there is.
+            Screened::Implausible(f, reason) => (f, Some(reason)),
         };
         self.last_valid = Some(*frame);
         let lane_speed = self.update_lane_speed(frame);
@@ -311,6 +317,9 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             variances,
             command: safe_controller(frame, lane_speed),
         };
+        if let Some(reason) = implausible {
+            return safe(reason, None);
+        }
         if self.gate == Gate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }
