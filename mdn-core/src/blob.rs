@@ -259,7 +259,9 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
-    fn code(self) -> u8 {
+    /// The kind's code in the blob header: 0 untrained, 1 MDN, 2 density
+    /// network, 3 RegNet, 4 MC dropout.
+    pub fn code(self) -> u8 {
         match self {
             ModelKind::Untrained => 0,
             ModelKind::Mdn => 1,

@@ -1,10 +1,11 @@
 //! `cargo xtask`: the commands that regenerate what the repository commits
 //! besides source — the golden vectors and recorded drives in
-//! `tests/golden/`, the fuzz seed corpora, and the fixed-point accuracy
-//! report. Each writes deterministically from the sources and the shipped
+//! `tests/golden/`, the fuzz seed corpora, the fixed-point accuracy
+//! report, and the C API's header. Each writes deterministically from the sources and the shipped
 //! blobs, so a regenerated file that differs is a behaviour change to
 //! explain in its commit (`tests/golden/README.md`).
 
+mod c_header;
 mod fixed_accuracy;
 mod fuzz_corpus;
 mod golden;
@@ -43,6 +44,9 @@ enum Task {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The C API's header capi/include/ualfd.h, by cbindgen from capi/src (a test fails
+    /// while the committed one is stale): rerun after changing an exported item.
+    CHeader,
 }
 
 /// The workspace root (this crate's parent directory).
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         Task::Replay => replay::run(),
         Task::FuzzCorpus => fuzz_corpus::run(),
         Task::FixedAccuracy { out } => fixed_accuracy::run(out),
+        Task::CHeader => c_header::run(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

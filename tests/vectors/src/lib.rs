@@ -7,12 +7,15 @@
 //!   [`rng::SplitMix64`] is the fully specified generator of every seeded
 //!   input (golden network, WCET frames, fuzz seeds).
 //! * feature `std`: [`golden`] and [`replay`] read and write the text
-//!   formats, and [`paper_net`] builds the golden network. A `build.rs` uses
+//!   formats, [`paper_net`] builds the golden network, and [`c_tables`]
+//!   writes the vectors as a C header for the C API's checks. A `build.rs` uses
 //!   these as a build-dependency.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "std")]
+pub mod c_tables;
 #[cfg(feature = "std")]
 pub mod golden;
 pub mod golden_words;

@@ -1,0 +1,147 @@
+//! The f32 network: load a blob, evaluate one input.
+
+use crate::status::{answer, done, ualfd_error_t, ualfd_status_t};
+use crate::storage::{self, ualfd_net_t, Plain};
+use crate::{UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
+use mdn_core::{Prediction, Scratch};
+
+/// One f32 prediction: the mixture, its mean, the MAP prediction and the
+/// variance decomposition (explained = epistemic, unexplained = aleatoric),
+/// in the network's output units.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ualfd_prediction_t {
+    /// π_k, the component weights (sum 1).
+    pub weights: [f32; UALFD_MIXTURES],
+    /// μ_kd, the component means.
+    pub means: [[f32; UALFD_OUTPUTS]; UALFD_MIXTURES],
+    /// Σ_kd, the component variances (diagonal).
+    pub variances: [[f32; UALFD_OUTPUTS]; UALFD_MIXTURES],
+    /// The mixture mean Σ_k π_k μ_k.
+    pub mean: [f32; UALFD_OUTPUTS],
+    /// The MAP prediction: μ of the component with the largest weight.
+    pub map: [f32; UALFD_OUTPUTS],
+    /// Explained (epistemic) variance per output.
+    pub explained: [f32; UALFD_OUTPUTS],
+    /// Unexplained (aleatoric) variance per output.
+    pub unexplained: [f32; UALFD_OUTPUTS],
+    /// Total variance per output: explained + unexplained.
+    pub total: [f32; UALFD_OUTPUTS],
+    /// Explained variance summed over the outputs (the paper's gate value).
+    pub explained_sum: f32,
+    /// Unexplained variance summed over the outputs.
+    pub unexplained_sum: f32,
+    /// Total variance summed over the outputs.
+    pub total_sum: f32,
+    /// ln of `explained_sum` (−∞ when it is 0), the value UALfD's gate
+    /// compares with its threshold.
+    pub ln_explained_sum: f32,
+    /// The MAP component's index, 0 … K − 1.
+    pub map_component: u32,
+}
+
+// SAFETY: repr(C), floats and an integer only.
+unsafe impl Plain for ualfd_prediction_t {}
+
+impl ualfd_prediction_t {
+    /// All zero: the output of a failed call.
+    pub(crate) const ZERO: ualfd_prediction_t = ualfd_prediction_t {
+        weights: [0.0; UALFD_MIXTURES],
+        means: [[0.0; UALFD_OUTPUTS]; UALFD_MIXTURES],
+        variances: [[0.0; UALFD_OUTPUTS]; UALFD_MIXTURES],
+        mean: [0.0; UALFD_OUTPUTS],
+        map: [0.0; UALFD_OUTPUTS],
+        explained: [0.0; UALFD_OUTPUTS],
+        unexplained: [0.0; UALFD_OUTPUTS],
+        total: [0.0; UALFD_OUTPUTS],
+        explained_sum: 0.0,
+        unexplained_sum: 0.0,
+        total_sum: 0.0,
+        ln_explained_sum: 0.0,
+        map_component: 0,
+    };
+
+    fn of(p: &Prediction<UALFD_MIXTURES, UALFD_OUTPUTS>) -> ualfd_prediction_t {
+        let (m, u) = (&p.mixture, &p.uncertainty);
+        let explained_sum = u.explained_sum();
+        ualfd_prediction_t {
+            weights: m.weights,
+            means: m.means,
+            variances: m.variances,
+            mean: u.mean,
+            map: m.map_prediction(),
+            explained: u.explained,
+            unexplained: u.unexplained,
+            total: u.total(),
+            explained_sum,
+            unexplained_sum: u.unexplained_sum(),
+            total_sum: u.total_sum(),
+            ln_explained_sum: libm::logf(explained_sum),
+            map_component: u32::try_from(m.map_component()).unwrap_or(0),
+        }
+    }
+}
+
+/// Validates the f32 weight blob `blob` (`len` bytes) and, only if it
+/// passes, loads it into `net`. On an error `net` is unchanged (a network
+/// loaded before stays loaded) and, if `detail` is not NULL, `*detail` says
+/// which value was wrong.
+///
+/// # Errors
+/// `UALFD_ERR_NULL_POINTER`, `UALFD_ERR_MISALIGNED`, or any blob error
+/// (10–39), including `UALFD_ERR_SHAPE_MISMATCH` for a network of other
+/// sizes than the paper's.
+///
+/// # Safety
+/// `net` is NULL or points to a `ualfd_net_t` that no controller uses and no
+/// other thread touches during the call; `blob` is NULL or valid for `len`
+/// bytes; `detail` is NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_net_load(
+    net: *mut ualfd_net_t,
+    blob: *const u8,
+    len: usize,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { done(detail, storage::load(net, blob, len)) }
+}
+
+/// Evaluates the network in `net` on the raw features `x`
+/// (`UALFD_INPUTS` values, the order of the blob's training data) and
+/// writes the prediction to `out`. Uses 3.3 KB of stack on a Cortex-M4F
+/// (`docs/c-api.md`), nothing else.
+///
+/// # Errors
+/// `UALFD_ERR_NON_FINITE_INPUT` (`detail.index` names the element) for a NaN
+/// or ±∞ input, `UALFD_ERR_NON_FINITE_OUTPUT`, `UALFD_ERR_NOT_READY` if
+/// `net` was never loaded, `UALFD_ERR_NULL_POINTER`, `UALFD_ERR_MISALIGNED`.
+/// On any error `*out` is all zero: never NaN.
+///
+/// # Safety
+/// `net` is NULL or points to a `ualfd_net_t` not being loaded during the
+/// call; `x` is NULL or valid for `UALFD_INPUTS` floats; `out` and `detail`
+/// are NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_evaluate(
+    net: *const ualfd_net_t,
+    x: *const f32,
+    out: *mut ualfd_prediction_t,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { answer(out, detail, ualfd_prediction_t::ZERO, || evaluate(net, x)) }
+}
+
+/// `ualfd_evaluate` with `?`.
+///
+/// # Safety
+/// As `ualfd_evaluate`.
+unsafe fn evaluate(net: *const ualfd_net_t, x: *const f32) -> Result<ualfd_prediction_t, ualfd_error_t> {
+    // SAFETY: the caller's promises.
+    let net = unsafe { storage::ready(net) }?;
+    // SAFETY: as above.
+    let x: &[f32; UALFD_INPUTS] = unsafe { storage::array(x) }?;
+    let mut scratch = Scratch::new();
+    Ok(ualfd_prediction_t::of(&net.evaluate(x, &mut scratch)?))
+}

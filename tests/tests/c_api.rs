@@ -1,0 +1,81 @@
+//! The host C test: the C API's checks (`capi/c/ualfd_checks.c`, compiled by
+//! `build.rs` with the host's C compiler) call `libualfd`'s exported
+//! functions through the committed header `capi/include/ualfd.h`: the golden
+//! vectors and the recorded drive bit for bit, and every error path's status
+//! and detail. The Cortex-M C firmware (`capi/firmware`) runs the same checks.
+#![allow(unsafe_code)]
+
+use std::ffi::{c_char, CStr};
+use std::sync::Mutex;
+
+// The Rust side of the C API, linked for the C code's calls.
+use ualfd as _;
+// This package's library, which carries the compiled C checks (build.rs).
+use mdn_tests as _;
+
+#[repr(C)]
+struct Blobs {
+    paper_f32: *const u8,
+    paper_f32_len: usize,
+    paper_fixed: *const u8,
+    paper_fixed_len: usize,
+    drive_f32: *const u8,
+    drive_f32_len: usize,
+    drive_fixed: *const u8,
+    drive_fixed_len: usize,
+}
+
+extern "C" {
+    fn ualfd_check_all(blobs: *const Blobs) -> u32;
+}
+
+/// What the C checks printed.
+static PRINTED: Mutex<String> = Mutex::new(String::new());
+
+/// The platform's print function of `ualfd_checks.h`.
+#[no_mangle]
+extern "C" fn ualfd_check_print(s: *const c_char) {
+    // SAFETY: the checks pass NUL-terminated strings.
+    let s = unsafe { CStr::from_ptr(s) }.to_string_lossy();
+    PRINTED.lock().unwrap().push_str(&s);
+}
+
+#[test]
+fn c_checks_pass_on_the_host() {
+    let read = |p: &str| std::fs::read(p).unwrap_or_else(|e| panic!("{p}: {e}"));
+    let (a, b, c, d) = (
+        read(env!("UALFD_BLOB_PAPER_F32")),
+        read(env!("UALFD_BLOB_PAPER_FIXED")),
+        read(env!("UALFD_BLOB_DRIVE_F32")),
+        read(env!("UALFD_BLOB_DRIVE_FIXED")),
+    );
+    let blobs = Blobs {
+        paper_f32: a.as_ptr(),
+        paper_f32_len: a.len(),
+        paper_fixed: b.as_ptr(),
+        paper_fixed_len: b.len(),
+        drive_f32: c.as_ptr(),
+        drive_f32_len: c.len(),
+        drive_fixed: d.as_ptr(),
+        drive_fixed_len: d.len(),
+    };
+    // SAFETY: the blobs outlive the call; the checks run single-threaded.
+    let failures = unsafe { ualfd_check_all(&blobs) };
+    let printed = PRINTED.lock().unwrap().clone();
+    println!("{printed}");
+    assert_eq!(failures, 0, "{printed}");
+    // Each group ran and passed every case of its file.
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/golden/");
+    let text = |f: &str| std::fs::read_to_string(format!("{root}{f}")).unwrap();
+    let f32_cases = mdn_test_vectors::golden::parse(&text("paper_f32.txt")).unwrap().len();
+    let fixed_cases = mdn_test_vectors::golden::parse_words::<7, 80>(&text("paper_fixed.txt")).unwrap().len();
+    let ticks = mdn_test_vectors::replay::parse(&text("replay.txt")).unwrap().len();
+    for line in [
+        format!("c golden f32: {f32_cases}/{f32_cases} "),
+        format!("c golden fixed: {fixed_cases}/{fixed_cases} "),
+        format!("c replay (f32 tick and integer tick): {ticks}/{ticks} "),
+        "c error paths: all return".to_string(),
+    ] {
+        assert!(printed.contains(line), "missing `{line}` in:\n{printed}");
+    }
+}
