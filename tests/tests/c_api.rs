@@ -76,6 +76,6 @@ fn c_checks_pass_on_the_host() {
         format!("c replay (f32 tick and integer tick): {ticks}/{ticks} "),
         "c error paths: all return".to_string(),
     ] {
-        assert!(printed.contains(line), "missing `{line}` in:\n{printed}");
+        assert!(printed.contains(line.as_str()), "missing `{line}` in:\n{printed}");
     }
 }
