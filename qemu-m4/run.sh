@@ -17,7 +17,8 @@ sizes() {
 }
 for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   echo "== $target"
-  cargo run --release --target "$target" "$@"
+  # The log keeps this build's figures for capi/firmware/run.sh's comparison.
+  cargo run --release --target "$target" "$@" | tee "target/$target/run.log"
   sizes "target/$target/release/qemu-m4"
 done
 echo "== thumbv6m-none-eabi (Cortex-M0): the fixed-point golden network alone"

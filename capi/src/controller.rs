@@ -351,16 +351,8 @@ unsafe impl Plain for ualfd_qtelemetry_t {}
 
 impl ualfd_qtelemetry_t {
     /// All zero: the output of a failed call.
-    pub(crate) const ZERO: ualfd_qtelemetry_t = ualfd_qtelemetry_t {
-        explained: 0,
-        unexplained: 0,
-        total: 0,
-        v: 0,
-        w: 0,
-        mode: 0,
-        reason: 0,
-        ran_network: 0,
-    };
+    pub(crate) const ZERO: ualfd_qtelemetry_t =
+        ualfd_qtelemetry_t { explained: 0, unexplained: 0, total: 0, v: 0, w: 0, mode: 0, reason: 0, ran_network: 0 };
 
     fn of(t: &QTelemetry) -> ualfd_qtelemetry_t {
         let [explained, unexplained, total] = t.variances.unwrap_or([0; 3]);
@@ -446,10 +438,11 @@ pub unsafe extern "C" fn ualfd_controller_tick(
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_telemetry_t::ZERO, || {
+        answer(out, detail, ualfd_telemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
             let frame = if frame.is_null() { None } else { Some(storage::input(frame)?.frame()) };
-            Ok(ualfd_telemetry_t::of(&c.tick(frame.as_ref())))
+            *out = ualfd_telemetry_t::of(&c.tick(frame.as_ref()));
+            Ok(())
         })
     }
 }
@@ -502,10 +495,11 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick(
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_qtelemetry_t::ZERO, || {
+        answer(out, detail, ualfd_qtelemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
             let frame = if frame.is_null() { None } else { Some(storage::input(frame)?.frame()) };
-            Ok(ualfd_qtelemetry_t::of(&c.tick(frame.as_ref().map_or(QInput::Lost, QInput::Frame))))
+            *out = ualfd_qtelemetry_t::of(&c.tick(frame.as_ref().map_or(QInput::Lost, QInput::Frame)));
+            Ok(())
         })
     }
 }
@@ -531,9 +525,10 @@ pub unsafe extern "C" fn ualfd_qframe_from_frame(
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_qframe_t::ZERO, || {
+        answer(out, detail, ualfd_qframe_t::ZERO, |out| {
             let f = storage::input(frame)?.frame();
-            QSensorFrame::from_frame(&f).map(|q| ualfd_qframe_t::of(&q)).map_err(fault_error)
+            *out = ualfd_qframe_t::of(&QSensorFrame::from_frame(&f).map_err(fault_error)?);
+            Ok(())
         })
     }
 }
@@ -568,16 +563,14 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick_faulty(
     let fault = match fault {
         f if f == ualfd_status_t::UALFD_ERR_NON_FINITE_SENSOR as i32 => Ok(FrameFault::NonFinite),
         f if f == ualfd_status_t::UALFD_ERR_SENSOR_OUT_OF_RANGE as i32 => Ok(FrameFault::OutOfRange),
-        f => Err(ualfd_error_t {
-            found: f.into(),
-            ..ualfd_error_t::of(ualfd_status_t::UALFD_ERR_INVALID_ARGUMENT)
-        }),
+        f => Err(ualfd_error_t { found: f.into(), ..ualfd_error_t::of(ualfd_status_t::UALFD_ERR_INVALID_ARGUMENT) }),
     };
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_qtelemetry_t::ZERO, || {
+        answer(out, detail, ualfd_qtelemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
-            Ok(ualfd_qtelemetry_t::of(&c.tick(QInput::Faulty(fault?))))
+            *out = ualfd_qtelemetry_t::of(&c.tick(QInput::Faulty(fault?)));
+            Ok(())
         })
     }
 }
@@ -590,7 +583,10 @@ mod tests {
     fn default_gate_constants_are_the_controllers() {
         assert_eq!(
             Gate::UALFD,
-            Gate::Explained { ln_threshold: UALFD_DEFAULT_LN_THRESHOLD, min_front_gap_m: UALFD_DEFAULT_MIN_FRONT_GAP_M }
+            Gate::Explained {
+                ln_threshold: UALFD_DEFAULT_LN_THRESHOLD,
+                min_front_gap_m: UALFD_DEFAULT_MIN_FRONT_GAP_M
+            }
         );
     }
 

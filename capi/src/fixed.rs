@@ -58,25 +58,21 @@ impl ualfd_qprediction_t {
         map_component: 0,
     };
 
-    fn of(p: &QPrediction<UALFD_MIXTURES, UALFD_OUTPUTS>) -> ualfd_qprediction_t {
-        let mut total = p.explained;
-        for (t, u) in total.iter_mut().zip(&p.unexplained) {
-            *t = t.saturating_add(*u);
+    fn set(&mut self, p: &QPrediction<UALFD_MIXTURES, UALFD_OUTPUTS>) {
+        self.weights = p.weights;
+        self.means = p.means;
+        self.variances = p.variances;
+        self.mean = p.mean;
+        self.map = p.map_prediction();
+        self.explained = p.explained;
+        self.unexplained = p.unexplained;
+        for ((t, e), u) in self.total.iter_mut().zip(&p.explained).zip(&p.unexplained) {
+            *t = e.saturating_add(*u);
         }
-        ualfd_qprediction_t {
-            weights: p.weights,
-            means: p.means,
-            variances: p.variances,
-            mean: p.mean,
-            map: p.map_prediction(),
-            explained: p.explained,
-            unexplained: p.unexplained,
-            total,
-            explained_sum: p.explained_sum(),
-            unexplained_sum: p.unexplained_sum(),
-            total_sum: p.total_sum(),
-            map_component: u32::try_from(p.map_component()).unwrap_or(0),
-        }
+        self.explained_sum = p.explained_sum();
+        self.unexplained_sum = p.unexplained_sum();
+        self.total_sum = p.total_sum();
+        self.map_component = u32::try_from(p.map_component()).unwrap_or(0);
     }
 }
 
@@ -118,18 +114,23 @@ pub unsafe extern "C" fn ualfd_qevaluate(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    unsafe { answer(out, detail, ualfd_qprediction_t::ZERO, || evaluate(net, x)) }
+    unsafe { answer(out, detail, ualfd_qprediction_t::ZERO, |out| evaluate(net, x, out)) }
 }
 
 /// `ualfd_qevaluate` with `?`.
 ///
 /// # Safety
 /// As `ualfd_qevaluate`.
-unsafe fn evaluate(net: *const ualfd_qnet_t, x: *const i32) -> Result<ualfd_qprediction_t, ualfd_error_t> {
+unsafe fn evaluate(
+    net: *const ualfd_qnet_t,
+    x: *const i32,
+    out: &mut ualfd_qprediction_t,
+) -> Result<(), ualfd_error_t> {
     // SAFETY: the caller's promises.
     let net = unsafe { storage::ready(net) }?;
     // SAFETY: as above.
     let x: &[i32; UALFD_INPUTS] = unsafe { storage::array(x) }?;
     let mut scratch = QScratch::new();
-    Ok(ualfd_qprediction_t::of(&net.evaluate(x, &mut scratch)))
+    out.set(&net.evaluate(x, &mut scratch));
+    Ok(())
 }

@@ -78,9 +78,10 @@ pub unsafe extern "C" fn ualfd_net_info(
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_net_info_t::ZERO, || {
+        answer(out, detail, ualfd_net_info_t::ZERO, |out| {
             let n = storage::ready(net)?;
-            Ok(ualfd_net_info_t::of(&n.meta, n.safe_threshold, None))
+            *out = ualfd_net_info_t::of(&n.meta, n.safe_threshold, None);
+            Ok(())
         })
     }
 }
@@ -100,9 +101,10 @@ pub unsafe extern "C" fn ualfd_qnet_info(
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
     unsafe {
-        answer(out, detail, ualfd_net_info_t::ZERO, || {
+        answer(out, detail, ualfd_net_info_t::ZERO, |out| {
             let n = storage::ready(net)?;
-            Ok(ualfd_net_info_t::of(&n.meta, crate::ln_of_q32(n.safe_threshold_q32), n.safe_threshold_q32))
+            *out = ualfd_net_info_t::of(&n.meta, crate::ln_of_q32(n.safe_threshold_q32), n.safe_threshold_q32);
+            Ok(())
         })
     }
 }

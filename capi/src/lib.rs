@@ -66,6 +66,10 @@ pub use fixed::*;
 pub use info::*;
 pub use network::*;
 pub use status::*;
+pub use storage::{
+    ualfd_controller_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qnet_t, UALFD_CONTROLLER_WORDS, UALFD_NET_WORDS,
+    UALFD_QCONTROLLER_WORDS, UALFD_QNET_WORDS,
+};
 
 /// Input features of the paper's network.
 pub const UALFD_INPUTS: usize = 7;

@@ -61,24 +61,22 @@ impl ualfd_prediction_t {
         map_component: 0,
     };
 
-    fn of(p: &Prediction<UALFD_MIXTURES, UALFD_OUTPUTS>) -> ualfd_prediction_t {
+    fn set(&mut self, p: &Prediction<UALFD_MIXTURES, UALFD_OUTPUTS>) {
         let (m, u) = (&p.mixture, &p.uncertainty);
         let explained_sum = u.explained_sum();
-        ualfd_prediction_t {
-            weights: m.weights,
-            means: m.means,
-            variances: m.variances,
-            mean: u.mean,
-            map: m.map_prediction(),
-            explained: u.explained,
-            unexplained: u.unexplained,
-            total: u.total(),
-            explained_sum,
-            unexplained_sum: u.unexplained_sum(),
-            total_sum: u.total_sum(),
-            ln_explained_sum: libm::logf(explained_sum),
-            map_component: u32::try_from(m.map_component()).unwrap_or(0),
-        }
+        self.weights = m.weights;
+        self.means = m.means;
+        self.variances = m.variances;
+        self.mean = u.mean;
+        self.map = m.map_prediction();
+        self.explained = u.explained;
+        self.unexplained = u.unexplained;
+        self.total = u.total();
+        self.explained_sum = explained_sum;
+        self.unexplained_sum = u.unexplained_sum();
+        self.total_sum = u.total_sum();
+        self.ln_explained_sum = libm::logf(explained_sum);
+        self.map_component = u32::try_from(m.map_component()).unwrap_or(0);
     }
 }
 
@@ -130,18 +128,19 @@ pub unsafe extern "C" fn ualfd_evaluate(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    unsafe { answer(out, detail, ualfd_prediction_t::ZERO, || evaluate(net, x)) }
+    unsafe { answer(out, detail, ualfd_prediction_t::ZERO, |out| evaluate(net, x, out)) }
 }
 
 /// `ualfd_evaluate` with `?`.
 ///
 /// # Safety
 /// As `ualfd_evaluate`.
-unsafe fn evaluate(net: *const ualfd_net_t, x: *const f32) -> Result<ualfd_prediction_t, ualfd_error_t> {
+unsafe fn evaluate(net: *const ualfd_net_t, x: *const f32, out: &mut ualfd_prediction_t) -> Result<(), ualfd_error_t> {
     // SAFETY: the caller's promises.
     let net = unsafe { storage::ready(net) }?;
     // SAFETY: as above.
     let x: &[f32; UALFD_INPUTS] = unsafe { storage::array(x) }?;
     let mut scratch = Scratch::new();
-    Ok(ualfd_prediction_t::of(&net.evaluate(x, &mut scratch)?))
+    out.set(&net.evaluate(x, &mut scratch)?);
+    Ok(())
 }

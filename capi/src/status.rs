@@ -6,8 +6,8 @@
 //! caller's arguments, 10–39 a rejected weight blob, 40–49 an evaluation,
 //! 50–59 a sensor frame.
 
-use core::ffi::c_char;
 use crate::storage::Plain;
+use core::ffi::c_char;
 use mdn_core::{BlobError, Dim, Field};
 
 /// What a call did. `UALFD_OK` is 0; every other value is an error, and the
@@ -164,11 +164,9 @@ impl From<BlobError> for ualfd_error_t {
             BlobError::TrailingBytes { extra } => ualfd_error_t { found: wide(extra), ..of(UALFD_ERR_TRAILING_BYTES) },
             BlobError::MalformedHeader => of(UALFD_ERR_MALFORMED_HEADER),
             BlobError::InvalidField(field) => field.into(),
-            BlobError::ChecksumMismatch { stored, computed } => ualfd_error_t {
-                found: computed.into(),
-                expected: stored.into(),
-                ..of(UALFD_ERR_CHECKSUM_MISMATCH)
-            },
+            BlobError::ChecksumMismatch { stored, computed } => {
+                ualfd_error_t { found: computed.into(), expected: stored.into(), ..of(UALFD_ERR_CHECKSUM_MISMATCH) }
+            }
             BlobError::ShapeMismatch { dim, expected, found } => ualfd_error_t {
                 index: dim_index(dim),
                 found: found.into(),
@@ -243,10 +241,7 @@ pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 28] = {
 /// `"unknown status"` for a code that is none.
 #[no_mangle]
 pub extern "C" fn ualfd_status_name(code: i32) -> *const c_char {
-    STATUS_TABLE
-        .iter()
-        .find(|(s, _)| *s as i32 == code)
-        .map_or(c"unknown status".as_ptr(), |(_, text)| text.as_ptr())
+    STATUS_TABLE.iter().find(|(s, _)| *s as i32 == code).map_or(c"unknown status".as_ptr(), |(_, text)| text.as_ptr())
 }
 
 /// Writes `e` to `detail` if it is not NULL, and returns its status.
@@ -273,8 +268,9 @@ pub unsafe fn done(detail: *mut ualfd_error_t, r: Result<(), ualfd_error_t>) -> 
     unsafe { report(detail, r.err().unwrap_or(ualfd_error_t::OK)) }
 }
 
-/// Runs `f` and writes its value to `out` (`zero` on an error, so that a
-/// failed call leaves no stale or NaN values) and its detail to `detail`.
+/// Runs `f`, which writes its answer into `out` in place (no copy of the
+/// answer through the stack), and writes its detail to `detail`; on an error
+/// `out` is set to `zero`, so that a failed call leaves no stale or NaN values.
 ///
 /// # Safety
 /// `out` and `detail` are NULL or valid for writes of their types.
@@ -282,20 +278,15 @@ pub unsafe fn answer<T: Plain>(
     out: *mut T,
     detail: *mut ualfd_error_t,
     zero: T,
-    f: impl FnOnce() -> Result<T, ualfd_error_t>,
+    f: impl FnOnce(&mut T) -> Result<(), ualfd_error_t>,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promise.
     let r = unsafe { crate::storage::out(out) }.map_err(ualfd_error_t::of).and_then(|out| {
-        match f() {
-            Ok(v) => {
-                *out = v;
-                Ok(())
-            }
-            Err(e) => {
-                *out = zero;
-                Err(e)
-            }
+        let r = f(out);
+        if r.is_err() {
+            *out = zero;
         }
+        r
     });
     // SAFETY: as above.
     unsafe { done(detail, r) }

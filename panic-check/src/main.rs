@@ -4,7 +4,8 @@
 //! `mdn-core` — f32 and fixed point, typed and run-time sized — and
 //! `Controller::tick` of the `no_std` controller (`ualfd-controller`) with an f32 and a
 //! fixed-point policy, and its integer tick `QController::tick`, every gate, and
-//! a frame, a faulty one or none, on data the optimiser
+//! a frame, a faulty one or none, and every function the C API (`ualfd-capi`)
+//! exports, with pointers to storage and outputs, on data the optimiser
 //! cannot see through (`core::hint::black_box`). The panic handler
 //! calls `mdn_core_reached_a_panic`, a symbol defined nowhere. With LTO the
 //! compiler drops every panic path it can prove unreachable; if any panic
@@ -37,6 +38,48 @@ fn panic(_: &PanicInfo) -> ! {
     // SAFETY: never called — the point is that the link fails if this
     // handler is reachable at all.
     unsafe { mdn_core_reached_a_panic() }
+}
+
+static mut C_NET: ualfd::ualfd_net_t = unsafe { core::mem::zeroed() };
+static mut C_QNET: ualfd::ualfd_qnet_t = unsafe { core::mem::zeroed() };
+static mut C_CTRL: ualfd::ualfd_controller_t = unsafe { core::mem::zeroed() };
+static mut C_QCTRL: ualfd::ualfd_qcontroller_t = unsafe { core::mem::zeroed() };
+
+/// Every function the C API exports, on opaque pointers and values.
+fn c_api(bytes: &[u8]) {
+    use core::ptr::{addr_of, addr_of_mut};
+    use ualfd::*;
+    let detail: *mut ualfd_error_t = black_box(core::ptr::null_mut());
+    let x: [f32; 7] = black_box([0.0; 7]);
+    let xq: [i32; 7] = black_box([0; 7]);
+    let gate = black_box(ualfd_gate_t { kind: black_box(0), ln_threshold: -2.0, min_front_gap_m: 1.5 });
+    let frame: ualfd_frame_t = black_box(unsafe { core::mem::zeroed() });
+    let qframe: ualfd_qframe_t = black_box(unsafe { core::mem::zeroed() });
+    // SAFETY: the pointers are to statics used only here, or null; the
+    // lengths are the slices'.
+    unsafe {
+        let (net, qnet) = (black_box(addr_of_mut!(C_NET)), black_box(addr_of_mut!(C_QNET)));
+        let (ctrl, qctrl) = (black_box(addr_of_mut!(C_CTRL)), black_box(addr_of_mut!(C_QCTRL)));
+        black_box(ualfd_net_load(net, bytes.as_ptr(), bytes.len(), detail));
+        black_box(ualfd_qnet_load(qnet, bytes.as_ptr(), bytes.len(), detail));
+        let mut p: ualfd_prediction_t = core::mem::zeroed();
+        black_box(ualfd_evaluate(net, x.as_ptr(), &mut p, detail));
+        let mut q: ualfd_qprediction_t = core::mem::zeroed();
+        black_box(ualfd_qevaluate(qnet, xq.as_ptr(), &mut q, detail));
+        let mut info: ualfd_net_info_t = core::mem::zeroed();
+        black_box(ualfd_net_info(net, &mut info, detail));
+        black_box(ualfd_qnet_info(qnet, &mut info, detail));
+        black_box(ualfd_controller_init(ctrl, net, black_box(addr_of!(gate)), detail));
+        black_box(ualfd_qcontroller_init(qctrl, qnet, black_box(addr_of!(gate)), detail));
+        let mut t: ualfd_telemetry_t = core::mem::zeroed();
+        black_box(ualfd_controller_tick(ctrl, black_box(addr_of!(frame)), &mut t, detail));
+        let mut qt: ualfd_qtelemetry_t = core::mem::zeroed();
+        black_box(ualfd_qcontroller_tick(qctrl, black_box(addr_of!(qframe)), &mut qt, detail));
+        let mut qf: ualfd_qframe_t = core::mem::zeroed();
+        black_box(ualfd_qframe_from_frame(black_box(addr_of!(frame)), &mut qf, detail));
+        black_box(ualfd_qcontroller_tick_faulty(qctrl, black_box(50), &mut qt, detail));
+        black_box(ualfd_status_name(black_box(12)));
+    }
 }
 
 static mut NET: PaperNetwork = PaperNetwork::zeroed();
@@ -107,6 +150,8 @@ fn main() -> ! {
     }
     let _ = black_box(icontroller.tick(black_box(QInput::Faulty(FrameFault::NonFinite))));
     let _ = black_box(icontroller.tick(black_box(QInput::Lost)));
+
+    c_api(bytes);
 
     #[cfg(feature = "negative-control")]
     {

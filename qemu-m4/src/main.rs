@@ -132,6 +132,22 @@ fn infer_fixed_own_scratch(x: &[i32; 7]) -> QPrediction<10, 2> {
     infer_fixed(x, core::hint::black_box(&mut scratch))
 }
 
+/// One f32 inference of a network the compiler knows only by reference, as
+/// a library call sees a network loaded at run time (the C API's case; the
+/// figures above let the compiler use `NET`'s address as a constant).
+#[inline(never)]
+fn infer_by_ref(net: &PaperNetwork, x: &[f32; 7]) -> Result<mdn_core::Prediction<10, 2>, mdn_core::Error> {
+    let mut scratch = Scratch::new();
+    net.evaluate(x, &mut scratch)
+}
+
+/// [`infer_by_ref`] for the fixed-point network, its scratch on the stack.
+#[inline(never)]
+fn infer_fixed_by_ref(net: &QPaperNetwork, x: &[i32; 7]) -> QPrediction<10, 2> {
+    let mut scratch = QScratch::new();
+    net.evaluate(x, &mut scratch)
+}
+
 /// WCET input `i` of `n`: random valid frames, then edge values (every gap 0
 /// or at the range, extreme deviations), then invalid ones (NaN, ∞, out of
 /// range) and lost frames.
@@ -490,6 +506,35 @@ fn main() -> ! {
         qused,
         QScratch::<256, 256>::SIZE_BYTES
     );
+
+    // 6b. Both inferences through a reference to the network (its address
+    //     unknown to the compiler), scratch on the stack: the Rust baseline
+    //     of the C API's calls (capi/firmware/run.sh compares them).
+    let mut counts = [0u32; 64];
+    let mut n = 0;
+    for (input, want) in CASES.iter() {
+        if want.is_some() && n < counts.len() {
+            let x = input.map(f32::from_bits);
+            let (_, ticks) = instructions(syst, || infer_by_ref(core::hint::black_box(&NET), &x));
+            counts[n] = ticks * INSTRUCTIONS_PER_TICK;
+            n += 1;
+        }
+    }
+    let (by_ref, _, _) = spread(&mut counts[..n]);
+    for (c, (input, _)) in qcounts.iter_mut().zip(QCASES.iter()) {
+        let x = input.map(|w| w as i32);
+        let (_, ticks) = instructions(syst, || infer_fixed_by_ref(core::hint::black_box(&QNET), &x));
+        *c = ticks * INSTRUCTIONS_PER_TICK;
+    }
+    let (qby_ref, _, _) = spread(&mut qcounts[..qn]);
+    let by_ref_stack = stack::measure(PAINT_BYTES, || {
+        let _ = core::hint::black_box(infer_by_ref(core::hint::black_box(&NET), &x));
+    });
+    let qby_ref_stack = stack::measure(PAINT_BYTES, || {
+        let _ = core::hint::black_box(infer_fixed_by_ref(core::hint::black_box(&QNET), &qx));
+    });
+    hprintln!("by reference: inference median {} instructions, stack {} bytes", by_ref, by_ref_stack);
+    hprintln!("by reference: fixed inference median {} instructions, stack {} bytes", qby_ref, qby_ref_stack);
 
     // 7. Replay of the recorded drives (one per policy family) through the
     //    controller firmware: every command bit for bit, f32 and fixed point.

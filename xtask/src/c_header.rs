@@ -34,9 +34,6 @@ mod tests {
     fn committed_header_is_what_the_sources_generate() {
         let committed = std::fs::read_to_string(super::header_path()).expect("capi/include/ualfd.h exists");
         let generated = super::generate().expect("cbindgen parses capi/src");
-        assert!(
-            committed == generated,
-            "capi/include/ualfd.h is stale: run `cargo xtask c-header` and commit it"
-        );
+        assert!(committed == generated, "capi/include/ualfd.h is stale: run `cargo xtask c-header` and commit it");
     }
 }

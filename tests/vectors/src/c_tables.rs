@@ -32,7 +32,11 @@ impl Sources<'_> {
     /// The vector files the header is made of.
     pub fn texts(&self) -> [std::path::PathBuf; 3] {
         let r = self.root;
-        [r.join("tests/golden/paper_f32.txt"), r.join("tests/golden/paper_fixed.txt"), r.join("tests/golden/replay.txt")]
+        [
+            r.join("tests/golden/paper_f32.txt"),
+            r.join("tests/golden/paper_fixed.txt"),
+            r.join("tests/golden/replay.txt"),
+        ]
     }
 }
 
@@ -100,7 +104,11 @@ pub fn header(src: &Sources<'_>) -> Result<String, String> {
         out,
         "/* pi (10), mu (20), Sigma (20 x 2 words, low first), mean (2), explained (2 x 2), unexplained (2 x 2). */"
     );
-    table(&mut out, "golden_fixed_output[][80]", fixed_cases.iter().map(|c| c.output.map_or(vec![0; 80], |o| o.to_vec())));
+    table(
+        &mut out,
+        "golden_fixed_output[][80]",
+        fixed_cases.iter().map(|c| c.output.map_or(vec![0; 80], |o| o.to_vec())),
+    );
 
     let _ = writeln!(out, "\n#define REPLAY_TICKS {}", ticks.len());
     let _ = writeln!(out, "/* 1: a frame arrived; 0: lost. */");
