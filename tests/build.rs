@@ -1,4 +1,5 @@
-//! Compiles the C API's checks (`capi/c/ualfd_checks.c`) with the host's C
+//! Compiles the C API's checks (`capi/c/ualfd_checks.c`) and the docs' example
+//! (`capi/c/example.c`) with the host's C
 //! compiler against the committed header and the golden vectors (written
 //! here as C tables), for the host C test `tests/c_api.rs`.
 use std::{env, path::PathBuf};
@@ -11,11 +12,12 @@ fn main() {
     for p in src.texts().iter().chain(src.blobs().iter().map(|(_, p)| p)) {
         println!("cargo:rerun-if-changed={}", p.display());
     }
-    for f in ["capi/c/ualfd_checks.c", "capi/c/ualfd_checks.h", "capi/include/ualfd.h"] {
+    for f in ["capi/c/ualfd_checks.c", "capi/c/ualfd_checks.h", "capi/c/example.c", "capi/include/ualfd.h"] {
         println!("cargo:rerun-if-changed={}", root.join(f).display());
     }
     cc::Build::new()
         .file(root.join("capi/c/ualfd_checks.c"))
+        .file(root.join("capi/c/example.c"))
         .include(root.join("capi/include"))
         .include(&out)
         .std("c99")

@@ -3,10 +3,10 @@
 # and the C firmware (arm-none-eabi-gcc) for the hard- and the soft-float
 # Cortex-M4 ABI, runs each on mps2-an386 (-icount shift=0: exact instruction
 # counts) and fails if a golden vector, a replay tick or an error path
-# differs. It then sets each C call's instructions and stack beside the Rust
-# firmware's for the same network (qemu-m4/run.sh writes those figures: run
-# it first) and marks any above the 5 % goal; that goal is reported, not
-# enforced (docs/c-api.md has the figures).
+# differs, or if a C call's instructions or stack exceed the Rust
+# firmware's for the same network, called through a reference as a library
+# is, by more than 5 % (qemu-m4/run.sh writes those figures: run it first;
+# docs/c-api.md has them).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 unset RUSTFLAGS
@@ -52,7 +52,8 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
     fi
     awk -v w="$what" -v c="$c" -v r="$r" 'BEGIN {
       ratio = c / r
-      printf "c vs rust: %s: C API %d, Rust %d (%+.2f %%)%s\n", w, c, r, (ratio - 1) * 100, (ratio > 1.05 ? "  ABOVE THE 5 % GOAL" : "") }'
+      printf "c vs rust: %s: C API %d, Rust %d (%+.2f %%)%s\n", w, c, r, (ratio - 1) * 100, (ratio > 1.05 ? "  ABOVE THE 5 % BOUND" : "")
+      exit (ratio > 1.05) }' || status=1
   }
   log="$out/$target/run.log"
   # The Rust firmware's calls through a reference to the network, as a

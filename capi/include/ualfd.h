@@ -336,7 +336,9 @@ typedef struct {
 } ualfd_qtelemetry_t;
 
 // One fixed-point prediction, in the network's output units: weights Q15,
-// means Q16.16, variances Q32 (unsigned, saturating).
+// means Q16.16, variances Q32 (unsigned, saturating). Its first six
+// fields are mdn-core's `QPrediction`, in its order and layout (the
+// evaluation writes them in place).
 typedef struct {
   // π_k, Q15 (their sum is within ±K/2 + 1 of 32768).
   uint32_t weights[UALFD_MIXTURES];
@@ -346,12 +348,12 @@ typedef struct {
   uint64_t variances[UALFD_MIXTURES][UALFD_OUTPUTS];
   // The mixture mean, Q16.16.
   int32_t mean[UALFD_OUTPUTS];
-  // The MAP prediction (μ of the heaviest component), Q16.16.
-  int32_t map[UALFD_OUTPUTS];
   // Explained (epistemic) variance per output, Q32.
   uint64_t explained[UALFD_OUTPUTS];
   // Unexplained (aleatoric) variance per output, Q32.
   uint64_t unexplained[UALFD_OUTPUTS];
+  // The MAP prediction (μ of the heaviest component), Q16.16.
+  int32_t map[UALFD_OUTPUTS];
   // Total variance per output, Q32 (saturating sum).
   uint64_t total[UALFD_OUTPUTS];
   // Explained variance summed over the outputs, Q32: the integer gate

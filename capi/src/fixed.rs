@@ -7,7 +7,9 @@ use crate::{UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
 use mdn_core::fixed::{QPrediction, QScratch};
 
 /// One fixed-point prediction, in the network's output units: weights Q15,
-/// means Q16.16, variances Q32 (unsigned, saturating).
+/// means Q16.16, variances Q32 (unsigned, saturating). Its first six
+/// fields are mdn-core's `QPrediction`, in its order and layout (the
+/// evaluation writes them in place).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ualfd_qprediction_t {
@@ -19,12 +21,12 @@ pub struct ualfd_qprediction_t {
     pub variances: [[u64; UALFD_OUTPUTS]; UALFD_MIXTURES],
     /// The mixture mean, Q16.16.
     pub mean: [i32; UALFD_OUTPUTS],
-    /// The MAP prediction (μ of the heaviest component), Q16.16.
-    pub map: [i32; UALFD_OUTPUTS],
     /// Explained (epistemic) variance per output, Q32.
     pub explained: [u64; UALFD_OUTPUTS],
     /// Unexplained (aleatoric) variance per output, Q32.
     pub unexplained: [u64; UALFD_OUTPUTS],
+    /// The MAP prediction (μ of the heaviest component), Q16.16.
+    pub map: [i32; UALFD_OUTPUTS],
     /// Total variance per output, Q32 (saturating sum).
     pub total: [u64; UALFD_OUTPUTS],
     /// Explained variance summed over the outputs, Q32: the integer gate
@@ -38,6 +40,23 @@ pub struct ualfd_qprediction_t {
     pub map_component: u32,
 }
 
+/// The `QPrediction` that `ualfd_qprediction_t` begins with.
+type Prefix = QPrediction<UALFD_MIXTURES, UALFD_OUTPUTS>;
+
+// The prefix is `QPrediction` field for field (both `repr(C)`), so a
+// `ualfd_qprediction_t` can be written as one.
+const _: () = {
+    use core::mem::{align_of, offset_of, size_of};
+    assert!(offset_of!(ualfd_qprediction_t, weights) == offset_of!(Prefix, weights));
+    assert!(offset_of!(ualfd_qprediction_t, means) == offset_of!(Prefix, means));
+    assert!(offset_of!(ualfd_qprediction_t, variances) == offset_of!(Prefix, variances));
+    assert!(offset_of!(ualfd_qprediction_t, mean) == offset_of!(Prefix, mean));
+    assert!(offset_of!(ualfd_qprediction_t, explained) == offset_of!(Prefix, explained));
+    assert!(offset_of!(ualfd_qprediction_t, unexplained) == offset_of!(Prefix, unexplained));
+    assert!(offset_of!(ualfd_qprediction_t, map) >= size_of::<Prefix>());
+    assert!(align_of::<ualfd_qprediction_t>() >= align_of::<Prefix>());
+};
+
 // SAFETY: repr(C), integers only.
 unsafe impl Plain for ualfd_qprediction_t {}
 
@@ -48,9 +67,9 @@ impl ualfd_qprediction_t {
         means: [[0; UALFD_OUTPUTS]; UALFD_MIXTURES],
         variances: [[0; UALFD_OUTPUTS]; UALFD_MIXTURES],
         mean: [0; UALFD_OUTPUTS],
-        map: [0; UALFD_OUTPUTS],
         explained: [0; UALFD_OUTPUTS],
         unexplained: [0; UALFD_OUTPUTS],
+        map: [0; UALFD_OUTPUTS],
         total: [0; UALFD_OUTPUTS],
         explained_sum: 0,
         unexplained_sum: 0,
@@ -58,21 +77,30 @@ impl ualfd_qprediction_t {
         map_component: 0,
     };
 
-    fn set(&mut self, p: &QPrediction<UALFD_MIXTURES, UALFD_OUTPUTS>) {
-        self.weights = p.weights;
-        self.means = p.means;
-        self.variances = p.variances;
-        self.mean = p.mean;
-        self.map = p.map_prediction();
-        self.explained = p.explained;
-        self.unexplained = p.unexplained;
-        for ((t, e), u) in self.total.iter_mut().zip(&p.explained).zip(&p.unexplained) {
+    /// Evaluates `net` on `x` into `self`: the prediction in place, then the
+    /// fields derived from it.
+    fn evaluate(&mut self, net: &crate::QNet, x: &[i32; UALFD_INPUTS]) {
+        let mut scratch = QScratch::new();
+        let p = self.prediction_mut();
+        net.evaluate_into(x, &mut scratch, p);
+        let (map, explained_sum, unexplained_sum, total_sum, map_component) =
+            (p.map_prediction(), p.explained_sum(), p.unexplained_sum(), p.total_sum(), p.map_component());
+        self.map = map;
+        for ((t, e), u) in self.total.iter_mut().zip(&self.explained).zip(&self.unexplained) {
             *t = e.saturating_add(*u);
         }
-        self.explained_sum = p.explained_sum();
-        self.unexplained_sum = p.unexplained_sum();
-        self.total_sum = p.total_sum();
-        self.map_component = u32::try_from(p.map_component()).unwrap_or(0);
+        self.explained_sum = explained_sum;
+        self.unexplained_sum = unexplained_sum;
+        self.total_sum = total_sum;
+        self.map_component = u32::try_from(map_component).unwrap_or(0);
+    }
+
+    /// The `QPrediction` this struct begins with.
+    fn prediction_mut(&mut self) -> &mut Prefix {
+        // SAFETY: both are `repr(C)` and the prefix's fields are this
+        // struct's first ones at the same offsets (the assertions above);
+        // every bit pattern of these integer arrays is valid.
+        unsafe { &mut *(self as *mut ualfd_qprediction_t).cast::<Prefix>() }
     }
 }
 
@@ -130,7 +158,6 @@ unsafe fn evaluate(
     let net = unsafe { storage::ready(net) }?;
     // SAFETY: as above.
     let x: &[i32; UALFD_INPUTS] = unsafe { storage::array(x) }?;
-    let mut scratch = QScratch::new();
-    out.set(&net.evaluate(x, &mut scratch));
+    out.evaluate(net, x);
     Ok(())
 }

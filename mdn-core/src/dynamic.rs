@@ -114,22 +114,15 @@ impl<'a> DynNetwork<'a> {
     pub fn evaluate(&self, x: &[f32], scratch: &mut [f32], out: &mut DynPrediction<'_>) -> Result<(), Error> {
         let d = self.header.dims;
         let (i, h1) = (d.input as usize, d.hidden1 as usize);
-        let (k, kd, o) = output_sizes(&d);
-        let checks = [
-            (Buffer::Input, x.len(), i),
-            (Buffer::Scratch, scratch.len(), self.scratch_len()),
-            (Buffer::Weights, out.weights.len(), k),
-            (Buffer::Means, out.means.len(), kd),
-            (Buffer::Variances, out.variances.len(), kd),
-            (Buffer::Mean, out.mean.len(), o),
-            (Buffer::Explained, out.explained.len(), o),
-            (Buffer::Unexplained, out.unexplained.len(), o),
-        ];
-        for (buffer, found, expected) in checks {
+        let (k, _, o) = output_sizes(&d);
+        for (buffer, found, expected) in
+            [(Buffer::Input, x.len(), i), (Buffer::Scratch, scratch.len(), self.scratch_len())]
+        {
             if found != expected {
                 return Err(Error::BufferLength { buffer, expected, found });
             }
         }
+        out.check_lengths(k, o)?;
         // `scratch.len()` is `i + h1 + h2` by the checks above; the checked
         // splits keep even that reasoning out of the panic paths.
         let scratch_error =
@@ -153,6 +146,25 @@ impl<'a> DynNetwork<'a> {
 }
 
 impl<'o> DynPrediction<'o> {
+    /// `Ok` if the buffers hold `k`, `k·d`, `k·d`, `d`, `d` and `d` values.
+    pub(crate) fn check_lengths(&self, k: usize, d: usize) -> Result<(), Error> {
+        let kd = k.saturating_mul(d);
+        let checks = [
+            (Buffer::Weights, self.weights.len(), k),
+            (Buffer::Means, self.means.len(), kd),
+            (Buffer::Variances, self.variances.len(), kd),
+            (Buffer::Mean, self.mean.len(), d),
+            (Buffer::Explained, self.explained.len(), d),
+            (Buffer::Unexplained, self.unexplained.len(), d),
+        ];
+        for (buffer, found, expected) in checks {
+            if found != expected {
+                return Err(Error::BufferLength { buffer, expected, found });
+            }
+        }
+        Ok(())
+    }
+
     /// Splits `outputs`, [`DynNetwork::output_len`] values long, into the six
     /// buffers of an evaluation of `net` (in field order). Allocate the slice
     /// once and evaluate any number of inputs into it.

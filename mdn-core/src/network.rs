@@ -3,7 +3,7 @@
 use crate::blob::{self, Blob, Dims, Header, Metadata, SECTION_COUNT};
 use crate::forward::{forward, Buffers, Params};
 use crate::mixture::{Mixture, Uncertainty};
-use crate::{BlobError, Error};
+use crate::{BlobError, DynPrediction, Error};
 
 /// Normalised inputs are clamped to `±NORM_CLAMP` standard deviations, so a
 /// huge but finite raw feature cannot overflow the first layer. Training data
@@ -270,6 +270,22 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         self.evaluate_with(crate::kernel::Isa::detect(), x, scratch)
     }
 
+    /// [`Self::evaluate`] into caller-owned buffers (`out`: K, K·D, K·D, D,
+    /// D and D values), so that the prediction is written where the caller
+    /// keeps it, with no copy through the stack (the C API evaluates so).
+    ///
+    /// # Errors
+    /// [`Error::BufferLength`] for a buffer of another length, otherwise as
+    /// [`Self::evaluate`]. After an error the buffers hold partial values.
+    pub fn evaluate_into(
+        &self,
+        x: &[f32; IN],
+        scratch: &mut Scratch<H1, H2>,
+        out: &mut DynPrediction<'_>,
+    ) -> Result<(), Error> {
+        self.evaluate_into_with(crate::kernel::Isa::detect(), x, scratch, out)
+    }
+
     /// [`Self::evaluate`] by the dense kernels `isa` (the same bits whichever
     /// runs): for tests and benchmarks that compare them, through
     /// `__kernels::evaluate_with`.
@@ -281,12 +297,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     ) -> Result<Prediction<K, D>, Error> {
         let mut mixture = Mixture { weights: [0.0; K], means: [[0.0; D]; K], variances: [[0.0; D]; K] };
         let mut u = Uncertainty { mean: [0.0; D], explained: [0.0; D], unexplained: [0.0; D] };
-        let mut z = [0.0f32; IN];
-        let params = Params { sections: self.sections(), sigma_max: self.sigma_max };
-        let buffers = Buffers {
-            z: &mut z,
-            h1: &mut scratch.h1,
-            h2: &mut scratch.h2,
+        let mut out = DynPrediction {
             weights: &mut mixture.weights,
             means: mixture.means.as_flattened_mut(),
             variances: mixture.variances.as_flattened_mut(),
@@ -294,8 +305,32 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             explained: &mut u.explained,
             unexplained: &mut u.unexplained,
         };
-        forward(&params, x, buffers, isa)?;
+        self.evaluate_into_with(isa, x, scratch, &mut out)?;
         Ok(Prediction { mixture, uncertainty: u })
+    }
+
+    fn evaluate_into_with(
+        &self,
+        isa: crate::kernel::Isa,
+        x: &[f32; IN],
+        scratch: &mut Scratch<H1, H2>,
+        out: &mut DynPrediction<'_>,
+    ) -> Result<(), Error> {
+        out.check_lengths(K, D)?;
+        let mut z = [0.0f32; IN];
+        let params = Params { sections: self.sections(), sigma_max: self.sigma_max };
+        let buffers = Buffers {
+            z: &mut z,
+            h1: &mut scratch.h1,
+            h2: &mut scratch.h2,
+            weights: out.weights,
+            means: out.means,
+            variances: out.variances,
+            mean: out.mean,
+            explained: out.explained,
+            unexplained: out.unexplained,
+        };
+        forward(&params, x, buffers, isa)
     }
 }
 

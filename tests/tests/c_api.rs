@@ -27,6 +27,9 @@ struct Blobs {
 
 extern "C" {
     fn ualfd_check_all(blobs: *const Blobs) -> u32;
+    // capi/c/example.c, the docs' example.
+    fn ecu_init(blob: *const u8, len: usize) -> i32;
+    fn ecu_tick_10hz(frame: *const u8);
 }
 
 /// What the C checks printed.
@@ -77,5 +80,19 @@ fn c_checks_pass_on_the_host() {
         "c error paths: all return".to_string(),
     ] {
         assert!(printed.contains(line.as_str()), "missing `{line}` in:\n{printed}");
+    }
+}
+
+#[test]
+fn the_docs_c_example_runs() {
+    let blob = std::fs::read(env!("UALFD_BLOB_DRIVE_F32")).unwrap();
+    // SAFETY: the blob outlives the calls; the example's statics are used
+    // by this test only.
+    unsafe {
+        assert_eq!(ecu_init(blob.as_ptr(), blob.len()), 0, "a good blob loads");
+        ecu_tick_10hz(std::ptr::null());
+        // A truncated blob: the example logs it and drives without a network.
+        assert_eq!(ecu_init(blob.as_ptr(), blob.len() - 1), 0);
+        ecu_tick_10hz(std::ptr::null());
     }
 }

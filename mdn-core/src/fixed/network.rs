@@ -106,8 +106,11 @@ impl<const H1: usize, const H2: usize> Default for QScratch<H1, H2> {
     }
 }
 
-/// One integer prediction, raw output units.
+/// One integer prediction, raw output units. `repr(C)`: its layout is that
+/// of C's struct of these arrays in this order (the C API's
+/// `ualfd_qprediction_t` begins with it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C)]
 pub struct QPrediction<const K: usize, const D: usize> {
     /// π_k, Q15 (sum within ±K/2 + 1 of 32768).
     pub weights: [u32; K],
@@ -326,6 +329,30 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// no error case and no input makes it panic; the same blob and input give
     /// the same bits on every target.
     pub fn evaluate(&self, x: &[i32; IN], scratch: &mut QScratch<H1, H2>) -> QPrediction<K, D> {
+        let mut p = QPrediction {
+            weights: [0; K],
+            means: [[0; D]; K],
+            variances: [[0; D]; K],
+            mean: [0; D],
+            explained: [0; D],
+            unexplained: [0; D],
+        };
+        self.evaluate_into(x, scratch, &mut p);
+        p
+    }
+
+    /// [`Self::evaluate`] into a caller-owned prediction, every field
+    /// overwritten in place (the intermediate normalised values too), with no
+    /// copy through the stack: the C API evaluates so.
+    pub fn evaluate_into(&self, x: &[i32; IN], scratch: &mut QScratch<H1, H2>, out: &mut QPrediction<K, D>) {
+        let QPrediction {
+            weights,
+            means: mu,
+            variances: var_n,
+            mean: mean_n,
+            explained: explained_n,
+            unexplained: unexplained_n,
+        } = out;
         // z (Q12) = (x − offset)·scale / 2^shift, word-aligned for the SMLAD kernel.
         let mut z = WordAligned([0i16; IN]);
         for ((((zj, &xj), &o), &s), &sh) in
@@ -344,10 +371,9 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         for (l, &e) in logits.iter_mut().zip(&self.logit_e) {
             *l = requantise_i32(*l, (e as u32).saturating_add(Q_HIDDEN), Q_IN);
         }
-        let mut weights = [0u32; K];
-        softmax_q15(&logits, &mut weights);
+        softmax_q15(&logits, weights);
 
-        let mut mu = [[0i32; D]; K]; // normalised, Q16
+        // μ, normalised, Q16 (converted to raw units in place at the end).
         dense_q(
             self.mean_w.as_flattened().as_flattened(),
             self.mean_b.as_flattened(),
@@ -364,8 +390,8 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             &scratch.h2,
             raw.as_flattened_mut(),
         );
+        // Σ, normalised, Q32 (converted in place at the end).
         let sigma = u64::from(self.sigma_max_q16.unsigned_abs());
-        let mut var_n = [[0u64; D]; K]; // normalised, Q32
         for ((v, &r), &e) in var_n.as_flattened_mut().iter_mut().zip(raw.as_flattened()).zip(self.var_e.as_flattened())
         {
             let r = requantise_i32(r, (e as u32).saturating_add(Q_HIDDEN), Q_IN);
@@ -374,12 +400,9 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         }
 
         // Mixture mean and the decomposition in normalised units.
-        let mut mean_n = [0i32; D];
-        let mut explained_n = [0u64; D];
-        let mut unexplained_n = [0u64; D];
         for d in 0..D {
             let mut acc = 0i64;
-            for (&p, m) in weights.iter().zip(&mu) {
+            for (&p, m) in weights.iter().zip(mu.iter()) {
                 // π ≤ 2^15, |μ| < 2^31: each term < 2^46, K ≤ 4096 of them.
                 acc = acc.wrapping_add(i64::from(p).wrapping_mul(i64::from(m.get(d).copied().unwrap_or(0))));
             }
@@ -388,7 +411,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
                 *slot = m_d;
             }
             let (mut ex, mut un) = (0u64, 0u64);
-            for ((&p, m), v) in weights.iter().zip(&mu).zip(&var_n) {
+            for ((&p, m), v) in weights.iter().zip(mu.iter()).zip(var_n.iter()) {
                 let delta = i64::from(m.get(d).copied().unwrap_or(0)).wrapping_sub(i64::from(m_d)); // |Δ| < 2^32
                 let delta = delta.unsigned_abs().min(u64::from(u32::MAX >> 1)); // < 2^31
                 ex = ex.saturating_add(mul_q15(delta.wrapping_mul(delta), p)); // Q32
@@ -400,7 +423,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             }
         }
 
-        // Back to raw units: μ·std + mean, variances · std².
+        // Back to raw units, in place: μ·std + mean, variances · std².
         let to_raw = |m: i32, d: usize| -> i32 {
             let std = i64::from(self.output_scale.get(d).copied().unwrap_or(1 << 16));
             let off = i64::from(self.output_offset.get(d).copied().unwrap_or(0));
@@ -412,34 +435,18 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             let r = (u128::from(v).wrapping_mul(std.wrapping_mul(std))) >> 32;
             u64::try_from(r).unwrap_or(u64::MAX)
         };
-        let mut p = QPrediction {
-            weights,
-            means: [[0; D]; K],
-            variances: [[0; D]; K],
-            mean: [0; D],
-            explained: [0; D],
-            unexplained: [0; D],
-        };
-        for ((pm, pv), (m, v)) in p.means.iter_mut().zip(p.variances.iter_mut()).zip(mu.iter().zip(&var_n)) {
-            for d in 0..D {
-                if let (Some(a), Some(b), Some(&mm), Some(&vv)) = (pm.get_mut(d), pv.get_mut(d), m.get(d), v.get(d)) {
-                    *a = to_raw(mm, d);
-                    *b = var_raw(vv, d);
-                }
+        for (m, v) in mu.iter_mut().zip(var_n.iter_mut()) {
+            for (d, (a, b)) in m.iter_mut().zip(v.iter_mut()).enumerate() {
+                *a = to_raw(*a, d);
+                *b = var_raw(*b, d);
             }
         }
-        for d in 0..D {
-            if let (Some(a), Some(&m)) = (p.mean.get_mut(d), mean_n.get(d)) {
-                *a = to_raw(m, d);
-            }
-            if let (Some(a), Some(&v)) = (p.explained.get_mut(d), explained_n.get(d)) {
-                *a = var_raw(v, d);
-            }
-            if let (Some(a), Some(&v)) = (p.unexplained.get_mut(d), unexplained_n.get(d)) {
-                *a = var_raw(v, d);
-            }
+        for (d, ((m, e), u)) in mean_n.iter_mut().zip(explained_n.iter_mut()).zip(unexplained_n.iter_mut()).enumerate()
+        {
+            *m = to_raw(*m, d);
+            *e = var_raw(*e, d);
+            *u = var_raw(*u, d);
         }
-        p
     }
 
     /// Bytes of this network as a fixed-point blob.
