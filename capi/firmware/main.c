@@ -60,6 +60,41 @@ static void __attribute__((noinline)) evaluate_fixed(void) {
   __asm__ volatile("" : : "r"(&p) : "memory");
 }
 
+/* One controller tick each on the first frame of the recorded drive, on
+ * controllers that have seen the frame before it (so the plausibility
+ * comparison runs). */
+static ualfd_controller_t tick_ctrl;
+static ualfd_qcontroller_t tick_qctrl;
+static ualfd_frame_t tick_frame;
+static ualfd_qframe_t tick_qframe;
+
+static void __attribute__((noinline)) tick_f32(void) {
+  ualfd_telemetry_t t;
+  ualfd_controller_tick(&tick_ctrl, &tick_frame, &t, 0);
+  __asm__ volatile("" : : "r"(&t) : "memory");
+}
+
+static void __attribute__((noinline)) tick_integer(void) {
+  ualfd_qtelemetry_t t;
+  ualfd_qcontroller_tick(&tick_qctrl, &tick_qframe, &t, 0);
+  __asm__ volatile("" : : "r"(&t) : "memory");
+}
+
+/* Fresh controllers on the golden networks, primed with `tick_frame` one
+ * tick (counter) earlier. */
+static void prime_ticks(void) {
+  ualfd_controller_init(&tick_ctrl, &ualfd_check_net, 0, 0);
+  ualfd_qcontroller_init(&tick_qctrl, &ualfd_check_qnet, 0, 0);
+  ualfd_frame_t before = tick_frame;
+  before.counter = (uint8_t)(tick_frame.counter - 1u);
+  ualfd_qframe_t qbefore = tick_qframe;
+  qbefore.counter = before.counter;
+  ualfd_telemetry_t t;
+  ualfd_qtelemetry_t q;
+  ualfd_controller_tick(&tick_ctrl, &before, &t, 0);
+  ualfd_qcontroller_tick(&tick_qctrl, &qbefore, &q, 0);
+}
+
 static uint32_t instructions(void (*f)(void)) {
   SYST_CVR = 0;
   uint32_t start = SYST_CVR;
@@ -134,6 +169,19 @@ int main(void) {
   inputs_of_case(0);
   figure("c evaluate stack: ", stack_bytes(evaluate_f32), " bytes\n");
   figure("c qevaluate stack: ", stack_bytes(evaluate_fixed), " bytes\n");
+
+  /* One tick of each controller (informative: the tick's own WCET is
+   * qemu-m4's). */
+  tick_frame = (ualfd_frame_t){{60, 40, 60}, {60, 30, 60}, 0.2f, 1.0f, 25, 25, 25, 1, 1, 7};
+  ualfd_qframe_from_frame(&tick_frame, &tick_qframe, 0);
+  prime_ticks();
+  figure("c controller tick: ", instructions(tick_f32), " instructions");
+  prime_ticks();
+  figure(", stack ", stack_bytes(tick_f32), " bytes\n");
+  prime_ticks();
+  figure("c integer tick: ", instructions(tick_integer), " instructions");
+  prime_ticks();
+  figure(", stack ", stack_bytes(tick_integer), " bytes\n");
 
   firmware_print(failures == 0 ? "c firmware: PASS\n" : "c firmware: FAIL\n");
   return failures == 0 ? 0 : 1;

@@ -24,7 +24,7 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   elf="$out/$target/c-firmware.elf"
   arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "${abi[@]}" -std=c99 -O2 -g \
     -Wall -Wextra -Werror -ffreestanding -ffunction-sections -fdata-sections -nostdlib \
-    -I capi/include -I capi/c -I "$out/gen" -T capi/firmware/an386.ld -Wl,--gc-sections \
+    -I capi/include -I capi/c -I "$out/gen" -T capi/firmware/an386.ld -Wl,--gc-sections -Wl,-z,noexecstack \
     capi/firmware/startup.c capi/firmware/main.c capi/c/ualfd_checks.c capi/firmware/blobs.S \
     "target/$target/firmware/libualfd.a" -lgcc -o "$elf"
   arm-none-eabi-size -A "$elf" | awk '

@@ -95,6 +95,7 @@ impl Storage for ualfd_qcontroller_t {
 }
 
 /// `Slot<S::Value>` fits `S` and `S` is aligned enough for it.
+#[allow(dead_code)] // used by the assertions below (Rust 1.88 does not count those)
 const fn fits<S: Storage>() -> bool {
     size_of::<Slot<S::Value>>() <= size_of::<S>() && align_of::<Slot<S::Value>>() <= align_of::<S>()
 }
