@@ -426,8 +426,8 @@ extern "C" {
 
 // Sets up an f32 controller in `ctrl` for the network `net` (NULL: no
 // network, every tick safe with `UALFD_REASON_NO_NETWORK`) behind `gate`
-// (NULL: UALfD's at the blob's calibrated threshold). Uses about 2.5 KB of
-// stack once.
+// (NULL: UALfD's at the blob's calibrated threshold). The controller, its
+// 2 KB scratch included, is built on the stack once and copied in.
 //
 // # Errors
 // `UALFD_ERR_NOT_READY` if `net` is not loaded, `UALFD_ERR_INVALID_ARGUMENT`
@@ -544,7 +544,8 @@ ualfd_status_t ualfd_qnet_load(ualfd_qnet_t *net,
                                ualfd_error_t *detail);
 
 // Evaluates the fixed-point network in `net` on the raw features `x`
-// (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`.
+// (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`, in place
+// (about 3.4 KB of stack, its 3 KB scratch included).
 // Every Q16.16 input is valid: the integer path has no evaluation error.
 //
 // # Errors
@@ -600,8 +601,8 @@ ualfd_status_t ualfd_net_load(ualfd_net_t *net,
 
 // Evaluates the network in `net` on the raw features `x`
 // (`UALFD_INPUTS` values, the order of the blob's training data) and
-// writes the prediction to `out`. Uses 3.3 KB of stack on a Cortex-M4F
-// (`docs/c-api.md`), nothing else.
+// writes the prediction to `out`, in place. Uses about 2.5 KB of stack on
+// a Cortex-M4F, its 2 KB scratch included (`docs/c-api.md`), nothing else.
 //
 // # Errors
 // `UALFD_ERR_NON_FINITE_INPUT` (`detail.index` names the element) for a NaN

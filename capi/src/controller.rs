@@ -384,8 +384,8 @@ unsafe fn optional_net<S: storage::Storage>(net: *const S) -> Result<Option<&'st
 
 /// Sets up an f32 controller in `ctrl` for the network `net` (NULL: no
 /// network, every tick safe with `UALFD_REASON_NO_NETWORK`) behind `gate`
-/// (NULL: UALfD's at the blob's calibrated threshold). Uses about 2.5 KB of
-/// stack once.
+/// (NULL: UALfD's at the blob's calibrated threshold). The controller, its
+/// 2 KB scratch included, is built on the stack once and copied in.
 ///
 /// # Errors
 /// `UALFD_ERR_NOT_READY` if `net` is not loaded, `UALFD_ERR_INVALID_ARGUMENT`

@@ -125,7 +125,8 @@ pub unsafe extern "C" fn ualfd_qnet_load(
 }
 
 /// Evaluates the fixed-point network in `net` on the raw features `x`
-/// (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`.
+/// (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`, in place
+/// (about 3.4 KB of stack, its 3 KB scratch included).
 /// Every Q16.16 input is valid: the integer path has no evaluation error.
 ///
 /// # Errors

@@ -129,8 +129,8 @@ pub unsafe extern "C" fn ualfd_net_load(
 
 /// Evaluates the network in `net` on the raw features `x`
 /// (`UALFD_INPUTS` values, the order of the blob's training data) and
-/// writes the prediction to `out`. Uses 3.3 KB of stack on a Cortex-M4F
-/// (`docs/c-api.md`), nothing else.
+/// writes the prediction to `out`, in place. Uses about 2.5 KB of stack on
+/// a Cortex-M4F, its 2 KB scratch included (`docs/c-api.md`), nothing else.
 ///
 /// # Errors
 /// `UALFD_ERR_NON_FINITE_INPUT` (`detail.index` names the element) for a NaN
