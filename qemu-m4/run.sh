@@ -18,6 +18,7 @@ sizes() {
 for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   echo "== $target"
   # The log keeps this build's figures for capi/firmware/run.sh's comparison.
+  mkdir -p "target/$target"
   cargo run --release --target "$target" "$@" | tee "target/$target/run.log"
   sizes "target/$target/release/qemu-m4"
 done
