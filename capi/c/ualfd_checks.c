@@ -75,6 +75,14 @@ static int all_zero(const void *p, size_t n) {
   return 1;
 }
 
+/* 1 if `ok`, else the mismatch of `what` number `index` reported, and 0. */
+static uint32_t tally(int ok, const char *what, uint32_t index) {
+  if (!ok) {
+    fail(what, index);
+  }
+  return ok ? 1u : 0u;
+}
+
 static void summary(const char *what, uint32_t good, uint32_t all) {
   ualfd_check_print(what);
   ualfd_check_print(": ");
@@ -143,11 +151,7 @@ static void check_f32_golden(const ualfd_check_blobs_t *b) {
       ok = (s == UALFD_ERR_NON_FINITE_INPUT || s == UALFD_ERR_NON_FINITE_OUTPUT) && e.status == s &&
            all_zero(&p, sizeof p);
     }
-    if (ok) {
-      good++;
-    } else {
-      fail("golden f32 case", i);
-    }
+    good += tally(ok, "golden f32 case", i);
   }
   summary("c golden f32", good, GOLDEN_F32_CASES);
 }
@@ -184,11 +188,7 @@ static void check_fixed_golden(const ualfd_check_blobs_t *b) {
       ok &= w[j] == golden_fixed_output[i][j];
     }
     ok &= p.explained_sum == p.explained[0] + p.explained[1] && p.map[0] == p.means[p.map_component][0];
-    if (ok) {
-      good++;
-    } else {
-      fail("golden fixed case", i);
-    }
+    good += tally(ok, "golden fixed case", i);
   }
   summary("c golden fixed", good, GOLDEN_FIXED_CASES);
 }
@@ -242,11 +242,7 @@ static void check_replay(const ualfd_check_blobs_t *b) {
     }
     ok &= (uint32_t)(q.mode == UALFD_MODE_SAFE) == replay_integer[i][0] && q.reason == replay_integer[i][1] &&
           (uint32_t)q.v == replay_integer[i][2] && (uint32_t)q.w == replay_integer[i][3];
-    if (ok) {
-      good++;
-    } else {
-      fail("replay tick", i);
-    }
+    good += tally(ok, "replay tick", i);
   }
   summary("c replay (f32 tick and integer tick)", good, REPLAY_TICKS);
 }

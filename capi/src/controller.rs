@@ -440,7 +440,7 @@ pub unsafe extern "C" fn ualfd_controller_tick(
     unsafe {
         answer(out, detail, ualfd_telemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
-            let frame = if frame.is_null() { None } else { Some(storage::input(frame)?.frame()) };
+            let frame = storage::optional_input(frame)?.map(ualfd_frame_t::frame);
             *out = ualfd_telemetry_t::of(&c.tick(frame.as_ref()));
             Ok(())
         })
@@ -497,7 +497,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick(
     unsafe {
         answer(out, detail, ualfd_qtelemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
-            let frame = if frame.is_null() { None } else { Some(storage::input(frame)?.frame()) };
+            let frame = storage::optional_input(frame)?.map(ualfd_qframe_t::frame);
             *out = ualfd_qtelemetry_t::of(&c.tick(frame.as_ref().map_or(QInput::Lost, QInput::Frame)));
             Ok(())
         })

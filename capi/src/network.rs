@@ -65,19 +65,16 @@ impl ualfd_prediction_t {
     /// straight into its arrays, then the fields derived from them.
     fn evaluate(&mut self, net: &crate::Net, x: &[f32; UALFD_INPUTS]) -> Result<(), mdn_core::Error> {
         let mut scratch = Scratch::new();
-        net.evaluate_into(
-            x,
-            &mut scratch,
-            &mut DynPrediction {
-                weights: &mut self.weights,
-                means: self.means.as_flattened_mut(),
-                variances: self.variances.as_flattened_mut(),
-                mean: &mut self.mean,
-                explained: &mut self.explained,
-                unexplained: &mut self.unexplained,
-            },
-        )?;
-        let best = map_index(&self.weights);
+        let mut view = DynPrediction {
+            weights: &mut self.weights,
+            means: self.means.as_flattened_mut(),
+            variances: self.variances.as_flattened_mut(),
+            mean: &mut self.mean,
+            explained: &mut self.explained,
+            unexplained: &mut self.unexplained,
+        };
+        net.evaluate_into(x, &mut scratch, &mut view)?;
+        let best = view.map_component();
         self.map_component = u32::try_from(best).unwrap_or(0);
         self.map = self.means.get(best).copied().unwrap_or([0.0; UALFD_OUTPUTS]);
         let u = Uncertainty { mean: self.mean, explained: self.explained, unexplained: self.unexplained };
@@ -88,18 +85,6 @@ impl ualfd_prediction_t {
         self.ln_explained_sum = libm::logf(self.explained_sum);
         Ok(())
     }
-}
-
-/// The MAP component: the largest weight, the lowest index on ties (as
-/// `Mixture::map_component`; the weights of a prediction are finite).
-fn map_index(weights: &[f32; UALFD_MIXTURES]) -> usize {
-    let mut best = 0;
-    for (k, &w) in weights.iter().enumerate() {
-        if w > weights.get(best).copied().unwrap_or(w) {
-            best = k;
-        }
-    }
-    best
 }
 
 /// Validates the f32 weight blob `blob` (`len` bytes) and, only if it
@@ -163,27 +148,4 @@ unsafe fn evaluate(net: *const ualfd_net_t, x: *const f32, out: &mut ualfd_predi
     // SAFETY: as above.
     let x: &[f32; UALFD_INPUTS] = unsafe { storage::array(x) }?;
     Ok(out.evaluate(net, x)?)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use mdn_core::Mixture;
-
-    #[test]
-    fn map_index_is_the_mixtures_map_component() {
-        let zero = [[0.0; UALFD_OUTPUTS]; UALFD_MIXTURES];
-        let mut cases = vec![[0.1; UALFD_MIXTURES], [0.0; UALFD_MIXTURES]];
-        let mut w = [0.05; UALFD_MIXTURES];
-        w[3] = 0.3;
-        w[7] = 0.3;
-        cases.push(w);
-        let mut w = [0.0; UALFD_MIXTURES];
-        w[9] = 1.0;
-        cases.push(w);
-        for w in cases {
-            let m = Mixture { weights: w, means: zero, variances: zero };
-            assert_eq!(map_index(&w), m.map_component(), "{w:?}");
-        }
-    }
 }

@@ -370,6 +370,19 @@ pub unsafe fn input<'a, T: Plain>(p: *const T) -> Result<&'a T, ualfd_status_t> 
     }
 }
 
+/// `p` as an input reference, or none when it is NULL.
+///
+/// # Safety
+/// `p` is null or valid for reads of `T` for the returned lifetime.
+pub unsafe fn optional_input<'a, T: Plain>(p: *const T) -> Result<Option<&'a T>, ualfd_status_t> {
+    if p.is_null() {
+        Ok(None)
+    } else {
+        // SAFETY: the caller's promise, passed on.
+        unsafe { input(p) }.map(Some)
+    }
+}
+
 /// `n` values at `p` as an array (`N` is the input count).
 ///
 /// # Safety

@@ -130,18 +130,7 @@ impl<'a> DynNetwork<'a> {
         let (z, rest) = scratch.split_at_mut_checked(i).ok_or(scratch_error)?;
         let (hidden1, hidden2) = rest.split_at_mut_checked(h1).ok_or(scratch_error)?;
         let params = Params { sections: self.sections, sigma_max: self.header.sigma_max };
-        let buffers = Buffers {
-            z,
-            h1: hidden1,
-            h2: hidden2,
-            weights: out.weights,
-            means: out.means,
-            variances: out.variances,
-            mean: out.mean,
-            explained: out.explained,
-            unexplained: out.unexplained,
-        };
-        forward(&params, x, buffers, crate::kernel::Isa::detect())
+        forward(&params, x, Buffers::new(z, hidden1, hidden2, out), crate::kernel::Isa::detect())
     }
 }
 

@@ -27,6 +27,28 @@ pub(crate) struct Buffers<'b> {
     pub unexplained: &'b mut [f32],
 }
 
+impl<'b> Buffers<'b> {
+    /// The activations `z`, `h1`, `h2` and the outputs of `out`.
+    pub(crate) fn new(
+        z: &'b mut [f32],
+        h1: &'b mut [f32],
+        h2: &'b mut [f32],
+        out: &'b mut crate::DynPrediction<'_>,
+    ) -> Self {
+        Buffers {
+            z,
+            h1,
+            h2,
+            weights: out.weights,
+            means: out.means,
+            variances: out.variances,
+            mean: out.mean,
+            explained: out.explained,
+            unexplained: out.unexplained,
+        }
+    }
+}
+
 /// Normalise, two tanh layers, three heads, softmax, σ_max·sigmoid,
 /// de-normalisation, decomposition; then the finiteness guard. `isa` picks
 /// the dense kernels (the same bits whichever runs).

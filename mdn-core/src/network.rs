@@ -319,18 +319,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         out.check_lengths(K, D)?;
         let mut z = [0.0f32; IN];
         let params = Params { sections: self.sections(), sigma_max: self.sigma_max };
-        let buffers = Buffers {
-            z: &mut z,
-            h1: &mut scratch.h1,
-            h2: &mut scratch.h2,
-            weights: out.weights,
-            means: out.means,
-            variances: out.variances,
-            mean: out.mean,
-            explained: out.explained,
-            unexplained: out.unexplained,
-        };
-        forward(&params, x, buffers, isa)
+        forward(&params, x, Buffers::new(&mut z, &mut scratch.h1, &mut scratch.h2, out), isa)
     }
 }
 

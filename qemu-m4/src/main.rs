@@ -319,6 +319,33 @@ fn wcet_integer(syst: &mut SYST, net: &QPaperNetwork, gate: Gate) -> Wcet {
     )
 }
 
+/// Instructions of `f` on each finite f32 golden input: (median, min, max).
+fn over_finite_cases(syst: &mut SYST, mut f: impl FnMut(&[f32; 7])) -> (u32, u32, u32) {
+    let mut counts = [0u32; 64];
+    let mut n = 0;
+    for (input, want) in CASES.iter() {
+        if want.is_some() && n < counts.len() {
+            let x = input.map(f32::from_bits);
+            let (_, ticks) = instructions(syst, || f(&x));
+            counts[n] = ticks * INSTRUCTIONS_PER_TICK;
+            n += 1;
+        }
+    }
+    spread(&mut counts[..n])
+}
+
+/// Instructions of `f` on each fixed-point golden input: (median, min, max).
+fn over_fixed_cases(syst: &mut SYST, mut f: impl FnMut(&[i32; 7])) -> (u32, u32, u32) {
+    let mut counts = [0u32; 64];
+    let n = QCASES.len().min(counts.len());
+    for (c, (input, _)) in counts.iter_mut().zip(QCASES.iter()) {
+        let x = input.map(|w| w as i32);
+        let (_, ticks) = instructions(syst, || f(&x));
+        *c = ticks * INSTRUCTIONS_PER_TICK;
+    }
+    spread(&mut counts[..n])
+}
+
 /// Median (and min, max) of `counts`.
 fn spread(counts: &mut [u32]) -> (u32, u32, u32) {
     counts.sort_unstable();
@@ -348,25 +375,15 @@ fn main() -> ! {
     hprintln!("golden: {}/{} cases bit-exact", CASES.len() as u32 - failures, CASES.len());
 
     // 2. Instructions per inference (median over the finite golden inputs).
-    let mut counts = [0u32; 64];
-    let mut n = 0;
-    for (input, want) in CASES.iter() {
-        if want.is_some() && n < counts.len() {
-            let x = input.map(f32::from_bits);
-            let (_, ticks) = instructions(syst, || infer(&x));
-            counts[n] = ticks * INSTRUCTIONS_PER_TICK;
-            n += 1;
-        }
-    }
-    let counts = &mut counts[..n];
-    counts.sort_unstable();
-    let median = counts[n / 2];
+    let (median, min, max) = over_finite_cases(syst, |x| {
+        let _ = infer(x);
+    });
     let macs = PaperNetwork::MACS as u32;
     hprintln!(
         "inference: median {} instructions (min {}, max {}) for {} multiply-adds = {}.{:02} instructions/MAC",
         median,
-        counts[0],
-        counts[n - 1],
+        min,
+        max,
         macs,
         hundredths(median, macs) / 100,
         hundredths(median, macs) % 100
@@ -448,14 +465,9 @@ fn main() -> ! {
         }
     }
     hprintln!("fixed golden: {}/{} cases bit-exact", QCASES.len() as u32 - qfailures, QCASES.len());
-    let mut qcounts = [0u32; 64];
-    let qn = QCASES.len().min(qcounts.len());
-    for (c, (input, _)) in qcounts.iter_mut().zip(QCASES.iter()) {
-        let x = input.map(|w| w as i32);
-        let (_, ticks) = instructions(syst, || infer_fixed(&x, &mut qscratch));
-        *c = ticks * INSTRUCTIONS_PER_TICK;
-    }
-    let (qmedian, qmin, qmax) = spread(&mut qcounts[..qn]);
+    let (qmedian, qmin, qmax) = over_fixed_cases(syst, |x| {
+        infer_fixed(x, &mut qscratch);
+    });
     hprintln!(
         "fixed inference: median {} instructions (min {}, max {}) = {}.{:02} instructions/MAC",
         qmedian,
@@ -510,23 +522,12 @@ fn main() -> ! {
     // 6b. Both inferences through a reference to the network (its address
     //     unknown to the compiler), scratch on the stack: the Rust baseline
     //     of the C API's calls (capi/firmware/run.sh compares them).
-    let mut counts = [0u32; 64];
-    let mut n = 0;
-    for (input, want) in CASES.iter() {
-        if want.is_some() && n < counts.len() {
-            let x = input.map(f32::from_bits);
-            let (_, ticks) = instructions(syst, || infer_by_ref(core::hint::black_box(&NET), &x));
-            counts[n] = ticks * INSTRUCTIONS_PER_TICK;
-            n += 1;
-        }
-    }
-    let (by_ref, _, _) = spread(&mut counts[..n]);
-    for (c, (input, _)) in qcounts.iter_mut().zip(QCASES.iter()) {
-        let x = input.map(|w| w as i32);
-        let (_, ticks) = instructions(syst, || infer_fixed_by_ref(core::hint::black_box(&QNET), &x));
-        *c = ticks * INSTRUCTIONS_PER_TICK;
-    }
-    let (qby_ref, _, _) = spread(&mut qcounts[..qn]);
+    let (by_ref, _, _) = over_finite_cases(syst, |x| {
+        let _ = infer_by_ref(core::hint::black_box(&NET), x);
+    });
+    let (qby_ref, _, _) = over_fixed_cases(syst, |x| {
+        infer_fixed_by_ref(core::hint::black_box(&QNET), x);
+    });
     let by_ref_stack = stack::measure(PAINT_BYTES, || {
         let _ = core::hint::black_box(infer_by_ref(core::hint::black_box(&NET), &x));
     });
