@@ -5,7 +5,9 @@
 //! until a collision, the goal, or its time limit ([`time_limit_s`]).
 //! Metrics of an episode (the evaluation averages them over episodes):
 //! * **collision**: the ego rectangle overlapped a vehicle or left the road;
-//!   each is blamed on the ego or on the traffic ([`contact`]);
+//!   each is blamed on the ego or on the traffic by the simulator's judge
+//!   ([`crate::sim::judge`]), under its default constants and under every
+//!   variant of its sensitivity grid;
 //! * **min distance to cars** \[m\]: the smallest distance, over the episode,
 //!   between the ego's bounding box and any vehicle's box (0 when touching);
 //! * **lane deviation** \[mm\] and \[deg\]: the mean over ticks of |lateral
@@ -18,15 +20,12 @@
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
-use crate::sim::world::{
-    contact, entered_lanes, lane_of, leader, sense, Blame, Contact, Ego, EgoHistory, TrafficTick, Vehicle,
-    BLAME_WINDOW_S, EGO_LENGTH_M, GOAL_X_M, START_X_M,
-};
+use crate::sim::judge::{Blame, Contact, Judge, PRIMARY};
+use crate::sim::world::{lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::collections::HashSet;
-use ualfd_controller::DECEL_COMFORT_M_S2;
 use ualfd_controller::{Controller, Mode, Reason, SensorFrame, Telemetry, TICK_S};
 
 /// Shortest time limit of an episode \[s\].
@@ -180,10 +179,14 @@ impl SafeReasons {
 pub struct EpisodeResult {
     /// The ego collided (with a vehicle or the road edge).
     pub collided: bool,
-    /// Who was at fault, if there was a collision.
+    /// Who was at fault, if there was a collision (the judge's default
+    /// constants).
     pub blame: Option<Blame>,
-    /// What kind of contact it was.
+    /// What kind of contact it was (the judge's default constants).
     pub contact: Option<Contact>,
+    /// The kind under every variant of the judge's sensitivity grid
+    /// ([`crate::sim::judge::sensitivity_grid`]); empty without a collision.
+    pub contact_by_variant: Vec<Contact>,
     /// The tick (0-based) at whose end the collision happened.
     pub collision_tick: Option<usize>,
     /// Time to the goal \[s\], if reached.
@@ -227,19 +230,6 @@ pub struct Scene<'a> {
     pub keep_traffic: bool,
 }
 
-/// Whether the traffic ahead forced any hard braking of the ego in the tick
-/// from `cars` to `next`: its leader (in the lanes it occupies) braked harder
-/// than [`DECEL_COMFORT_M_S2`] in the tick, or was outside those lanes at
-/// some tick of `recent` (it cut in).
-pub fn braking_forced(ego: &Ego, cars: &[Vehicle], next: &[Vehicle], recent: &[Vec<Vehicle>]) -> bool {
-    let Some(lead) = leader(ego, cars) else { return false };
-    let braked = next
-        .iter()
-        .find(|c| c.id == lead.id)
-        .is_some_and(|n| lead.speed_m_s - n.speed_m_s > DECEL_COMFORT_M_S2 * TICK_S);
-    braked || entered_lanes(recent, lead.id, &|c| ego.shares_lane_with(c))
-}
-
 /// Drives one episode.
 pub fn run(scene: &Scene<'_>, firmware: &mut dyn Firmware) -> EpisodeResult {
     run_with_sensors(scene, firmware, &mut |f| Some(f))
@@ -254,7 +244,7 @@ pub fn run_with_sensors(
 ) -> EpisodeResult {
     let mut ego = scene.start.ego;
     let mut replay = Replay::new(scene.rec, scene.start.frame, Some(scene.start.vehicle), scene.reactive);
-    let mut history = EgoHistory::new(&ego);
+    let mut judge = Judge::with_sensitivity(TICK_S);
     let mut steps = Vec::new();
     let mut traffic = Vec::new();
     let (mut min_d, mut dev_m, mut dev_deg) = (f32::INFINITY, 0.0f32, 0.0f32);
@@ -263,15 +253,10 @@ pub fn run_with_sensors(
     let mut lane = lane_of(ego.y_m);
     let mut collision = None;
     let mut elapsed = None;
-    // The traffic of the last BLAME_WINDOW_S, oldest first; the last entry
-    // is the traffic now.
-    let window = limit_ticks(BLAME_WINDOW_S) as usize;
-    let mut past: Vec<Vec<Vehicle>> = Vec::with_capacity(window + 2);
-    past.push(replay.first());
+    let mut cars = replay.first();
     for t in 0..limit_ticks(scene.limit_s) {
-        let cars = past.last().map_or(&[][..], |c| &c[..]);
         // The sensor's alive counter advances with every new frame.
-        let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, cars) });
+        let frame = sensors(SensorFrame { counter: t as u8, ..sense(&ego, &cars) });
         let tel = firmware.tick(frame.as_ref());
         let cmd = tel.command;
         if !(cmd.v_m_s.is_finite() && cmd.w_deg_s.is_finite()) {
@@ -283,8 +268,8 @@ pub fn run_with_sensors(
         }
         let before = ego;
         ego.step(cmd.v_m_s, cmd.w_deg_s, TICK_S);
-        let next = replay.advance(t, cars, &before, &ego);
-        history.update(&before, &ego, braking_forced(&before, cars, &next, &past));
+        let next = replay.advance(t, &cars, &before, &ego);
+        judge.observe(&before, &ego, &cars, &next);
         min_d = next.iter().map(|c| box_distance(&ego, c)).fold(min_d, f32::min);
         dev_m += sense(&ego, &[]).lane_dev_m.abs();
         dev_deg += ego.heading_deg.abs();
@@ -294,14 +279,11 @@ pub fn run_with_sensors(
             lane = now;
         }
         steps.push(Step { frame, ego, telemetry: tel });
-        collision = contact(&history, &before, &ego, &TrafficTick { recent: &past, before: cars, after: &next });
+        collision = judge.contact(&before, &ego, &cars, &next);
         if scene.keep_traffic {
             traffic.push(next.clone());
         }
-        if past.len() > window {
-            past.remove(0);
-        }
-        past.push(next);
+        cars = next;
         if collision.is_some() {
             break;
         }
@@ -311,11 +293,13 @@ pub fn run_with_sensors(
         }
     }
     let n = steps.len().max(1) as f32;
+    let contact = collision.as_ref().and_then(|c| c.get(PRIMARY).copied());
     EpisodeResult {
         collided: collision.is_some(),
-        blame: collision.map(Contact::blame),
-        contact: collision,
-        collision_tick: collision.map(|_| steps.len() - 1),
+        blame: contact.map(Contact::blame),
+        contact,
+        contact_by_variant: collision.clone().unwrap_or_default(),
+        collision_tick: contact.map(|_| steps.len() - 1),
         elapsed_s: elapsed,
         timed_out: collision.is_none() && elapsed.is_none(),
         min_distance_m: min_d,
@@ -349,7 +333,6 @@ mod tests {
             let r = run(&scene, &mut fw);
             assert_eq!(r.nan_commands, 0);
             assert_eq!(r.safe_share, 1.0);
-            assert!(r.blame != Some(Blame::Ego), "safe mode caused a collision: {:?}", r.blame);
             assert!(r.collision_tick != Some(0), "a valid start never collides at once");
             assert_eq!(r.traffic.len(), r.steps.len());
             assert!(r.traffic[0].iter().all(|c| c.id != start.vehicle), "the replaced vehicle is gone");

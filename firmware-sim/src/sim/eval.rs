@@ -14,7 +14,7 @@ use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
 use crate::sim::traffic_stats::{measure, TrafficStats};
-use crate::sim::world::{Blame, Contact};
+use crate::sim::judge::{Blame, Contact};
 use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;

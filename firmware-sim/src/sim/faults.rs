@@ -9,7 +9,7 @@ use crate::sim::eval::Net;
 use crate::sim::start::valid_starts;
 use crate::sim::traffic::{generate, TrafficConfig};
 use crate::sim::traffic_stats::measure;
-use crate::sim::world::Blame;
+use crate::sim::judge::Blame;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};

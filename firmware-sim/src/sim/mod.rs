@@ -1,5 +1,6 @@
 //! The host simulator: the NGSIM trajectory format
-//! ([`ngsim`]), the road, ego, sensors and blame ([`world`]), the IDM/MOBIL
+//! ([`ngsim`]), the road, ego and sensors ([`world`]), the judge of
+//! collisions ([`judge`]), the IDM/MOBIL
 //! traffic generator with its presets ([`traffic`]) and statistics
 //! ([`traffic_stats`]), starts by vehicle replacement ([`start`]), the
 //! replayed or reactive traffic of an episode ([`reactive`]), the episode
@@ -17,6 +18,7 @@ pub mod episode;
 pub mod eval;
 pub mod expert;
 pub mod faults;
+pub mod judge;
 pub mod nearest;
 pub mod ngsim;
 pub mod pipeline;

@@ -6,6 +6,7 @@ use crate::sim::eval::{
     evaluate, DensityResult, EvalConfig, Evaluation, FamilyNet, Models, Traffic, MDN_K10, POLICIES, WARNING_TICKS,
 };
 use crate::sim::expert::{collect, Demo, DemoStats};
+use crate::sim::judge::{Blame, Contact};
 use crate::sim::traffic::{generate, TrafficConfig};
 use anyhow::{anyhow, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -503,12 +504,15 @@ pub fn markdown(e: &Evaluation) -> String {
 /// Collisions of each policy by kind of contact ([`Contact`]): the rule
 /// that blamed them.
 fn contacts_table(r: &DensityResult) -> String {
-    use crate::sim::world::Contact::*;
-    let kinds =
-        [HitAhead, CutIn, BrakeCheck, SideWhileManoeuvring, OffRoad, CutInAhead, RearEnded, SideSwiped, Appeared];
-    let mut s = String::from(
-        "\nCollisions by kind (ego's fault: hit ahead, cut-in, brake check, sideways while changing lanes, off road; \
-         traffic's: cut in ahead of the ego, rear-ended, side-swiped, appeared):\n\n| policy | hit ahead | cut-in | brake check | sideways, manoeuvring | off road | cut in ahead | rear-ended | side-swiped | appeared |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    let (ego, traffic): (Vec<Contact>, Vec<Contact>) = Contact::ALL.iter().partition(|k| k.blame() == Blame::Ego);
+    let names = |ks: &[Contact]| ks.iter().map(|k| k.label()).collect::<Vec<_>>().join(", ");
+    let kinds: Vec<Contact> = ego.iter().chain(&traffic).copied().collect();
+    let mut s = format!(
+        "\nCollisions by kind (the judge's default constants, `sim::judge`; the ego's fault: {}; the traffic's: {}):\n\n| policy | {} |\n|---|{}\n",
+        names(&ego),
+        names(&traffic),
+        names(&kinds).replace(", ", " | "),
+        "---|".repeat(kinds.len())
     );
     for row in &r.rows {
         let cells: Vec<String> = kinds.iter().map(|k| row.contacts.get(k).copied().unwrap_or(0).to_string()).collect();

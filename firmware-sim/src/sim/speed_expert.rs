@@ -29,7 +29,7 @@
 //! [`MIN_CHANGE_SPEED_M_S`] or faster, and only into a safe lane
 //! ([`SpeedExpert::lane_is_safe`]):
 //! * no car within [`MARGIN_M`] of the rollout for [`SAFE_S`] (the time to
-//!   enter the lane plus the blame window, against a replayed follower that
+//!   enter the lane plus 2 s, against a replayed follower that
 //!   will not brake for the ego), including the cars of the lane beyond,
 //!   checked as if they moved into the target lane at the same time;
 //! * a new follower at least [`MIN_GAP_BEHIND_M`] behind that MOBIL's safety
@@ -53,15 +53,15 @@
 //! driver had changed lanes and its recorded follower closes the gap it
 //! left, or a recorded car merges into a gap the ego now fills).
 
-use crate::sim::episode::{braking_forced, limit_ticks, time_limit_s};
+use crate::sim::episode::{limit_ticks, time_limit_s};
+use crate::sim::judge::{Blame, Contact, Judge, JudgeParams};
 use crate::sim::expert::{collect_with, heading_to_lane, DemoStats};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::{spread, valid_starts, Start};
 use crate::sim::traffic_stats::measure;
 use crate::sim::world::{
-    collides, contact, lane_centre_m, lane_of, sense, Blame, Contact, Ego, EgoHistory, TrafficTick, Vehicle,
-    BLAME_WINDOW_S, EGO_LENGTH_M, GOAL_X_M, LANES,
+    collides, lane_centre_m, lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, LANES,
 };
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -107,7 +107,8 @@ pub const ACCEL_PREDICTION_S: f32 = 2.0;
 /// Planning horizon of the lane scores \[s\].
 pub const HORIZON_S: f32 = 6.0;
 /// A target lane must keep the rollout clear of every car for this long \[s\]:
-/// the time to enter it plus the blame window ([`BLAME_WINDOW_S`]).
+/// the time to enter it plus a 2 s window in which a follower is held
+/// to be unable to react.
 pub const SAFE_S: f32 = 4.0;
 /// Box distance below which a rollout is in conflict with a car \[m\].
 pub const MARGIN_M: f32 = 1.0;
@@ -580,7 +581,7 @@ fn rear_threat(ego: &Ego, cars: &[Vehicle]) -> Option<f32> {
 pub struct ExpertEpisode {
     /// The demonstration rows of every tick driven.
     pub rows: Vec<SpeedDemo>,
-    /// The collision's kind ([`contact`]), if the episode ended in one.
+    /// The collision's kind ([`Judge::contact`], default constants), if the episode ended in one.
     pub contact: Option<Contact>,
     /// Time to the goal \[s\], if reached.
     pub elapsed_s: Option<f32>,
@@ -608,22 +609,19 @@ pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertE
     let mut ego = start.ego;
     let mut expert = SpeedExpert::new(seed);
     let mut replay = Replay::new(rec, start.frame, Some(start.vehicle), false);
-    let mut history = EgoHistory::new(&ego);
+    let mut judge = Judge::new(&[JudgeParams::default()], TICK_S);
     let mut out = ExpertEpisode { rows: Vec::new(), contact: None, elapsed_s: None, lane_changes: [0; 2] };
     let mut lane = lane_of(ego.y_m);
-    let window = limit_ticks(BLAME_WINDOW_S) as usize;
-    let mut past: Vec<Vec<Vehicle>> = Vec::with_capacity(window + 2);
-    past.push(replay.first());
+    let mut cars = replay.first();
     for t in 0..limit_ticks(limit_s) {
-        let cars = past.last().map_or(&[][..], |c| &c[..]);
-        let (heading, speed) = expert.decide(&ego, cars);
+        let (heading, speed) = expert.decide(&ego, &cars);
         let r = heading.to_radians();
         let accel = (speed - ego.speed_m_s) / TICK_S;
-        out.rows.push((sense(&ego, cars).speed_features(), [r.cos(), r.sin(), accel]));
+        out.rows.push((sense(&ego, &cars).speed_features(), [r.cos(), r.sin(), accel]));
         let before = ego;
         ego.step(speed, yaw_rate(heading, ego.heading_deg), TICK_S);
-        let next = replay.advance(t, cars, &before, &ego);
-        history.update(&before, &ego, braking_forced(&before, cars, &next, &past));
+        let next = replay.advance(t, &cars, &before, &ego);
+        judge.observe(&before, &ego, &cars, &next);
         let now = lane_of(ego.y_m);
         if let (Some(a), Some(b)) = (lane, now) {
             if a != b {
@@ -631,11 +629,8 @@ pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertE
             }
         }
         lane = now;
-        out.contact = contact(&history, &before, &ego, &TrafficTick { recent: &past, before: cars, after: &next });
-        if past.len() > window {
-            past.remove(0);
-        }
-        past.push(next);
+        out.contact = judge.contact(&before, &ego, &cars, &next).and_then(|c| c.first().copied());
+        cars = next;
         if out.contact.is_some() {
             break;
         }
