@@ -1,7 +1,118 @@
 //! The statistics every study of the project reports: AUROC, Spearman
-//! correlation, nearest-rank percentiles, median and range. The synthetic
-//! study (`study`), the driving studies (`firmware-sim`) and the fixed-point
+//! correlation, nearest-rank percentiles, median and range, and the
+//! evidence of the driving study: Wilson intervals on rates, the exact
+//! McNemar test on paired outcomes, cluster-bootstrap intervals and the
+//! restricted mean time to an event under censoring. The synthetic study
+//! (`study`), the driving studies (`firmware-sim`) and the fixed-point
 //! accuracy report use these and no other copies.
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+/// The 97.5 % quantile of the standard normal (two-sided 95 % intervals).
+pub const Z_95: f64 = 1.959_963_984_540_054;
+
+/// The 95 % Wilson score interval `(low, high)` of a rate of `k` events in
+/// `n` trials (both in 0..=1); `(0, 1)` when `n` is 0. 0 of 500 is
+/// \[0, 0.0076\].
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (n, p, z2) = (n as f64, k as f64 / n as f64, Z_95 * Z_95);
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = Z_95 / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    // At k = 0 and k = n the bound is exactly 0 or 1; say so, not 4e-19.
+    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if k >= n as usize { 1.0 } else { (centre + half).min(1.0) };
+    (lo, hi)
+}
+
+/// The two-sided exact McNemar p-value for paired binary outcomes with `b`
+/// pairs where only the first had the event and `c` where only the second
+/// did: twice the binomial(b + c, ½) tail of the smaller count, at most 1.
+/// 1 when there is no discordant pair.
+pub fn mcnemar_exact(b: usize, c: usize) -> f64 {
+    let n = b + c;
+    if n == 0 {
+        return 1.0;
+    }
+    let k = b.min(c);
+    // ln C(n, i) − n ln 2, summed in log space (n may be thousands).
+    let mut ln_choose = 0.0f64;
+    let mut tail = 0.0f64;
+    for i in 0..=k {
+        if i > 0 {
+            ln_choose += ((n - i + 1) as f64).ln() - (i as f64).ln();
+        }
+        tail += (ln_choose - n as f64 * std::f64::consts::LN_2).exp();
+    }
+    (2.0 * tail).min(1.0)
+}
+
+/// A 95 % percentile interval of `statistic` over `reps` bootstrap
+/// resamples of whole clusters: each resample draws as many clusters as
+/// there are, with replacement, and passes `statistic` the concatenated
+/// item indices of the drawn clusters. `clusters[i]` is the cluster of item
+/// `i`; seeded by `seed`. Statistics that are not finite on a resample are
+/// left out; NaN if none is finite.
+pub fn cluster_bootstrap<F>(clusters: &[u64], reps: usize, seed: u64, statistic: F) -> (f64, f64)
+where
+    F: Fn(&[usize]) -> f64,
+{
+    let mut ids: Vec<u64> = clusters.to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    let members: Vec<Vec<usize>> =
+        ids.iter().map(|id| (0..clusters.len()).filter(|&i| clusters[i] == *id).collect()).collect();
+    if members.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut values: Vec<f64> = (0..reps)
+        .filter_map(|_| {
+            let items: Vec<usize> =
+                (0..members.len()).flat_map(|_| members[rng.random_range(0..members.len())].iter().copied()).collect();
+            Some(statistic(&items)).filter(|v| v.is_finite())
+        })
+        .collect();
+    values.sort_by(f64::total_cmp);
+    match (nearest_rank(&values, 2.5), nearest_rank(&values, 97.5)) {
+        (Some(lo), Some(hi)) => (lo, hi),
+        _ => (f64::NAN, f64::NAN),
+    }
+}
+
+/// The restricted mean time to an event up to `horizon`: the area under
+/// the Kaplan–Meier curve of "no event yet" over `[0, horizon]`. Each item
+/// is `(time, event)`: the event happened at `time`, or the item was
+/// censored then (`event` false: it left the study without the event, e.g.
+/// a crash before the goal, or the time limit). Items at or beyond
+/// `horizon` count until `horizon`. NaN without items.
+pub fn restricted_mean(items: &[(f64, bool)], horizon: f64) -> f64 {
+    if items.is_empty() {
+        return f64::NAN;
+    }
+    let mut sorted: Vec<(f64, bool)> = items.iter().map(|&(t, e)| (t.min(horizon), e && t <= horizon)).collect();
+    // Events before censorings at equal times (the usual convention).
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+    let (mut area, mut survival, mut last, mut at_risk) = (0.0, 1.0, 0.0, sorted.len() as f64);
+    let mut i = 0;
+    while i < sorted.len() {
+        let t = sorted[i].0;
+        area += survival * (t - last);
+        last = t;
+        let (mut events, mut leaving) = (0.0, 0.0);
+        while i < sorted.len() && sorted[i].0 == t {
+            events += f64::from(u8::from(sorted[i].1));
+            leaving += 1.0;
+            i += 1;
+        }
+        survival *= 1.0 - events / at_risk;
+        at_risk -= leaving;
+    }
+    area + survival * (horizon - last)
+}
 
 /// Ranks 1..=n with ties given their average rank.
 fn ranks(v: &[f64]) -> Vec<f64> {
@@ -75,6 +186,57 @@ pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_intervals_match_the_tables() {
+        let (lo, hi) = wilson(0, 500);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 0.00762).abs() < 1e-4, "{hi}");
+        // 10 of 100: [0.0552, 0.1744] (Wilson 1927, as in Newcombe 1998's table).
+        let (lo, hi) = wilson(10, 100);
+        assert!((lo - 0.0552).abs() < 1e-3 && (hi - 0.1744).abs() < 1e-3, "{lo} {hi}");
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+        assert_eq!(wilson(7, 7).1, 1.0);
+    }
+
+    #[test]
+    fn mcnemar_is_the_binomial_tail() {
+        assert_eq!(mcnemar_exact(0, 0), 1.0);
+        // 0 against 6 discordant pairs: 2 · 0.5^6.
+        assert!((mcnemar_exact(0, 6) - 0.03125).abs() < 1e-12);
+        // 1 against 9: 2 · (1 + 10) / 1024.
+        assert!((mcnemar_exact(9, 1) - 22.0 / 1024.0).abs() < 1e-12);
+        assert_eq!(mcnemar_exact(5, 5), 1.0);
+        // Thousands of pairs stay finite.
+        let p = mcnemar_exact(1000, 1100);
+        assert!(p > 0.0 && p < 0.05, "{p}");
+    }
+
+    #[test]
+    fn the_cluster_bootstrap_resamples_whole_clusters() {
+        // Two clusters of constant values: every resample mean is 0, 0.5 or 1.
+        let values = [0.0, 0.0, 1.0, 1.0];
+        let mean = |items: &[usize]| items.iter().map(|&i| values[i]).sum::<f64>() / items.len() as f64;
+        let (lo, hi) = cluster_bootstrap(&[1, 1, 2, 2], 500, 7, mean);
+        assert_eq!((lo, hi), (0.0, 1.0));
+        assert_eq!(cluster_bootstrap(&[1, 1, 2, 2], 500, 7, mean), (lo, hi), "seeded");
+        // One cluster per item of a constant: no spread.
+        assert_eq!(cluster_bootstrap(&[1, 2, 3], 100, 1, |_| 0.25), (0.25, 0.25));
+        assert!(cluster_bootstrap(&[], 10, 1, |_| 1.0).0.is_nan());
+    }
+
+    #[test]
+    fn restricted_mean_time_with_censoring() {
+        // No censoring: the plain mean of the times capped at the horizon.
+        assert!((restricted_mean(&[(10.0, true), (20.0, true)], 100.0) - 15.0).abs() < 1e-12);
+        assert!((restricted_mean(&[(10.0, true), (200.0, true)], 100.0) - 55.0).abs() < 1e-12);
+        // A crash at 5 s censors: the other two carry the curve on, as if it had been one of them.
+        let m = restricted_mean(&[(5.0, false), (10.0, true), (20.0, true)], 100.0);
+        assert!((m - 15.0).abs() < 1e-12, "{m}");
+        // Censored at the horizon without the event: the whole horizon.
+        assert_eq!(restricted_mean(&[(60.0, false)], 60.0), 60.0);
+        assert!(restricted_mean(&[], 60.0).is_nan());
+    }
 
     #[test]
     fn auroc_cases() {

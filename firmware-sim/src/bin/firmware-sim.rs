@@ -174,6 +174,38 @@ enum Command {
         #[command(flatten)]
         study: StudyArgs,
     },
+    /// The evidence-grade driving study: for each training seed the pipeline trains its own models;
+    /// UALfD, UALfD2 (at -2 and at its own validation p99), MDN (K=10), MDN (K=1), RegNet, Safe Mode
+    /// and two ablations (MDN K=10 at UALfD's 1.5 m gap, UALfD at the others' 2.5 m) drive the same
+    /// starts at 100 % density, judged by the simulator's own judge (sim::judge). Writes study.md
+    /// (rates with 95 % intervals and seed ranges, paired McNemar tests, paired and censored time
+    /// differences, warning AUROCs, the judge's sensitivity), study.json and every episode in
+    /// episodes.jsonl.gz (scripts/driving_study.py recomputes the tables from it). The default seeds
+    /// are the frozen test seeds (docs/driving/method.md); the development set is traffic seed 1 and
+    /// training seeds 1-5.
+    Study {
+        /// Output folder (written only when everything succeeded).
+        #[arg(long, short, default_value = "study-out")]
+        out: PathBuf,
+        /// Policy family, trained as `pipeline --family` does.
+        #[arg(long, value_enum, default_value_t = Family::Paper)]
+        family: Family,
+        /// Training seeds, comma-separated [default: the frozen test seeds 101-105].
+        #[arg(long, value_delimiter = ',')]
+        training_seeds: Vec<u64>,
+        /// Seed of the evaluation traffic [default: the frozen test seed].
+        #[arg(long, default_value_t = firmware_sim::sim::study::TEST_TRAFFIC_SEED)]
+        traffic_seed: u64,
+        /// Built-in traffic presets, comma-separated, or all.
+        #[arg(long, default_value = "all", value_delimiter = ',')]
+        traffic: Vec<String>,
+        /// Replay mode of the traffic.
+        #[arg(long, value_enum, default_value_t = Replay::Both)]
+        replay: Replay,
+        /// Starts per run (policy and seed).
+        #[arg(long, default_value_t = 500)]
+        episodes: usize,
+    },
     /// The variance gate's operating curve: UALfD and UALfD2 at thresholds from percentiles
     /// 50-99.9 of their variance on the MDN's validation rows (and the paper's -2), MDN (K=10)
     /// behind the gap gate and Safe Mode, on the same episodes at 100 % density; writes sweep.md,
@@ -359,6 +391,40 @@ fn main() -> ExitCode {
             Ok(())
         })(),
         Command::Faults { blob, out, episodes, seed } => faults(blob, out, *episodes, *seed),
+        Command::Study { out, family, training_seeds, traffic_seed, traffic, replay, episodes } => (|| {
+            use firmware_sim::sim::study;
+            if *episodes == 0 {
+                anyhow::bail!("--episodes must be at least 1 (got 0)");
+            }
+            let seeds =
+                if training_seeds.is_empty() { study::TEST_TRAINING_SEEDS.to_vec() } else { training_seeds.clone() };
+            let start = Instant::now();
+            let runs = preset_runs(traffic, *replay)?;
+            let work = tempfile::Builder::new()
+                .prefix("firmware-sim-study-")
+                .tempdir()
+                .context("cannot create a temporary directory for the study's blobs")?;
+            let all = study::run(*family, &seeds, &runs, *episodes, *traffic_seed, work.path(), true)?;
+            let md = study::markdown(*family, *traffic_seed, &all);
+            let title = format!(
+                "# The driving study\n\n`firmware-sim study --family {} --training-seeds {} --traffic-seed {traffic_seed} --episodes {episodes}` ({:.0} s)\n\n",
+                family.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string()),
+                seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","),
+                start.elapsed().as_secs_f64()
+            );
+            firmware_sim::sim::pipeline::write_staged(out, |dir| {
+                std::fs::write(dir.join("study.md"), title.clone() + &md)?;
+                std::fs::write(
+                    dir.join("study.json"),
+                    serde_json::to_string_pretty(&study::json(*family, *traffic_seed, &all))?,
+                )?;
+                let f = std::fs::File::create(dir.join("episodes.jsonl.gz"))?;
+                study::write_episodes(std::io::BufWriter::new(f), &all)?;
+                Ok(vec!["study.md".into(), "study.json".into(), "episodes.jsonl.gz".into()])
+            })?;
+            say(&md)?;
+            say(&format!("study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
+        })(),
         Command::Shift { out, seed, episodes, ngsim, regimes, reactive } => (|| {
             use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig};
             if *episodes == 0 {

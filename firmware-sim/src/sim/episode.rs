@@ -17,10 +17,10 @@
 //! * **time-out**: neither a collision nor the goal within the limit;
 //! * **lane changes**: how often the lane under the ego's centre changed.
 
+use crate::sim::judge::{Blame, Contact, Judge, PRIMARY};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
-use crate::sim::judge::{Blame, Contact, Judge, PRIMARY};
 use crate::sim::world::{lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;

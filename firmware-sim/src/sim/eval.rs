@@ -10,11 +10,11 @@
 //! all of them run and the report says so.
 
 use crate::sim::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, SafeReasons, Scene};
+use crate::sim::judge::{Blame, Contact};
 use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start, StartReport};
 use crate::sim::traffic::{generate, TrafficConfig};
 use crate::sim::traffic_stats::{measure, TrafficStats};
-use crate::sim::judge::{Blame, Contact};
 use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -62,6 +62,10 @@ pub enum Policy {
     /// paper's policies use [`Gate::FRONT_GAP`]'s 2.5 m): the way to buy
     /// safety with time in safe mode without any variance.
     GapGate(f32),
+    /// UALfD (the blob's calibrated threshold) behind a front-gap gate of
+    /// this many metres instead of the paper's 1.5 m: an ablation that gives
+    /// UALfD the other policies' 2.5 m.
+    UalfdGap(f32),
     /// The deep ensemble ([`Models::ensemble`], our reference beyond the
     /// paper) behind the explained-variance gate on its members'
     /// disagreement, at this ln threshold (UALfD's gap gate of 1.5 m).
@@ -80,6 +84,7 @@ impl Policy {
             Policy::Ualfd(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[0]),
             Policy::Ualfd2(Some(t)) => format!("{}, ln V > {t:.2}", POLICIES[1]),
             Policy::GapGate(m) => format!("{}, gap < {m:.1} m", POLICIES[2]),
+            Policy::UalfdGap(m) => format!("{}, gap < {m:.1} m", POLICIES[0]),
             Policy::Ensemble(t) => format!("Ensemble (M={ENSEMBLE_M}), ln V > {t:.2}"),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
         }
@@ -120,6 +125,10 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
                 Box::new(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold))))
             }
             Policy::Ualfd2(t) => Box::new(Controller::new(mdn10, Gate::UALFD2.with_threshold(t))),
+            Policy::UalfdGap(m) => {
+                let ln_threshold = self.mdn10.safe_threshold.unwrap_or(-2.0);
+                Box::new(Controller::new(mdn10, Gate::Explained { ln_threshold, min_front_gap_m: m }))
+            }
             Policy::Mdn10 => Box::new(Controller::new(mdn10, Gate::FRONT_GAP)),
             Policy::Mdn1 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
             Policy::RegNet => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
@@ -284,6 +293,11 @@ pub struct CollisionWarning {
     pub negative_ticks: usize,
     /// AUROC of the explained, unexplained and total variance.
     pub auroc: [f64; 3],
+    /// Collisions the ego caused (by the judge's default constants).
+    pub ego_collisions: usize,
+    /// The same AUROCs with only the ego-caused collisions' warning periods
+    /// as positives (the traffic-caused collisions' episodes left out).
+    pub auroc_ego: [f64; 3],
 }
 
 /// The label of tick `i` of an episode of `n` ticks for "a collision
@@ -300,6 +314,21 @@ pub fn warning_label(collided: bool, i: usize, n: usize) -> Option<bool> {
 }
 
 fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
+    let all = warning_scores(rs.iter());
+    let ego = warning_scores(rs.iter().filter(|r| !r.collided || r.blame == Some(Blame::Ego)));
+    CollisionWarning {
+        collisions: rs.iter().filter(|r| r.collided).count(),
+        positive_ticks: all.2,
+        negative_ticks: all.3,
+        auroc: all.0.map(|s| auroc(&s, &all.1)),
+        ego_collisions: rs.iter().filter(|r| r.blame == Some(Blame::Ego)).count(),
+        auroc_ego: ego.0.map(|s| auroc(&s, &ego.1)),
+    }
+}
+
+/// The three variances' scores, the labels, and the positive and negative
+/// tick counts over the ticks [`warning_label`] labels.
+fn warning_scores<'a>(rs: impl Iterator<Item = &'a EpisodeResult>) -> ([Vec<f64>; 3], Vec<bool>, usize, usize) {
     let mut scores: [Vec<f64>; 3] = Default::default();
     let mut positive = Vec::new();
     for r in rs {
@@ -314,11 +343,59 @@ fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
         }
     }
     let positive_ticks = positive.iter().filter(|&&p| p).count();
-    CollisionWarning {
-        collisions: rs.iter().filter(|r| r.collided).count(),
-        positive_ticks,
-        negative_ticks: positive.len() - positive_ticks,
-        auroc: scores.map(|s| auroc(&s, &positive)),
+    let negative_ticks = positive.len() - positive_ticks;
+    (scores, positive, positive_ticks, negative_ticks)
+}
+
+/// Where an episode started: the recording (the generator's seed, or the
+/// NGSIM file's index), the replaced vehicle and the start frame. Episodes
+/// of one recording share its traffic: the statistics resample recordings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StartKey {
+    /// The recording.
+    pub recording: u64,
+    /// The replaced vehicle.
+    pub vehicle: u32,
+    /// The start frame.
+    pub frame: u32,
+}
+
+/// What the statistics need of one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// The collision's kind under the judge's default constants, if any.
+    pub contact: Option<Contact>,
+    /// The kind under every variant of the judge's sensitivity grid (empty
+    /// without a collision).
+    pub contact_by_variant: Vec<Contact>,
+    /// Time to the goal \[s\], if reached.
+    pub elapsed_s: Option<f32>,
+    /// Time the episode ended \[s\]: the goal, the collision or the limit.
+    pub end_s: f32,
+    /// Share of ticks in safe mode.
+    pub safe_share: f32,
+}
+
+impl Outcome {
+    /// The outcome of `r`.
+    pub fn of(r: &EpisodeResult) -> Outcome {
+        Outcome {
+            contact: r.contact,
+            contact_by_variant: r.contact_by_variant.clone(),
+            elapsed_s: r.elapsed_s,
+            end_s: r.steps.len() as f32 * ualfd_controller::TICK_S,
+            safe_share: r.safe_share,
+        }
+    }
+
+    /// Whether it ended in a collision.
+    pub fn collided(&self) -> bool {
+        self.contact.is_some()
+    }
+
+    /// Whether the ego caused its collision (default constants).
+    pub fn ego_caused(&self) -> bool {
+        self.contact.is_some_and(|c| c.blame() == Blame::Ego)
     }
 }
 
@@ -337,6 +414,9 @@ pub struct DensityResult {
     /// Every episode, `[policy][episode]`, with every tick, if
     /// [`EvalConfig::keep_steps`]; else empty.
     pub episodes: Vec<Vec<EpisodeResult>>,
+    /// Every episode's outcome, `[policy][episode]`, in the order of
+    /// [`Evaluation::keys`].
+    pub outcomes: Vec<Vec<Outcome>>,
 }
 
 /// The scene of the episode the report draws (full density): the first in
@@ -366,6 +446,8 @@ pub struct Evaluation {
     pub traffic: String,
     /// The first episode's scene.
     pub sample: Option<SampleScene>,
+    /// Where each episode started, in episode order.
+    pub keys: Vec<StartKey>,
 }
 
 /// Settings of an evaluation.
@@ -483,7 +565,7 @@ pub fn evaluate<const IN: usize, const D: usize>(
     {
         return Err(EvalError::NoEnsemble(p.name()));
     }
-    let (results, starts, limit_s, speed, name, sample) = match traffic {
+    let (results, starts, limit_s, speed, name, sample, keys) = match traffic {
         Traffic::Generated { name, cfg: tc } => {
             let pilot = generate(&TrafficConfig { seed: cfg.seed, ..*tc });
             let speed = measure(&pilot);
@@ -493,16 +575,16 @@ pub fn evaluate<const IN: usize, const D: usize>(
                 let frames = tc.frames as usize;
                 return Err(EvalError::TooShort { name: name.clone(), frames, limit_s, ticks });
             }
-            let (results, report, sample) = run_generated(models, tc, cfg, limit_s, bar);
-            (results, report, limit_s, speed, name.clone(), sample)
+            let (results, report, sample, keys) = run_generated(models, tc, cfg, limit_s, bar);
+            (results, report, limit_s, speed, name.clone(), sample, keys)
         }
         Traffic::Recorded(recs) => {
             if recs.is_empty() {
                 return Err(EvalError::NoRecordings);
             }
-            let (results, report, limit_s, speed, sample) = run_recorded(models, recs, cfg, bar)?;
+            let (results, report, limit_s, speed, sample, keys) = run_recorded(models, recs, cfg, bar)?;
             let names: Vec<&str> = recs.iter().map(|r| r.name.as_str()).collect();
-            (results, report, limit_s, speed, names.join(", "), sample)
+            (results, report, limit_s, speed, names.join(", "), sample, keys)
         }
     };
     if results.is_empty() {
@@ -528,13 +610,25 @@ pub fn evaluate<const IN: usize, const D: usize>(
                 .position(|&p| p == Policy::Mdn10)
                 .map(|m| collision_warning(&results.iter().map(|r| r[di][m].clone()).collect::<Vec<_>>())),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
+            outcomes: (0..cfg.policies.len())
+                .map(|p| results.iter().map(|r| Outcome::of(&r[di][p])).collect())
+                .collect(),
             episodes: match cfg.keep_steps {
                 true => (0..cfg.policies.len()).map(|p| results.iter().map(|r| r[di][p].clone()).collect()).collect(),
                 false => Vec::new(),
             },
         })
         .collect();
-    Ok(Evaluation { densities, starts, limit_s, traffic_stats: speed, reactive: cfg.reactive, traffic: name, sample })
+    Ok(Evaluation {
+        densities,
+        starts,
+        limit_s,
+        traffic_stats: speed,
+        reactive: cfg.reactive,
+        traffic: name,
+        sample,
+        keys,
+    })
 }
 
 /// Built-in traffic: batches of recordings in parallel until the episodes
@@ -546,7 +640,7 @@ fn run_generated<const IN: usize, const D: usize>(
     cfg: &EvalConfig,
     limit_s: f32,
     bar: &indicatif::ProgressBar,
-) -> (Vec<StartResults>, StartReport, Option<SampleScene>) {
+) -> (Vec<StartResults>, StartReport, Option<SampleScene>, Vec<StartKey>) {
     let ticks = limit_ticks(limit_s);
     let planned = cfg.episodes.div_ceil(STARTS_PER_RECORDING);
     let mut report = StartReport { requested: cfg.episodes, ..StartReport::default() };
@@ -586,14 +680,17 @@ fn run_generated<const IN: usize, const D: usize>(
     results.truncate(cfg.episodes);
     keys.truncate(cfg.episodes);
     report.used = results.len();
+    let keys: Vec<StartKey> =
+        keys.into_iter().map(|(recording, vehicle, frame)| StartKey { recording, vehicle, frame }).collect();
     // Distinct (recording seed, replaced vehicle, start frame), counted.
-    keys.sort_unstable();
-    keys.dedup();
-    report.distinct = keys.len();
-    (results, report, sample)
+    let mut distinct = keys.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    report.distinct = distinct.len();
+    (results, report, sample, keys)
 }
 
-type RecordedRun = (Vec<StartResults>, StartReport, f32, TrafficStats, Option<SampleScene>);
+type RecordedRun = (Vec<StartResults>, StartReport, f32, TrafficStats, Option<SampleScene>, Vec<StartKey>);
 
 /// The mean of several recordings' statistics (counts summed).
 fn mean_stats(all: &[TrafficStats]) -> TrafficStats {
@@ -634,11 +731,13 @@ fn run_recorded<const IN: usize, const D: usize>(
         pool.extend(valid.into_iter().map(|s| (i, s)));
     }
     let chosen = spread(&pool, cfg.episodes);
-    let mut keys: Vec<(usize, u32, u32)> = chosen.iter().map(|(i, s)| (*i, s.vehicle, s.frame)).collect();
-    keys.sort_unstable();
-    keys.dedup();
+    let keys: Vec<StartKey> =
+        chosen.iter().map(|(i, s)| StartKey { recording: *i as u64, vehicle: s.vehicle, frame: s.frame }).collect();
+    let mut distinct = keys.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
     report.used = chosen.len();
-    report.distinct = keys.len();
+    report.distinct = distinct.len();
     let by_density: Vec<Vec<Recording>> = recs
         .iter()
         .enumerate()
@@ -650,7 +749,7 @@ fn run_recorded<const IN: usize, const D: usize>(
         .flat_map_iter(|(k, (i, s))| run_starts(models, cfg, &by_density[*i], &[*s], limit_s, k == 0, bar))
         .collect();
     let sample = chosen.get(pick_sample(&results)).map(|&(i, start)| SampleScene { rec: recs[i].rec.clone(), start });
-    Ok((results, report, limit_s, speed, sample))
+    Ok((results, report, limit_s, speed, sample, keys))
 }
 
 #[cfg(test)]
@@ -678,6 +777,7 @@ mod tests {
             collided,
             blame: None,
             contact: None,
+            contact_by_variant: Vec::new(),
             collision_tick: None,
             elapsed_s: None,
             timed_out: false,

@@ -6,10 +6,10 @@
 
 use crate::sim::episode::{limit_ticks, run_with_sensors, time_limit_s, EpisodeResult, Firmware, Scene};
 use crate::sim::eval::Net;
+use crate::sim::judge::Blame;
 use crate::sim::start::valid_starts;
 use crate::sim::traffic::{generate, TrafficConfig};
 use crate::sim::traffic_stats::measure;
-use crate::sim::judge::Blame;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};

@@ -9,7 +9,8 @@
 //! ([`speed_expert`]) with that family's demonstrations ([`speed_family`]),
 //! the six-policy evaluation ([`eval`]), fault injection ([`faults`]), the
 //! pipeline and report ([`pipeline`]), the tables over several training
-//! seeds ([`seeds`]), the variance gate's operating curve ([`sweep`]), the
+//! seeds ([`seeds`]), the variance gate's operating curve ([`sweep`]), the evidence-grade
+//! study over training seeds on frozen test starts ([`study`]), the
 //! distribution-shift study ([`shift`]) with its nearest-demonstration index
 //! ([`nearest`]), and the figures ([`plot`]). The rules are in
 //! `docs/driving/method.md`.
@@ -29,6 +30,7 @@ pub mod shift;
 pub mod speed_expert;
 pub mod speed_family;
 pub mod start;
+pub mod study;
 pub mod sweep;
 pub mod traffic;
 pub mod traffic_stats;

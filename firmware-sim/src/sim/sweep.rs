@@ -13,9 +13,10 @@
 //! exactly the value the gate compares. The report checks that the 99th
 //! percentile is the blob's calibrated threshold.
 
-use crate::sim::eval::{EvalConfig, Models, Policy, Row};
+use crate::sim::eval::{EvalConfig, FamilyNet, Models, Policy, Row};
 use crate::sim::pipeline::{
-    demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, PipelineConfig, Run,
+    demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, DemoRow, PipelineConfig,
+    Run,
 };
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
@@ -57,12 +58,25 @@ impl Threshold {
 pub fn validation_thresholds(models: &Models, seed: u64, progress: bool) -> Result<Vec<Threshold>> {
     let pc = PipelineConfig::full(seed);
     let (demos, _) = demonstrations(&pc, progress);
-    let (rows, _) = validation_split(demos.len(), &train_config(&pc, false));
-    let mut scratch = <crate::sim::eval::Net<10> as PolicyNet>::scratch();
+    thresholds_on(&*models.mdn10, &demos, &pc)
+}
+
+/// [`PERCENTILES`] of `mdn10`'s ln variances on the validation rows of
+/// `demos` (the split the pipeline trains with under `pc`), then the
+/// paper's −2; either policy family.
+///
+/// # Errors
+/// No validation rows, or a row whose variance is not finite and positive.
+pub fn thresholds_on<const IN: usize, const D: usize>(
+    mdn10: &FamilyNet<IN, 10, D>,
+    demos: &[DemoRow<IN, D>],
+    pc: &PipelineConfig,
+) -> Result<Vec<Threshold>> {
+    let (rows, _) = validation_split(demos.len(), &train_config(pc, false));
+    let mut scratch = <FamilyNet<IN, 10, D> as PolicyNet>::scratch();
     let (mut ex, mut un) = (Vec::with_capacity(rows.len()), Vec::with_capacity(rows.len()));
     for &r in &rows {
-        let v =
-            models.mdn10.infer(&demos[r].0, &mut scratch).ok_or_else(|| anyhow!("validation row {r}: no inference"))?;
+        let v = mdn10.infer(&demos[r].0, &mut scratch).ok_or_else(|| anyhow!("validation row {r}: no inference"))?;
         let [e, u, _] = v.variances;
         if !(e > 0.0 && u > 0.0 && e.is_finite() && u.is_finite()) {
             return Err(anyhow!("validation row {r}: variances {e}, {u}"));

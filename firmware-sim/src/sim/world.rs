@@ -11,9 +11,7 @@
 //! ([`START_X_M`]); its goal is the start of the third ([`GOAL_X_M`]).
 
 use ualfd_controller::unicycle::{Pose, Trig};
-use ualfd_controller::{
-    SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M,
-};
+use ualfd_controller::{SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M};
 
 /// Lane width: 12 ft \[m\].
 pub const LANE_WIDTH_M: f32 = ualfd_controller::LANE_WIDTH_M;
