@@ -42,7 +42,7 @@ fn small_pipeline_runs_every_policy_and_writes_the_report() {
     assert!(csv.starts_with("dF_L,dF_C,dF_R,dB_L,dB_C,dB_R,d_dev,cos_theta,sin_theta\n"));
     assert_eq!(csv.lines().count(), rows.len() + 1);
 
-    train_models(&rows, &cfg, &dir.join("models"), false).unwrap();
+    train_models(&rows, &stats.groups(), &cfg, &dir.join("models"), false).unwrap();
     assert!(load_models::<7, 2>(&dir.join("models")).is_ok());
     let runs = [sparse(900, false), sparse(900, true)];
     let md = evaluate_and_report(&dir.join("models"), &dir, &runs, &eval_cfg(2, 1), false).unwrap();

@@ -28,7 +28,7 @@ pub fn calibrated_blob(t: &Trained, data: &Dataset, note: &str, percentile: f64)
     if data.x.ncols() != t.arch.input {
         bail!("the data has {} input columns, the model {}", data.x.ncols(), t.arch.input);
     }
-    let (mut rows, _) = validation_split(data.x.nrows(), &t.config);
+    let (mut rows, _) = validation_split(data, &t.config);
     if rows.is_empty() {
         rows = (0..data.x.nrows()).collect();
     }
@@ -79,12 +79,13 @@ mod tests {
             x: DMatrix::from_fn(n, 1, |r, _| r as f32 / n as f32 * 4.0 - 2.0),
             y: DMatrix::from_fn(n, 1, |r, _| if r % 2 == 0 { 1.0 } else { -1.0 } * (r as f32 / 50.0)),
             hash: 0,
+            groups: Vec::new(),
         };
         let arch = Arch { input: 1, hidden: [8, 8], head: Head::Mixture { k: 3, d: 1, sigma_max: 5.0, epsilon: None } };
         let cfg = TrainConfig { epochs: 3, val_fraction: 0.25, ..TrainConfig::default() };
         let t = train(arch, &data, &cfg);
         let blob = to_blob(&t, "calibration test", None).unwrap();
-        let (val, rest) = validation_split(n, &cfg);
+        let (val, rest) = validation_split(&data, &cfg);
         assert_eq!((val.len(), rest.len()), (50, 150));
         let p50 = explained_percentile(&blob, &data.x, &val, 50.0).unwrap();
         let p90 = explained_percentile(&blob, &data.x, &val, 90.0).unwrap();

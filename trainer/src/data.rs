@@ -191,6 +191,11 @@ pub struct Dataset {
     pub y: DMatrix<f32>,
     /// FNV-1a 64 of the file's bytes (recorded in the blob).
     pub hash: u64,
+    /// The group of each row (e.g. the recording a demonstration row came
+    /// from), so that the validation split keeps whole groups apart from
+    /// training ([`crate::train::validation_split`]); empty when the rows
+    /// are independent.
+    pub groups: Vec<u64>,
 }
 
 /// FNV-1a, 64 bit.
@@ -232,6 +237,7 @@ pub fn parse_csv(
         x: DMatrix::from_row_slice(n, rows.inputs.len(), &xs),
         y: DMatrix::from_row_slice(n, rows.outputs.len(), &ys),
         hash: fnv1a64(bytes),
+        groups: Vec::new(),
     })
 }
 

@@ -238,31 +238,51 @@ pub fn evaluate_loss(arch: &Arch, params: &Params<f32>, x: &DMatrix<f32>, y: &DM
     total / rows.len().max(1) as f64
 }
 
-/// The validation and training rows [`train`] uses for `n` rows: a seeded
+/// The validation and training rows [`train`] uses for `data`: a seeded
 /// shuffle, the first `val_fraction` of it held out (at least one row is
-/// always left for training).
-pub fn validation_split(n: usize, config: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
-    split_rows(n, config, &mut StdRng::seed_from_u64(config.seed))
+/// always left for training). With [`Dataset::groups`], whole groups are
+/// shuffled and held out until they hold at least `val_fraction` of the
+/// rows (at least one group is left for training): rows of one recording,
+/// 10 Hz apart and nearly alike, never sit on both sides.
+pub fn validation_split(data: &Dataset, config: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
+    split_rows(data, config, &mut StdRng::seed_from_u64(config.seed))
 }
 
-fn split_rows(n: usize, config: &TrainConfig, rng: &mut StdRng) -> (Vec<usize>, Vec<usize>) {
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(rng);
-    let n_val = if n >= 2 { ((n as f64 * config.val_fraction).round() as usize).min(n - 1) } else { 0 };
-    let train = order.split_off(n_val);
-    (order, train)
+fn split_rows(data: &Dataset, config: &TrainConfig, rng: &mut StdRng) -> (Vec<usize>, Vec<usize>) {
+    let n = data.x.nrows();
+    let wanted = if n >= 2 { ((n as f64 * config.val_fraction).round() as usize).min(n - 1) } else { 0 };
+    if data.groups.len() != n || data.groups.is_empty() {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(rng);
+        let train = order.split_off(wanted);
+        return (order, train);
+    }
+    let mut ids: Vec<u64> = data.groups.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.shuffle(rng);
+    let (mut held, mut count) = (std::collections::HashSet::new(), 0usize);
+    for id in ids.iter().take(ids.len().saturating_sub(1)) {
+        if count >= wanted {
+            break;
+        }
+        held.insert(*id);
+        count += data.groups.iter().filter(|g| *g == id).count();
+    }
+    (0..n).partition(|&r| held.contains(&data.groups[r]))
 }
 
 /// Trains `arch` on `data` (which must have outputs matching the head).
 ///
 /// # Panics
-/// If `data` has a different number of input or output columns than `arch`
+/// If `data` has groups but not one per row, or a different number of input or output columns than `arch`
 /// (the CLI checks this first and reports it as an error).
 pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
     assert_eq!(data.x.ncols(), arch.input, "input columns");
     assert_eq!(data.y.ncols(), arch.head.outputs(), "output columns");
+    assert!(data.groups.is_empty() || data.groups.len() == data.x.nrows(), "one group per row");
     let mut rng = StdRng::seed_from_u64(config.seed);
-    let (val_rows, mut train_rows) = split_rows(data.x.nrows(), config, &mut rng);
+    let (val_rows, mut train_rows) = split_rows(data, config, &mut rng);
     let val_rows = &val_rows[..];
 
     let input_norm = Normaliser::fit(&data.x, &train_rows);
@@ -409,7 +429,7 @@ pub fn throughput(samples: usize, epochs: usize, batch: usize, threads: usize) -
     let mut rng = StdRng::seed_from_u64(7);
     let x = DMatrix::from_fn(samples, 7, |_, _| rng.random_range(0.0f32..50.0));
     let y = DMatrix::from_fn(samples, 2, |r, c| (x[(r, c)] * 0.1).sin() + rng.random_range(-0.1f32..0.1));
-    let data = Dataset { input_names: vec![], output_names: vec![], x, y, hash: 0 };
+    let data = Dataset { input_names: vec![], output_names: vec![], x, y, hash: 0, groups: Vec::new() };
     let arch =
         Arch { input: 7, hidden: [256, 256], head: Head::Mixture { k: 10, d: 2, sigma_max: 5.0, epsilon: None } };
     let mut epoch_s = Vec::new();

@@ -23,7 +23,7 @@ fn bimodal(n: usize, seed: u64) -> Dataset {
             -g
         }
     });
-    Dataset { input_names: vec!["x".into()], output_names: vec!["y".into()], x, y, hash: 42 }
+    Dataset { input_names: vec!["x".into()], output_names: vec!["y".into()], x, y, hash: 42, groups: Vec::new() }
 }
 
 fn config(epochs: usize) -> TrainConfig {
@@ -81,7 +81,7 @@ fn cross_check(head: Head, normalise_outputs: bool) {
     let x = DMatrix::from_fn(n, 3, |_, c| rng.random_range(-5.0f32..5.0) * (c + 1) as f32 + 10.0);
     let d = head.outputs();
     let y = DMatrix::from_fn(n, d, |r, c| (x[(r, 0)] * 0.2).sin() * 3.0 + c as f32 * 20.0);
-    let data = Dataset { input_names: vec![], output_names: vec![], x, y, hash: 1 };
+    let data = Dataset { input_names: vec![], output_names: vec![], x, y, hash: 1, groups: Vec::new() };
     let arch = Arch { input: 3, hidden: [24, 20], head };
     let t = train(arch, &data, &TrainConfig { normalise_outputs, ..config(5) });
     let bytes = to_blob(&t, "cross-check", Some(-2.0)).unwrap();

@@ -372,15 +372,17 @@ fn main() -> ExitCode {
                 Family::Paper => {
                     let (rows, stats) = demonstrations(&cfg, true);
                     write_demos(&out.join("demos.csv"), &rows)?;
+                    let groups = stats.groups();
                     demos_done(stats);
-                    train_models(&rows, &cfg, &out.join("models"), true)?;
+                    train_models(&rows, &groups, &cfg, &out.join("models"), true)?;
                     TrafficPreset::Sparse.to_string()
                 }
                 Family::SpeedAware => {
                     let (rows, stats) = firmware_sim::sim::speed_family::demonstrations(&cfg, true);
                     write_demos(&out.join("demos.csv"), &rows)?;
+                    let groups = stats.groups();
                     demos_done(stats);
-                    train_models(&rows, &cfg, &out.join("models"), true)?;
+                    train_models(&rows, &groups, &cfg, &out.join("models"), true)?;
                     "all".to_string()
                 }
             };

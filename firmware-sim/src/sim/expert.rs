@@ -134,7 +134,7 @@ pub fn demonstrate(rec: &Recording, start: &Start, seed: u64, max_s: f32) -> Opt
 }
 
 /// Statistics of a demonstration run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct DemoStats {
     /// Episodes tried.
     pub episodes: usize,
@@ -142,6 +142,17 @@ pub struct DemoStats {
     pub discarded: usize,
     /// Rows kept.
     pub rows: usize,
+    /// Rows kept per recording, in row order (filled when several
+    /// recordings are gathered, [`crate::sim::pipeline::gather`]).
+    pub recording_rows: Vec<usize>,
+}
+
+impl DemoStats {
+    /// The recording of every row, in row order: the groups that the
+    /// validation split keeps apart ([`trainer::train::validation_split`]).
+    pub fn groups(&self) -> Vec<u64> {
+        self.recording_rows.iter().enumerate().flat_map(|(i, &n)| std::iter::repeat_n(i as u64, n)).collect()
+    }
 }
 
 /// Longest expert episode \[s\].
@@ -177,7 +188,7 @@ pub fn collect_with<R>(
         }
     }
     let n = rows.len();
-    (rows, DemoStats { episodes: starts.len(), discarded, rows: n })
+    (rows, DemoStats { episodes: starts.len(), discarded, rows: n, recording_rows: vec![n] })
 }
 
 #[cfg(test)]

@@ -189,8 +189,9 @@ pub fn gather<R: Send>(
         .collect();
     bar.finish_and_clear();
     let mut rows = Vec::new();
-    let mut stats = DemoStats { episodes: 0, discarded: 0, rows: 0 };
+    let mut stats = DemoStats { episodes: 0, discarded: 0, rows: 0, recording_rows: Vec::new() };
     for (r, s) in per_recording {
+        stats.recording_rows.push(r.len());
         rows.extend(r);
         stats.episodes += s.episodes;
         stats.discarded += s.discarded;
@@ -216,23 +217,31 @@ pub fn write_demos<const IN: usize, const D: usize>(path: &Path, rows: &[DemoRow
     Ok(())
 }
 
-/// The demonstrations as the trainer's data set.
-/// The columns are named by the rows' family (`x0…`, `y0…` for sizes of
-/// none).
-pub fn dataset<const IN: usize, const D: usize>(rows: &[DemoRow<IN, D>]) -> Dataset {
+/// The demonstrations as the trainer's data set, each row in group
+/// `groups[row]` (its recording, [`DemoStats::groups`]; empty: rows split
+/// one by one). The columns are named by the rows' family (`x0…`, `y0…`
+/// for sizes of none).
+///
+/// # Errors
+/// Groups given, but not one per row.
+pub fn dataset<const IN: usize, const D: usize>(rows: &[DemoRow<IN, D>], groups: &[u64]) -> Result<Dataset> {
+    if !groups.is_empty() && groups.len() != rows.len() {
+        return Err(anyhow!("{} demonstration rows but {} row groups", rows.len(), groups.len()));
+    }
     let n = rows.len();
     let names: Vec<String> = match Family::from_sizes(IN, D) {
         Some(f) => f.columns().iter().map(|s| s.to_string()).collect(),
         None => (0..IN).map(|i| format!("x{i}")).chain((0..D).map(|i| format!("y{i}"))).collect(),
     };
     let (inputs, outputs) = names.split_at(IN);
-    Dataset {
+    Ok(Dataset {
         input_names: inputs.to_vec(),
         output_names: outputs.to_vec(),
         x: DMatrix::from_fn(n, IN, |r, c| rows[r].0[c]),
         y: DMatrix::from_fn(n, D, |r, c| rows[r].1[c]),
         hash: 0,
-    }
+        groups: groups.to_vec(),
+    })
 }
 
 /// The training settings of the driving models (their validation split
@@ -250,18 +259,21 @@ pub fn train_config(cfg: &PipelineConfig, progress: bool) -> TrainConfig {
     }
 }
 
-/// Trains the three driving models and writes their blobs to `dir`.
+/// Trains the three driving models and writes their blobs to `dir`;
+/// `groups` are the rows' recordings ([`DemoStats::groups`]), which the
+/// validation split (early stopping, calibration) keeps whole.
 ///
 /// # Errors
-/// File errors.
+/// File errors, or groups that are not one per row.
 pub fn train_models<const IN: usize, const D: usize>(
     rows: &[DemoRow<IN, D>],
+    groups: &[u64],
     cfg: &PipelineConfig,
     dir: &Path,
     progress: bool,
 ) -> Result<()> {
     std::fs::create_dir_all(dir)?;
-    for (name, bytes) in train_blobs(rows, cfg, progress)? {
+    for (name, bytes) in train_blobs(rows, groups, cfg, progress)? {
         std::fs::write(dir.join(name), bytes)?;
     }
     Ok(())
@@ -272,13 +284,15 @@ pub fn train_models<const IN: usize, const D: usize>(
 /// RegNet, in [`KINDS`] order.
 ///
 /// # Errors
-/// Sizes of no family, or blob export errors.
+/// Sizes of no family, groups that are not one per row ([`dataset`]), or
+/// blob export errors.
 pub fn train_blobs<const IN: usize, const D: usize>(
     rows: &[DemoRow<IN, D>],
+    groups: &[u64],
     cfg: &PipelineConfig,
     progress: bool,
 ) -> Result<Vec<(String, Vec<u8>)>> {
-    let data = dataset(rows);
+    let data = dataset(rows, groups)?;
     let family = Family::from_sizes(IN, D).ok_or_else(|| no_family("the demonstrations", IN, D))?.note_prefix();
     let heads = [("mdn_k10", mdn_head(10, D)), ("mdn_k1", mdn_head(1, D)), ("regnet", Head::Linear { d: D })];
     // The three trainings are independent and each deterministic: in
@@ -493,8 +507,19 @@ pub fn markdown(e: &Evaluation) -> String {
             s += &format!(
                 "\nWarning before a collision (MDN K=10, {} collisions): AUROC of the explained / unexplained / total \
                  variance for the last {} ticks before one ({} ticks) against the ticks of episodes without one ({}): \
-                 {:.2} / {:.2} / {:.2} (0.5 = chance).\n",
-                w.collisions, WARNING_TICKS, w.positive_ticks, w.negative_ticks, w.auroc[0], w.auroc[1], w.auroc[2]
+                 {:.2} / {:.2} / {:.2} (0.5 = chance); with only the {} ego-caused collisions as positives: \
+                 {:.2} / {:.2} / {:.2}.\n",
+                w.collisions,
+                WARNING_TICKS,
+                w.positive_ticks,
+                w.negative_ticks,
+                w.auroc[0],
+                w.auroc[1],
+                w.auroc[2],
+                w.ego_collisions,
+                w.auroc_ego[0],
+                w.auroc_ego[1],
+                w.auroc_ego[2]
             );
         }
     }
@@ -562,6 +587,9 @@ pub fn json(e: &Evaluation) -> serde_json::Value {
                 "negative_ticks": w.negative_ticks,
                 "auroc_explained": w.auroc[0], "auroc_unexplained": w.auroc[1],
                 "auroc_total": w.auroc[2],
+                "ego_collisions": w.ego_collisions,
+                "auroc_ego_explained": w.auroc_ego[0], "auroc_ego_unexplained": w.auroc_ego[1],
+                "auroc_ego_total": w.auroc_ego[2],
             })),
         })).collect::<Vec<_>>(),
     })

@@ -46,11 +46,13 @@ pub fn train_and_evaluate(
         let dir = work.join(format!("seed-{seed}"));
         let mut per_run = match family {
             Family::Paper => {
-                train_models(&demonstrations(&pc, progress).0, &pc, &dir, progress)?;
+                let (rows, stats) = demonstrations(&pc, progress);
+                train_models(&rows, &stats.groups(), &pc, &dir, progress)?;
                 evaluate_runs(&load_models::<7, 2>(&dir)?, runs, cfg, progress)?
             }
             Family::SpeedAware => {
-                train_models(&crate::sim::speed_family::demonstrations(&pc, progress).0, &pc, &dir, progress)?;
+                let (rows, stats) = crate::sim::speed_family::demonstrations(&pc, progress);
+                train_models(&rows, &stats.groups(), &pc, &dir, progress)?;
                 evaluate_runs(&load_models::<10, 3>(&dir)?, runs, cfg, progress)?
             }
         };

@@ -590,12 +590,12 @@ pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 2
 ///
 /// # Errors
 /// Training export or blob loading errors.
-pub fn train_study_models(demos: &[Demo], cfg: &ShiftConfig, progress: bool) -> Result<StudyModels> {
+pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, progress: bool) -> Result<StudyModels> {
     let pc = &cfg.pipeline;
-    let blobs = train_blobs(demos, pc, progress)?;
+    let blobs = train_blobs(demos, groups, pc, progress)?;
     let blob = |name: &str| blobs.iter().find(|b| b.0 == name).map(|b| &b.1[..]).ok_or_else(|| anyhow!("no {name}"));
     let mdn10: Box<Net<10>> = model_from_bytes(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?;
-    let data = dataset(demos);
+    let data = dataset(demos, groups)?;
     let arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(10, 2) };
     // Members 1.. and the MC-dropout network: independent, deterministic
     // trainings, in parallel.
@@ -661,12 +661,12 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         return Err(anyhow!("no regime to evaluate"));
     }
     let pc = &cfg.pipeline;
-    let (demos, _) = demonstrations(pc, progress);
+    let (demos, stats) = demonstrations(pc, progress);
     let (held_out, _) = demonstrations_on(pc, pc.demo_traffic..pc.demo_traffic + HELD_OUT_RECORDINGS, progress);
     if demos.is_empty() || held_out.is_empty() {
         return Err(anyhow!("the expert gave no demonstration ({} trained, {} held out)", demos.len(), held_out.len()));
     }
-    let models = train_study_models(&demos, cfg, progress)?;
+    let models = train_study_models(&demos, &stats.groups(), cfg, progress)?;
     let reference = reference(&models, &demos, &held_out)?;
     let table = table_policies(&reference);
     let curve = curve_policies(&reference);

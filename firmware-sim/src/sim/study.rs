@@ -127,12 +127,12 @@ pub fn run(
         };
         let (thresholds, evaluations) = match family {
             Family::Paper => {
-                let demos = demonstrations(&pc, progress).0;
-                seed_run::<7, 2>(&demos, &pc, &dir, runs, &cfg, progress)?
+                let (demos, stats) = demonstrations(&pc, progress);
+                seed_run::<7, 2>(&demos, &stats.groups(), &pc, &dir, runs, &cfg, progress)?
             }
             Family::SpeedAware => {
-                let demos = crate::sim::speed_family::demonstrations(&pc, progress).0;
-                seed_run::<10, 3>(&demos, &pc, &dir, runs, &cfg, progress)?
+                let (demos, stats) = crate::sim::speed_family::demonstrations(&pc, progress);
+                seed_run::<10, 3>(&demos, &stats.groups(), &pc, &dir, runs, &cfg, progress)?
             }
         };
         std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove {}", dir.display()))?;
@@ -152,6 +152,7 @@ type SeedEvaluations = ((Option<f32>, f32), Vec<Evaluation>);
 
 fn seed_run<const IN: usize, const D: usize>(
     demos: &[DemoRow<IN, D>],
+    groups: &[u64],
     pc: &PipelineConfig,
     dir: &Path,
     runs: &[Run<'_>],
@@ -161,9 +162,9 @@ fn seed_run<const IN: usize, const D: usize>(
 where
     FamilyNet<IN, 10, D>: ualfd_controller::PolicyNet,
 {
-    train_models(demos, pc, dir, progress)?;
+    train_models(demos, groups, pc, dir, progress)?;
     let models = load_models::<IN, D>(dir)?;
-    let p99 = thresholds_on(&*models.mdn10, demos, pc)?
+    let p99 = thresholds_on(&*models.mdn10, demos, groups, pc)?
         .iter()
         .find(|t| t.percentile == Some(99.0))
         .map(|t| t.unexplained)

@@ -15,7 +15,8 @@
 
 use crate::sim::eval::{EvalConfig, FamilyNet, Models, Policy, Row};
 use crate::sim::pipeline::{
-    demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, DemoRow, PipelineConfig,
+    dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, DemoRow,
+    PipelineConfig,
     Run,
 };
 use anyhow::{anyhow, Result};
@@ -57,22 +58,23 @@ impl Threshold {
 /// No validation rows, or a row whose variance is not finite and positive.
 pub fn validation_thresholds(models: &Models, seed: u64, progress: bool) -> Result<Vec<Threshold>> {
     let pc = PipelineConfig::full(seed);
-    let (demos, _) = demonstrations(&pc, progress);
-    thresholds_on(&*models.mdn10, &demos, &pc)
+    let (demos, stats) = demonstrations(&pc, progress);
+    thresholds_on(&*models.mdn10, &demos, &stats.groups(), &pc)
 }
 
 /// [`PERCENTILES`] of `mdn10`'s ln variances on the validation rows of
-/// `demos` (the split the pipeline trains with under `pc`), then the
-/// paper's −2; either policy family.
+/// `demos` (the split the pipeline trains with under `pc`, whole recordings
+/// `groups` held out), then the paper's −2; either policy family.
 ///
 /// # Errors
 /// No validation rows, or a row whose variance is not finite and positive.
 pub fn thresholds_on<const IN: usize, const D: usize>(
     mdn10: &FamilyNet<IN, 10, D>,
     demos: &[DemoRow<IN, D>],
+    groups: &[u64],
     pc: &PipelineConfig,
 ) -> Result<Vec<Threshold>> {
-    let (rows, _) = validation_split(demos.len(), &train_config(pc, false));
+    let (rows, _) = validation_split(&dataset(demos, groups)?, &train_config(pc, false));
     let mut scratch = <FamilyNet<IN, 10, D> as PolicyNet>::scratch();
     let (mut ex, mut un) = (Vec::with_capacity(rows.len()), Vec::with_capacity(rows.len()));
     for &r in &rows {

@@ -359,7 +359,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         progress: !a.quiet,
         threads: a.threads,
     };
-    let validation_rows = validation_split(data.x.nrows(), &config).0.len();
+    let validation_rows = validation_split(&data, &config).0.len();
     if a.calibrate_percentile.is_some() && validation_rows == 0 {
         bail!(
             "--calibrate-percentile: --val-fraction {} of {} rows leaves no validation row",

@@ -75,6 +75,7 @@ pub fn generate(scenario: Scenario, n: usize, rng: &mut impl Rng) -> Dataset {
         x: DMatrix::from_row_slice(n, 2, &xs),
         y: DMatrix::from_row_slice(n, 1, &ys),
         hash: 0,
+        groups: Vec::new(),
     }
 }
 
