@@ -186,7 +186,7 @@ fn shift_fails_cleanly(args: &[&str], needles: &[&str]) {
 #[test]
 fn the_shift_study_refuses_bad_arguments_before_training() {
     shift_fails_cleanly(&["--episodes", "0"], &["--episodes", "0"]);
-    shift_fails_cleanly(&["--regimes", "train,rush-hour"], &["rush-hour", "cut-ins", "us101-0805"]);
+    shift_fails_cleanly(&["--regimes", "train,rush-hour"], &["rush-hour", "cut-ins", "gen-us101-0805"]);
     shift_fails_cleanly(&["--ngsim", "/nonexistent/us101.txt"], &["/nonexistent/us101.txt"]);
 }
 

@@ -100,5 +100,5 @@ fn an_ensemble_policy_without_an_ensemble_is_a_typed_error() {
 #[test]
 fn the_built_in_regimes_and_policies_are_complete() {
     let names: Vec<String> = built_in_regimes().into_iter().map(|r| r.name).collect();
-    assert_eq!(names, ["train", "denser", "slower", "cut-ins", "us101-0750", "us101-0805"]);
+    assert_eq!(names, ["train", "denser", "slower", "cut-ins", "gen-us101-0750", "gen-us101-0805"]);
 }

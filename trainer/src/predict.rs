@@ -226,7 +226,14 @@ mod tests {
     fn chunks_of_chunk_rows_give_the_numbers_of_one_call() {
         let n = 2 * Predictor::CHUNK + 100;
         let x = DMatrix::from_fn(n, 1, |r, _| (r as f32 * 0.01).sin());
-        let data = Dataset { input_names: vec![], output_names: vec![], y: x.map(|v| 2.0 * v), x, hash: 0, groups: Vec::new() };
+        let data = Dataset {
+            input_names: vec![],
+            output_names: vec![],
+            y: x.map(|v| 2.0 * v),
+            x,
+            hash: 0,
+            groups: Vec::new(),
+        };
         let arch = Arch { input: 1, hidden: [4, 4], head: Head::Mixture { k: 1, d: 1, sigma_max: 5.0, epsilon: None } };
         for keep in [None, Some(0.8)] {
             let t = train(arch, &data, &TrainConfig { epochs: 1, dropout_keep: keep, ..TrainConfig::default() });

@@ -5,7 +5,7 @@
 //! written beside it) and of the integer controller tick with that network,
 //! on the same frames. One drive per policy family: the paper's
 //! (`firmware-sim/models/mdn_k10.blob`, sparse traffic) and the speed-aware
-//! one (`firmware-sim/models/speed/mdn_k10.blob`, `us101-0750` traffic).
+//! one (`firmware-sim/models/speed/mdn_k10.blob`, `gen-us101-0750` traffic).
 //!
 //! Writes `tests/golden/driving_mdn_k10_fixed.blob`, `tests/golden/replay.txt`,
 //! `tests/golden/driving_speed_mdn_k10_fixed.blob` and `tests/golden/replay_speed.txt`.

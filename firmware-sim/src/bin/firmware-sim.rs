@@ -40,7 +40,7 @@ fn shipped(given: &Option<PathBuf>, rel: &str, flag: &str) -> Result<PathBuf> {
     version,
     about = "Drive the 10 Hz MDN controller firmware on a simulated US-101 highway and reproduce the paper's driving tables",
     long_about = "Runs the no_std controller firmware (the code an ECU runs) against a simulated US-101 highway: \
-                  built-in IDM/MOBIL traffic (presets sparse, us101-0750, us101-0805) or NGSIM trajectory files, replayed \
+                  built-in IDM/MOBIL traffic (presets sparse, gen-us101-0750, gen-us101-0805) or NGSIM trajectory files, replayed \
                   as recorded or reactive. Policies: UALfD (K=10, explained-variance gate), UALfD2 (unexplained), MDN (K=10), \
                   MDN (K=1), RegNet and Safe Mode, all on the same valid starts at 100 % and 80 % density. Writes report.md \
                   (Tables 3-4 with the paper's numbers, starts, completion, collisions by kind), report.json, PNG figures \
@@ -140,7 +140,7 @@ enum Command {
         #[arg(long)]
         ngsim: Vec<PathBuf>,
         /// Built-in traffic presets, comma-separated: sparse (14 vehicles/km/lane, the
-        /// first study's), us101-0750 and us101-0805 (the two NGSIM US-101 periods' density
+        /// first study's), gen-us101-0750 and gen-us101-0805 (generated traffic fitted to the two NGSIM US-101 periods' density
         /// and speed), or all.
         #[arg(long, default_value = "sparse", value_delimiter = ',')]
         traffic: Vec<String>,
@@ -244,7 +244,7 @@ enum Command {
         #[arg(long)]
         ngsim: Vec<PathBuf>,
         /// Only these built-in regimes, comma-separated (train, denser, slower, cut-ins,
-        /// us101-0750, us101-0805); default all.
+        /// gen-us101-0750, gen-us101-0805); default all.
         #[arg(long, value_delimiter = ',')]
         regimes: Vec<String>,
         /// Replay the traffic reactively.

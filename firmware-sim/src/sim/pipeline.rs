@@ -466,7 +466,7 @@ pub fn markdown(e: &Evaluation) -> String {
     for (i, r) in e.densities.iter().enumerate() {
         let paper = PAPER.get(i);
         s += &format!(
-            "\n### {} % density, {} episodes per policy (paper's Table {} in brackets)\n\n",
+            "\n### {} % density, {} episodes per policy (in brackets the paper's Table {}, measured on the real NGSIM US-101 recordings, not on this traffic)\n\n",
             (r.density * 100.0).round(),
             r.rows.first().map_or(0, |x| x.episodes),
             3 + i

@@ -492,12 +492,12 @@ pub fn built_in_regimes() -> Vec<Regime<'static>> {
             TrafficConfig { lane_changing: LaneChanging::AGGRESSIVE, ..base },
         ),
         generated(
-            "us101-0750",
+            "gen-us101-0750",
             TrafficPreset::Us101Early.description(),
             TrafficPreset::Us101Early.config(1, REGIME_FRAMES),
         ),
         generated(
-            "us101-0805",
+            "gen-us101-0805",
             TrafficPreset::Us101Late.description(),
             TrafficPreset::Us101Late.config(1, REGIME_FRAMES),
         ),

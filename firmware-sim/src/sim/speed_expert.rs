@@ -843,7 +843,7 @@ mod tests {
             println!("{preset}: {s:?}");
             assert!(s.starts >= 25, "{preset}: {s:?}");
             // Under the simulator's judge (sim::judge) the expert slowed down
-            // for nothing once in these 30 stop-and-go starts of us101-0805
+            // for nothing once in these 30 stop-and-go starts of gen-us101-0805
             // (it ignores the car behind); at most one in ten is allowed.
             assert!(s.blamed(Blame::Ego) * 10 <= s.starts, "{preset}: {s:?}");
             assert_eq!(s.timed_out, 0, "it never gets stuck: {preset}: {s:?}");

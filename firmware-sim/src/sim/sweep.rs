@@ -16,8 +16,7 @@
 use crate::sim::eval::{EvalConfig, FamilyNet, Models, Policy, Row};
 use crate::sim::pipeline::{
     dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, DemoRow,
-    PipelineConfig,
-    Run,
+    PipelineConfig, Run,
 };
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;

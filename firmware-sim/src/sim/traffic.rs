@@ -173,8 +173,8 @@ impl TrafficPreset {
     pub fn name(self) -> &'static str {
         match self {
             TrafficPreset::Sparse => "sparse",
-            TrafficPreset::Us101Early => "us101-0750",
-            TrafficPreset::Us101Late => "us101-0805",
+            TrafficPreset::Us101Early => "gen-us101-0750",
+            TrafficPreset::Us101Late => "gen-us101-0805",
         }
     }
 
@@ -182,9 +182,11 @@ impl TrafficPreset {
     pub fn description(self) -> &'static str {
         match self {
             TrafficPreset::Sparse => "the original default: ~14 vehicles/km/lane at ~14 m/s, free-flowing",
-            TrafficPreset::Us101Early => "US-101 7:50-8:05: ~41 vehicles/km/lane at ~10 m/s, dense and moving",
+            TrafficPreset::Us101Early => {
+                "generated traffic fitted to NGSIM US-101 7:50-8:05's density and speed: ~41 vehicles/km/lane at ~10 m/s, dense and moving"
+            }
             TrafficPreset::Us101Late => {
-                "US-101 8:05-8:20: ~49 vehicles/km/lane at ~7 m/s, stop-and-go waves from downstream"
+                "generated traffic fitted to NGSIM US-101 8:05-8:20's density and speed: ~49 vehicles/km/lane at ~7 m/s, stop-and-go waves from downstream"
             }
         }
     }
@@ -249,7 +251,11 @@ pub struct UnknownPreset(pub String);
 impl fmt::Display for UnknownPreset {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let names: Vec<&str> = TrafficPreset::ALL.iter().map(|p| p.name()).collect();
-        write!(f, "unknown traffic preset '{}' (valid: {})", self.0, names.join(", "))
+        write!(f, "unknown traffic preset '{}' (valid: {})", self.0, names.join(", "))?;
+        match renamed(&self.0) {
+            Some(new) => write!(f, "; '{}' is generated traffic and is now called '{new}'", self.0),
+            None => Ok(()),
+        }
     }
 }
 
@@ -261,6 +267,12 @@ impl FromStr for TrafficPreset {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         TrafficPreset::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| UnknownPreset(s.to_string()))
     }
+}
+
+/// The names the US-101-fitted presets had before they said that they are
+/// generated (`us101-0750` is now `gen-us101-0750`): refused with a hint.
+pub fn renamed(s: &str) -> Option<&'static str> {
+    TrafficPreset::ALL.into_iter().find(|p| p.name().strip_prefix("gen-") == Some(s)).map(TrafficPreset::name)
 }
 
 // IDM parameters.
@@ -743,13 +755,15 @@ mod tests {
     #[test]
     fn presets_by_name() {
         let names: Vec<String> = TrafficPreset::ALL.iter().map(ToString::to_string).collect();
-        assert_eq!(names, ["sparse", "us101-0750", "us101-0805"]);
+        assert_eq!(names, ["sparse", "gen-us101-0750", "gen-us101-0805"]);
         for p in TrafficPreset::ALL {
             assert_eq!(p.name().parse::<TrafficPreset>(), Ok(p));
             assert!(!p.description().is_empty() && !p.description().contains('\n'));
         }
         let e = "us101".parse::<TrafficPreset>().unwrap_err().to_string();
-        assert_eq!(e, "unknown traffic preset 'us101' (valid: sparse, us101-0750, us101-0805)");
+        assert_eq!(e, "unknown traffic preset 'us101' (valid: sparse, gen-us101-0750, gen-us101-0805)");
+        let e = "us101-0805".parse::<TrafficPreset>().unwrap_err().to_string();
+        assert!(e.ends_with("'us101-0805' is generated traffic and is now called 'gen-us101-0805'"), "{e}");
         assert_eq!(
             TrafficPreset::Sparse.config(7, 42),
             TrafficConfig { seed: 7, frames: 42, ..TrafficConfig::default() }
