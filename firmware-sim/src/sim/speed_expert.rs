@@ -82,9 +82,13 @@ pub const FLOW_MARGIN_M_S: f32 = 2.0;
 /// most this share of [`IDM_ACCEL_M_S2`].
 pub const OVER_SPEED_TERM: f32 = 0.5;
 /// IDM time headway \[s\]. Shorter than the traffic generator's 1.2 s: at 1.2 s
-/// the expert fell behind Safe Mode in dense traffic (US-101 7:50, 495 paired
-/// starts: 21.10 s against 21.04 s), whose equal-braking cap follows closer;
-/// at 0.9 s it is ahead (20.72 s) and the caps keep it collision-free.
+/// the expert is no faster than Safe Mode in dense traffic, whose
+/// equal-braking cap follows closer. Measured by `tests/headway.rs` on 495
+/// development starts of `gen-us101-0750` (traffic seeds 1–3), over the 490
+/// all three completed: at 1.2 s +0.05 s against Safe Mode (95 % interval
+/// −0.01…+0.08), at 0.9 s −0.35 s (−0.41…−0.31); restricted mean times to
+/// the goal 21.08, 20.68 and Safe Mode's 21.03 s; 3, 4 and 2 collisions.
+/// Chosen on development traffic, before the frozen test.
 pub const HEADWAY_S: f32 = 0.9;
 /// IDM jam gap \[m\], also the gap the comfortable cap keeps.
 pub const JAM_GAP_M: f32 = 2.0;
@@ -220,14 +224,15 @@ fn ego_front(ego: &Ego) -> f32 {
     ego.x_m + EGO_LENGTH_M / 2.0
 }
 
-/// IDM acceleration [m/s²] at `v` [m/s] with desired speed `v0` [m/s] behind
-/// `leader` (bumper gap \[m\], speed [m/s]), or on a free road.
-pub fn idm_accel_m_s2(v: f32, v0: f32, leader: Option<(f32, f32)>) -> f32 {
+/// IDM acceleration [m/s²] at `v` [m/s] with desired speed `v0` [m/s] and
+/// time headway `headway_s` \[s\] behind `leader` (bumper gap \[m\], speed
+/// [m/s]), or on a free road.
+pub fn idm_accel_m_s2(v: f32, v0: f32, headway_s: f32, leader: Option<(f32, f32)>) -> f32 {
     // Above the desired speed it slows down gently (IDM's term alone would brake hard).
     let free = (1.0 - (v / v0.max(1.0)).powi(4)).max(-OVER_SPEED_TERM);
     let interaction = leader.map_or(0.0, |(gap, vl)| {
         let s_star =
-            JAM_GAP_M + (v * HEADWAY_S + v * (v - vl) / (2.0 * (IDM_ACCEL_M_S2 * IDM_DECEL_M_S2).sqrt())).max(0.0);
+            JAM_GAP_M + (v * headway_s + v * (v - vl) / (2.0 * (IDM_ACCEL_M_S2 * IDM_DECEL_M_S2).sqrt())).max(0.0);
         (s_star / gap.max(0.1)).powi(2)
     });
     IDM_ACCEL_M_S2 * (free - interaction)
@@ -251,21 +256,25 @@ struct SpeedPlan {
     cap_m_s: f32,
     /// The desired speed [m/s].
     v0: f32,
+    /// IDM's time headway \[s\].
+    headway_s: f32,
 }
 
 impl SpeedPlan {
-    /// On a free road at `v` [m/s] with desired speed `v0` [m/s].
-    fn free(v: f32, v0: f32) -> SpeedPlan {
+    /// On a free road at `v` [m/s] with desired speed `v0` [m/s] and IDM
+    /// time headway `headway_s` \[s\].
+    fn free(v: f32, v0: f32, headway_s: f32) -> SpeedPlan {
         SpeedPlan {
-            idm_m_s: v + idm_accel_m_s2(v, v0, None).max(-IDM_DECEL_M_S2) * TICK_S,
+            idm_m_s: v + idm_accel_m_s2(v, v0, headway_s, None).max(-IDM_DECEL_M_S2) * TICK_S,
             cap_m_s: DESIRED_SPEED_M_S,
             v0,
+            headway_s,
         }
     }
 
     /// Adds a leader at bumper gap `gap_m` \[m\] moving at `v_lead` [m/s].
     fn behind(self, v: f32, gap_m: f32, v_lead: f32, bound: Bound) -> SpeedPlan {
-        let a = idm_accel_m_s2(v, self.v0, Some((gap_m, v_lead))).max(-IDM_DECEL_M_S2);
+        let a = idm_accel_m_s2(v, self.v0, self.headway_s, Some((gap_m, v_lead))).max(-IDM_DECEL_M_S2);
         let comfort =
             max_following_speed(gap_m - JAM_GAP_M, v_lead, DECEL_COMFORT_M_S2).max(v - IDM_DECEL_M_S2 * TICK_S);
         let hard = match bound {
@@ -283,10 +292,11 @@ impl SpeedPlan {
 
 /// The plan of `ego` among `cars`: every car ahead in a lane its body
 /// occupies (hard), and every car ahead in `target` (comfortable; the lane it
-/// is changing to, if any), with desired speed `v0` [m/s].
-fn plan_speed(ego: &Ego, cars: &[Vehicle], target: Option<u8>, v0: f32) -> SpeedPlan {
+/// is changing to, if any), with desired speed `v0` [m/s] and IDM time
+/// headway `headway_s` \[s\].
+fn plan_speed(ego: &Ego, cars: &[Vehicle], target: Option<u8>, v0: f32, headway_s: f32) -> SpeedPlan {
     let (v, front) = (ego.speed_m_s, ego_front(ego));
-    let mut plan = SpeedPlan::free(v, v0);
+    let mut plan = SpeedPlan::free(v, v0, headway_s);
     for c in cars.iter().filter(|c| c.front_m > front) {
         let gap = c.rear_m() - front;
         if ego.shares_lane_with(c) {
@@ -356,7 +366,7 @@ impl Rollout {
 /// predictions of `tracks`. When `lane` is a neighbour of the ego's lane,
 /// the cars in the lane beyond it are also checked as if they moved into it
 /// at the same time (for [`SAFE_S`]).
-fn rollout(ego: &Ego, tracks: &[Track], lane: u8, horizon_s: f32, v0: f32) -> Rollout {
+fn rollout(ego: &Ego, tracks: &[Track], lane: u8, horizon_s: f32, v0: f32, headway_s: f32) -> Rollout {
     let mut e = *ego;
     let mut cars: Vec<Vehicle> = tracks.iter().map(|t| t.car).collect();
     let (mut ahead, mut behind, mut far_conflict) = (None, None, None);
@@ -367,7 +377,7 @@ fn rollout(ego: &Ego, tracks: &[Track], lane: u8, horizon_s: f32, v0: f32) -> Ro
     let shift_m = far.map_or(0.0, |f| lane_centre_m(lane) - lane_centre_m(f));
     let steps = (horizon_s / TICK_S).round() as u32;
     for s in 1..=steps {
-        let v = plan_speed(&e, &cars, Some(lane), v0).target();
+        let v = plan_speed(&e, &cars, Some(lane), v0, headway_s).target();
         e.step(v, yaw_rate(heading_to_lane(&e, lane), e.heading_deg), TICK_S);
         let t = s as f32 * TICK_S;
         for (c, tr) in cars.iter_mut().zip(tracks) {
@@ -406,12 +416,28 @@ pub struct SpeedExpert {
     /// Ticks until the next lane decision.
     hold_ticks: u32,
     previous: HashMap<u32, Vehicle>,
+    /// IDM's time headway of its own following \[s\] ([`HEADWAY_S`] unless
+    /// [`SpeedExpert::with_headway`]).
+    headway_s: f32,
 }
 
 impl SpeedExpert {
     /// A fresh expert with its own coin.
     pub fn new(seed: u64) -> SpeedExpert {
-        SpeedExpert { rng: StdRng::seed_from_u64(seed), target: None, hold_ticks: 0, previous: HashMap::new() }
+        SpeedExpert::with_headway(seed, HEADWAY_S)
+    }
+
+    /// The same with IDM time headway `headway_s` \[s\] for its own following
+    /// (the measurement behind [`HEADWAY_S`]; its model of a new follower
+    /// keeps [`HEADWAY_S`]).
+    pub fn with_headway(seed: u64, headway_s: f32) -> SpeedExpert {
+        SpeedExpert {
+            rng: StdRng::seed_from_u64(seed),
+            target: None,
+            hold_ticks: 0,
+            previous: HashMap::new(),
+            headway_s,
+        }
     }
 
     /// The lane it is driving for, once it has decided.
@@ -453,7 +479,7 @@ impl SpeedExpert {
         let follower_ok = follower.is_none_or(|f| {
             let gap = rear - f.front_m;
             gap >= MIN_GAP_BEHIND_M
-                && idm_accel_m_s2(f.speed_m_s, DESIRED_SPEED_M_S, Some((gap, v))) >= -MOBIL_SAFE_DECEL_M_S2
+                && idm_accel_m_s2(f.speed_m_s, DESIRED_SPEED_M_S, HEADWAY_S, Some((gap, v))) >= -MOBIL_SAFE_DECEL_M_S2
         });
         let leader_ok = leader.is_none_or(|l| {
             let gap = l.rear_m() - front;
@@ -469,7 +495,7 @@ impl SpeedExpert {
         let tracks = self.track(ego, cars);
         let v0 = desired_speed_m_s(ego, cars);
         (1..=LANES).contains(&lane)
-            && SpeedExpert::safe_given(ego, cars, lane, &rollout(ego, &tracks, lane, SAFE_S, v0))
+            && SpeedExpert::safe_given(ego, cars, lane, &rollout(ego, &tracks, lane, SAFE_S, v0, self.headway_s))
     }
 
     /// The lane to drive for this tick.
@@ -479,10 +505,10 @@ impl SpeedExpert {
             // Changing lanes: abort while not yet in the target lane if it
             // stopped being safe; once in it, if going back is clear longer.
             self.hold_ticks = cooldown;
-            let r = rollout(ego, tracks, t, SAFE_S, v0);
+            let r = rollout(ego, tracks, t, SAFE_S, v0, self.headway_s);
             let go_on = if ego.occupies(t) {
                 r.clear_for(SAFE_S) || {
-                    let back = rollout(ego, tracks, lane, SAFE_S, v0).first_conflict_s();
+                    let back = rollout(ego, tracks, lane, SAFE_S, v0, self.headway_s).first_conflict_s();
                     back.is_some_and(|b| r.first_conflict_s().is_none_or(|c| b <= c))
                 }
             } else {
@@ -497,10 +523,10 @@ impl SpeedExpert {
         if ego.speed_m_s < MIN_CHANGE_SPEED_M_S {
             return lane;
         }
-        let keep = rollout(ego, tracks, lane, HORIZON_S, v0).score();
+        let keep = rollout(ego, tracks, lane, HORIZON_S, v0, self.headway_s).score();
         let side = |l: Option<u8>| {
             let l = l.filter(|l| (1..=LANES).contains(l))?;
-            let r = rollout(ego, tracks, l, HORIZON_S, v0);
+            let r = rollout(ego, tracks, l, HORIZON_S, v0, self.headway_s);
             (r.score() >= keep + GAIN_M && SpeedExpert::safe_given(ego, cars, l, &r)).then_some((l, r.score()))
         };
         let choice = match (side(lane.checked_sub(1)), side(lane.checked_add(1))) {
@@ -544,7 +570,7 @@ impl SpeedExpert {
         };
         let heading = target.map_or(0.0, |t| heading_to_lane(ego, t));
         let changing = target.filter(|&t| Some(t) != lane_of(ego.y_m));
-        let mut plan = plan_speed(ego, cars, changing, v0);
+        let mut plan = plan_speed(ego, cars, changing, v0, self.headway_s);
         // Cars about to cut in are followed comfortably before they arrive.
         let front = ego_front(ego);
         for tr in tracks.iter().filter(|tr| tr.car.front_m > front && !ego.shares_lane_with(&tr.car)) {
@@ -604,8 +630,12 @@ impl ExpertEpisode {
 /// [`crate::sim::episode::run_with_sensors`] does: it ends at the first
 /// contact or when the ego's front reaches the goal.
 pub fn drive(rec: &Recording, start: &Start, seed: u64, limit_s: f32) -> ExpertEpisode {
+    drive_with(rec, start, SpeedExpert::new(seed), limit_s)
+}
+
+/// [`drive`] with a given expert (e.g. [`SpeedExpert::with_headway`]).
+pub fn drive_with(rec: &Recording, start: &Start, mut expert: SpeedExpert, limit_s: f32) -> ExpertEpisode {
     let mut ego = start.ego;
-    let mut expert = SpeedExpert::new(seed);
     let mut replay = Replay::new(rec, start.frame, Some(start.vehicle), false);
     let mut judge = Judge::new(&[JudgeParams::default()], TICK_S);
     let mut out = ExpertEpisode { rows: Vec::new(), contact: None, elapsed_s: None, lane_changes: [0; 2] };

@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""The synthetic study (paper Sec. V) over several seeds.
+
+Reads the metrics.json of one `mdn-train study --seed S --out DIR` run per
+seed and prints, per scenario, model and measure, the AUROC for the special
+quadrant as median [min-max] over the seeds, and the paired differences the
+docs compare (per seed, then median [range]). Standard library only:
+
+    for s in 1 2 3 4 5; do mdn-train study --seed $s --quiet --out study-$s; done
+    python3 scripts/synthetic_seeds.py study-1 study-2 study-3 study-4 study-5
+"""
+
+import json
+import pathlib
+import statistics
+import sys
+
+# (scenario, (model, measure), (model, measure)): A minus B, per seed.
+PAIRS = [
+    ("absence", ("MDN K=10", "explained"), ("MDN K=10", "unexplained")),
+    ("absence", ("MDN K=10", "explained"), ("MDN K=1", "unexplained")),
+    ("absence", ("MDN K=10", "explained"), ("MC dropout", "aleatoric")),
+    ("absence", ("MDN K=10", "explained"), ("MC dropout", "epistemic")),
+]
+
+
+def cell(values):
+    return f"{statistics.median(values):.3f} [{min(values):.3f}–{max(values):.3f}]"
+
+
+def main():
+    dirs = [pathlib.Path(a) for a in sys.argv[1:]]
+    if not dirs:
+        sys.exit(__doc__)
+    runs = []
+    for d in dirs:
+        try:
+            m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            sys.exit(f"{d / 'metrics.json'}: {e}")
+        runs.append({(x["scenario"], x["model"], x["measure"]): x["auroc"] for x in m["measures"]})
+    seeds = [json.loads((d / "metrics.json").read_text(encoding="utf-8"))["config"]["seed"] for d in dirs]
+    keys = [k for k in runs[0] if all(k in r for r in runs)]
+    print(f"Seeds {seeds}: AUROC of each measure for the special quadrant, median [min–max].\n")
+    print("| scenario | model | measure | AUROC |\n|---|---|---|---|")
+    for k in keys:
+        print(f"| {k[0]} | {k[1]} | {k[2]} | {cell([r[k] for r in runs])} |")
+    print("\nPaired AUROC differences (A − B, per seed), median [min–max], and the seeds where A > B:\n")
+    print("| scenario | A | B | A − B | A > B in |\n|---|---|---|---|---|")
+    for scenario, a, b in PAIRS:
+        ka, kb = (scenario, *a), (scenario, *b)
+        if ka not in keys or kb not in keys:
+            continue
+        d = [r[ka] - r[kb] for r in runs]
+        wins = sum(x > 0 for x in d)
+        print(f"| {scenario} | {' '.join(a)} | {' '.join(b)} | {cell(d)} | {wins} of {len(d)} |")
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except BrokenPipeError:
+        sys.exit(0)
