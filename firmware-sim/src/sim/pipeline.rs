@@ -471,18 +471,20 @@ pub fn markdown(e: &Evaluation) -> String {
             r.rows.first().map_or(0, |x| x.episodes),
             3 + i
         );
-        s += "| policy | collisions [%] | caused by the ego [%] | completed [%] | timed out [%] | elapsed, completed [s] | min. dist. [m] | lane dev. [mm] | lane dev. [deg] | lane changes | time in safe mode | first-tick collisions | NaN commands |";
+        s += "| policy | collisions [%] [Wilson 95 %] | caused by the ego [%] [Wilson 95 %] | completed [%] | timed out [%] | elapsed, completed [s] | min. dist. [m] | lane dev. [mm] | lane dev. [deg] | lane changes | time in safe mode | first-tick collisions | NaN commands |";
         s += if e.reactive { " IDM cars per episode |\n" } else { "\n" };
         s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|";
         s += if e.reactive { "---|\n" } else { "\n" };
         for (p, row) in r.rows.iter().enumerate() {
             let pp = paper.and_then(|t| t.get(p)).copied().unwrap_or([f64::NAN; 6]);
             s += &format!(
-                "| {} | {:.2} ({:.2}) | {:.2} | {:.1} | {:.1} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} % | {} | {} |",
+                "| {} | {:.2} {} ({:.2}) | {:.2} {} | {:.1} | {:.1} | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.1} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} % | {} | {} |",
                 row.policy,
                 row.collision_pct,
+                wilson_cell(row.collision_pct, row.episodes),
                 pp[0],
                 row.ego_caused_pct,
+                wilson_cell(row.ego_caused_pct, row.episodes),
                 row.completed_pct,
                 row.timeout_pct,
                 row.elapsed_s,
@@ -524,6 +526,18 @@ pub fn markdown(e: &Evaluation) -> String {
         }
     }
     s
+}
+
+/// The 95 % Wilson interval \[%\] of a rate of `pct` % over `n` episodes.
+fn wilson_pct(pct: f64, n: usize) -> [f64; 2] {
+    let (lo, hi) = trainer::stats::wilson((pct / 100.0 * n as f64).round() as usize, n);
+    [100.0 * lo, 100.0 * hi]
+}
+
+/// [`wilson_pct`] as a table cell, `[lo–hi]`.
+fn wilson_cell(pct: f64, n: usize) -> String {
+    let [lo, hi] = wilson_pct(pct, n);
+    format!("[{lo:.1}–{hi:.1}]")
 }
 
 /// Collisions of each policy by kind of contact ([`Contact`]): the rule
@@ -571,6 +585,8 @@ pub fn json(e: &Evaluation) -> serde_json::Value {
             "density": r.density,
             "rows": r.rows.iter().map(|x| json!({
                 "policy": x.policy, "episodes": x.episodes, "collision_pct": x.collision_pct,
+                "collision_ci95_pct": wilson_pct(x.collision_pct, x.episodes),
+                "ego_caused_ci95_pct": wilson_pct(x.ego_caused_pct, x.episodes),
                 "ego_caused_collision_pct": x.ego_caused_pct,
                 "first_tick_collisions": x.first_tick_collisions,
                 "completed_pct": x.completed_pct, "timeout_pct": x.timeout_pct,
