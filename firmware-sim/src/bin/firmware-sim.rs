@@ -79,9 +79,9 @@ impl Replay {
 /// Frames of a generated recording (150 s at 10 Hz).
 const GENERATED_FRAMES: u32 = 1500;
 
-/// The traffic, replay and size of a study over all presets (seeds, sweep).
+/// The traffic, replay and size of a study over all presets (seeds, sweep, study).
 #[derive(clap::Args)]
-struct StudyArgs {
+struct RunArgs {
     /// Built-in traffic presets, comma-separated (as for eval), or all.
     #[arg(long, default_value = "all", value_delimiter = ',')]
     traffic: Vec<String>,
@@ -91,6 +91,13 @@ struct StudyArgs {
     /// Episodes per density and policy.
     #[arg(long, default_value_t = 500)]
     episodes: usize,
+}
+
+/// [`RunArgs`] and the evaluation traffic's seed (seeds, sweep).
+#[derive(clap::Args)]
+struct StudyArgs {
+    #[command(flatten)]
+    run: RunArgs,
     /// Seed of the evaluation's traffic.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -196,15 +203,8 @@ enum Command {
         /// Seed of the evaluation traffic [default: the frozen test seed].
         #[arg(long, default_value_t = firmware_sim::sim::study::TEST_TRAFFIC_SEED)]
         traffic_seed: u64,
-        /// Built-in traffic presets, comma-separated, or all.
-        #[arg(long, default_value = "all", value_delimiter = ',')]
-        traffic: Vec<String>,
-        /// Replay mode of the traffic.
-        #[arg(long, value_enum, default_value_t = Replay::Both)]
-        replay: Replay,
-        /// Starts per run (policy and seed).
-        #[arg(long, default_value_t = 500)]
-        episodes: usize,
+        #[command(flatten)]
+        run: RunArgs,
     },
     /// The variance gate's operating curve: UALfD and UALfD2 at thresholds from percentiles
     /// 50-99.9 of their variance on the MDN's validation rows (and the paper's -2), MDN (K=10)
@@ -393,40 +393,45 @@ fn main() -> ExitCode {
             Ok(())
         })(),
         Command::Faults { blob, out, episodes, seed } => faults(blob, out, *episodes, *seed),
-        Command::Study { out, family, training_seeds, traffic_seed, traffic, replay, episodes } => (|| {
-            use firmware_sim::sim::study;
-            if *episodes == 0 {
-                anyhow::bail!("--episodes must be at least 1 (got 0)");
-            }
-            let seeds =
-                if training_seeds.is_empty() { study::TEST_TRAINING_SEEDS.to_vec() } else { training_seeds.clone() };
-            let start = Instant::now();
-            let runs = preset_runs(traffic, *replay)?;
-            let work = tempfile::Builder::new()
-                .prefix("firmware-sim-study-")
-                .tempdir()
-                .context("cannot create a temporary directory for the study's blobs")?;
-            let all = study::run(*family, &seeds, &runs, *episodes, *traffic_seed, work.path(), true)?;
-            let md = study::markdown(*family, *traffic_seed, &all);
-            let title = format!(
+        Command::Study { out, family, training_seeds, traffic_seed, run: RunArgs { traffic, replay, episodes } } => {
+            (|| {
+                use firmware_sim::sim::study;
+                if *episodes == 0 {
+                    anyhow::bail!("--episodes must be at least 1 (got 0)");
+                }
+                let seeds = if training_seeds.is_empty() {
+                    study::TEST_TRAINING_SEEDS.to_vec()
+                } else {
+                    training_seeds.clone()
+                };
+                let start = Instant::now();
+                let runs = preset_runs(traffic, *replay)?;
+                let work = tempfile::Builder::new()
+                    .prefix("firmware-sim-study-")
+                    .tempdir()
+                    .context("cannot create a temporary directory for the study's blobs")?;
+                let all = study::run(*family, &seeds, &runs, *episodes, *traffic_seed, work.path(), true)?;
+                let md = study::markdown(*family, *traffic_seed, &all);
+                let title = format!(
                 "# The driving study\n\n`firmware-sim study --family {} --training-seeds {} --traffic-seed {traffic_seed} --episodes {episodes}` ({:.0} s)\n\n",
                 family.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string()),
                 seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","),
                 start.elapsed().as_secs_f64()
             );
-            firmware_sim::sim::pipeline::write_staged(out, |dir| {
-                std::fs::write(dir.join("study.md"), title.clone() + &md)?;
-                std::fs::write(
-                    dir.join("study.json"),
-                    serde_json::to_string_pretty(&study::json(*family, *traffic_seed, &all))?,
-                )?;
-                let f = std::fs::File::create(dir.join("episodes.jsonl.gz"))?;
-                study::write_episodes(std::io::BufWriter::new(f), &all)?;
-                Ok(vec!["study.md".into(), "study.json".into(), "episodes.jsonl.gz".into()])
-            })?;
-            say(&md)?;
-            say(&format!("study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
-        })(),
+                firmware_sim::sim::pipeline::write_staged(out, |dir| {
+                    std::fs::write(dir.join("study.md"), title.clone() + &md)?;
+                    std::fs::write(
+                        dir.join("study.json"),
+                        serde_json::to_string_pretty(&study::json(*family, *traffic_seed, &all))?,
+                    )?;
+                    let f = std::fs::File::create(dir.join("episodes.jsonl.gz"))?;
+                    study::write_episodes(std::io::BufWriter::new(f), &all)?;
+                    Ok(vec!["study.md".into(), "study.json".into(), "episodes.jsonl.gz".into()])
+                })?;
+                say(&md)?;
+                say(&format!("study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
+            })()
+        }
         Command::Shift { out, seed, episodes, ngsim, regimes, reactive } => (|| {
             use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig};
             if *episodes == 0 {
@@ -460,25 +465,25 @@ fn main() -> ExitCode {
             say(&format!("shift study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
         Command::Sweep { models, out, study } => (|| {
-            let cfg = eval_cfg(study.episodes, study.seed);
+            let cfg = eval_cfg(study.run.episodes, study.seed);
             if cfg.episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
             let start = Instant::now();
-            let runs = preset_runs(&study.traffic, study.replay)?;
+            let runs = preset_runs(&study.run.traffic, study.run.replay)?;
             let models = shipped(models, SHIPPED_MODELS, "--models DIR")?;
             let md = firmware_sim::sim::sweep::run(&models, out, &runs, &cfg, true)?;
             say(&md)?;
             say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
         Command::Seeds { out, count, first, family, study } => (|| {
-            let (episodes, seed) = (study.episodes, study.seed);
+            let (episodes, seed) = (study.run.episodes, study.seed);
             let cfg = eval_cfg(episodes, seed);
             if cfg.episodes == 0 || *count == 0 {
                 anyhow::bail!("--episodes and --count must be at least 1 (got {episodes} and {count})");
             }
             let start = Instant::now();
-            let runs = preset_runs(&study.traffic, study.replay)?;
+            let runs = preset_runs(&study.run.traffic, study.run.replay)?;
             let seeds: Vec<u64> = (*first..first.saturating_add(*count)).collect();
             // The trained blobs go to a temporary directory, removed on every exit.
             let work = tempfile::Builder::new()
