@@ -529,13 +529,13 @@ pub fn markdown(e: &Evaluation) -> String {
 }
 
 /// The 95 % Wilson interval \[%\] of a rate of `pct` % over `n` episodes.
-fn wilson_pct(pct: f64, n: usize) -> [f64; 2] {
+pub fn wilson_pct(pct: f64, n: usize) -> [f64; 2] {
     let (lo, hi) = trainer::stats::wilson((pct / 100.0 * n as f64).round() as usize, n);
     [100.0 * lo, 100.0 * hi]
 }
 
 /// [`wilson_pct`] as a table cell, `[lo–hi]`.
-fn wilson_cell(pct: f64, n: usize) -> String {
+pub fn wilson_cell(pct: f64, n: usize) -> String {
     let [lo, hi] = wilson_pct(pct, n);
     format!("[{lo:.1}–{hi:.1}]")
 }

@@ -15,8 +15,8 @@
 
 use crate::sim::eval::{EvalConfig, FamilyNet, Models, Policy, Row};
 use crate::sim::pipeline::{
-    dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, write_staged, DemoRow,
-    PipelineConfig, Run,
+    dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, wilson_cell, write_staged,
+    DemoRow, PipelineConfig, Run,
 };
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
@@ -203,15 +203,17 @@ pub fn markdown(thresholds: &[Threshold], calibrated: Option<f32>, seed: u64, cu
     };
     for c in curves {
         s += &format!(
-            "\n## {} ({} episodes per policy)\n\n| policy | caused by the ego [%] | collisions [%] | time in safe mode [%] | completed [%] | elapsed, completed [s] |\n|---|---|---|---|---|---|\n",
+            "\n## {} ({} episodes per policy)\n\n| policy | collisions [%] [Wilson 95 %] | caused by the ego [%] [Wilson 95 %] | time in safe mode [%] | completed [%] | elapsed, completed [s] |\n|---|---|---|---|---|---|\n",
             c.title, c.episodes
         );
         for r in &c.rows {
             s += &format!(
-                "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+                "| {} | {:.1} {} | {:.1} {} | {:.1} | {:.1} | {:.2} |\n",
                 r.policy,
-                r.ego_caused_pct,
                 r.collision_pct,
+                wilson_cell(r.collision_pct, r.episodes),
+                r.ego_caused_pct,
+                wilson_cell(r.ego_caused_pct, r.episodes),
                 100.0 * r.safe_share,
                 r.completed_pct,
                 r.elapsed_s
