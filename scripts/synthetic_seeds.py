@@ -8,6 +8,9 @@ docs compare (per seed, then median [range]). Standard library only:
 
     for s in 1 2 3 4 5; do mdn-train study --seed $s --quiet --out study-$s; done
     python3 scripts/synthetic_seeds.py study-1 study-2 study-3 study-4 study-5
+
+Each argument is a study's output folder or its metrics.json; the committed
+five seeds: python3 scripts/synthetic_seeds.py docs/study/seeds/metrics_seed*.json
 """
 
 import json
@@ -29,17 +32,18 @@ def cell(values):
 
 
 def main():
-    dirs = [pathlib.Path(a) for a in sys.argv[1:]]
-    if not dirs:
+    paths = [pathlib.Path(a) for a in sys.argv[1:]]
+    if not paths:
         sys.exit(__doc__)
-    runs = []
-    for d in dirs:
+    runs, seeds = [], []
+    for p in paths:
+        f = p / "metrics.json" if p.is_dir() else p
         try:
-            m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            sys.exit(f"{d / 'metrics.json'}: {e}")
-        runs.append({(x["scenario"], x["model"], x["measure"]): x["auroc"] for x in m["measures"]})
-    seeds = [json.loads((d / "metrics.json").read_text(encoding="utf-8"))["config"]["seed"] for d in dirs]
+            m = json.loads(f.read_text(encoding="utf-8"))
+            runs.append({(x["scenario"], x["model"], x["measure"]): x["auroc"] for x in m["measures"]})
+            seeds.append(m["config"]["seed"])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            sys.exit(f"{f}: {e}")
     keys = [k for k in runs[0] if all(k in r for r in runs)]
     print(f"Seeds {seeds}: AUROC of each measure for the special quadrant, median [min–max].\n")
     print("| scenario | model | measure | AUROC |\n|---|---|---|---|")
