@@ -224,7 +224,7 @@ pub struct Row {
     /// Mean replayed cars switched to IDM per episode (reactive mode).
     pub switched_cars: f64,
     /// Share of episodes with a collision the ego caused [%] (the rest were
-    /// replayed cars driving into it; see [`crate::sim::world::blame`]).
+    /// replayed cars driving into it; see [`crate::sim::judge`]).
     pub ego_caused_pct: f64,
     /// Mean of the per-episode minimum distance to cars \[m\].
     pub min_distance_m: f64,
