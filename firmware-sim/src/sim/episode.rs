@@ -189,6 +189,9 @@ pub struct EpisodeResult {
     pub contact_by_variant: Vec<Contact>,
     /// The tick (0-based) at whose end the collision happened.
     pub collision_tick: Option<usize>,
+    /// Ticks driven: to the goal, the collision or the time limit (kept
+    /// when the evaluation drops [`EpisodeResult::steps`]).
+    pub ticks: usize,
     /// Time to the goal \[s\], if reached.
     pub elapsed_s: Option<f32>,
     /// Neither collided nor reached the goal within the time limit.
@@ -300,6 +303,7 @@ pub fn run_with_sensors(
         contact,
         contact_by_variant: collision.clone().unwrap_or_default(),
         collision_tick: contact.map(|_| steps.len() - 1),
+        ticks: steps.len(),
         elapsed_s: elapsed,
         timed_out: collision.is_none() && elapsed.is_none(),
         min_distance_m: min_d,
@@ -335,6 +339,7 @@ mod tests {
             assert_eq!(r.safe_share, 1.0);
             assert!(r.collision_tick != Some(0), "a valid start never collides at once");
             assert_eq!(r.traffic.len(), r.steps.len());
+            assert_eq!(r.ticks, r.steps.len());
             assert!(r.traffic[0].iter().all(|c| c.id != start.vehicle), "the replaced vehicle is gone");
             assert!(r.min_distance_m.is_finite() && r.min_distance_m >= 0.0);
             assert!(r.elapsed_s.is_some() || r.collided || r.timed_out);

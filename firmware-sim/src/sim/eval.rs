@@ -383,7 +383,7 @@ impl Outcome {
             contact: r.contact,
             contact_by_variant: r.contact_by_variant.clone(),
             elapsed_s: r.elapsed_s,
-            end_s: r.steps.len() as f32 * ualfd_controller::TICK_S,
+            end_s: r.ticks as f32 * ualfd_controller::TICK_S,
             safe_share: r.safe_share,
         }
     }
@@ -779,6 +779,7 @@ mod tests {
             contact: None,
             contact_by_variant: Vec::new(),
             collision_tick: None,
+            ticks: n,
             elapsed_s: None,
             timed_out: false,
             switched_cars: 0,
@@ -792,6 +793,16 @@ mod tests {
             nan_commands: 0,
             steps,
         }
+    }
+
+    #[test]
+    fn an_outcome_keeps_the_end_time_when_the_ticks_are_dropped() {
+        let mut crash = episode(37, true, |_| 0.01);
+        crash.contact = Some(Contact::RearEnded);
+        crash.steps.clear();
+        let o = Outcome::of(&crash);
+        assert!((o.end_s - 3.7).abs() < 1e-5, "{}", o.end_s);
+        assert!(o.collided() && !o.ego_caused() && o.elapsed_s.is_none());
     }
 
     #[test]
