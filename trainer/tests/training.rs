@@ -9,7 +9,7 @@ use trainer::data::Dataset;
 use trainer::export::{from_blob, to_blob};
 use trainer::loss::row_mixture;
 use trainer::model::{forward, Arch, Head, Workspace};
-use trainer::train::{check_converged, evaluate_loss, train, Diverged, TrainConfig, DIVERGED_FACTOR};
+use trainer::train::{check_converged, evaluate_loss, train, validation_split, Diverged, TrainConfig, DIVERGED_FACTOR};
 
 /// y = ±g(x), g(x) = 1 + x, each branch with probability ½, x ∈ [−1, 1].
 fn bimodal(n: usize, seed: u64) -> Dataset {
@@ -217,4 +217,29 @@ fn two_threads_are_deterministic_and_train_as_well() {
     let one = train(arch, &data, &config(8));
     let (la, l1) = (a.history.last().unwrap().val, one.history.last().unwrap().val);
     assert!((la - l1).abs() < 0.25, "2 threads val loss {la}, 1 thread {l1}");
+}
+
+#[test]
+fn the_validation_split_keeps_groups_whole() {
+    // 40 groups of 10 to 19 rows: whole groups held out, about 10 % of the rows.
+    let mut data = bimodal(0, 1);
+    let groups: Vec<u64> = (0..40u64).flat_map(|g| std::iter::repeat_n(g, 10 + (g as usize % 10))).collect();
+    let n = groups.len();
+    data.x = DMatrix::from_fn(n, 1, |r, _| r as f32);
+    data.y = DMatrix::from_fn(n, 1, |r, _| r as f32);
+    data.groups = groups.clone();
+    let cfg = config(1);
+    let (val, train) = validation_split(&data, &cfg);
+    assert_eq!(val.len() + train.len(), n);
+    let held: std::collections::HashSet<u64> = val.iter().map(|&r| groups[r]).collect();
+    assert!(train.iter().all(|&r| !held.contains(&groups[r])), "a group on both sides");
+    let wanted = (n as f64 * cfg.val_fraction).round() as usize;
+    assert!(val.len() >= wanted && val.len() < wanted + 19, "{} validation rows for {wanted} wanted", val.len());
+    assert_eq!(validation_split(&data, &cfg), (val.clone(), train.clone()), "seeded");
+    // One group only: it stays in training.
+    data.groups = vec![7; n];
+    assert_eq!(validation_split(&data, &cfg).0.len(), 0);
+    // Without groups the split is by rows, as before.
+    data.groups.clear();
+    assert_eq!(validation_split(&data, &cfg).0.len(), wanted);
 }
