@@ -298,14 +298,14 @@ pub fn run_with_sensors(
     let n = steps.len().max(1) as f32;
     let contact = collision.as_ref().and_then(|c| c.get(PRIMARY).copied());
     EpisodeResult {
-        collided: collision.is_some(),
+        collided: contact.is_some(),
         blame: contact.map(Contact::blame),
         contact,
-        contact_by_variant: collision.clone().unwrap_or_default(),
+        contact_by_variant: collision.unwrap_or_default(),
         collision_tick: contact.map(|_| steps.len() - 1),
         ticks: steps.len(),
         elapsed_s: elapsed,
-        timed_out: collision.is_none() && elapsed.is_none(),
+        timed_out: contact.is_none() && elapsed.is_none(),
         min_distance_m: min_d,
         lane_dev_mm: dev_m / n * 1000.0,
         lane_dev_deg: dev_deg / n,

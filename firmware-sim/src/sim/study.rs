@@ -61,6 +61,10 @@ pub const LABELS: [&str; 9] = [
     "UALfD, gap 2.5 m",
 ];
 
+/// UALfD's and Safe Mode's indices in [`LABELS`] and [`policies`].
+const UALFD: usize = 0;
+const SAFE_MODE: usize = 6;
+
 /// The policies of [`LABELS`] for one seed: `ualfd2_p99` is UALfD2's own
 /// calibrated threshold (ln).
 pub fn policies(ualfd2_p99: f32) -> Vec<Policy> {
@@ -81,7 +85,7 @@ pub fn policies(ualfd2_p99: f32) -> Vec<Policy> {
 /// Each asks one question: is the variance gate safer than no gate, than
 /// Safe Mode, than the same gap margin without a variance, and is UALfD2
 /// at its own threshold different from at the paper's.
-pub const COMPARISONS: [(usize, usize); 6] = [(0, 6), (0, 3), (0, 7), (8, 3), (2, 1), (2, 0)];
+pub const COMPARISONS: [(usize, usize); 6] = [(UALFD, SAFE_MODE), (UALFD, 3), (UALFD, 7), (8, 3), (2, 1), (2, UALFD)];
 
 /// One training seed's part of the study.
 pub struct SeedRun {
@@ -303,12 +307,7 @@ pub fn markdown(family: Family, traffic_seed: u64, all: &[SeedRun]) -> String {
         let keys = &e.keys;
         let n = keys.len();
         let horizon = f64::from(e.limit_s);
-        let (recs, _) = {
-            let mut ids: Vec<u64> = keys.iter().map(|k| k.recording).collect();
-            ids.sort_unstable();
-            ids.dedup();
-            (ids.len(), ())
-        };
+        let recs = keys.iter().map(|k| k.recording).collect::<std::collections::BTreeSet<_>>().len();
         s += &format!(
             "\n## {}\n\n{n} starts from {recs} recordings per policy and seed; time limit {:.0} s.\n\n\
              | policy | collisions [%] | caused by the ego [%] | completed [%] | restricted mean time to goal [s] | in safe mode [%] |\n|---|---|---|---|---|---|\n",
@@ -392,7 +391,7 @@ fn sensitivity(all: &[SeedRun]) -> String {
                         .sum();
                     100.0 * hits as f64 / o.iter().map(|x| x.len()).sum::<usize>().max(1) as f64
                 };
-                format!("{:.1} / {:.1}", pct(6), pct(0))
+                format!("{:.1} / {:.1}", pct(SAFE_MODE), pct(UALFD))
             })
             .collect();
         s += &format!("| {}, {} | {} |\n", params.hard_brake_m_s2, params.window_s, cells.join(" | "));
