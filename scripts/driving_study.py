@@ -3,9 +3,9 @@
 
 Reads episodes.jsonl.gz (written by `firmware-sim study`), and prints per run
 and policy the collision and ego-caused rates (mean over the training seeds)
-with Wilson 95 % intervals, and the exact McNemar test of each compared pair
-per seed. With --check it also compares the counts with study.json beside it
-and exits 1 on any difference. Standard library only:
+with Wilson 95 % intervals, and the exact McNemar test of each pair the study compares (read from
+study.json beside it) per seed. With --check it also compares the counts with
+study.json and exits 1 on any difference. Standard library only:
 
     python3 scripts/driving_study.py docs/driving/study/episodes.jsonl.gz --check
 """
@@ -19,17 +19,6 @@ import pathlib
 import sys
 
 Z_95 = 1.959963984540054
-# (A, B) label pairs the study compares (firmware-sim/src/sim/study.rs, COMPARISONS).
-COMPARISONS = [
-    ("UALfD", "Safe Mode"),
-    ("UALfD", "MDN (K=10)"),
-    ("UALfD", "MDN (K=10), gap 1.5 m"),
-    ("UALfD, gap 2.5 m", "MDN (K=10)"),
-    ("UALfD2 (own p99)", "UALfD2 (-2)"),
-    ("UALfD2 (own p99)", "UALfD"),
-]
-
-
 def wilson(k, n):
     """95 % Wilson interval of k events in n trials."""
     if n == 0:
@@ -59,6 +48,12 @@ def main():
             lines = [json.loads(l) for l in f]
     except (OSError, ValueError) as e:
         sys.exit(f"{args.episodes}: {e}")
+    summary = args.episodes.parent / "study.json"
+    try:
+        study = json.loads(summary.read_text(encoding="utf-8"))
+        comparisons = [tuple(pair) for pair in study["comparisons"]]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        sys.exit(f"{summary}: {e!r}")
     # (run, policy, seed) -> {start key: episode}
     cells = collections.defaultdict(dict)
     for e in lines:
@@ -89,7 +84,7 @@ def main():
                 cells_txt.append(f"{100 * mean / n:.1f} ({100 * lo:.1f}–{100 * hi:.1f})")
             print(f"| {p} | {' | '.join(cells_txt)} |")
         print("\n| A vs B | per seed: only A collided / only B / McNemar p |\n|---|---|")
-        for a, b in COMPARISONS:
+        for a, b in comparisons:
             if (run, a, seeds[0]) not in cells or (run, b, seeds[0]) not in cells:
                 continue
             out = []
@@ -102,7 +97,6 @@ def main():
                 out.append(f"{only_a}/{only_b}/{mcnemar(only_a, only_b):.3f}")
             print(f"| {a} vs {b} | {', '.join(out)} |")
     if args.check:
-        study = json.loads((args.episodes.parent / "study.json").read_text(encoding="utf-8"))
         bad = 0
         for r in study["runs"]:
             for p in r["policies"]:

@@ -21,6 +21,12 @@ pub const SAFE_GAP_M: f32 = 3.0;
 /// Gap its emergency-braking cap keeps to the car ahead \[m\].
 pub const EMERGENCY_GAP_M: f32 = 1.0;
 
+/// How far ahead the speed-aware family's rear floor looks at the car
+/// behind \[s\] ([`rear_floor`]).
+pub const REAR_HORIZON_S: f32 = 2.0;
+/// Gap the rear floor keeps to the car behind over that horizon \[m\].
+pub const REAR_GAP_M: f32 = SAFE_GAP_M;
+
 /// Wraps an angle \[deg\] to `(−180, 180]`.
 pub fn wrap_deg(a: f32) -> f32 {
     let r = a - 360.0 * libm::floorf((a + 180.0) / 360.0);
@@ -95,6 +101,22 @@ pub fn within_stopping_caps(f: &SensorFrame, wanted: f32) -> f32 {
         .max(f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S)
         .min(cap(EMERGENCY_GAP_M, DECEL_MAX_M_S2));
     reachable_speed(v, f.ego_speed_m_s)
+}
+
+/// The speed-aware family's rear floor [m/s]: the lowest speed at which the
+/// car behind in the own lane, were it to keep its measured speed, stays at
+/// least [`REAR_GAP_M`] behind for the next [`REAR_HORIZON_S`]:
+/// `vB_C − (dB_C − REAR_GAP_M) / REAR_HORIZON_S`. 0 without a car behind
+/// in range. The learned acceleration is raised to it before the stopping
+/// caps ([`within_stopping_caps`]), so the car ahead still wins: the rule is
+/// the controller's, not learned, and plays the part of the paper's safe
+/// rule `vB_C + 3` within 3 m, which looks at the car behind only once it
+/// is that close.
+pub fn rear_floor(f: &SensorFrame) -> f32 {
+    let back = f.back_m[1];
+    f.speed_back_m_s
+        .filter(|_| back < SENSING_RANGE_M)
+        .map_or(0.0, |v_back| v_back - (back - REAR_GAP_M) / REAR_HORIZON_S)
 }
 
 #[cfg(test)]
@@ -208,6 +230,38 @@ mod tests {
         }
         assert!(ego < 0.1 && gap >= 2.0, "stopped {gap} m behind");
         assert!(hardest <= DECEL_COMFORT_M_S2 + 1e-3, "no harder than comfortable: {hardest}");
+    }
+
+    #[test]
+    fn the_rear_floor_keeps_a_closing_follower_behind() {
+        let mut f = frame();
+        f.speed_back_m_s = None;
+        assert_eq!(rear_floor(&f), 0.0, "nobody behind");
+        f.speed_back_m_s = Some(20.0);
+        f.back_m[1] = SENSING_RANGE_M;
+        assert_eq!(rear_floor(&f), 0.0, "out of range");
+        f.back_m[1] = REAR_GAP_M;
+        assert_eq!(rear_floor(&f), 20.0, "at the gap: the follower's speed");
+        f.back_m[1] = REAR_GAP_M + 2.0 * REAR_HORIZON_S;
+        assert!((rear_floor(&f) - 18.0).abs() < 1e-5, "2 m/s slower closes the gap in the horizon");
+        // A follower at 20 m/s, 20 m behind the ego at 16 m/s with the road
+        // clear ahead: raising the wanted speed to the floor, the car stays
+        // clear of it (the follower does not brake).
+        let (mut gap, mut ego) = (20.0f32, 16.0f32);
+        for _ in 0..100 {
+            let g = SensorFrame {
+                front_m: [60.0; 3],
+                back_m: [60.0, gap, 60.0],
+                speed_front_m_s: None,
+                speed_back_m_s: Some(20.0),
+                ego_speed_m_s: ego,
+                ..f
+            };
+            ego = within_stopping_caps(&g, ego.max(rear_floor(&g)));
+            gap += (ego - 20.0) * TICK_S;
+            assert!(gap > EMERGENCY_GAP_M, "gap {gap}");
+        }
+        assert!(ego > 19.0, "matches the follower's speed: {ego}");
     }
 
     #[test]

@@ -20,7 +20,7 @@
 //! back; without the hold a gap gate lets the car leave safe mode at
 //! exactly the gate's gap and cover it at 90 km/h in the next tick.
 
-use super::control::{heading_controller, safe_controller, within_stopping_caps, Command};
+use super::control::{heading_controller, rear_floor, safe_controller, within_stopping_caps, Command};
 use super::frame::{FrameFault, SensorFrame};
 use super::plausibility::{Implausible, Plausibility};
 use super::policy::PolicyNet;
@@ -186,6 +186,9 @@ pub struct Controller<'n, N: PolicyNet> {
     hold: u8,
     lane_speed_m_s: Option<f32>,
     plausibility: Plausibility,
+    /// Whether an implausible frame sends the tick to safe mode (always, but
+    /// in the studies' ablation [`Controller::without_plausibility_checks`]).
+    check_plausibility: bool,
     /// Implausible frames in a row.
     implausible_run: u8,
 }
@@ -205,8 +208,18 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             hold: 0,
             lane_speed_m_s: None,
             plausibility: Plausibility::new(),
+            check_plausibility: true,
             implausible_run: 0,
         }
+    }
+
+    /// The same controller with the plausibility checks' verdicts ignored:
+    /// an implausible frame drives the tick like a plausible one (invalid,
+    /// stale and lost frames still go to safe mode). For ablation studies
+    /// only: it measures what the checks add, and no ECU should run it.
+    #[must_use]
+    pub fn without_plausibility_checks(self) -> Self {
+        Controller { check_plausibility: false, ..self }
     }
 
     /// The lane-speed estimate [m/s] (`None` before the first valid frame).
@@ -279,13 +292,13 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
             Some((f, Ok(()))) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
             Some((f, Ok(()))) => {
                 return match self.plausibility.check(f) {
-                    Ok(()) => {
-                        self.implausible_run = 0;
-                        Screened::Fresh(f)
-                    }
-                    Err(why) => {
+                    Err(why) if self.check_plausibility => {
                         self.implausible_run = self.implausible_run.saturating_add(1);
                         Screened::Implausible(f, Reason::from(why))
+                    }
+                    _ => {
+                        self.implausible_run = 0;
+                        Screened::Fresh(f)
                     }
                 }
             }
@@ -329,11 +342,12 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
         // The paper's family cruises at 90 km/h (reachable in one tick). The
-        // speed-aware one accelerates as its network says, within the same
-        // stopping envelope as the safe controller: no harder braking than
+        // speed-aware one accelerates as its network says, but at least to
+        // the rear floor (a closing car behind), within the same stopping
+        // envelope as the safe controller: no harder braking than
         // comfortable unless the emergency cap needs it.
         let cruise = match inference.accel_m_s2 {
-            Some(a) => within_stopping_caps(frame, frame.ego_speed_m_s + a * TICK_S),
+            Some(a) => within_stopping_caps(frame, (frame.ego_speed_m_s + a * TICK_S).max(rear_floor(frame))),
             None => reachable_speed(CRUISE_SPEED_M_S, frame.ego_speed_m_s),
         };
         let front = stopping_gap(frame, cruise);
@@ -580,6 +594,21 @@ mod tests {
         // A jumping alive counter.
         let t = c.tick(Some(&SensorFrame { front_m: [60.0, 40.0, 60.0], ..frame_no(100) }));
         assert_eq!(t.reason, Reason::CounterJump);
+    }
+
+    #[test]
+    fn the_ablation_without_plausibility_checks_drives_on_an_implausible_frame() {
+        let n = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&n), Gate::FRONT_GAP).without_plausibility_checks();
+        assert_eq!(c.tick(Some(&frame_no(0))).mode, Mode::Learned);
+        let jump = SensorFrame { front_m: [60.0, 40.0, 60.0], ..frame_no(1) };
+        assert_eq!(c.tick(Some(&jump)).reason, Reason::Confident, "a gap jump is believed");
+        let skip = SensorFrame { counter: 9, ..jump };
+        assert_eq!(c.tick(Some(&skip)).reason, Reason::Confident, "a counter jump is believed");
+        assert_eq!(c.tick(Some(&skip)).reason, Reason::StaleFrame, "a repeated counter is still stale");
+        assert_eq!(c.tick(None).reason, Reason::LostFrame);
+        let bad = SensorFrame { ego_speed_m_s: f32::NAN, ..frame_no(11) };
+        assert_eq!(c.tick(Some(&bad)).reason, Reason::NonFiniteSensor, "an invalid frame is still refused");
     }
 
     #[test]

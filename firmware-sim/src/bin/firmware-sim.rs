@@ -197,12 +197,14 @@ enum Command {
         /// Policy family, trained as `pipeline --family` does.
         #[arg(long, value_enum, default_value_t = Family::Paper)]
         family: Family,
-        /// Training seeds, comma-separated [default: the frozen test seeds 101-105].
+        /// Training seeds, comma-separated [default: the family's frozen test seeds, 101-105 for the
+        /// paper's, 111-115 for the speed-aware].
         #[arg(long, value_delimiter = ',')]
         training_seeds: Vec<u64>,
-        /// Seed of the evaluation traffic [default: the frozen test seed].
-        #[arg(long, default_value_t = firmware_sim::sim::study::TEST_TRAFFIC_SEED)]
-        traffic_seed: u64,
+        /// Seed of the evaluation traffic [default: the family's frozen test seed, 2026121801 for the
+        /// paper's, 2026121901 for the speed-aware].
+        #[arg(long)]
+        traffic_seed: Option<u64>,
         #[command(flatten)]
         run: RunArgs,
     },
@@ -399,11 +401,9 @@ fn main() -> ExitCode {
                 if *episodes == 0 {
                     anyhow::bail!("--episodes must be at least 1 (got 0)");
                 }
-                let seeds = if training_seeds.is_empty() {
-                    study::TEST_TRAINING_SEEDS.to_vec()
-                } else {
-                    training_seeds.clone()
-                };
+                let (test_traffic, test_training) = study::test_seeds(*family);
+                let seeds = if training_seeds.is_empty() { test_training.to_vec() } else { training_seeds.clone() };
+                let traffic_seed = &traffic_seed.unwrap_or(test_traffic);
                 let start = Instant::now();
                 let runs = preset_runs(traffic, *replay)?;
                 let work = tempfile::Builder::new()

@@ -19,7 +19,7 @@ use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use trainer::stats::auroc;
-use ualfd_controller::{Controller, Ensemble, Gate};
+use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet};
 
 /// Episodes drawn from one generated recording.
 pub const STARTS_PER_RECORDING: usize = 5;
@@ -70,6 +70,38 @@ pub enum Policy {
     /// paper) behind the explained-variance gate on its members'
     /// disagreement, at this ln threshold (UALfD's gap gate of 1.5 m).
     Ensemble(f32),
+    /// A gated learned policy with its controller's plausibility checks
+    /// ignored ([`Controller::without_plausibility_checks`]): the ablation
+    /// that measures what the checks, not the gate, contribute.
+    Unchecked(Gated),
+}
+
+/// The gated learned policies, for [`Policy::Unchecked`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gated {
+    /// [`Policy::Ualfd`].
+    Ualfd(Option<f32>),
+    /// [`Policy::Ualfd2`].
+    Ualfd2(Option<f32>),
+    /// [`Policy::Mdn10`].
+    Mdn10,
+    /// [`Policy::Mdn1`].
+    Mdn1,
+    /// [`Policy::RegNet`].
+    RegNet,
+}
+
+impl Gated {
+    /// The policy with its plausibility checks.
+    pub fn checked(self) -> Policy {
+        match self {
+            Gated::Ualfd(t) => Policy::Ualfd(t),
+            Gated::Ualfd2(t) => Policy::Ualfd2(t),
+            Gated::Mdn10 => Policy::Mdn10,
+            Gated::Mdn1 => Policy::Mdn1,
+            Gated::RegNet => Policy::RegNet,
+        }
+    }
 }
 
 /// The six policies of the paper's tables, in the order of [`POLICIES`].
@@ -86,6 +118,7 @@ impl Policy {
             Policy::GapGate(m) => format!("{}, gap < {m:.1} m", POLICIES[2]),
             Policy::UalfdGap(m) => format!("{}, gap < {m:.1} m", POLICIES[0]),
             Policy::Ensemble(t) => format!("Ensemble (M={ENSEMBLE_M}), ln V > {t:.2}"),
+            Policy::Unchecked(g) => format!("{}, no plausibility checks", g.checked().name()),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
         }
     }
@@ -119,27 +152,46 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
 
     /// The firmware of `policy`.
     pub fn firmware_for(&self, policy: Policy) -> Box<dyn Firmware + '_> {
+        match policy {
+            Policy::Unchecked(g) => self.firmware_checked(g.checked(), false),
+            p => self.firmware_checked(p, true),
+        }
+    }
+
+    /// The firmware of `policy`, with its plausibility checks or without.
+    fn firmware_checked(&self, policy: Policy, checks: bool) -> Box<dyn Firmware + '_> {
         let mdn10 = Some(&*self.mdn10);
         match policy {
             Policy::Ualfd(t) => {
-                Box::new(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold))))
+                boxed(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold))), checks)
             }
-            Policy::Ualfd2(t) => Box::new(Controller::new(mdn10, Gate::UALFD2.with_threshold(t))),
+            Policy::Ualfd2(t) => boxed(Controller::new(mdn10, Gate::UALFD2.with_threshold(t)), checks),
             Policy::UalfdGap(m) => {
                 let ln_threshold = self.mdn10.safe_threshold.unwrap_or(-2.0);
-                Box::new(Controller::new(mdn10, Gate::Explained { ln_threshold, min_front_gap_m: m }))
+                boxed(Controller::new(mdn10, Gate::Explained { ln_threshold, min_front_gap_m: m }), checks)
             }
-            Policy::Mdn10 => Box::new(Controller::new(mdn10, Gate::FRONT_GAP)),
-            Policy::Mdn1 => Box::new(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP)),
-            Policy::RegNet => Box::new(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP)),
-            Policy::SafeMode => Box::new(Controller::<Net<1>>::new(None, Gate::AlwaysSafe)),
-            Policy::GapGate(m) => Box::new(Controller::new(mdn10, Gate::FrontGap { min_front_gap_m: m })),
+            Policy::Mdn10 => boxed(Controller::new(mdn10, Gate::FRONT_GAP), checks),
+            Policy::Mdn1 => boxed(Controller::new(Some(&*self.mdn1), Gate::FRONT_GAP), checks),
+            Policy::RegNet => boxed(Controller::new(Some(&*self.regnet), Gate::FRONT_GAP), checks),
+            Policy::SafeMode => boxed(Controller::<Net<1>>::new(None, Gate::AlwaysSafe), checks),
+            Policy::GapGate(m) => boxed(Controller::new(mdn10, Gate::FrontGap { min_front_gap_m: m }), checks),
             // `evaluate` refuses an ensemble policy without an ensemble.
             Policy::Ensemble(t) => {
                 let gate = Gate::Explained { ln_threshold: t, min_front_gap_m: 1.5 };
-                Box::new(Controller::new(self.ensemble.as_ref(), gate))
+                boxed(Controller::new(self.ensemble.as_ref(), gate), checks)
             }
+            Policy::Unchecked(g) => self.firmware_checked(g.checked(), false),
         }
+    }
+}
+
+/// `controller` as the simulator's firmware, with its plausibility checks
+/// or without ([`Controller::without_plausibility_checks`]).
+fn boxed<'n, N: PolicyNet + 'n>(controller: Controller<'n, N>, checks: bool) -> Box<dyn Firmware + 'n> {
+    if checks {
+        Box::new(controller)
+    } else {
+        Box::new(controller.without_plausibility_checks())
     }
 }
 

@@ -159,7 +159,7 @@ impl Contact {
             Contact::BrakeCheck => "brake check",
             Contact::NeedlessSlowdown => "needless slow-down",
             Contact::RearEnded => "rear-ended",
-            Contact::SideWhileManoeuvring => "sideways, manoeuvring",
+            Contact::SideWhileManoeuvring => "sideways while manoeuvring",
             Contact::SideSwiped => "side-swiped",
             Contact::Appeared => "appeared",
         }
@@ -511,5 +511,17 @@ mod tests {
         let ego: Vec<Contact> = Contact::ALL.into_iter().filter(|c| c.blame() == Blame::Ego).collect();
         assert_eq!(ego.len(), 7);
         assert!(!ego.contains(&Contact::RearEnded) && ego.contains(&Contact::NeedlessSlowdown));
+    }
+
+    #[test]
+    fn every_label_fits_a_table_cell_and_a_list() {
+        // The reports join the labels with ", " and " | ": neither may appear inside one.
+        for c in Contact::ALL {
+            assert!(!c.label().contains(',') && !c.label().contains('|'), "{c:?}: {}", c.label());
+        }
+        let mut labels: Vec<&str> = Contact::ALL.iter().map(|c| c.label()).collect();
+        labels.sort_unstable();
+        labels.dedup();
+        assert_eq!(labels.len(), Contact::ALL.len(), "distinct labels");
     }
 }

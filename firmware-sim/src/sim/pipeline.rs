@@ -544,13 +544,13 @@ pub fn wilson_cell(pct: f64, n: usize) -> String {
 /// that blamed them.
 fn contacts_table(r: &DensityResult) -> String {
     let (ego, traffic): (Vec<Contact>, Vec<Contact>) = Contact::ALL.iter().partition(|k| k.blame() == Blame::Ego);
-    let names = |ks: &[Contact]| ks.iter().map(|k| k.label()).collect::<Vec<_>>().join(", ");
+    let names = |ks: &[Contact], separator: &str| ks.iter().map(|k| k.label()).collect::<Vec<_>>().join(separator);
     let kinds: Vec<Contact> = ego.iter().chain(&traffic).copied().collect();
     let mut s = format!(
         "\nCollisions by kind (the judge's default constants, `sim::judge`; the ego's fault: {}; the traffic's: {}):\n\n| policy | {} |\n|---|{}\n",
-        names(&ego),
-        names(&traffic),
-        names(&kinds).replace(", ", " | "),
+        names(&ego, ", "),
+        names(&traffic, ", "),
+        names(&kinds, " | "),
         "---|".repeat(kinds.len())
     );
     for row in &r.rows {

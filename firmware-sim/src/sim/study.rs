@@ -20,12 +20,12 @@
 //!   time limit), both with recording-bootstrap intervals over the seeds
 //!   pooled.
 //!
-//! The design constants are frozen before a headline run on
-//! [`TEST_TRAFFIC_SEED`] and [`TEST_TRAINING_SEEDS`], which no development
-//! run used; [`DEV_TRAFFIC_SEED`] and [`DEV_TRAINING_SEEDS`] are the
-//! development set every earlier table of the project was made on.
+//! The design constants are frozen before a headline run on each family's
+//! [`test_seeds`], which no development run used; [`DEV_TRAFFIC_SEED`] and
+//! [`DEV_TRAINING_SEEDS`] are the development set every earlier table of
+//! the project was made on.
 
-use crate::sim::eval::{EvalConfig, Evaluation, FamilyNet, Outcome, Policy, StartKey};
+use crate::sim::eval::{EvalConfig, Evaluation, FamilyNet, Gated, Outcome, Policy, StartKey};
 use crate::sim::judge::{sensitivity_grid, Blame, VARIANTS};
 use crate::sim::pipeline::{
     demonstrations, evaluate_runs, load_models, run_title, train_models, DemoRow, Family, PipelineConfig, Run,
@@ -37,10 +37,18 @@ use std::io::Write;
 use std::path::Path;
 use trainer::stats::{cluster_bootstrap, mcnemar_exact, median_range, restricted_mean, wilson};
 
-/// The evaluation traffic seed of the headline run, used by no development run.
+/// The paper family's frozen test seeds: evaluation traffic and training,
+/// used by no development run (frozen at `1de0c5a`).
 pub const TEST_TRAFFIC_SEED: u64 = 2_026_121_801;
-/// The training seeds of the headline run, used by no development run.
+/// The paper family's frozen training seeds.
 pub const TEST_TRAINING_SEEDS: [u64; 5] = [101, 102, 103, 104, 105];
+/// The speed-aware family's frozen test seeds, drawn anew when its rear
+/// floor was added: its first test run (on the paper family's seeds) showed
+/// the rear-ends the floor answers, so those seeds became development data
+/// for this family.
+pub const SPEED_TEST_TRAFFIC_SEED: u64 = 2_026_121_901;
+/// The speed-aware family's frozen training seeds.
+pub const SPEED_TEST_TRAINING_SEEDS: [u64; 5] = [111, 112, 113, 114, 115];
 /// The evaluation traffic seed every earlier table used (development).
 pub const DEV_TRAFFIC_SEED: u64 = 1;
 /// The training seeds every earlier table used (development).
@@ -48,8 +56,16 @@ pub const DEV_TRAINING_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 /// Bootstrap resamples per interval.
 pub const BOOTSTRAP_REPS: usize = 2000;
 
+/// The frozen test seeds of `family`: (evaluation traffic, training).
+pub fn test_seeds(family: Family) -> (u64, [u64; 5]) {
+    match family {
+        Family::Paper => (TEST_TRAFFIC_SEED, TEST_TRAINING_SEEDS),
+        Family::SpeedAware => (SPEED_TEST_TRAFFIC_SEED, SPEED_TEST_TRAINING_SEEDS),
+    }
+}
+
 /// The study's policies, in table order, with their seed-independent labels.
-pub const LABELS: [&str; 9] = [
+pub const LABELS: [&str; 14] = [
     "UALfD",
     "UALfD2 (-2)",
     "UALfD2 (own p99)",
@@ -59,6 +75,11 @@ pub const LABELS: [&str; 9] = [
     "Safe Mode",
     "MDN (K=10), gap 1.5 m",
     "UALfD, gap 2.5 m",
+    "UALfD, no plausibility checks",
+    "UALfD2 (own p99), no plausibility checks",
+    "MDN (K=10), no plausibility checks",
+    "MDN (K=1), no plausibility checks",
+    "RegNet, no plausibility checks",
 ];
 
 /// UALfD's and Safe Mode's indices in [`LABELS`] and [`policies`].
@@ -78,14 +99,32 @@ pub fn policies(ualfd2_p99: f32) -> Vec<Policy> {
         Policy::SafeMode,
         Policy::GapGate(1.5),
         Policy::UalfdGap(2.5),
+        Policy::Unchecked(Gated::Ualfd(None)),
+        Policy::Unchecked(Gated::Ualfd2(Some(ualfd2_p99))),
+        Policy::Unchecked(Gated::Mdn10),
+        Policy::Unchecked(Gated::Mdn1),
+        Policy::Unchecked(Gated::RegNet),
     ]
 }
 
 /// The paired comparisons the study reports: (A, B), indices into [`LABELS`].
 /// Each asks one question: is the variance gate safer than no gate, than
-/// Safe Mode, than the same gap margin without a variance, and is UALfD2
-/// at its own threshold different from at the paper's.
-pub const COMPARISONS: [(usize, usize); 6] = [(UALFD, SAFE_MODE), (UALFD, 3), (UALFD, 7), (8, 3), (2, 1), (2, UALFD)];
+/// Safe Mode, than the same gap margin without a variance, is UALfD2
+/// at its own threshold different from at the paper's, and what does each
+/// gated policy's plausibility check change.
+pub const COMPARISONS: [(usize, usize); 11] = [
+    (UALFD, SAFE_MODE),
+    (UALFD, 3),
+    (UALFD, 7),
+    (8, 3),
+    (2, 1),
+    (2, UALFD),
+    (UALFD, 9),
+    (2, 10),
+    (3, 11),
+    (4, 12),
+    (5, 13),
+];
 
 /// One training seed's part of the study.
 pub struct SeedRun {
@@ -432,6 +471,7 @@ pub fn json(family: Family, traffic_seed: u64, all: &[SeedRun]) -> serde_json::V
         "training_seeds": all.iter().map(|s| s.seed).collect::<Vec<_>>(),
         "thresholds": all.iter().map(|s| json!({"seed": s.seed, "ualfd": s.thresholds.0, "ualfd2_p99": s.thresholds.1})).collect::<Vec<_>>(),
         "judge_variants": sensitivity_grid().iter().map(|p| json!([p.hard_brake_m_s2, p.window_s])).collect::<Vec<_>>(),
+        "comparisons": COMPARISONS.iter().map(|&(a, b)| json!([LABELS[a], LABELS[b]])).collect::<Vec<_>>(),
         "runs": runs,
     })
 }

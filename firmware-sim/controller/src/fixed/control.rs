@@ -6,7 +6,7 @@
 
 use super::frame::{QSensorFrame, SENSING_RANGE_Q16};
 use super::q16::{atan2_deg, mul, q16, sqrt, wrap_deg};
-use crate::control::{EMERGENCY_GAP_M, SAFE_GAP_M};
+use crate::control::{EMERGENCY_GAP_M, REAR_GAP_M, REAR_HORIZON_S, SAFE_GAP_M};
 use crate::frame::MAX_SPEED_M_S;
 use crate::{ACCEL_MAX_M_S2, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S, W_MAX_DEG_S};
 
@@ -98,6 +98,25 @@ pub fn within_stopping_caps(f: &QSensorFrame, wanted: i32) -> i32 {
     reachable_speed(v, f.ego_speed)
 }
 
+const REAR_GAP: i32 = q16(REAR_GAP_M);
+const REAR_INVERSE_HORIZON: i32 = q16(1.0 / REAR_HORIZON_S);
+
+/// [`crate::control::rear_floor`]: `vB_C − (dB_C − REAR_GAP_M) / REAR_HORIZON_S`,
+/// 0 without a car behind in range. Computed either way and selected after,
+/// like the stopping caps.
+pub fn rear_floor(f: &QSensorFrame) -> i32 {
+    let back = f.back[1];
+    let behind = f.speed_back.filter(|_| back < SENSING_RANGE_Q16);
+    let floor = core::hint::black_box(
+        behind.unwrap_or(0).saturating_sub(mul(back.saturating_sub(REAR_GAP), REAR_INVERSE_HORIZON)),
+    );
+    if behind.is_some() {
+        floor
+    } else {
+        0
+    }
+}
+
 /// [`crate::safe_controller`]: the paper's rule within the stopping
 /// envelope; `w = −5·θ_dev + 50·d_dev`, clamped.
 pub fn safe_controller(f: &QSensorFrame, lane_speed: i32) -> QCommand {
@@ -173,6 +192,14 @@ mod tests {
                 assert!(close(stopping_gap(&q, q16(v)), crate::controller::stopping_gap(&f, v), 1e-3));
                 assert!(close(within_stopping_caps(&q, q16(v)), crate::control::within_stopping_caps(&f, v), 2e-3));
             }
+        }
+        for (back, speed_back) in
+            [(60.0, Some(20.0)), (12.0, Some(20.0)), (2.0, Some(5.0)), (30.0, None), (0.5, Some(0.0))]
+        {
+            f.back_m[1] = back;
+            f.speed_back_m_s = speed_back;
+            let q = QSensorFrame::from_frame(&f).unwrap();
+            assert!(close(rear_floor(&q), crate::control::rear_floor(&f), 1e-3), "{back} {speed_back:?}");
         }
         for (c, s, dev) in [(1.0, 0.0, 0.0), (0.9, 0.2, 3.0), (0.99, -0.05, -1.0), (-1.0, 0.01, 10.0), (0.0, 0.0, 0.0)]
         {

@@ -14,7 +14,8 @@
 //! every tick against the recorded telemetry).
 
 use super::control::{
-    heading_controller, reachable_speed, safe_controller, stopping_gap, within_stopping_caps, QCommand, TICK,
+    heading_controller, reachable_speed, rear_floor, safe_controller, stopping_gap, within_stopping_caps, QCommand,
+    TICK,
 };
 use super::frame::{QSensorFrame, SENSING_RANGE_Q16};
 use super::plausibility::QPlausibility;
@@ -125,6 +126,7 @@ pub struct QController<'n, N: QPolicyNet> {
     hold: u8,
     lane_speed: Option<i32>,
     plausibility: QPlausibility,
+    check_plausibility: bool,
     implausible_run: u8,
 }
 
@@ -141,8 +143,16 @@ impl<'n, N: QPolicyNet> QController<'n, N> {
             hold: 0,
             lane_speed: None,
             plausibility: QPlausibility::new(),
+            check_plausibility: true,
             implausible_run: 0,
         }
+    }
+
+    /// [`crate::Controller::without_plausibility_checks`]: for ablation
+    /// studies only.
+    #[must_use]
+    pub fn without_plausibility_checks(self) -> Self {
+        QController { check_plausibility: false, ..self }
     }
 
     /// The lane-speed estimate [m/s], Q16.16.
@@ -199,13 +209,13 @@ impl<'n, N: QPolicyNet> QController<'n, N> {
             QInput::Frame(f) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
             QInput::Frame(f) => {
                 return match self.plausibility.check(f) {
-                    Ok(()) => {
-                        self.implausible_run = 0;
-                        Screened::Fresh(f)
-                    }
-                    Err(why) => {
+                    Err(why) if self.check_plausibility => {
                         self.implausible_run = self.implausible_run.saturating_add(1);
                         Screened::Implausible(f, Reason::from(why))
+                    }
+                    _ => {
+                        self.implausible_run = 0;
+                        Screened::Fresh(f)
                     }
                 };
             }
@@ -249,7 +259,7 @@ impl<'n, N: QPolicyNet> QController<'n, N> {
         let variances = Some(inference.variances);
         let w = core::hint::black_box(heading_controller(inference.heading, frame.heading_dev));
         let cruise = match inference.accel {
-            Some(a) => within_stopping_caps(frame, frame.ego_speed.saturating_add(mul(a, TICK))),
+            Some(a) => within_stopping_caps(frame, frame.ego_speed.saturating_add(mul(a, TICK)).max(rear_floor(frame))),
             None => reachable_speed(CRUISE, frame.ego_speed),
         };
         let front = stopping_gap(frame, cruise);
@@ -282,4 +292,30 @@ pub fn dead_reckon(frame: &mut QSensorFrame, command: QCommand) {
     frame.lane_dev = frame.lane_dev.saturating_sub(mul(mul(command.v, sin_deg(heading)), TICK));
     frame.heading_dev = heading;
     frame.ego_speed = command.v;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::example_frame;
+    use mdn_core::fixed::QPaperNetwork;
+
+    fn input(f: &crate::SensorFrame) -> Option<Result<QSensorFrame, FrameFault>> {
+        Some(QSensorFrame::from_frame(f))
+    }
+
+    #[test]
+    fn the_ablation_without_plausibility_checks_ignores_only_their_verdicts() {
+        // No network: a plausible frame's reason is NoNetwork, an implausible
+        // one's its implausibility, unless the checks are off.
+        let steady = crate::SensorFrame { counter: 0, ..example_frame() };
+        let jump = crate::SensorFrame { front_m: [60.0, 40.0, 60.0], counter: 1, ..example_frame() };
+        for (checks, expected) in [(true, Reason::ImplausibleGap), (false, Reason::NoNetwork)] {
+            let c = QController::<QPaperNetwork>::new(None, Gate::FRONT_GAP);
+            let mut c = if checks { c } else { c.without_plausibility_checks() };
+            assert_eq!(c.tick(QInput::of(&input(&steady))).reason, Reason::NoNetwork);
+            assert_eq!(c.tick(QInput::of(&input(&jump))).reason, expected, "checks {checks}");
+            assert_eq!(c.tick(QInput::of(&input(&jump))).reason, Reason::StaleFrame, "checks {checks}");
+        }
+    }
 }
