@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates every committed result of the driving study, in order, with the
 # progress bars of each step: the headline study of both policy families on
-# the frozen test seeds, the development-set reports of the shipped blobs,
-# the variance gate's operating curve and the distribution-shift study; then
+# their frozen test seeds, the development-set reports of the shipped blobs,
+# the variance gate's operating curve over the paper family's five test
+# training seeds, and the distribution-shift study; then
 # checks the study's tables against its per-episode files. About an hour on
 # a 2-core machine (times per step in docs/driving/README.md).
 #
@@ -14,7 +15,7 @@ run study --out docs/driving/study
 run study --family speed --out docs/driving/speed/study
 run eval --traffic all --replay both --out docs/driving
 run eval --models firmware-sim/models/speed --traffic all --replay both --out docs/driving/speed
-run sweep --out docs/driving/sweep
+run sweep --training-seeds 101,102,103,104,105 --seed 2026121801 --out docs/driving/sweep
 run shift --out docs/driving/shift
 for d in docs/driving/study docs/driving/speed/study; do
   python3 scripts/driving_study.py "$d/episodes.jsonl.gz" --check > /dev/null

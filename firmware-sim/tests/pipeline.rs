@@ -146,3 +146,61 @@ fn a_recording_that_cannot_supply_the_episodes_says_so_and_one_without_a_valid_s
     assert!(e.to_string().contains("packed.txt") && e.to_string().contains("3 too close to a vehicle"), "{e}");
     assert!(!dir.exists(), "nothing written");
 }
+
+/// A pipeline small enough for a test: 2 recordings of 3 demonstrations, 2 epochs.
+fn tiny(seed: u64) -> PipelineConfig {
+    PipelineConfig {
+        seed,
+        demo_traffic: 2,
+        demo_episodes: 3,
+        epochs: 2,
+        hidden: [256, 256],
+        eval_episodes: 2,
+        threshold_percentile: 99.0,
+    }
+}
+
+#[test]
+fn the_study_and_the_sweep_train_every_seed_and_drive_the_same_starts() {
+    use firmware_sim::sim::pipeline::Family;
+    use firmware_sim::sim::{study, sweep};
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = [sparse(900, false)];
+    let seeds = [tiny(3), tiny(4)];
+    let all = study::run(Family::Paper, &seeds, &runs, 3, 7, tmp.path(), false).unwrap();
+    assert_eq!(all.iter().map(|s| s.seed).collect::<Vec<_>>(), [3, 4]);
+    let outcomes = |s: &study::SeedRun| s.evaluations[0].densities[0].outcomes.clone();
+    assert_eq!(all[0].evaluations[0].keys, all[1].evaluations[0].keys, "the same starts");
+    assert_eq!(outcomes(&all[0]).len(), study::LABELS.len(), "one row per label");
+    let safe_mode = study::LABELS.iter().position(|l| *l == "Safe Mode").unwrap();
+    assert_eq!(outcomes(&all[0])[safe_mode], outcomes(&all[1])[safe_mode], "Safe Mode does not depend on the seed");
+    let js = study::json(Family::Paper, 7, &all);
+    let pairs = js["comparisons"].as_array().unwrap();
+    assert_eq!(pairs.len(), study::COMPARISONS.len());
+    assert!(pairs.iter().any(|p| p[1] == "UALfD, no plausibility checks"), "{pairs:?}");
+    let md = study::markdown(Family::Paper, 7, &all);
+    for label in study::LABELS {
+        assert!(md.contains(&format!("| {label} |")), "study lacks the row {label}");
+    }
+    // No file is left of the seeds' blobs.
+    assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
+
+    let out = tmp.path().join("sweep");
+    let md = sweep::run_seeds(&seeds, &out, &runs, &eval_cfg(3, 7), tmp.path(), false).unwrap();
+    assert!(md.contains("training seeds [3, 4]") && md.contains("| UALfD at p99 |"), "{md}");
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let per_seed = js["training_seeds"].as_array().unwrap();
+    assert_eq!(per_seed.len(), 2);
+    for s in per_seed {
+        let rows = s["runs"][0]["rows"].as_array().unwrap();
+        assert_eq!(
+            rows.len(),
+            2 * (sweep::PERCENTILES.len() + 1) + 2,
+            "UALfD and UALfD2 per threshold, MDN, Safe Mode"
+        );
+        assert_eq!(s["runs"][0]["episodes"], 3);
+    }
+    let png = std::fs::read(out.join("sweep_sparse.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 5000);
+}

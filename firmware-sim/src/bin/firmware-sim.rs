@@ -216,8 +216,14 @@ enum Command {
     Sweep {
         /// Folder with the three blobs [default: firmware-sim/models, looked up in the current folder
         /// and the folders above it].
-        #[arg(long, value_name = "DIR")]
+        #[arg(long, value_name = "DIR", conflicts_with = "training_seeds")]
         models: Option<PathBuf>,
+        /// Instead of one folder of blobs: train the paper family for each of these seeds
+        /// (comma-separated; each its own demonstrations, networks and thresholds) and report the
+        /// seeds' median [range] on the same starts. The committed sweep uses the paper family's
+        /// frozen test seeds, 101-105 with --seed 2026121801.
+        #[arg(long, value_delimiter = ',')]
+        training_seeds: Vec<u64>,
         /// Output folder (written only when everything succeeded).
         #[arg(long, short, default_value = "sweep-out")]
         out: PathBuf,
@@ -410,7 +416,8 @@ fn main() -> ExitCode {
                     .prefix("firmware-sim-study-")
                     .tempdir()
                     .context("cannot create a temporary directory for the study's blobs")?;
-                let all = study::run(*family, &seeds, &runs, *episodes, *traffic_seed, work.path(), true)?;
+                let configs: Vec<PipelineConfig> = seeds.iter().map(|&s| PipelineConfig::full(s)).collect();
+                let all = study::run(*family, &configs, &runs, *episodes, *traffic_seed, work.path(), true)?;
                 let md = study::markdown(*family, *traffic_seed, &all);
                 let title = format!(
                 "# The driving study\n\n`firmware-sim study --family {} --training-seeds {} --traffic-seed {traffic_seed} --episodes {episodes}` ({:.0} s)\n\n",
@@ -464,15 +471,24 @@ fn main() -> ExitCode {
             say(&md)?;
             say(&format!("shift study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),
-        Command::Sweep { models, out, study } => (|| {
+        Command::Sweep { models, training_seeds, out, study } => (|| {
             let cfg = eval_cfg(study.run.episodes, study.seed);
             if cfg.episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
             let start = Instant::now();
             let runs = preset_runs(&study.run.traffic, study.run.replay)?;
-            let models = shipped(models, SHIPPED_MODELS, "--models DIR")?;
-            let md = firmware_sim::sim::sweep::run(&models, out, &runs, &cfg, true)?;
+            let md = if training_seeds.is_empty() {
+                let models = shipped(models, SHIPPED_MODELS, "--models DIR")?;
+                firmware_sim::sim::sweep::run(&models, out, &runs, &cfg, true)?
+            } else {
+                let work = tempfile::Builder::new()
+                    .prefix("firmware-sim-sweep-")
+                    .tempdir()
+                    .context("cannot create a temporary directory for the sweep's blobs")?;
+                let seeds: Vec<PipelineConfig> = training_seeds.iter().map(|&s| PipelineConfig::full(s)).collect();
+                firmware_sim::sim::sweep::run_seeds(&seeds, out, &runs, &cfg, work.path(), true)?
+            };
             say(&md)?;
             say(&format!("sweep in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),

@@ -136,9 +136,10 @@ pub struct SeedRun {
     pub evaluations: Vec<Evaluation>,
 }
 
-/// Trains `family` for every seed in `seeds` (blobs in a scratch folder
-/// under `work`, removed afterwards) and evaluates [`policies`] on every
-/// run with `episodes` starts of traffic seed `traffic_seed` at 100 %
+/// Trains `family` for every pipeline configuration in `seeds` (one per
+/// training seed, [`PipelineConfig::full`] in the study; blobs in a scratch
+/// folder under `work`, removed afterwards) and evaluates [`policies`] on
+/// every run with `episodes` starts of traffic seed `traffic_seed` at 100 %
 /// density.
 ///
 /// # Errors
@@ -146,7 +147,7 @@ pub struct SeedRun {
 /// same starts.
 pub fn run(
     family: Family,
-    seeds: &[u64],
+    seeds: &[PipelineConfig],
     runs: &[Run<'_>],
     episodes: usize,
     traffic_seed: u64,
@@ -154,11 +155,11 @@ pub fn run(
     progress: bool,
 ) -> Result<Vec<SeedRun>> {
     let mut out: Vec<SeedRun> = Vec::new();
-    for (i, &seed) in seeds.iter().enumerate() {
+    for (i, pc) in seeds.iter().enumerate() {
+        let seed = pc.seed;
         if progress {
             eprintln!("[seed {seed}: {} of {}] demonstrations, training, {} runs", i + 1, seeds.len(), runs.len());
         }
-        let pc = PipelineConfig::full(seed);
         let dir = work.join(format!("seed-{seed}"));
         let cfg = |p2: f32| EvalConfig {
             episodes,
@@ -170,12 +171,12 @@ pub fn run(
         };
         let (thresholds, evaluations) = match family {
             Family::Paper => {
-                let (demos, stats) = demonstrations(&pc, progress);
-                seed_run::<7, 2>(&demos, &stats.groups(), &pc, &dir, runs, &cfg, progress)?
+                let (demos, stats) = demonstrations(pc, progress);
+                seed_run::<7, 2>(&demos, &stats.groups(), pc, &dir, runs, &cfg, progress)?
             }
             Family::SpeedAware => {
-                let (demos, stats) = crate::sim::speed_family::demonstrations(&pc, progress);
-                seed_run::<10, 3>(&demos, &stats.groups(), &pc, &dir, runs, &cfg, progress)?
+                let (demos, stats) = crate::sim::speed_family::demonstrations(pc, progress);
+                seed_run::<10, 3>(&demos, &stats.groups(), pc, &dir, runs, &cfg, progress)?
             }
         };
         std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove {}", dir.display()))?;

@@ -15,14 +15,14 @@
 
 use crate::sim::eval::{EvalConfig, FamilyNet, Models, Policy, Row};
 use crate::sim::pipeline::{
-    dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, wilson_cell, write_staged,
-    DemoRow, PipelineConfig, Run,
+    dataset, demonstrations, evaluate_runs, load_models, run_title, slug, train_config, train_models, wilson_cell,
+    wilson_pct, write_staged, DemoRow, PipelineConfig, Run,
 };
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use serde_json::json;
 use std::path::Path;
-use trainer::stats::nearest_rank;
+use trainer::stats::{median_range, nearest_rank};
 use trainer::train::validation_split;
 use ualfd_controller::PolicyNet;
 
@@ -136,32 +136,15 @@ pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, pr
     let seed = models.mdn10.meta.seed;
     let thresholds = validation_thresholds(&models, seed, progress)?;
     let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
-    let curves: Vec<Curve> = evaluate_runs(&models, runs, &cfg, progress)?
-        .into_iter()
-        .map(|e| Curve {
-            title: run_title(&e),
-            slug: slug(&e),
-            episodes: e.starts.used,
-            rows: e.densities.into_iter().next().map(|d| d.rows).unwrap_or_default(),
-        })
-        .collect();
+    let curves = curves(evaluate_runs(&models, runs, &cfg, progress)?);
     let md = markdown(&thresholds, models.mdn10.safe_threshold, seed, &curves);
     write_staged(out, |dir| {
         std::fs::write(dir.join("sweep.md"), format!("# The variance gate's operating curve\n\n{md}"))?;
         let js = json!({
             "training_seed": seed,
             "calibrated_threshold": models.mdn10.safe_threshold,
-            "thresholds": thresholds.iter().map(|t| json!({
-                "percentile": t.percentile, "ln_explained": t.explained, "ln_unexplained": t.unexplained,
-            })).collect::<Vec<_>>(),
-            "runs": curves.iter().map(|c| json!({
-                "run": c.title, "episodes": c.episodes,
-                "rows": c.rows.iter().map(|r| json!({
-                    "policy": r.policy, "ego_caused_collision_pct": r.ego_caused_pct, "collision_pct": r.collision_pct,
-                    "safe_share": r.safe_share, "completed_pct": r.completed_pct,
-                    "elapsed_s": if r.elapsed_s.is_finite() { json!(r.elapsed_s) } else { json!(null) },
-                })).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
+            "thresholds": thresholds_json(&thresholds),
+            "runs": curves_json(&curves),
         });
         std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(&js)?)?;
         let mut files = vec!["sweep.md".to_string(), "sweep.json".to_string()];
@@ -178,6 +161,212 @@ pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, pr
         Ok(files)
     })?;
     Ok(md)
+}
+
+/// One training seed's sweep: its thresholds and one curve per run.
+pub struct SeedSweep {
+    /// The training seed.
+    pub seed: u64,
+    /// The seed's blob's calibrated threshold (ln).
+    pub calibrated: Option<f32>,
+    /// Its thresholds ([`thresholds_on`]).
+    pub thresholds: Vec<Threshold>,
+    /// One curve per run, rows in [`policies`] order.
+    pub curves: Vec<Curve>,
+}
+
+/// The sweep over several training seeds on one set of starts: for each
+/// pipeline configuration in `seeds` (one per training seed,
+/// [`PipelineConfig::full`] for the committed sweep) the pipeline makes its
+/// demonstrations and trains the paper family's networks (blobs in `work`,
+/// removed after), takes its own thresholds and
+/// drives the same starts; writes `sweep.md` (mean, Wilson interval at one
+/// seed's count, the seeds' median [range]), `sweep.json` (every seed) and
+/// one `sweep_<run>.png` per run (the seeds' medians) into `out`, all or
+/// nothing; returns the markdown.
+///
+/// # Errors
+/// No seed, training, threshold, evaluation, file or plotting errors, or a
+/// seed that drove other starts than the first.
+pub fn run_seeds(
+    seeds: &[PipelineConfig],
+    out: &Path,
+    runs: &[Run<'_>],
+    cfg: &EvalConfig,
+    work: &Path,
+    progress: bool,
+) -> Result<String> {
+    let mut all: Vec<SeedSweep> = Vec::new();
+    let mut first_keys: Vec<Vec<crate::sim::eval::StartKey>> = Vec::new();
+    for (i, pc) in seeds.iter().enumerate() {
+        let seed = pc.seed;
+        if progress {
+            eprintln!("[seed {seed}: {} of {}] demonstrations, training, {} runs", i + 1, seeds.len(), runs.len());
+        }
+        let (demos, stats) = demonstrations(pc, progress);
+        let dir = work.join(format!("seed-{seed}"));
+        train_models(&demos, &stats.groups(), pc, &dir, progress)?;
+        let models = load_models::<7, 2>(&dir)?;
+        let thresholds = thresholds_on(&*models.mdn10, &demos, &stats.groups(), pc)?;
+        let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
+        let evaluations = evaluate_runs(&models, runs, &cfg, progress)?;
+        std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove {}", dir.display()))?;
+        let keys: Vec<_> = evaluations.iter().map(|e| e.keys.clone()).collect();
+        if first_keys.is_empty() {
+            first_keys = keys;
+        } else if first_keys != keys {
+            return Err(anyhow!("seed {seed} drove other starts than seed {}", all.first().map_or(seed, |s| s.seed)));
+        }
+        all.push(SeedSweep { seed, calibrated: models.mdn10.safe_threshold, thresholds, curves: curves(evaluations) });
+    }
+    let Some(first) = all.first() else { return Err(anyhow!("no training seed")) };
+    let md = markdown_seeds(&all, cfg.seed);
+    write_staged(out, |dir| {
+        std::fs::write(dir.join("sweep.md"), format!("# The variance gate's operating curve\n\n{md}"))?;
+        let js = json!({
+            "traffic_seed": cfg.seed,
+            "training_seeds": all.iter().map(|s| json!({
+                "training_seed": s.seed,
+                "calibrated_threshold": s.calibrated,
+                "thresholds": thresholds_json(&s.thresholds),
+                "runs": curves_json(&s.curves),
+            })).collect::<Vec<_>>(),
+        });
+        std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(&js)?)?;
+        let mut files = vec!["sweep.md".to_string(), "sweep.json".to_string()];
+        for (r, c) in first.curves.iter().enumerate() {
+            let name = format!("sweep_{}.png", c.slug);
+            let rows = median_rows(&all, r);
+            let title = format!("Operating curve of the variance gate: {}, median of {} seeds", c.title, all.len());
+            plot(&dir.join(&name), &rows, &first.thresholds, &title)?;
+            files.push(name);
+        }
+        Ok(files)
+    })?;
+    Ok(md)
+}
+
+/// One curve per evaluation: its title, slug, episodes and rows at 100 %.
+fn curves(evaluations: Vec<crate::sim::eval::Evaluation>) -> Vec<Curve> {
+    evaluations
+        .into_iter()
+        .map(|e| Curve {
+            title: run_title(&e),
+            slug: slug(&e),
+            episodes: e.starts.used,
+            rows: e.densities.into_iter().next().map(|d| d.rows).unwrap_or_default(),
+        })
+        .collect()
+}
+
+fn thresholds_json(thresholds: &[Threshold]) -> Vec<serde_json::Value> {
+    thresholds
+        .iter()
+        .map(|t| json!({"percentile": t.percentile, "ln_explained": t.explained, "ln_unexplained": t.unexplained}))
+        .collect()
+}
+
+fn curves_json(curves: &[Curve]) -> Vec<serde_json::Value> {
+    curves
+        .iter()
+        .map(|c| {
+            json!({
+                "run": c.title, "episodes": c.episodes,
+                "rows": c.rows.iter().map(|r| json!({
+                    "policy": r.policy, "ego_caused_collision_pct": r.ego_caused_pct, "collision_pct": r.collision_pct,
+                    "safe_share": r.safe_share, "completed_pct": r.completed_pct,
+                    "elapsed_s": if r.elapsed_s.is_finite() { json!(r.elapsed_s) } else { json!(null) },
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect()
+}
+
+/// The seed-independent labels of [`policies`]: `UALfD at p99`, …
+fn labels(thresholds: &[Threshold]) -> Vec<String> {
+    let mut l: Vec<String> = thresholds.iter().map(|t| format!("UALfD at {}", t.label())).collect();
+    l.extend(thresholds.iter().map(|t| format!("UALfD2 at {}", t.label())));
+    l.extend(["MDN (K=10)".to_string(), "Safe Mode".to_string()]);
+    l
+}
+
+/// The rows of run `r` with every plotted figure the seeds' median.
+fn median_rows(all: &[SeedSweep], r: usize) -> Vec<Row> {
+    let Some(first) = all.first().and_then(|s| s.curves.get(r)) else { return Vec::new() };
+    (0..first.rows.len())
+        .map(|p| {
+            let of = |f: fn(&Row) -> f64| {
+                median_range(&all.iter().filter_map(|s| s.curves.get(r)?.rows.get(p)).map(f).collect::<Vec<_>>()).0
+            };
+            let mut row = first.rows[p].clone();
+            row.ego_caused_pct = of(|x| x.ego_caused_pct);
+            row.collision_pct = of(|x| x.collision_pct);
+            row.safe_share = of(|x| x.safe_share);
+            row.elapsed_s = of(|x| x.elapsed_s);
+            row
+        })
+        .collect()
+}
+
+/// The multi-seed sweep as markdown: the thresholds' median [range], then
+/// per run a table over the seeds.
+fn markdown_seeds(all: &[SeedSweep], traffic_seed: u64) -> String {
+    let Some(first) = all.first() else { return String::new() };
+    let seeds: Vec<u64> = all.iter().map(|s| s.seed).collect();
+    let cell = |v: Vec<f64>, digits: usize| {
+        let (m, lo, hi) = median_range(&v);
+        format!("{m:.digits$} [{lo:.digits$}–{hi:.digits$}]")
+    };
+    let mut s = format!(
+        "Paper family, training seeds {seeds:?} (each its own demonstrations, training and thresholds), evaluation \
+         traffic seed {traffic_seed}, 100 % density; every seed drives the same starts. Thresholds: percentiles of \
+         ln(explained variance) (UALfD) and ln(unexplained variance) (UALfD2), summed over the outputs, on each \
+         seed's validation recordings, and the paper's -2; seeds' median [range]:\n\n\
+         | threshold | ln V(E), UALfD | ln E[V], UALfD2 |\n|---|---|---|\n"
+    );
+    for (t, th) in first.thresholds.iter().enumerate() {
+        let of = |f: fn(&Threshold) -> f32| {
+            cell(all.iter().filter_map(|x| x.thresholds.get(t)).map(|x| f64::from(f(x))).collect(), 3)
+        };
+        s += &format!("| {} | {} | {} |\n", th.label(), of(|x| x.explained), of(|x| x.unexplained));
+    }
+    let p99_matches = all.iter().all(|x| {
+        let p99 = x.thresholds.iter().find(|t| t.percentile == Some(99.0)).map(|t| t.explained);
+        matches!((x.calibrated, p99), (Some(c), Some(p)) if (c - p).abs() < 1e-4)
+    });
+    s += if p99_matches {
+        "\nCheck: every seed's calibrated threshold is its p99 recomputed here.\n"
+    } else {
+        "\n**Warning: a seed's calibrated threshold differs from its p99 recomputed here.**\n"
+    };
+    let names = labels(&first.thresholds);
+    for (r, c) in first.curves.iter().enumerate() {
+        s += &format!(
+            "\n## {} ({} episodes per policy and seed)\n\nMean over the seeds (Wilson 95 % at one seed's count) · the \
+             seeds' median [range]:\n\n| policy | collisions [%] | caused by the ego [%] | time in safe mode [%] | \
+             completed [%] | elapsed, completed [s] |\n|---|---|---|---|---|---|\n",
+            c.title, c.episodes
+        );
+        for (p, name) in names.iter().enumerate() {
+            let rows: Vec<&Row> = all.iter().filter_map(|x| x.curves.get(r)?.rows.get(p)).collect();
+            let rate = |f: fn(&Row) -> f64| {
+                let v: Vec<f64> = rows.iter().map(|x| f(x)).collect();
+                let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+                let [lo, hi] = wilson_pct(mean, c.episodes);
+                format!("{mean:.1} ({lo:.1}–{hi:.1}) · {}", cell(v, 1))
+            };
+            s += &format!(
+                "| {name} | {} | {} | {} | {} | {} |\n",
+                rate(|x| x.collision_pct),
+                rate(|x| x.ego_caused_pct),
+                cell(rows.iter().map(|x| 100.0 * x.safe_share).collect(), 1),
+                cell(rows.iter().map(|x| x.completed_pct).collect(), 1),
+                cell(rows.iter().map(|x| x.elapsed_s).collect(), 2),
+            );
+        }
+        s += &format!("\n![operating curve, the seeds' medians](sweep_{}.png)\n", c.slug);
+    }
+    s
 }
 
 /// The sweep as markdown: the thresholds, then per run a table.
