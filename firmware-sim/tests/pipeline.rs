@@ -25,15 +25,7 @@ fn eval_cfg(episodes: usize, seed: u64) -> EvalConfig {
 fn small_pipeline_runs_every_policy_and_writes_the_report() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().to_path_buf();
-    let cfg = PipelineConfig {
-        seed: 3,
-        demo_traffic: 2,
-        demo_episodes: 3,
-        epochs: 2,
-        hidden: [256, 256],
-        eval_episodes: 2,
-        threshold_percentile: 99.0,
-    };
+    let cfg = tiny(3);
     let (rows, stats) = demonstrations(&cfg, false);
     assert!(stats.rows > 300 && stats.discarded < stats.episodes, "{stats:?}");
     std::fs::create_dir_all(&dir).unwrap();
