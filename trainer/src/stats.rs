@@ -69,17 +69,106 @@ where
         return (f64::NAN, f64::NAN);
     }
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut values: Vec<f64> = (0..reps)
-        .filter_map(|_| {
+    let values: Vec<f64> = (0..reps)
+        .map(|_| {
             let items: Vec<usize> =
                 (0..members.len()).flat_map(|_| members[rng.random_range(0..members.len())].iter().copied()).collect();
-            Some(statistic(&items)).filter(|v| v.is_finite())
+            statistic(&items)
         })
         .collect();
-    values.sort_by(f64::total_cmp);
-    match (nearest_rank(&values, 2.5), nearest_rank(&values, 97.5)) {
+    percentile_interval(&values)
+}
+
+/// `reps` cluster-bootstrap resamples of `clusters` clusters, each as the
+/// number of times every cluster was drawn (`clusters` draws with
+/// replacement; the counts of one resample sum to `clusters`). Seeded by
+/// `seed`: the same arguments give the same resamples, so statistics of
+/// different signals or seeds computed on them are paired.
+pub fn cluster_resamples(clusters: usize, reps: usize, seed: u64) -> Vec<Vec<u32>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..reps)
+        .map(|_| {
+            let mut counts = vec![0u32; clusters];
+            for _ in 0..clusters {
+                counts[rng.random_range(0..clusters)] += 1;
+            }
+            counts
+        })
+        .collect()
+}
+
+/// The 95 % percentile interval `(low, high)` of `values`' finite entries
+/// (bootstrap replicates); NaN if there is none.
+pub fn percentile_interval(values: &[f64]) -> (f64, f64) {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    match (nearest_rank(&v, 2.5), nearest_rank(&v, 97.5)) {
         (Some(lo), Some(hi)) => (lo, hi),
         _ => (f64::NAN, f64::NAN),
+    }
+}
+
+/// A scoring ranked once, whose AUROC can then be taken under any
+/// reweighting of its clusters in one pass: the cluster bootstrap of an
+/// AUROC over hundreds of thousands of ticks without sorting them again.
+/// Items are ranked by score; ties count ½, as in [`auroc`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RankedScores {
+    /// The items' clusters, in ascending score order.
+    cluster: Vec<u32>,
+    /// The items' labels, in the same order.
+    positive: Vec<bool>,
+    /// Where each group of equal scores begins in that order, and the end.
+    group_starts: Vec<usize>,
+}
+
+impl RankedScores {
+    /// Ranks `score` with the labels `positive` and each item's cluster
+    /// index `cluster` (`0..k`); the three slices have one entry per item
+    /// (extra entries of the longer ones are ignored).
+    pub fn new(score: &[f64], positive: &[bool], cluster: &[u32]) -> RankedScores {
+        let n = score.len().min(positive.len()).min(cluster.len());
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.sort_by(|&a, &b| score[a].total_cmp(&score[b]));
+        let mut group_starts = Vec::new();
+        for (i, &k) in idx.iter().enumerate() {
+            if i == 0 || score[k] != score[idx[i - 1]] {
+                group_starts.push(i);
+            }
+        }
+        group_starts.push(n);
+        RankedScores {
+            cluster: idx.iter().map(|&i| cluster[i]).collect(),
+            positive: idx.iter().map(|&i| positive[i]).collect(),
+            group_starts,
+        }
+    }
+
+    /// The AUROC with every item weighted by its cluster's entry of
+    /// `weight` (a resample's counts, [`cluster_resamples`]); `None`
+    /// weights every item 1 (the plain [`auroc`]). 0.5 if either class has
+    /// no weight. A cluster index beyond `weight` weighs 0.
+    pub fn auroc(&self, weight: Option<&[u32]>) -> f64 {
+        let w = |i: usize| weight.map_or(1.0, |w| f64::from(w.get(self.cluster[i] as usize).copied().unwrap_or(0)));
+        let (mut area, mut neg_below, mut pos_total) = (0.0, 0.0, 0.0);
+        for g in self.group_starts.windows(2) {
+            let (mut pos, mut neg) = (0.0, 0.0);
+            for i in g[0]..g[1] {
+                if self.positive[i] {
+                    pos += w(i);
+                } else {
+                    neg += w(i);
+                }
+            }
+            area += pos * (neg_below + 0.5 * neg);
+            neg_below += neg;
+            pos_total += pos;
+        }
+        if pos_total == 0.0 || neg_below == 0.0 {
+            0.5
+        } else {
+            area / (pos_total * neg_below)
+        }
     }
 }
 
@@ -223,6 +312,34 @@ mod tests {
         // One cluster per item of a constant: no spread.
         assert_eq!(cluster_bootstrap(&[1, 2, 3], 100, 1, |_| 0.25), (0.25, 0.25));
         assert!(cluster_bootstrap(&[], 10, 1, |_| 1.0).0.is_nan());
+    }
+
+    #[test]
+    fn ranked_scores_give_the_auroc_and_its_weighted_resamples() {
+        let score = [0.1, 0.4, 0.35, 0.8, 0.4, 0.9, 0.2];
+        let positive = [false, true, false, true, false, true, false];
+        let cluster = [0, 0, 1, 1, 2, 2, 2];
+        let r = RankedScores::new(&score, &positive, &cluster);
+        assert!((r.auroc(None) - auroc(&score, &positive)).abs() < 1e-12, "ties count ½ as in auroc");
+        assert_eq!(r.auroc(Some(&[1, 1, 1])), r.auroc(None));
+        // Cluster 2 drawn twice, cluster 0 not at all: the AUROC of the data so resampled.
+        let items: Vec<usize> = vec![2, 3, 4, 5, 6, 4, 5, 6];
+        let s: Vec<f64> = items.iter().map(|&i| score[i]).collect();
+        let p: Vec<bool> = items.iter().map(|&i| positive[i]).collect();
+        assert!((r.auroc(Some(&[0, 1, 2])) - auroc(&s, &p)).abs() < 1e-12);
+        // Only negatives left: chance, as auroc says.
+        assert_eq!(RankedScores::new(&[0.1, 0.2], &[false, false], &[0, 1]).auroc(None), 0.5);
+    }
+
+    #[test]
+    fn cluster_resamples_are_seeded_draws_with_replacement() {
+        let a = cluster_resamples(7, 50, 3);
+        assert_eq!(a, cluster_resamples(7, 50, 3), "seeded");
+        assert_ne!(a, cluster_resamples(7, 50, 4));
+        assert!(a.iter().all(|c| c.len() == 7 && c.iter().sum::<u32>() == 7));
+        assert!(a.iter().any(|c| c.contains(&0)), "some cluster is left out of some resample");
+        assert_eq!(percentile_interval(&[f64::NAN, 2.0, 1.0, 3.0]), (1.0, 3.0));
+        assert!(percentile_interval(&[]).0.is_nan());
     }
 
     #[test]
