@@ -3,16 +3,20 @@
 
 use firmware_sim::sim::eval::{EvalConfig, EvalError, Policy, Traffic};
 use firmware_sim::sim::pipeline::{evaluate_runs, load_models, PipelineConfig, Run};
-use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig, Signal, CURVE_PERCENTILES, GAP_GATES_M};
+use firmware_sim::sim::shift::{
+    built_in_regimes, Label, Regime, ShiftConfig, Signal, CURVE_PERCENTILES, GAP_GATES_M, SHIFT_BOOTSTRAP_REPS,
+};
+use firmware_sim::sim::shift_seeds::{studies, write_seeds, GATED};
 use firmware_sim::sim::traffic::TrafficConfig;
 
-fn small() -> ShiftConfig {
+fn small(seed: u64) -> ShiftConfig {
     ShiftConfig {
-        seed: 3,
+        seed,
+        traffic_seed: 7,
         episodes: 3,
         reactive: false,
         pipeline: PipelineConfig {
-            seed: 3,
+            seed,
             demo_traffic: 2,
             demo_episodes: 3,
             epochs: 2,
@@ -36,11 +40,54 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
         short("train", TrafficConfig::default()),
         short("denser", TrafficConfig { density_per_km: 30.0, inflow_per_km: 30.0, ..TrafficConfig::default() }),
     ];
-    let md = run(&small(), &regimes, &out, "firmware-sim shift (test)", false).unwrap();
-    assert!(md.contains("## Answers") && md.contains("## train: ") && md.contains("## denser: "));
+    let all = studies(&[small(3), small(4)], &regimes, false).unwrap();
+    for s in &all {
+        for g in &s.regimes {
+            // The weighted outcomes with every weight 1 are the table's rows.
+            let ones = vec![1; g.resamples[0].len()];
+            for (i, row) in g.rows.iter().enumerate() {
+                let (safe, ego) = g.weighted_point(i, None).unwrap();
+                assert!((safe - row.safe_share).abs() < 1e-6 && (ego - row.ego_caused_pct).abs() < 1e-9, "{i}");
+                assert_eq!(g.weighted_point(i, Some(&ones)), Some((safe, ego)));
+            }
+            assert_eq!(g.resamples.len(), SHIFT_BOOTSTRAP_REPS);
+            assert_eq!(g.clusters.len(), g.keys.len());
+            for family in GATED {
+                assert_eq!(g.equal_safe_difference(family, Some(&ones)), g.equal_safe_difference(family, None));
+            }
+            // Only MDN (K=10)'s ticks are resampled; all resamples of an AUROC lie in [0, 1] or are undefined.
+            let mdn = g.mdn_analysis().unwrap();
+            let reps = mdn.replicates.as_ref().unwrap();
+            assert!(reps
+                .iter()
+                .flatten()
+                .all(|r| r.len() == SHIFT_BOOTSTRAP_REPS && r.iter().all(|v| v.is_nan() || (0.0..=1.0).contains(v))));
+            assert_eq!(g.analyses.iter().filter(|a| a.replicates.is_some()).count(), 1);
+        }
+    }
+    assert_eq!(all[0].regimes[0].keys, all[1].regimes[0].keys, "both seeds drive the same starts");
+    let md = write_seeds(&all, &out, "firmware-sim shift (test)").unwrap();
+    assert!(md.contains("## At equal time in safe mode") && md.contains("### train: ") && md.contains("### denser: "));
     assert!(md.contains("firmware-sim shift (test)"), "the report names its command");
-    let json: serde_json::Value =
+    let pooled: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("shift.json")).unwrap()).unwrap();
+    assert_eq!(pooled["training_seeds"], serde_json::json!([3, 4]));
+    for regime in pooled["regimes"].as_array().unwrap() {
+        for s in Signal::ALL {
+            for l in Label::ALL {
+                let p = &regime["auroc"][s.key()][l.key()];
+                assert_eq!(p["per_seed"].as_array().unwrap().len(), 2, "{p}");
+                if let (Some(m), Some(lo), Some(hi)) =
+                    (p["mean"].as_f64(), p["interval_95"][0].as_f64(), p["interval_95"][1].as_f64())
+                {
+                    assert!(lo <= hi && (0.0..=1.0).contains(&m), "{p}");
+                }
+            }
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("shift_seed3.json")).unwrap()).unwrap();
+    assert!(out.join("shift_seed4.md").exists());
     let thresholds = json["thresholds"].as_array().unwrap();
     assert_eq!(thresholds.len(), Signal::ALL.len());
     for t in thresholds {
@@ -62,9 +109,12 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
             assert!(a["ticks"].as_u64().unwrap() > 20, "{name} {}: {a}", p["policy"]);
             for s in Signal::ALL {
                 let x = &a["signals"][s.key()];
-                for key in ["auroc_far", "auroc_collision_within_1s", "share_over_p99"] {
-                    let v = x[key].as_f64().unwrap();
-                    assert!((0.0..=1.0).contains(&v), "{name} {} {}: {key} = {v}", p["policy"], s.key());
+                assert!((0.0..=1.0).contains(&x["share_over_p99"].as_f64().unwrap()), "{x}");
+                for key in ["auroc_far", "auroc_collision_within_1s", "auroc_ego_collision_within_1s"] {
+                    // null: undefined (no tick of one class).
+                    if let Some(v) = x[key].as_f64() {
+                        assert!((0.0..=1.0).contains(&v), "{name} {} {}: {key} = {v}", p["policy"], s.key());
+                    }
                 }
             }
             let by = &p["safe_by_reason"];

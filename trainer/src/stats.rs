@@ -146,8 +146,10 @@ impl RankedScores {
 
     /// The AUROC with every item weighted by its cluster's entry of
     /// `weight` (a resample's counts, [`cluster_resamples`]); `None`
-    /// weights every item 1 (the plain [`auroc`]). 0.5 if either class has
-    /// no weight. A cluster index beyond `weight` weighs 0.
+    /// weights every item 1 (the plain [`auroc`]). NaN if either class has
+    /// no weight (undefined: a resample without positives says nothing, and
+    /// [`percentile_interval`] drops it). A cluster index beyond `weight`
+    /// weighs 0.
     pub fn auroc(&self, weight: Option<&[u32]>) -> f64 {
         let w = |i: usize| weight.map_or(1.0, |w| f64::from(w.get(self.cluster[i] as usize).copied().unwrap_or(0)));
         let (mut area, mut neg_below, mut pos_total) = (0.0, 0.0, 0.0);
@@ -165,7 +167,7 @@ impl RankedScores {
             pos_total += pos;
         }
         if pos_total == 0.0 || neg_below == 0.0 {
-            0.5
+            f64::NAN
         } else {
             area / (pos_total * neg_below)
         }
@@ -327,8 +329,9 @@ mod tests {
         let s: Vec<f64> = items.iter().map(|&i| score[i]).collect();
         let p: Vec<bool> = items.iter().map(|&i| positive[i]).collect();
         assert!((r.auroc(Some(&[0, 1, 2])) - auroc(&s, &p)).abs() < 1e-12);
-        // Only negatives left: chance, as auroc says.
-        assert_eq!(RankedScores::new(&[0.1, 0.2], &[false, false], &[0, 1]).auroc(None), 0.5);
+        // Only negatives left: undefined.
+        assert!(RankedScores::new(&[0.1, 0.2], &[false, false], &[0, 1]).auroc(None).is_nan());
+        assert!(r.auroc(Some(&[0, 0, 0])).is_nan(), "nothing drawn");
     }
 
     #[test]

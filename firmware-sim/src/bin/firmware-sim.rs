@@ -236,15 +236,25 @@ enum Command {
     /// US-101 presets, and NGSIM files if given) -> per regime and policy the collisions, time in
     /// safe mode by reason, the percentiles of four uncertainty signals and their AUROCs for
     /// "far from the demonstrations" and "a collision follows within 1 s", and the variance
-    /// gates' operating curves against ever larger gap gates. Writes shift.md, shift.json and
-    /// one curve_<regime>.png per regime.
+    /// gates' operating curves against ever larger gap gates. Over several training seeds
+    /// (--training-seeds) on the same starts: each figure's mean with a paired 95 % bootstrap
+    /// interval over the recordings, and the seeds' median [range]. Writes shift.md and
+    /// shift.json (the seeds pooled), shift_seed<seed>.md and .json (each seed) and one
+    /// curve_<regime>.png per regime (the seeds' medians).
     Shift {
         /// Output folder (written only when everything succeeded).
         #[arg(long, short, default_value = "shift-out")]
         out: PathBuf,
-        /// Seed of the demonstrations, the training and the traffic.
+        /// Seed of the evaluation's traffic, and of the demonstrations and the training unless
+        /// --training-seeds is given.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Train for each of these seeds (comma-separated; each its own demonstrations, networks
+        /// and thresholds) on the same starts, and report the seeds' mean with a paired bootstrap
+        /// interval over the recordings, and their median [range]. The committed study uses the
+        /// paper family's frozen test seeds, 101-105 with --seed 2026121801
+        #[arg(long, value_delimiter = ',')]
+        training_seeds: Vec<u64>,
         /// Episodes per regime and policy.
         #[arg(long, default_value_t = 300)]
         episodes: usize,
@@ -439,8 +449,9 @@ fn main() -> ExitCode {
                 say(&format!("study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
             })()
         }
-        Command::Shift { out, seed, episodes, ngsim, regimes, reactive } => (|| {
-            use firmware_sim::sim::shift::{built_in_regimes, run, Regime, ShiftConfig};
+        Command::Shift { out, seed, training_seeds, episodes, ngsim, regimes, reactive } => (|| {
+            use firmware_sim::sim::shift::{built_in_regimes, Regime, ShiftConfig};
+            use firmware_sim::sim::shift_seeds::run_seeds;
             if *episodes == 0 {
                 anyhow::bail!("--episodes must be at least 1 (got 0)");
             }
@@ -461,13 +472,20 @@ fn main() -> ExitCode {
                     traffic: Traffic::Recorded(&recs),
                 });
             }
-            let cfg = ShiftConfig { reactive: *reactive, ..ShiftConfig::full(*seed, *episodes) };
+            let training = if training_seeds.is_empty() { vec![*seed] } else { training_seeds.clone() };
+            if let Some(t) = training.iter().enumerate().find(|(i, t)| training[..*i].contains(t)).map(|x| x.1) {
+                anyhow::bail!("--training-seeds: seed {t} is given twice");
+            }
+            let cfgs: Vec<ShiftConfig> = training
+                .iter()
+                .map(|&t| ShiftConfig { reactive: *reactive, ..ShiftConfig::full(t, *seed, *episodes) })
+                .collect();
             let command = std::env::args()
                 .skip(1)
                 .map(|a| a.replace(env!("CARGO_MANIFEST_DIR"), "firmware-sim"))
                 .collect::<Vec<_>>()
                 .join(" ");
-            let md = run(&cfg, &chosen, out, &format!("firmware-sim {command}"), true)?;
+            let md = run_seeds(&cfgs, &chosen, out, &format!("firmware-sim {command}"), true)?;
             say(&md)?;
             say(&format!("shift study in {:.1} s; report in {}", start.elapsed().as_secs_f64(), out.display()))
         })(),

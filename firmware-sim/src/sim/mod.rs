@@ -11,8 +11,8 @@
 //! pipeline and report ([`pipeline`]), the tables over several training
 //! seeds ([`seeds`]), the variance gate's operating curve ([`sweep`]), the evidence-grade
 //! study over training seeds on frozen test starts ([`study`]), the
-//! distribution-shift study ([`shift`]) with its nearest-demonstration index
-//! ([`nearest`]), and the figures ([`plot`]). The rules are in
+//! distribution-shift study ([`shift`]) over training seeds ([`shift_seeds`])
+//! with its nearest-demonstration index ([`nearest`]), and the figures ([`plot`]). The rules are in
 //! `docs/driving/method.md`.
 
 pub mod episode;
@@ -27,6 +27,7 @@ pub mod plot;
 pub mod reactive;
 pub mod seeds;
 pub mod shift;
+pub mod shift_seeds;
 pub mod speed_expert;
 pub mod speed_family;
 pub mod start;

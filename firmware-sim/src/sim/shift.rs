@@ -36,12 +36,13 @@
 //! variance gate has to beat.
 
 use crate::sim::episode::EpisodeResult;
-use crate::sim::eval::{warning_label, EvalConfig, Models, Net, Policy, Row, Traffic, ENSEMBLE_M};
+use crate::sim::eval::{warning_label, EvalConfig, Models, Net, Outcome, Policy, Row, StartKey, Traffic, ENSEMBLE_M};
 use crate::sim::expert::Demo;
+use crate::sim::judge::Blame;
 use crate::sim::nearest::KdTree;
 use crate::sim::pipeline::{
     dataset, demonstrations, demonstrations_on, evaluate_runs, file_part, mdn_head, model_from_bytes, progress_bar,
-    train_blobs, train_config, write_staged, PipelineConfig, Run, KINDS,
+    train_blobs, train_config, PipelineConfig, Run, KINDS,
 };
 use crate::sim::start::StartReport;
 use crate::sim::sweep::{plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
@@ -56,7 +57,7 @@ use serde_json::json;
 use std::path::Path;
 use trainer::export::to_blob;
 use trainer::model::Arch;
-use trainer::stats::{auroc, nearest_rank, spearman};
+use trainer::stats::{auroc, cluster_resamples, nearest_rank, spearman, RankedScores};
 use trainer::train::{train, TrainConfig, Trained};
 use ualfd_controller::{Ensemble, PolicyNet};
 
@@ -81,6 +82,12 @@ pub const CURVE_PERCENTILES: [f64; 4] = [90.0, 95.0, 99.5, 99.9];
 pub const GAP_GATES_M: [f32; 6] = [0.0, 1.5, 5.0, 10.0, 20.0, 40.0];
 /// Frames of a built-in regime's recording (150 s at 10 Hz).
 pub const REGIME_FRAMES: u32 = 1500;
+/// Resamples of a regime's recordings in the cluster bootstrap of its
+/// AUROCs and equal-safe-time differences.
+pub const SHIFT_BOOTSTRAP_REPS: usize = 1000;
+/// Seed of regime `i`'s bootstrap resamples is this plus `i`: a constant,
+/// so every training seed, signal and policy is resampled alike (paired).
+pub const SHIFT_BOOTSTRAP_SEED: u64 = 0x5_41F7;
 
 /// One of the four uncertainty signals, each the natural log of a variance
 /// summed over the two outputs.
@@ -332,6 +339,10 @@ pub struct SignalStats {
     pub auroc_far: f64,
     /// AUROC for "a collision follows within 1 s".
     pub auroc_collision: f64,
+    /// AUROC for "an ego-caused collision follows within 1 s" (the last
+    /// second of ego-caused collisions against episodes without one; other
+    /// collisions left out). NaN without an ego-caused collision.
+    pub auroc_ego_collision: f64,
     /// Spearman correlation with the nearest-demonstration distance.
     pub spearman_distance: f64,
     /// Median, 90th and 99th percentile of the ln signal.
@@ -355,8 +366,60 @@ pub struct Analysis {
     pub warning_ticks: usize,
     /// Ticks of episodes without a collision (negatives).
     pub clear_ticks: usize,
+    /// Collisions among the episodes.
+    pub collisions: usize,
+    /// Ego-caused collisions among the episodes.
+    pub ego_collisions: usize,
     /// Per signal, [`Signal::ALL`] order.
     pub signals: [SignalStats; 4],
+    /// If resamples were given: per signal the AUROCs for far, for a
+    /// collision within 1 s and for an ego-caused one ([`Label::ALL`]
+    /// order), one per resample of the recordings (NaN where a resample
+    /// holds no positive or no negative).
+    pub replicates: Option<[[Vec<f64>; 3]; 4]>,
+}
+
+/// The three labels a signal is scored against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Label {
+    /// Far from the demonstrations.
+    Far,
+    /// A collision follows within 1 s.
+    Collision,
+    /// An ego-caused collision follows within 1 s.
+    EgoCollision,
+}
+
+impl Label {
+    /// All three, in [`Analysis::replicates`] order.
+    pub const ALL: [Label; 3] = [Label::Far, Label::Collision, Label::EgoCollision];
+
+    /// Its name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Label::Far => "far from the demonstrations",
+            Label::Collision => "a collision within 1 s",
+            Label::EgoCollision => "an ego-caused collision within 1 s",
+        }
+    }
+
+    /// Its key in the JSON.
+    pub fn key(self) -> &'static str {
+        match self {
+            Label::Far => "far",
+            Label::Collision => "collision_within_1s",
+            Label::EgoCollision => "ego_collision_within_1s",
+        }
+    }
+
+    /// Its AUROC in `s`.
+    pub fn of(self, s: &SignalStats) -> f64 {
+        match self {
+            Label::Far => s.auroc_far,
+            Label::Collision => s.auroc_collision,
+            Label::EgoCollision => s.auroc_ego_collision,
+        }
+    }
 }
 
 /// One tick's analysis inputs.
@@ -364,20 +427,42 @@ struct TickPoint {
     scores: Scores,
     distance: f64,
     warning: Option<bool>,
+    ego_warning: Option<bool>,
+    cluster: u32,
 }
 
-/// Analyses one policy's episodes (every tick kept).
-pub fn analyse(study: &StudyModels, reference: &Reference, episodes: &[EpisodeResult]) -> Analysis {
+/// The ego-caused warning label: [`warning_label`] with the collisions
+/// the ego did not cause left out.
+fn ego_warning_label(warning: Option<bool>, ego_caused: bool) -> Option<bool> {
+    match warning {
+        Some(true) => ego_caused.then_some(true),
+        w => w,
+    }
+}
+
+/// Analyses one policy's episodes (every tick kept). `clusters` gives each
+/// episode's recording index; with `resamples` (counts per recording,
+/// [`cluster_resamples`]) the AUROCs are also taken on every resample.
+pub fn analyse(
+    study: &StudyModels,
+    reference: &Reference,
+    episodes: &[EpisodeResult],
+    clusters: &[u32],
+    resamples: Option<&[Vec<u32>]>,
+) -> Analysis {
     let mut x = Vec::new();
-    let mut warn = Vec::new();
+    let mut labels = Vec::new();
     let mut skipped = 0;
-    for r in episodes {
+    for (e, r) in episodes.iter().enumerate() {
         let n = r.steps.len();
+        let ego = r.blame == Some(Blame::Ego);
+        let cluster = clusters.get(e).copied().unwrap_or(u32::MAX);
         for (i, s) in r.steps.iter().enumerate() {
             match s.frame.filter(|f| f.validate().is_ok()) {
                 Some(f) => {
                     x.push(f.features());
-                    warn.push(warning_label(r.collided, i, n));
+                    let w = warning_label(r.collided, i, n);
+                    labels.push((w, ego_warning_label(w, ego), cluster));
                 }
                 None => skipped += 1,
             }
@@ -388,25 +473,59 @@ pub fn analyse(study: &StudyModels, reference: &Reference, episodes: &[EpisodeRe
     let points: Vec<TickPoint> = scores
         .into_iter()
         .zip(distances)
-        .zip(warn)
-        .filter_map(|((s, d), w)| Some(TickPoint { scores: s?, distance: d?, warning: w }))
+        .zip(labels)
+        .filter_map(|((s, d), (w, ew, c))| {
+            Some(TickPoint { scores: s?, distance: d?, warning: w, ego_warning: ew, cluster: c })
+        })
         .collect();
     skipped += x.len() - points.len();
     let far: Vec<bool> = points.iter().map(|p| p.distance > reference.far_distance).collect();
     let distance: Vec<f64> = points.iter().map(|p| p.distance).collect();
     let labelled: Vec<(usize, bool)> =
         points.iter().enumerate().filter_map(|(i, p)| p.warning.map(|w| (i, w))).collect();
+    let ego_labelled: Vec<(usize, bool)> =
+        points.iter().enumerate().filter_map(|(i, p)| p.ego_warning.map(|w| (i, w))).collect();
     let warning_positive: Vec<bool> = labelled.iter().map(|l| l.1).collect();
+    let ego_positive: Vec<bool> = ego_labelled.iter().map(|l| l.1).collect();
+    let ego_collisions = episodes.iter().filter(|r| r.blame == Some(Blame::Ego)).count();
+    // Undefined without a positive: NaN, not chance.
+    let defined =
+        |v: f64, labels: &[bool]| if labels.contains(&true) && labels.contains(&false) { v } else { f64::NAN };
+    let all_clusters: Vec<u32> = points.iter().map(|p| p.cluster).collect();
+    let replicates = resamples.map(|rs| {
+        std::array::from_fn(|k| {
+            let v: Vec<f64> = points.iter().map(|p| p.scores[k]).collect();
+            let sets: [(Vec<f64>, Vec<bool>, Vec<u32>); 3] = [
+                (v.clone(), far.clone(), all_clusters.clone()),
+                (
+                    labelled.iter().map(|l| v[l.0]).collect(),
+                    warning_positive.clone(),
+                    labelled.iter().map(|l| all_clusters[l.0]).collect(),
+                ),
+                (
+                    ego_labelled.iter().map(|l| v[l.0]).collect(),
+                    ego_positive.clone(),
+                    ego_labelled.iter().map(|l| all_clusters[l.0]).collect(),
+                ),
+            ];
+            sets.map(|(score, positive, cluster)| {
+                let ranked = RankedScores::new(&score, &positive, &cluster);
+                rs.par_iter().map(|w| ranked.auroc(Some(w))).collect()
+            })
+        })
+    });
     let signals = std::array::from_fn(|k| {
         let v: Vec<f64> = points.iter().map(|p| p.scores[k]).collect();
         let lv: Vec<f64> = labelled.iter().map(|l| v[l.0]).collect();
+        let ev: Vec<f64> = ego_labelled.iter().map(|l| v[l.0]).collect();
         let mut sorted = v.clone();
         sorted.sort_by(f64::total_cmp);
         let pct = |p| nearest_rank(&sorted, p).unwrap_or(f64::NAN);
         let p99 = reference.threshold(Signal::ALL[k], TABLE_PERCENTILE).unwrap_or(f64::INFINITY);
         SignalStats {
-            auroc_far: auroc(&v, &far),
-            auroc_collision: auroc(&lv, &warning_positive),
+            auroc_far: defined(auroc(&v, &far), &far),
+            auroc_collision: defined(auroc(&lv, &warning_positive), &warning_positive),
+            auroc_ego_collision: defined(auroc(&ev, &ego_positive), &ego_positive),
             spearman_distance: spearman(&v, &distance),
             percentiles: [pct(50.0), pct(90.0), pct(99.0)],
             over_p99: share(v.iter().map(|&s| s > p99)),
@@ -422,7 +541,10 @@ pub fn analyse(study: &StudyModels, reference: &Reference, episodes: &[EpisodeRe
         median_distance: nearest_rank(&sorted_d, 50.0).unwrap_or(f64::NAN),
         warning_ticks,
         clear_ticks: warning_positive.len() - warning_ticks,
+        collisions: episodes.iter().filter(|r| r.collided).count(),
+        ego_collisions,
         signals,
+        replicates,
     }
 }
 
@@ -507,8 +629,11 @@ pub fn built_in_regimes() -> Vec<Regime<'static>> {
 /// Settings of a study.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShiftConfig {
-    /// Seed of the demonstrations, the training and the traffic.
+    /// Seed of the demonstrations and the training (the training seed).
     pub seed: u64,
+    /// Seed of the evaluation's traffic: the same for every training seed,
+    /// so all drive the same starts.
+    pub traffic_seed: u64,
     /// Episodes per regime and policy.
     pub episodes: usize,
     /// Reactive replay.
@@ -518,9 +643,10 @@ pub struct ShiftConfig {
 }
 
 impl ShiftConfig {
-    /// The full study with `episodes` per regime.
-    pub fn full(seed: u64, episodes: usize) -> ShiftConfig {
-        ShiftConfig { seed, episodes, reactive: false, pipeline: PipelineConfig::full(seed) }
+    /// The full study of training seed `seed` on the traffic of
+    /// `traffic_seed`, with `episodes` per regime.
+    pub fn full(seed: u64, traffic_seed: u64, episodes: usize) -> ShiftConfig {
+        ShiftConfig { seed, traffic_seed, episodes, reactive: false, pipeline: PipelineConfig::full(seed) }
     }
 }
 
@@ -540,8 +666,19 @@ pub struct RegimeResult {
     pub plan: Vec<Planned>,
     /// Their rows, in the same order.
     pub rows: Vec<Row>,
-    /// The table policies' analyses, in [`table_policies`] order.
+    /// The table policies' analyses, in [`table_policies`] order; MDN
+    /// (K = 10)'s with its bootstrap replicates.
     pub analyses: Vec<Analysis>,
+    /// The episodes' starts, in episode order (the same for every policy).
+    pub keys: Vec<StartKey>,
+    /// Each episode's recording, numbered `0..` in order of appearance:
+    /// the bootstrap's clusters.
+    pub clusters: Vec<u32>,
+    /// Every policy's episode outcomes, `[policy][episode]`, in plan order.
+    pub outcomes: Vec<Vec<Outcome>>,
+    /// The resamples of the recordings ([`cluster_resamples`], seeded by
+    /// [`SHIFT_BOOTSTRAP_SEED`] and the regime's index).
+    pub resamples: Vec<Vec<u32>>,
 }
 
 impl RegimeResult {
@@ -560,6 +697,58 @@ impl RegimeResult {
     pub fn table_row(&self, family: &str) -> Option<&Row> {
         self.plan.iter().zip(&self.rows).find(|(p, _)| p.family == family).map(|(_, r)| r)
     }
+
+    /// MDN (K = 10)'s analysis (its gate ignores every variance, so its
+    /// ticks are the learned policy's own states).
+    pub fn mdn_analysis(&self) -> Option<&Analysis> {
+        self.plan.iter().position(|p| p.policy == Policy::Mdn10).and_then(|i| self.analyses.get(i))
+    }
+
+    /// (time in safe mode [0–1], ego-caused collisions [%]) of policy `i`
+    /// over its episodes, each weighted by its recording's entry of `weight`
+    /// (a resample); `None` weights every episode 1 (the table's row).
+    pub fn weighted_point(&self, i: usize, weight: Option<&[u32]>) -> Option<(f64, f64)> {
+        let (mut w_sum, mut safe, mut ego) = (0.0, 0.0, 0.0);
+        for (o, &c) in self.outcomes.get(i)?.iter().zip(&self.clusters) {
+            let w = weight.map_or(1.0, |w| f64::from(w.get(c as usize).copied().unwrap_or(0)));
+            w_sum += w;
+            safe += w * f64::from(o.safe_share);
+            ego += w * f64::from(u8::from(o.ego_caused()));
+        }
+        (w_sum > 0.0).then(|| (safe / w_sum, 100.0 * ego / w_sum))
+    }
+
+    /// The equal-safe-time difference of the table policy of `family`:
+    /// its ego-caused collisions [%] minus the gap-gate curve's at its time
+    /// in safe mode ([`at_equal_safe_time`]), in percentage points;
+    /// negative: the gated policy collides less. Episodes weighted as in
+    /// [`RegimeResult::weighted_point`]; `None` outside the curve.
+    pub fn equal_safe_difference(&self, family: &str, weight: Option<&[u32]>) -> Option<f64> {
+        let gated = self.plan.iter().position(|p| p.family == family)?;
+        let curve: Vec<(f64, f64)> = self
+            .plan
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.family == "gap gate" || p.policy == Policy::SafeMode)
+            .filter_map(|(i, _)| self.weighted_point(i, weight))
+            .collect();
+        let (safe, ego) = self.weighted_point(gated, weight)?;
+        Some(ego - at_equal_safe_time(&curve, safe)?)
+    }
+}
+
+/// Numbers each start's recording `0..` in order of first appearance.
+pub fn recording_clusters(keys: &[StartKey]) -> Vec<u32> {
+    let mut seen: Vec<u64> = Vec::new();
+    keys.iter()
+        .map(|k| {
+            let i = seen.iter().position(|&r| r == k.recording).unwrap_or_else(|| {
+                seen.push(k.recording);
+                seen.len() - 1
+            });
+            i as u32
+        })
+        .collect()
 }
 
 /// Host cost of one tick's network: median time \[ns\] of one MDN inference
@@ -673,7 +862,7 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
     let eval = |policies: &[Planned], keep_steps| EvalConfig {
         episodes: cfg.episodes,
         densities: vec![1.0],
-        seed: cfg.seed,
+        seed: cfg.traffic_seed,
         reactive: cfg.reactive,
         policies: policies.iter().map(|p| p.policy).collect(),
         keep_steps,
@@ -687,10 +876,28 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         let mut kept = evaluate_runs(&models.models, &run, &eval(&table, true), progress)?;
         let e = kept.pop().ok_or_else(|| anyhow!("{}: no evaluation", regime.name))?;
         let d = e.densities.into_iter().next().ok_or_else(|| anyhow!("{}: no density", regime.name))?;
-        let analyses = d.episodes.iter().map(|eps| analyse(&models, &reference, eps)).collect();
-        let mut rows = d.rows;
-        let curve_eval = evaluate_runs(&models.models, &run, &eval(&curve, false), progress)?;
-        rows.extend(curve_eval.into_iter().flat_map(|e| e.densities.into_iter().flat_map(|d| d.rows)));
+        let clusters = recording_clusters(&e.keys);
+        let recordings = clusters.iter().max().map_or(0, |&m| m as usize + 1);
+        let resamples = cluster_resamples(recordings, SHIFT_BOOTSTRAP_REPS, SHIFT_BOOTSTRAP_SEED + i as u64);
+        let analyses = d
+            .episodes
+            .iter()
+            .zip(&table)
+            .map(|(eps, p)| {
+                let boot = (p.policy == Policy::Mdn10).then_some(&resamples[..]);
+                analyse(&models, &reference, eps, &clusters, boot)
+            })
+            .collect();
+        let (mut rows, mut outcomes) = (d.rows, d.outcomes);
+        for c in evaluate_runs(&models.models, &run, &eval(&curve, false), progress)? {
+            if c.keys != e.keys {
+                return Err(anyhow!("{}: the curve's policies drove other starts than the table's", regime.name));
+            }
+            for d in c.densities {
+                rows.extend(d.rows);
+                outcomes.extend(d.outcomes);
+            }
+        }
         results.push(RegimeResult {
             name: regime.name.clone(),
             description: regime.description.clone(),
@@ -700,6 +907,10 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
             plan: table.iter().chain(&curve).cloned().collect(),
             rows,
             analyses,
+            keys: e.keys,
+            clusters,
+            outcomes,
+            resamples,
         });
     }
     let probe: Vec<[f32; 7]> = held_out.iter().take(2000).map(|d| d.0).collect();
@@ -716,7 +927,8 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
 /// README's table, `qemu-m4/run.sh`): the ensemble costs [`ENSEMBLE_M`] of them.
 pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 202_840;
 
-fn f(v: f64, digits: usize) -> String {
+/// `v` with `digits` decimals, or – if it is not finite.
+pub(crate) fn f(v: f64, digits: usize) -> String {
     if v.is_finite() {
         format!("{v:.digits$}")
     } else {
@@ -724,13 +936,15 @@ fn f(v: f64, digits: usize) -> String {
     }
 }
 
-/// The report's markdown.
-pub fn markdown(s: &Study, command: &str) -> String {
+/// The report's markdown; with `pictures` it shows each regime's
+/// `curve_<regime>.png`.
+pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
     let r = &s.reference;
     let mut md = format!(
-        "# Distribution-shift study\n\nRegenerate: `{command}` (seed {}, {} episodes per regime and policy, {} replay, \
-         100 % density).\n\n",
+        "# Distribution-shift study\n\nRegenerate: `{command}` (training seed {}, traffic seed {}, {} episodes per regime \
+         and policy, {} replay, 100 % density).\n\n",
         s.cfg.seed,
+        s.cfg.traffic_seed,
         s.cfg.episodes,
         if s.cfg.reactive { "reactive" } else { "non-reactive" }
     );
@@ -759,7 +973,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
     }
     md += &summary(s);
     for g in &s.regimes {
-        md += &regime_markdown(g);
+        md += &regime_markdown(g, pictures);
     }
     md += &cost(s);
     md
@@ -809,7 +1023,7 @@ fn summary(s: &Study) -> String {
            | regime | far ticks | explained V(E) | unexplained E[V] | ensemble | MC dropout | best |\n|---|---|---|---|---|---|---|\n";
     let mut wins = [0usize; 4];
     for g in &s.regimes {
-        let Some(a) = g.plan.iter().position(|p| p.policy == Policy::Mdn10).and_then(|i| g.analyses.get(i)) else {
+        let Some(a) = g.mdn_analysis() else {
             continue;
         };
         let au: Vec<f64> = a.signals.iter().map(|x| x.auroc_far).collect();
@@ -848,7 +1062,7 @@ fn versus_ensemble(s: &Study) -> String {
     );
     let (mut far, mut warn) = (Vec::new(), Vec::new());
     for g in &s.regimes {
-        let Some(a) = g.plan.iter().position(|p| p.policy == Policy::Mdn10).and_then(|i| g.analyses.get(i)) else {
+        let Some(a) = g.mdn_analysis() else {
             continue;
         };
         let d_far = a.signals[0].auroc_far - a.signals[2].auroc_far;
@@ -877,7 +1091,7 @@ fn versus_ensemble(s: &Study) -> String {
     md
 }
 
-fn regime_markdown(g: &RegimeResult) -> String {
+fn regime_markdown(g: &RegimeResult, pictures: bool) -> String {
     let t = &g.traffic;
     let mut md = format!(
         "\n## {}: {}\n\n{:.1} vehicles/km/lane, space-mean speed {:.1} m/s, {:.2} lane changes per vehicle-km, \
@@ -909,7 +1123,10 @@ fn regime_markdown(g: &RegimeResult) -> String {
             f(100.0 * b.sensor, 1)
         );
     }
-    md += &format!("\n![operating curve](curve_{}.png)\n\n", file_part(&g.name));
+    md += &match pictures {
+        true => format!("\n![operating curve](curve_{}.png)\n\n", file_part(&g.name)),
+        false => "\n".into(),
+    };
     md += "Signals on each table policy's ticks: AUROC for far / for a collision within 1 s, per signal; far share; \
            ticks (last-second / clear).\n\n\
            | policy | ticks | far | explained | unexplained | ensemble | MC dropout | ρ(explained, distance) |\n\
@@ -947,7 +1164,8 @@ fn pair(s: &SignalStats) -> String {
     format!("{} / {}", f(s.auroc_far, 2), f(s.auroc_collision, 2))
 }
 
-fn cost(s: &Study) -> String {
+/// The ensemble's cost section of the report.
+pub(crate) fn cost(s: &Study) -> String {
     let m4 = M4F_INFERENCE_INSTRUCTIONS;
     let mut md = format!(
         "\n## Cost of the ensemble\n\nPer tick the ensemble runs {ENSEMBLE_M} inferences where the explained variance \
@@ -972,11 +1190,13 @@ pub fn to_json(s: &Study) -> serde_json::Value {
     let signal_json = |x: &SignalStats| {
         json!({
             "auroc_far": x.auroc_far, "auroc_collision_within_1s": x.auroc_collision,
+            "auroc_ego_collision_within_1s": x.auroc_ego_collision,
             "spearman_distance": x.spearman_distance, "p50_p90_p99": x.percentiles, "share_over_p99": x.over_p99,
         })
     };
     json!({
         "seed": s.cfg.seed,
+        "traffic_seed": s.cfg.traffic_seed,
         "episodes": s.cfg.episodes,
         "reactive": s.cfg.reactive,
         "demonstration_rows": s.rows[0],
@@ -1010,6 +1230,7 @@ pub fn to_json(s: &Study) -> serde_json::Value {
                     v["analysis"] = json!({
                         "ticks": a.ticks, "skipped": a.skipped, "far_share": a.far_share,
                         "median_distance": a.median_distance, "warning_ticks": a.warning_ticks, "clear_ticks": a.clear_ticks,
+                        "collisions": a.collisions, "ego_collisions": a.ego_collisions,
                         "signals": Signal::ALL.iter().zip(&a.signals).map(|(sig, x)| (sig.key().to_string(), signal_json(x)))
                             .collect::<serde_json::Map<_, _>>(),
                     });
@@ -1024,18 +1245,19 @@ pub fn to_json(s: &Study) -> serde_json::Value {
 const FAMILIES: [(&str, RGBColor); 4] =
     [("UALfD", BLUE), ("UALfD2", RED), ("ensemble", RGBColor(150, 60, 200)), ("gap gate", GREEN)];
 
-/// One regime's operating-curve picture.
+/// One regime's operating-curve picture of `rows` (in plan order: its own,
+/// or the seeds' medians).
 ///
 /// # Errors
 /// Plotting errors.
-pub fn plot_regime(path: &Path, g: &RegimeResult) -> Result<()> {
+pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
     let series: Vec<CurveSeries<'_>> = FAMILIES
         .iter()
         .map(|&(family, colour)| {
             let mut points: Vec<(&Row, String)> = g
                 .plan
                 .iter()
-                .zip(&g.rows)
+                .zip(rows)
                 .filter(|(p, _)| p.family == family)
                 .map(|(p, r)| (r, p.label.clone()))
                 .collect();
@@ -1048,32 +1270,9 @@ pub fn plot_regime(path: &Path, g: &RegimeResult) -> Result<()> {
             CurveSeries { name, colour, points }
         })
         .collect();
-    let safe = g.table_row("Safe Mode");
+    let safe = g.plan.iter().zip(rows).find(|(p, _)| p.policy == Policy::SafeMode).map(|(_, r)| r);
     let markers: Vec<(&Row, RGBColor, &str)> = safe.into_iter().map(|r| (r, BLACK, "Safe Mode")).collect();
     plot_curves(path, &format!("Operating curves, {}: {}", g.name, g.description), &series, &markers)
-}
-
-/// Runs the study and writes `shift.md`, `shift.json` and one
-/// `curve_<regime>.png` per regime into `out`, all or nothing; returns the
-/// markdown. `command` is the command line the report names.
-///
-/// # Errors
-/// As [`study`], or file and plotting errors.
-pub fn run(cfg: &ShiftConfig, regimes: &[Regime<'_>], out: &Path, command: &str, progress: bool) -> Result<String> {
-    let s = study(cfg, regimes, progress)?;
-    let md = markdown(&s, command);
-    write_staged(out, |dir| {
-        std::fs::write(dir.join("shift.md"), &md)?;
-        std::fs::write(dir.join("shift.json"), serde_json::to_string_pretty(&to_json(&s))?)?;
-        let mut files = vec!["shift.md".to_string(), "shift.json".to_string()];
-        for g in &s.regimes {
-            let name = format!("curve_{}.png", file_part(&g.name));
-            plot_regime(&dir.join(&name), g)?;
-            files.push(name);
-        }
-        Ok(files)
-    })?;
-    Ok(md)
 }
 
 #[cfg(test)]
