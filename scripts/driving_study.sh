@@ -2,10 +2,10 @@
 # Regenerates every committed result of the driving study, in order, with the
 # progress bars of each step: the headline study of both policy families on
 # their frozen test seeds, the development-set reports of the shipped blobs,
-# the variance gate's operating curve over the paper family's five test
-# training seeds, and the distribution-shift study; then
-# checks the study's tables against its per-episode files. About an hour on
-# a 2-core machine (times per step in docs/driving/README.md).
+# the variance gate's operating curve and the distribution-shift study over
+# the paper family's five test training seeds; then checks the study's
+# tables against its per-episode files. About three hours on a 2-core
+# machine (times per step in docs/driving/README.md).
 #
 #   scripts/driving_study.sh          # writes into docs/driving/
 set -euo pipefail
@@ -16,7 +16,7 @@ run study --family speed --out docs/driving/speed/study
 run eval --traffic all --replay both --out docs/driving
 run eval --models firmware-sim/models/speed --traffic all --replay both --out docs/driving/speed
 run sweep --training-seeds 101,102,103,104,105 --seed 2026121801 --out docs/driving/sweep
-run shift --out docs/driving/shift
+run shift --training-seeds 101,102,103,104,105 --seed 2026121801 --out docs/driving/shift
 for d in docs/driving/study docs/driving/speed/study; do
   python3 scripts/driving_study.py "$d/episodes.jsonl.gz" --check > /dev/null
 done

@@ -923,9 +923,11 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
     })
 }
 
-/// Instructions of one f32 MDN inference on Cortex-M4F under QEMU (the
-/// README's table, `qemu-m4/run.sh`): the ensemble costs [`ENSEMBLE_M`] of them.
-pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 202_840;
+/// Instructions of one f32 MDN inference with its decomposition on
+/// Cortex-M4F under QEMU (`qemu-m4/run.sh`; the median over the golden
+/// inputs, as in the README and docs/performance.md): the ensemble costs
+/// [`ENSEMBLE_M`] of them.
+pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 132_800;
 
 /// `v` with `digits` decimals, or – if it is not finite.
 pub(crate) fn f(v: f64, digits: usize) -> String {
