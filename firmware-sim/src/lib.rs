@@ -1,7 +1,7 @@
 //! # firmware-sim
 //!
 //! The host simulator that drives the 10 Hz controller, [`ualfd_controller`]
-//! (its own `no_std` crate, `firmware-sim/controller/`; every simulated tick
+//! (its own `no_std` crate, `controller/`; every simulated tick
 //! runs exactly that code): NGSIM replay and generated traffic, the expert
 //! and its demonstrations, the six-policy evaluation and the report
 //! (`firmware-sim pipeline`), in [`sim`].
