@@ -16,13 +16,8 @@ fn paper_network() -> Box<PaperNetwork> {
     // Deterministic, non-trivial weights (values do not change the timing:
     // the evaluator has no data-dependent branches in its kernels).
     let mut net = Box::new(PaperNetwork::zeroed());
-    let mut s = 0x1234_5678u32;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 17;
-        s ^= s << 5;
-        (s as f32 / u32::MAX as f32 - 0.5) * 0.15
-    };
+    let mut rng = mdn_core::__test_rng::SplitMix64(0x1234_5678);
+    let mut next = move || rng.uniform(-0.5, 0.5) * 0.15;
     for w in net.w1.as_flattened_mut() {
         *w = next() * 4.0;
     }

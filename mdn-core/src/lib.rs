@@ -61,6 +61,7 @@ mod kernel_vfp;
 pub mod layout;
 mod mixture;
 mod network;
+mod test_rng;
 
 pub use blob::Blob;
 pub use dynamic::{DynNetwork, DynPrediction};
@@ -89,6 +90,14 @@ pub mod __kernels {
     ) -> Result<crate::Prediction<K, D>, crate::Error> {
         net.evaluate_with(isa, x, scratch)
     }
+}
+
+/// Not part of the API, and not covered by semantic versioning: the
+/// workspace's one test generator, SplitMix64 (tests, benchmarks, golden
+/// files, the Cortex-M test firmware).
+#[doc(hidden)]
+pub mod __test_rng {
+    pub use crate::test_rng::SplitMix64;
 }
 
 /// The paper's network: 7 features → 256 → 256 → K = 10 components over D = 2

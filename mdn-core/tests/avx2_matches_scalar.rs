@@ -5,17 +5,19 @@
 //! without AVX2 both sides run the scalar kernels and the tests say so.
 
 use mdn_core::__kernels::{dense_tanh_with, dense_with, evaluate_with, Isa};
+use mdn_core::__test_rng::SplitMix64;
 use mdn_core::{Network, Scratch};
 
-/// xorshift64*: deterministic, dependency-free.
-struct Rng(u64);
+/// The workspace's test generator, with the draws these tests need.
+struct Rng(SplitMix64);
 
 impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(SplitMix64(seed))
+    }
+
     fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        self.0.next_u64()
     }
 
     /// Uniform in [-1, 1), times a magnitude spread over 2^-20 … 2^12 now and then,
@@ -53,7 +55,7 @@ fn detection_is_consistent() {
 #[test]
 fn random_layers_of_odd_sizes_are_bit_identical() {
     note_if_no_avx2();
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut rng = Rng::new(0x9e37_79b9_7f4a_7c15);
     let inputs = [0, 1, 2, 3, 7, 13, 31, 64, 127, 256, 257];
     let outputs =
         [1, 2, 3, 4, 5, 7, 8, 9, 10, 15, 16, 17, 20, 23, 30, 31, 32, 33, 47, 50, 63, 64, 65, 100, 255, 256, 257];
@@ -77,7 +79,7 @@ fn random_layers_of_odd_sizes_are_bit_identical() {
 
 #[test]
 fn short_slices_compute_and_leave_the_same_outputs() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     let (n, m) = (9, 45); // tiles 16 + 16 + 8 + 4 + 1
     let w = rng.vec(n * m);
     let b = rng.vec(m);
@@ -143,7 +145,7 @@ fn tanh_layers_are_bit_identical_on_special_and_swept_values() {
 fn random_network<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(
     seed: u64,
 ) -> Box<Network<IN, H1, H2, K, D>> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut net = Box::new(Network::<IN, H1, H2, K, D>::zeroed());
     let mut fill = |w: &mut [f32], scale: f32| w.iter_mut().for_each(|v| *v = rng.value() * scale);
     fill(net.w1.as_flattened_mut(), 1.0);
@@ -161,7 +163,7 @@ fn random_network<const IN: usize, const H1: usize, const H2: usize, const K: us
 
 fn check_network<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(seed: u64) {
     let net = random_network::<IN, H1, H2, K, D>(seed);
-    let mut rng = Rng(seed ^ 0xabcdef);
+    let mut rng = Rng::new(seed ^ 0xabcdef);
     let (mut s1, mut s2) = (Scratch::new(), Scratch::new());
     for case in 0..40 {
         let x: [f32; IN] = std::array::from_fn(|_| rng.value() * 3.0);

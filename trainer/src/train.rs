@@ -447,7 +447,5 @@ pub fn throughput(samples: usize, epochs: usize, batch: usize, threads: usize) -
         let _ = train(arch, &data, &config);
         epoch_s.push(start.elapsed().as_secs_f64());
     }
-    let mut sorted = epoch_s.clone();
-    sorted.sort_by(f64::total_cmp);
-    Throughput { median_epoch_s: sorted[sorted.len() / 2], epoch_s }
+    Throughput { median_epoch_s: crate::stats::median_range(&epoch_s).0, epoch_s }
 }

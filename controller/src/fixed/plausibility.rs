@@ -100,14 +100,10 @@ mod tests {
         assert!(disagreements <= 3, "{disagreements} of 3000 verdicts differ");
     }
 
-    /// Uniform in [0, 1) from a xorshift, for the test's random walk.
+    /// Uniform in [0, 1) from the workspace's test generator, for the
+    /// test's random walk.
     fn mdn_test_rng(seed: u64) -> impl FnMut() -> f32 {
-        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        }
+        let mut rng = mdn_core::__test_rng::SplitMix64(seed);
+        move || rng.unit()
     }
 }

@@ -18,7 +18,7 @@ use crate::sim::traffic_stats::{measure, TrafficStats};
 use mdn_core::Network;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use trainer::stats::auroc;
+use trainer::stats::{auroc, median_range};
 use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet};
 
 /// Episodes drawn from one generated recording.
@@ -297,6 +297,26 @@ pub struct Row {
     pub nan_commands: u64,
     /// Collisions by kind of contact.
     pub contacts: BTreeMap<Contact, usize>,
+}
+
+impl Row {
+    /// The row of several training seeds' runs of one policy on the same
+    /// starts, for the pictures: collisions, ego-caused collisions, safe
+    /// share, time to goal and completion are the seeds' medians
+    /// ([`trainer::stats::median_range`]); everything else is the first
+    /// row's. `None` if `rows` is empty.
+    pub fn seeds_median(rows: &[&Row]) -> Option<Row> {
+        let first = rows.first()?;
+        let of = |v: fn(&Row) -> f64| median_range(&rows.iter().map(|r| v(r)).collect::<Vec<_>>()).0;
+        Some(Row {
+            ego_caused_pct: of(|x| x.ego_caused_pct),
+            collision_pct: of(|x| x.collision_pct),
+            safe_share: of(|x| x.safe_share),
+            elapsed_s: of(|x| x.elapsed_s),
+            completed_pct: of(|x| x.completed_pct),
+            ..(*first).clone()
+        })
+    }
 }
 
 fn summarise(policy: String, rs: &[EpisodeResult]) -> Row {

@@ -196,20 +196,8 @@ pub fn pool_regime(all: &[Study], r: usize) -> PooledRegime {
 
 /// The rows of regime `r` with every plotted figure the seeds' median.
 fn median_rows(all: &[Study], r: usize) -> Vec<Row> {
-    let first = &all[0].regimes[r];
-    (0..first.rows.len())
-        .map(|p| {
-            let of =
-                |v: fn(&Row) -> f64| median_range(&all.iter().map(|s| v(&s.regimes[r].rows[p])).collect::<Vec<_>>()).0;
-            Row {
-                ego_caused_pct: of(|x| x.ego_caused_pct),
-                collision_pct: of(|x| x.collision_pct),
-                safe_share: of(|x| x.safe_share),
-                elapsed_s: of(|x| x.elapsed_s),
-                completed_pct: of(|x| x.completed_pct),
-                ..first.rows[p].clone()
-            }
-        })
+    (0..all[0].regimes[r].rows.len())
+        .filter_map(|p| Row::seeds_median(&all.iter().map(|s| &s.regimes[r].rows[p]).collect::<Vec<_>>()))
         .collect()
 }
 

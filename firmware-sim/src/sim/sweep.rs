@@ -294,17 +294,7 @@ fn labels(thresholds: &[Threshold]) -> Vec<String> {
 fn median_rows(all: &[SeedSweep], r: usize) -> Vec<Row> {
     let Some(first) = all.first().and_then(|s| s.curves.get(r)) else { return Vec::new() };
     (0..first.rows.len())
-        .map(|p| {
-            let of = |f: fn(&Row) -> f64| {
-                median_range(&all.iter().filter_map(|s| s.curves.get(r)?.rows.get(p)).map(f).collect::<Vec<_>>()).0
-            };
-            let mut row = first.rows[p].clone();
-            row.ego_caused_pct = of(|x| x.ego_caused_pct);
-            row.collision_pct = of(|x| x.collision_pct);
-            row.safe_share = of(|x| x.safe_share);
-            row.elapsed_s = of(|x| x.elapsed_s);
-            row
-        })
+        .filter_map(|p| Row::seeds_median(&all.iter().filter_map(|s| s.curves.get(r)?.rows.get(p)).collect::<Vec<_>>()))
         .collect()
 }
 

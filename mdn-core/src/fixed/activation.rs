@@ -341,7 +341,7 @@ mod tests {
 
     #[test]
     fn the_sigmoid_division_is_the_u64_division() {
-        let mut s = 0x2545_F491_4F6C_DD1Du64;
+        let mut rng = crate::test_rng::SplitMix64(0x2545_F491_4F6C_DD1D);
         let mut cases = vec![(0u64, 1u32 << 30), (u64::MAX, 1 << 31), ((1u64 << 62) - 1, 1 << 30)];
         for d in [1u32 << 30, (1 << 30) + 1, (1 << 31) - 1, 1 << 31, 3 << 29] {
             for n in [0, 1, u64::from(d) - 1, u64::from(d), (u64::from(d) << 32) - 1, u64::from(d) << 31] {
@@ -349,9 +349,7 @@ mod tests {
             }
         }
         for _ in 0..200_000 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
+            let s = rng.next_u64();
             let d = (1u32 << 30) + ((s >> 33) as u32 % ((1 << 30) + 1));
             let n = s % (u64::from(d) << 32);
             cases.push((n, d));
@@ -368,12 +366,10 @@ mod tests {
 
     #[test]
     fn requantise_i32_is_requantise_for_every_shift() {
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rng = crate::test_rng::SplitMix64(0x9E37_79B9_7F4A_7C15);
         let mut values = vec![0, 1, -1, 2, -2, i32::MAX, i32::MIN, i32::MAX - 1, i32::MIN + 1, 1 << 30, -(1 << 30)];
         for _ in 0..2000 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
+            let s = rng.next_u64();
             values.push(s as i32);
             values.push((s as i32) >> (s >> 59));
         }

@@ -24,4 +24,8 @@ pub mod paper_net;
 #[cfg(feature = "std")]
 pub mod replay;
 pub mod replay_words;
-pub mod rng;
+/// The workspace's one test generator, kept in mdn-core (which every user of
+/// these vectors already imports).
+pub mod rng {
+    pub use mdn_core::__test_rng::SplitMix64;
+}

@@ -1,6 +1,9 @@
 //! SplitMix64 (Steele, Lea & Flood 2014): a tiny, fully specified generator,
 //! so no committed vector depends on a crate's RNG version, and host and
-//! Cortex-M draw the same numbers.
+//! Cortex-M draw the same numbers. The one generator of every seeded test,
+//! benchmark and golden file in the workspace (`mdn_test_vectors::rng`
+//! re-exports it); it lives here because every crate that needs it already
+//! depends on mdn-core.
 
 /// SplitMix64 state; `SplitMix64(seed)` starts a stream.
 #[derive(Clone, Debug)]
@@ -16,10 +19,14 @@ impl SplitMix64 {
         z ^ (z >> 31)
     }
 
+    /// Uniform in `[0, 1)`, from the top 24 bits (an f32 mantissa's worth).
+    pub fn unit(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
     /// Uniform in `[lo, hi)`, from the top 24 bits (an f32 mantissa's worth).
     pub fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
-        let u = (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
-        lo + (hi - lo) * u
+        lo + (hi - lo) * self.unit()
     }
 }
 
