@@ -13,6 +13,7 @@
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use heapless::HistoryBuffer;
+use mdn_core::BlobError;
 use panic_halt as _;
 use platform::{Command, Net, Telemetry};
 
@@ -96,19 +97,20 @@ mod platform {
 }
 
 /// Path (a): the weights as build.rs wrote them, a `static` in flash. No
-/// copy, no check at run time (build.rs validated the blob).
+/// copy, no check at run time (build.rs validated the blob), so no error.
 #[cfg(not(feature = "ram"))]
-fn network() -> Option<&'static Net> {
+fn network() -> Result<&'static Net, BlobError> {
     static NET: Net = include!(concat!(env!("OUT_DIR"), "/net.rs"));
-    Some(&NET)
+    Ok(&NET)
 }
 
 /// Path (b): the blob as bytes in flash (here `include_bytes!`; on an ECU,
 /// e.g. a calibration sector written by the flashing tool), checked and
-/// loaded into a RAM `static` at start-up. A bad blob leaves `None`: the
-/// controller then drives in safe mode.
+/// loaded into a RAM `static` at start-up. A bad blob gives its
+/// [`BlobError`] (kept for the diagnostic service); the controller then
+/// has no network and drives in safe mode.
 #[cfg(feature = "ram")]
-fn network() -> Option<&'static Net> {
+fn network() -> Result<&'static Net, BlobError> {
     use static_cell::ConstStaticCell;
     static BLOB: &[u8] = include_bytes!(env!("NET_BLOB"));
     // Built at compile time, so never through the stack. `zeroed()` has
@@ -116,13 +118,17 @@ fn network() -> Option<&'static Net> {
     // its initial image costs flash as large as the network.
     static NET: ConstStaticCell<Net> = ConstStaticCell::new(Net::zeroed());
     let net = NET.take();
-    net.load_into(BLOB).ok()?;
-    Some(net)
+    net.load_into(BLOB)?;
+    Ok(net)
 }
 
 #[entry]
 fn main() -> ! {
-    let mut controller = platform::controller(network());
+    let (net, load_error) = match network() {
+        Ok(net) => (Some(net), None),
+        Err(e) => (None, Some(e)),
+    };
+    let mut controller = platform::controller(net);
 
     let mut syst = cortex_m::Peripherals::take().map(|p| p.SYST);
     if let Some(syst) = syst.as_mut() {
@@ -131,37 +137,66 @@ fn main() -> ! {
         syst.clear_current();
         syst.enable_counter();
     }
-    // The last 10 s of telemetry (mode, reason, command, variances), for a
-    // diagnostic service to read out after a hand-over: a fixed-capacity
-    // ring, overwriting the oldest tick.
-    let mut recent: HistoryBuffer<Telemetry, RECENT_TICKS> = HistoryBuffer::new();
+    let mut diagnostics = Diagnostics { load_error, overruns: 0, recent: HistoryBuffer::new() };
     let mut tick: u8 = 0;
     loop {
-        wait_for_tick(syst.as_mut());
+        if wait_for_tick(syst.as_mut()) == Tick::Late {
+            diagnostics.overruns = diagnostics.overruns.saturating_add(1);
+        }
         tick = tick.wrapping_add(1);
         let frame = platform::read_sensors(tick);
         let telemetry = platform::tick(&mut controller, frame.as_ref());
         command_actuators(telemetry.command);
-        recent.write(telemetry);
-        report_diagnostics(&recent);
+        diagnostics.recent.write(telemetry);
+        report_diagnostics(&diagnostics);
     }
+}
+
+/// What the diagnostic service can read out.
+struct Diagnostics {
+    /// Why the blob was refused at start-up (`None`: it loaded, or it is
+    /// compiled in); the controller then drives in safe mode.
+    load_error: Option<BlobError>,
+    /// Ticks whose work (sensors, tick, actuators, diagnostics) outlasted
+    /// the 100 ms period: a lower bound, as SysTick's wrap flag cannot tell
+    /// one missed period from several.
+    overruns: u32,
+    /// The last 10 s of telemetry (mode, reason, command, variances), for a
+    /// read-out after a hand-over: a fixed-capacity ring, overwriting the
+    /// oldest tick.
+    recent: HistoryBuffer<Telemetry, RECENT_TICKS>,
 }
 
 /// Ticks of telemetry kept for diagnostics: 10 s at 10 Hz.
 const RECENT_TICKS: usize = 100;
 
-/// Stub: hands the recent telemetry to the ECU's diagnostic service (e.g. a
-/// UDS read-out after a switch to safe mode); oldest first via
-/// `oldest_ordered()`. `black_box` stands for the service.
-fn report_diagnostics(recent: &HistoryBuffer<Telemetry, RECENT_TICKS>) {
-    core::hint::black_box(recent.recent());
+/// Stub: hands the load error, the overrun count and the recent telemetry
+/// to the ECU's diagnostic service (e.g. a UDS read-out after a switch to
+/// safe mode; the telemetry oldest first via `oldest_ordered()`).
+/// `black_box` stands for the service.
+fn report_diagnostics(d: &Diagnostics) {
+    core::hint::black_box((d.load_error, d.overruns, d.recent.recent()));
 }
 
-/// Blocks until the next 10 Hz tick.
-fn wait_for_tick(syst: Option<&mut SYST>) {
-    if let Some(syst) = syst {
-        while !syst.has_wrapped() {}
+/// Whether a tick started on time.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Tick {
+    /// The loop waited for the period to end.
+    OnTime,
+    /// The period had already ended when the loop came to wait: the last
+    /// tick's work overran it, and this tick starts late.
+    Late,
+}
+
+/// Blocks until the next 10 Hz tick; [`Tick::Late`] when the period had
+/// already ended (SysTick's wrap flag was set before waiting).
+fn wait_for_tick(syst: Option<&mut SYST>) -> Tick {
+    let Some(syst) = syst else { return Tick::OnTime };
+    if syst.has_wrapped() {
+        return Tick::Late;
     }
+    while !syst.has_wrapped() {}
+    Tick::OnTime
 }
 
 /// Stub: sends the speed [m/s] and yaw-rate [deg/s] command (f32, or Q16.16
