@@ -4,7 +4,7 @@
 
 use crate::kernel::{dense3, dense_tanh_with, Isa};
 use crate::mixture::{all_finite, check_finite, uncertainty_into};
-use crate::network::z_score;
+use crate::normalise::z_score;
 use crate::{activation, Error};
 
 /// The payload sections in [`crate::blob::Section::ALL`] order, and σ_max.

@@ -61,13 +61,15 @@ mod kernel_vfp;
 pub mod layout;
 mod mixture;
 mod network;
+mod normalise;
 mod test_rng;
 
 pub use blob::Blob;
 pub use dynamic::{DynNetwork, DynPrediction};
 pub use error::{BlobError, Buffer, Dim, Error, Field};
 pub use mixture::{ComponentSplit, Mixture, Uncertainty};
-pub use network::{z_score, Network, Prediction, Scratch, NORM_CLAMP};
+pub use network::{Network, Prediction, Scratch};
+pub use normalise::{z_score, NORM_CLAMP};
 
 /// Not part of the API, and not covered by semantic versioning: the dense
 /// kernels on their own, for per-stage instruction counts (the `qemu-m4`

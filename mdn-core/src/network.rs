@@ -5,26 +5,6 @@ use crate::forward::{forward, Buffers, Params};
 use crate::mixture::{Mixture, Uncertainty};
 use crate::{BlobError, DynPrediction, Error};
 
-/// Normalised inputs are clamped to `±NORM_CLAMP` standard deviations, so a
-/// huge but finite raw feature cannot overflow the first layer. Training data
-/// lies far inside (|z| ≲ 10), so the clamp never acts on in-distribution
-/// inputs.
-pub const NORM_CLAMP: f32 = 1.0e4;
-
-/// The z-score of one raw feature as every network sees it:
-/// `((x − mean) / std)` clamped to `±`[`NORM_CLAMP`]. `std` is the blob's
-/// (> 0, it includes the `+1e-8` of the format). The trainer and the
-/// simulator's distance measures call this too, so there is one definition.
-///
-/// ```
-/// assert_eq!(mdn_core::z_score(3.0, 1.0, 0.5), 4.0);
-/// assert_eq!(mdn_core::z_score(1e30, 0.0, 1.0), mdn_core::NORM_CLAMP);
-/// ```
-#[inline]
-pub fn z_score(x: f32, mean: f32, std: f32) -> f32 {
-    ((x - mean) / std).clamp(-NORM_CLAMP, NORM_CLAMP)
-}
-
 /// A Mixture Density Network `IN → H1 → H2 → (K logits, K·D means, K·D raw
 /// variances)` with tanh hidden layers, all sizes fixed at compile time.
 ///
@@ -259,7 +239,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// One forward pass and the variance decomposition.
     ///
     /// `x` holds raw features (the blob's z-score is applied here; normalised
-    /// values are clamped to `±`[`NORM_CLAMP`]). Means and variances come
+    /// values are clamped to `±`[`NORM_CLAMP`](crate::NORM_CLAMP)). Means and variances come
     /// back in raw output units.
     ///
     /// # Errors

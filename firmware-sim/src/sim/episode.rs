@@ -21,7 +21,7 @@ use crate::sim::judge::{Blame, Contact, Judge, PRIMARY};
 use crate::sim::ngsim::Recording;
 use crate::sim::reactive::Replay;
 use crate::sim::start::Start;
-use crate::sim::world::{lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
+use crate::sim::world::{box_distance, lane_of, sense, Ego, Vehicle, EGO_LENGTH_M, GOAL_X_M, START_X_M};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -62,27 +62,6 @@ impl<N: ualfd_controller::PolicyNet> Firmware for Controller<'_, N> {
     }
 }
 
-/// The vehicles of one frame as world objects.
-pub fn vehicles(rec: &Recording, frame: u32) -> Vec<Vehicle> {
-    vehicles_without(rec, frame, None)
-}
-
-/// The vehicles of one frame as world objects, without vehicle `removed`.
-pub fn vehicles_without(rec: &Recording, frame: u32, removed: Option<u32>) -> Vec<Vehicle> {
-    rec.frame(frame)
-        .iter()
-        .filter(|r| Some(r.vehicle) != removed)
-        .map(|r| Vehicle {
-            id: r.vehicle,
-            front_m: r.front_m,
-            y_m: r.lateral_m,
-            length_m: r.length_m,
-            width_m: r.width_m,
-            speed_m_s: r.speed_m_s,
-        })
-        .collect()
-}
-
 /// A seeded random `keep` share of the vehicles (by id), e.g. 0.8 for the
 /// paper's 80 %-density runs. Walks the records, not the frame numbers.
 pub fn thin(rec: &Recording, keep: f64, seed: u64) -> Recording {
@@ -91,18 +70,6 @@ pub fn thin(rec: &Recording, keep: f64, seed: u64) -> Recording {
     ids.shuffle(&mut StdRng::seed_from_u64(seed));
     let kept: HashSet<u32> = ids.iter().take((ids.len() as f64 * keep).round() as usize).copied().collect();
     Recording::from_records(rec.records().iter().filter(|r| kept.contains(&r.vehicle)).copied().collect())
-}
-
-/// Distance between the ego's bounding box and a vehicle's box \[m\].
-pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
-    let (xs, ys): (Vec<f32>, Vec<f32>) = ego.corners().iter().copied().unzip();
-    let (ex0, ex1) =
-        (xs.iter().copied().fold(f32::INFINITY, f32::min), xs.iter().copied().fold(f32::NEG_INFINITY, f32::max));
-    let (ey0, ey1) =
-        (ys.iter().copied().fold(f32::INFINITY, f32::min), ys.iter().copied().fold(f32::NEG_INFINITY, f32::max));
-    let dx = (car.rear_m() - ex1).max(ex0 - car.front_m).max(0.0);
-    let dy = ((car.y_m - car.width_m / 2.0) - ey1).max(ey0 - (car.y_m + car.width_m / 2.0)).max(0.0);
-    (dx * dx + dy * dy).sqrt()
 }
 
 /// One tick of the episode, for figures and replays.
@@ -362,14 +329,5 @@ mod tests {
         let share = count(&thin80) / count(&rec);
         assert!((0.7..0.9).contains(&share), "{share}");
         assert_eq!(thin(&rec, 0.8, 3), thin80, "seeded");
-    }
-
-    #[test]
-    fn box_distance_cases() {
-        let ego = Ego { x_m: 100.0, y_m: 5.0, heading_deg: 0.0, speed_m_s: 0.0 };
-        let car = |front_m: f32, y_m: f32| Vehicle { id: 1, front_m, y_m, length_m: 4.0, width_m: 2.0, speed_m_s: 0.0 };
-        assert!((box_distance(&ego, &car(110.25, 5.0)) - 4.0).abs() < 1e-4, "4 m ahead");
-        assert!((box_distance(&ego, &car(100.0, 9.0)) - 2.1).abs() < 1e-4, "2.1 m beside");
-        assert_eq!(box_distance(&ego, &car(101.0, 5.5)), 0.0);
     }
 }

@@ -14,9 +14,10 @@
 //! demonstrations are multimodal like human ones. It never
 //! brakes: an episode it cannot finish without a collision is discarded.
 
-use crate::sim::episode::{box_distance, limit_ticks, vehicles_without};
+use crate::sim::episode::limit_ticks;
 use crate::sim::ngsim::Recording;
 use crate::sim::start::{spread, valid_starts, Start};
+use crate::sim::world::{box_distance, vehicles_without};
 use crate::sim::world::{collides, lane_centre_m, lane_of, sense, Ego, Vehicle, GOAL_X_M, LANES};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

@@ -365,7 +365,7 @@ fn short_status(steps: &[Step], i: usize) -> String {
 /// and mode in each panel's label.
 ///
 /// `traffic[i]` are the vehicles at the time of `steps[i]` (as
-/// `episode::vehicles(rec, start + i + 1)`).
+/// `world::vehicles_without(rec, start + i + 1, None)`).
 ///
 /// # Errors
 /// No steps, `traffic.len() != steps.len()`, a non-finite position (nothing

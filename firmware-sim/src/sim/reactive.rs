@@ -9,9 +9,8 @@
 //! `−DECEL_MAX_M_S2 … IDM_ACCEL_M_S2`, so it cannot always avoid a car that
 //! cuts in too close.
 
-use crate::sim::episode::vehicles_without;
 use crate::sim::ngsim::Recording;
-use crate::sim::world::{Ego, Vehicle, EGO_LENGTH_M, EGO_WIDTH_M, LANES};
+use crate::sim::world::{vehicles_without, Ego, Vehicle, EGO_LENGTH_M, EGO_WIDTH_M, LANES};
 use std::collections::BTreeMap;
 use ualfd_controller::{DECEL_MAX_M_S2, TICK_S};
 

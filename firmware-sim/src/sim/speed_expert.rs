@@ -201,7 +201,7 @@ impl Track {
 }
 
 /// Box distance \[m\] between the ego's rotated box (its bounding box) and an
-/// axis-aligned car, as [`crate::sim::episode::box_distance`] without allocating.
+/// axis-aligned car, as [`crate::sim::world::box_distance`] without allocating.
 fn box_gap(ego: &Ego, car: &Vehicle) -> f32 {
     let corners = ego.corners();
     let (mut x0, mut x1, mut y0, mut y1) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);

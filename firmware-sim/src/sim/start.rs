@@ -19,9 +19,10 @@
 //! requested number of episodes. A vehicle is replaced at most once, so no
 //! start is used twice.
 
-use crate::sim::episode::{box_distance, vehicles_without};
 use crate::sim::ngsim::Recording;
-use crate::sim::world::{collides, lane_of, sense, Ego, EGO_LENGTH_M, GOAL_X_M, START_X_M};
+use crate::sim::world::{
+    box_distance, collides, lane_of, sense, vehicles_without, Ego, EGO_LENGTH_M, GOAL_X_M, START_X_M,
+};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use ualfd_controller::controller::stopping_gap;
 use ualfd_controller::frame::MAX_SPEED_M_S;

@@ -10,6 +10,7 @@
 //! starts at the start of the third lane of the second segment
 //! ([`START_X_M`]); its goal is the start of the third ([`GOAL_X_M`]).
 
+use crate::sim::ngsim::Recording;
 use ualfd_controller::unicycle::{Pose, Trig};
 use ualfd_controller::{SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M};
 
@@ -262,6 +263,34 @@ pub fn collides(ego: &Ego, cars: &[Vehicle]) -> bool {
     ego.corners().iter().any(|&(_, y)| !(0.0..=road).contains(&y)) || cars.iter().any(|c| overlaps(ego, c))
 }
 
+/// The vehicles of one frame as world objects, without vehicle `removed`.
+pub fn vehicles_without(rec: &Recording, frame: u32, removed: Option<u32>) -> Vec<Vehicle> {
+    rec.frame(frame)
+        .iter()
+        .filter(|r| Some(r.vehicle) != removed)
+        .map(|r| Vehicle {
+            id: r.vehicle,
+            front_m: r.front_m,
+            y_m: r.lateral_m,
+            length_m: r.length_m,
+            width_m: r.width_m,
+            speed_m_s: r.speed_m_s,
+        })
+        .collect()
+}
+
+/// Distance between the ego's bounding box and a vehicle's box \[m\].
+pub fn box_distance(ego: &Ego, car: &Vehicle) -> f32 {
+    let (xs, ys): (Vec<f32>, Vec<f32>) = ego.corners().iter().copied().unzip();
+    let (ex0, ex1) =
+        (xs.iter().copied().fold(f32::INFINITY, f32::min), xs.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+    let (ey0, ey1) =
+        (ys.iter().copied().fold(f32::INFINITY, f32::min), ys.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+    let dx = (car.rear_m() - ex1).max(ex0 - car.front_m).max(0.0);
+    let dy = ((car.y_m - car.width_m / 2.0) - ey1).max(ey0 - (car.y_m + car.width_m / 2.0)).max(0.0);
+    (dx * dx + dy * dy).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -387,5 +416,14 @@ mod tests {
         assert!(GOAL_X_M > e.x_m && (GOAL_X_M - START_X_M - 213.33).abs() < 0.01);
         assert_eq!(lane_of(-0.1), None);
         assert_eq!(lane_of(5.0 * LANE_WIDTH_M), None);
+    }
+
+    #[test]
+    fn box_distance_cases() {
+        let ego = Ego { x_m: 100.0, y_m: 5.0, heading_deg: 0.0, speed_m_s: 0.0 };
+        let car = |front_m: f32, y_m: f32| Vehicle { id: 1, front_m, y_m, length_m: 4.0, width_m: 2.0, speed_m_s: 0.0 };
+        assert!((box_distance(&ego, &car(110.25, 5.0)) - 4.0).abs() < 1e-4, "4 m ahead");
+        assert!((box_distance(&ego, &car(100.0, 9.0)) - 2.1).abs() < 1e-4, "2.1 m beside");
+        assert_eq!(box_distance(&ego, &car(101.0, 5.5)), 0.0);
     }
 }

@@ -19,6 +19,8 @@
 //! ([`row_fits`]); then no partial sum can leave the `i32` range, whatever the
 //! input, and the wrapping adds below are exact.
 
+use super::dot::dot;
+
 /// Whether an output with these weights and bias can never overflow the
 /// `i32` accumulator for any `i16` input (see the module docs).
 ///
@@ -92,23 +94,6 @@ fn dot2(w0: &[i16], w1: &[i16], x: &[i16], bias: [i32; 2]) -> [i32; 2] {
         acc1 = acc1.wrapping_add(i32::from(b).wrapping_mul(i32::from(xj)));
     }
     [acc0, acc1]
-}
-
-/// `bias + Σ_j w[j]·x[j]`, inputs in pairs: two 16×16 products summed into
-/// 32 bits per step, which LLVM turns into one `SMLAD` on Cortex-M4.
-#[inline(always)]
-pub(super) fn dot(w: &[i16], x: &[i16], bias: i32) -> i32 {
-    let (w_pairs, w_rest) = w.as_chunks::<2>();
-    let (x_pairs, x_rest) = x.as_chunks::<2>();
-    let mut acc = bias;
-    for (&[w0, w1], &[x0, x1]) in w_pairs.iter().zip(x_pairs) {
-        let pair = i32::from(w0).wrapping_mul(i32::from(x0)).wrapping_add(i32::from(w1).wrapping_mul(i32::from(x1)));
-        acc = acc.wrapping_add(pair);
-    }
-    for (&wj, &xj) in w_rest.iter().zip(x_rest) {
-        acc = acc.wrapping_add(i32::from(wj).wrapping_mul(i32::from(xj)));
-    }
-    acc
 }
 
 #[cfg(test)]

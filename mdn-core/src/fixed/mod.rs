@@ -68,6 +68,7 @@
 
 pub(crate) mod activation;
 pub mod blob;
+mod dot;
 pub(crate) mod kernel;
 mod network;
 #[cfg(mdn_smlad)]

@@ -39,7 +39,7 @@
 //! and writes nothing to memory, and alignment is checked before the call.
 #![allow(unsafe_code)]
 
-use super::kernel::dot;
+use super::dot::dot;
 
 /// Whether `s` starts on a 4-byte boundary.
 #[inline(always)]
