@@ -6,6 +6,7 @@
 //! `RegNet`: its variances mean nothing.
 
 use crate::data::Normaliser;
+pub use crate::kind::{kind_name, kind_of_arch};
 use crate::model::{Arch, Head, Params};
 use crate::train::Trained;
 use anyhow::{bail, Result};
@@ -18,17 +19,6 @@ use serde_json::{json, Value};
 /// The `mdn-core` kind of a trained model.
 pub fn kind_of(t: &Trained) -> ModelKind {
     kind_of_arch(&t.arch, t.config.dropout_keep)
-}
-
-/// The `mdn-core` kind of a network `arch` trained with dropout keep
-/// probability `dropout_keep` (`None`: no dropout).
-pub fn kind_of_arch(arch: &Arch, dropout_keep: Option<f64>) -> ModelKind {
-    match arch.head {
-        Head::Linear { .. } => ModelKind::RegNet,
-        Head::Mixture { .. } if dropout_keep.is_some() => ModelKind::McDropout,
-        Head::Mixture { k: 1, .. } => ModelKind::DensityNet,
-        Head::Mixture { .. } => ModelKind::Mdn,
-    }
 }
 
 /// Columns `col0 .. col0 + cols` of `m`, in the tiled order of `mdn-core`.
@@ -211,18 +201,6 @@ pub fn from_blob(bytes: &[u8]) -> Result<Imported> {
         input_norm: Normaliser { mean: s[S::InputMean].clone(), std: s[S::InputStd].clone() },
         output_norm: Normaliser { mean: s[S::OutputMean].clone(), std: s[S::OutputStd].clone() },
     })
-}
-
-/// Name of a model kind as used in the CLI and JSON.
-pub fn kind_name(kind: ModelKind) -> &'static str {
-    match kind {
-        ModelKind::Untrained => "untrained",
-        ModelKind::Mdn => "mdn",
-        ModelKind::DensityNet => "density",
-        ModelKind::RegNet => "regnet",
-        ModelKind::McDropout => "mc-dropout",
-        _ => "unknown",
-    }
 }
 
 /// The JSON export of a blob: header, normalisation, and every layer as a

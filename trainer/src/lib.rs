@@ -9,10 +9,12 @@
 //! | [`calibrate`] | the safe-mode threshold as a percentile of validation ln(explained variance) |
 //! | [`data`] | CSV reading with line-numbered errors, z-score statistics |
 //! | [`scalar`] | `f32`/`f64` with a strided GEMM (matrixmultiply) |
-//! | [`model`] | the MLP trunk (two tanh layers) and its heads: mixture or linear |
+//! | [`head`] | what a network predicts: a Gaussian mixture or a linear head |
+//! | [`model`] | the MLP trunk (two tanh layers) and its head's forward and backward passes |
 //! | [`loss`] | mixture NLL (log-sum-exp, optional `+ε` form) and squared loss, with gradients |
 //! | [`train`] | Adam, minibatches, weight decay, validation, early stopping |
 //! | [`mc_dropout`] | Kendall & Gal's MC-dropout prediction |
+//! | [`kind`] | the blob's model kind of a trained network, and its name |
 //! | [`export`] | blob and JSON export, blob → model import |
 //! | [`quantise`] | post-training quantisation into the fixed-point blob (format v2) |
 //! | [`predict`] | batch prediction through `mdn-core` (or MC dropout) |
@@ -25,6 +27,8 @@ pub mod cli;
 pub mod data;
 pub mod export;
 pub mod figure;
+pub mod head;
+pub mod kind;
 pub mod loss;
 pub mod mc_dropout;
 pub mod model;

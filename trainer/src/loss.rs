@@ -4,7 +4,7 @@
 //! loss `−ln Σ_k e^{t_k}` by log-sum-exp, or with `ε`, `−ln(Σ_k e^{t_k} + ε)`
 //! (paper eq. 5). Linear: `Σ_d (o_d − y_d)²`. Both are averaged over rows.
 
-use crate::model::Head;
+use crate::head::Head;
 use crate::scalar::Scalar;
 use nalgebra::DMatrix;
 
