@@ -1,10 +1,8 @@
 //! The two controllers: the heading controller after the learned policy, and
 //! the paper's rule-based safe controller.
 
-use super::frame::SensorFrame;
-use super::{
-    max_following_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S,
-};
+use super::car::{max_following_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S, W_MAX_DEG_S};
+use super::frame::{SensorFrame, SENSING_RANGE_M};
 
 /// A drive command.
 #[derive(Clone, Copy, Debug, PartialEq)]

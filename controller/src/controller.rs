@@ -20,12 +20,12 @@
 //! back; without the hold a gap gate lets the car leave safe mode at
 //! exactly the gate's gap and cover it at 90 km/h in the next tick.
 
+use super::car::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, TICK_S};
 use super::control::{heading_controller, rear_floor, safe_controller, within_stopping_caps, Command};
-use super::frame::{FrameFault, SensorFrame};
+use super::frame::{FrameFault, SensorFrame, SENSING_RANGE_M};
 use super::plausibility::{Implausible, Plausibility};
 use super::policy::PolicyNet;
 use super::unicycle::{Libm, Pose};
-use super::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
 
 /// Ticks the gate must stay clear after a safe tick before the learned
 /// policy drives again (0.5 s at 10 Hz).
@@ -430,7 +430,7 @@ fn gate_reason(variance: f32, ln_threshold: f32, front_m: f32, min_front_gap_m: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::W_MAX_DEG_S;
+    use crate::car::W_MAX_DEG_S;
 
     use mdn_core::Network;
 
@@ -720,11 +720,11 @@ mod tests {
         // An acceleration beyond the car's is limited to it.
         n.mean_b = [[1.0, 0.0, 40.0]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
-        assert_eq!(t.command.v_m_s, f.ego_speed_m_s + crate::ACCEL_MAX_M_S2 * TICK_S);
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s + crate::car::ACCEL_MAX_M_S2 * TICK_S);
         // Hard braking without a reason ahead is limited to comfortable braking.
         n.mean_b = [[1.0, 0.0, -8.0]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
-        assert_eq!(t.command.v_m_s, f.ego_speed_m_s - crate::DECEL_COMFORT_M_S2 * TICK_S);
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s - crate::car::DECEL_COMFORT_M_S2 * TICK_S);
         // The paper's family cruises at 90 km/h, reached within the car's limits.
         let t = Controller::new(Some(&net(0.0, -20.0)), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, reachable_speed(CRUISE_SPEED_M_S, f.ego_speed_m_s));

@@ -1,6 +1,7 @@
 //! One tick's sensor data and its validation.
 
-use super::SENSING_RANGE_M;
+/// Sensing range of the gap features \[m\]: a gap with no car within it reads this.
+pub const SENSING_RANGE_M: f32 = 60.0;
 
 /// Number of policy features of the paper's family.
 pub const FEATURES: usize = 7;

@@ -25,8 +25,8 @@
 //! previous one. Finding it needs a second, independent reading of the same
 //! quantity (see `docs/reliability.md`).
 
-use super::frame::SensorFrame;
-use super::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S};
+use super::car::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2, TICK_S};
+use super::frame::{SensorFrame, SENSING_RANGE_M};
 
 /// Width of a lane \[m\] (12 ft, the US-101's and the simulator's).
 pub const LANE_WIDTH_M: f32 = 12.0 * 0.3048;

@@ -6,9 +6,9 @@
 
 use super::frame::{QSensorFrame, SENSING_RANGE_Q16};
 use super::q16::{atan2_deg, mul, q16, sqrt, wrap_deg};
+use crate::car::{ACCEL_MAX_M_S2, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S, W_MAX_DEG_S};
 use crate::control::{EMERGENCY_GAP_M, REAR_GAP_M, REAR_HORIZON_S, SAFE_GAP_M};
 use crate::frame::MAX_SPEED_M_S;
-use crate::{ACCEL_MAX_M_S2, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S, W_MAX_DEG_S};
 
 /// A drive command in Q16.16.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

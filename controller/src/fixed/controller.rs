@@ -21,9 +21,9 @@ use super::frame::{QSensorFrame, SENSING_RANGE_Q16};
 use super::plausibility::QPlausibility;
 use super::policy::QPolicyNet;
 use super::q16::{mul, q16, sin_deg};
+use crate::car::{CRUISE_SPEED_M_S, TICK_S};
 use crate::controller::{next_hold, Gate, Mode, Reason, IMPLAUSIBLE_DEAD_RECKON_TICKS, LANE_SPEED_TAU_S};
 use crate::frame::FrameFault;
-use crate::{CRUISE_SPEED_M_S, TICK_S};
 
 /// What the sensor interface delivers in one tick.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -4,9 +4,9 @@
 
 use super::q16::q16;
 use crate::frame::{
-    FrameFault, SensorFrame, FEATURES, MAX_HEADING_DEV_DEG, MAX_LANE_DEV_M, MAX_SPEED_M_S, SPEED_FEATURES,
+    FrameFault, SensorFrame, FEATURES, MAX_HEADING_DEV_DEG, MAX_LANE_DEV_M, MAX_SPEED_M_S, SENSING_RANGE_M,
+    SPEED_FEATURES,
 };
-use crate::SENSING_RANGE_M;
 
 /// [`SENSING_RANGE_M`] in Q16.16.
 pub const SENSING_RANGE_Q16: i32 = q16(SENSING_RANGE_M);

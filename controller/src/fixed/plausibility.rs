@@ -4,11 +4,11 @@
 use super::control::TICK;
 use super::frame::{QSensorFrame, SENSING_RANGE_Q16};
 use super::q16::{mul, q16, sin_deg};
+use crate::car::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2};
 use crate::frame::MAX_SPEED_M_S;
 use crate::plausibility::{
     CheckedFrame, Implausible, Plausibility, GAP_TOLERANCE_M, LANE_DEV_TOLERANCE_M, LANE_WIDTH_M,
 };
-use crate::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2};
 
 const LANE_WIDTH: i32 = q16(LANE_WIDTH_M);
 const LANE_DEV_TOLERANCE: i32 = q16(LANE_DEV_TOLERANCE_M);
