@@ -10,15 +10,6 @@
 #include <stddef.h>
 #include <stdint.h>
 
-// Input features of the paper's network.
-#define UALFD_INPUTS 7
-
-// Mixture components K of the paper's network.
-#define UALFD_MIXTURES 10
-
-// Output dimension D of the paper's network: `(cos θ, sin θ)` of the heading.
-#define UALFD_OUTPUTS 2
-
 // `ualfd_gate_t.kind`: UALfD, on the explained variance.
 #define UALFD_GATE_EXPLAINED 0
 
@@ -40,6 +31,15 @@
 
 // Bytes of `ualfd_net_info_t.note`: the blob's note (at most 32 bytes) and a NUL.
 #define UALFD_NOTE_BYTES 33
+
+// Input features of the paper's network.
+#define UALFD_INPUTS 7
+
+// Mixture components K of the paper's network.
+#define UALFD_MIXTURES 10
+
+// Output dimension D of the paper's network: `(cos θ, sin θ)` of the heading.
+#define UALFD_OUTPUTS 2
 
 // Storage words of `ualfd_net_t` (8 bytes each): the f32 paper network.
 #define UALFD_NET_WORDS 40364

@@ -3,7 +3,8 @@
 //! integer tick (`ualfd_qcontroller_tick`, Q16.16 frames, no
 //! floating-point operation) for cores without.
 
-use crate::status::{answer, done, ualfd_error_t, ualfd_status_t};
+use crate::status::{done, ualfd_error_t, ualfd_status_t};
+use crate::storage::answer;
 use crate::storage::{self, ualfd_controller_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qnet_t, Plain};
 use ualfd_controller::fixed::{QInput, QSensorFrame, QTelemetry};
 use ualfd_controller::frame::FrameFault;
@@ -469,7 +470,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_init(
     // SAFETY: the caller's promises, passed on.
     let r = unsafe {
         optional_net(net).and_then(|net| {
-            let gate = gate_or_default(gate, crate::ln_of_q32(net.and_then(|n| n.safe_threshold_q32)))?;
+            let gate = gate_or_default(gate, crate::paper::ln_of_q32(net.and_then(|n| n.safe_threshold_q32)))?;
             Ok(storage::put(ctrl, ualfd_controller::fixed::QController::new(net, gate))?)
         })
     };

@@ -1,9 +1,10 @@
 //! The fixed-point network: load a blob, evaluate one Q16.16 input. Integer
 //! arithmetic only, bit-identical on every target.
 
-use crate::status::{answer, done, ualfd_error_t, ualfd_status_t};
+use crate::paper::{QNet, UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
+use crate::status::{done, ualfd_error_t, ualfd_status_t};
+use crate::storage::answer;
 use crate::storage::{self, ualfd_qnet_t, Plain};
-use crate::{UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
 use mdn_core::fixed::{QPrediction, QScratch};
 
 /// One fixed-point prediction, in the network's output units: weights Q15,
@@ -79,7 +80,7 @@ impl ualfd_qprediction_t {
 
     /// Evaluates `net` on `x` into `self`: the prediction in place, then the
     /// fields derived from it.
-    fn evaluate(&mut self, net: &crate::QNet, x: &[i32; UALFD_INPUTS]) {
+    fn evaluate(&mut self, net: &QNet, x: &[i32; UALFD_INPUTS]) {
         let mut scratch = QScratch::new();
         let p = self.prediction_mut();
         net.evaluate_into(x, &mut scratch, p);

@@ -1,7 +1,8 @@
 //! What a loaded network says about itself: its calibrated threshold and
 //! its provenance, for the ECU's diagnostic record.
 
-use crate::status::{answer, ualfd_error_t, ualfd_status_t};
+use crate::status::{ualfd_error_t, ualfd_status_t};
+use crate::storage::answer;
 use crate::storage::{self, ualfd_net_t, ualfd_qnet_t, Plain};
 use mdn_core::blob::{Metadata, NOTE_CAPACITY};
 
@@ -103,7 +104,7 @@ pub unsafe extern "C" fn ualfd_qnet_info(
     unsafe {
         answer(out, detail, ualfd_net_info_t::ZERO, |out| {
             let n = storage::ready(net)?;
-            *out = ualfd_net_info_t::of(&n.meta, crate::ln_of_q32(n.safe_threshold_q32), n.safe_threshold_q32);
+            *out = ualfd_net_info_t::of(&n.meta, crate::paper::ln_of_q32(n.safe_threshold_q32), n.safe_threshold_q32);
             Ok(())
         })
     }

@@ -58,6 +58,7 @@ pub mod controller;
 pub mod fixed;
 pub mod info;
 pub mod network;
+pub mod paper;
 pub mod status;
 pub mod storage;
 
@@ -65,29 +66,12 @@ pub use controller::*;
 pub use fixed::*;
 pub use info::*;
 pub use network::*;
+pub use paper::{Net, QNet, UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
 pub use status::*;
 pub use storage::{
     ualfd_controller_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qnet_t, UALFD_CONTROLLER_WORDS, UALFD_NET_WORDS,
     UALFD_QCONTROLLER_WORDS, UALFD_QNET_WORDS,
 };
-
-/// Input features of the paper's network.
-pub const UALFD_INPUTS: usize = 7;
-/// Mixture components K of the paper's network.
-pub const UALFD_MIXTURES: usize = 10;
-/// Output dimension D of the paper's network: `(cos θ, sin θ)` of the heading.
-pub const UALFD_OUTPUTS: usize = 2;
-
-/// The network type behind [`ualfd_net_t`].
-pub type Net = mdn_core::PaperNetwork;
-/// The network type behind [`ualfd_qnet_t`].
-pub type QNet = mdn_core::fixed::QPaperNetwork;
-
-/// ln of a Q32 threshold (how a fixed-point blob stores its calibrated
-/// one), the form the controllers' gates take.
-pub(crate) fn ln_of_q32(q: Option<u64>) -> Option<f32> {
-    q.map(|q| libm::logf(mdn_core::fixed::q32_to_f32(q)))
-}
 
 /// No panic is reachable from the exported functions (`panic-check/` shows
 /// it at link time); should one ever be, the core stops here, in a loop a

@@ -1,8 +1,9 @@
 //! The f32 network: load a blob, evaluate one input.
 
-use crate::status::{answer, done, ualfd_error_t, ualfd_status_t};
+use crate::paper::{Net, UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
+use crate::status::{done, ualfd_error_t, ualfd_status_t};
+use crate::storage::answer;
 use crate::storage::{self, ualfd_net_t, Plain};
-use crate::{UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
 use mdn_core::{DynPrediction, Scratch, Uncertainty};
 
 /// One f32 prediction: the mixture, its mean, the MAP prediction and the
@@ -63,7 +64,7 @@ impl ualfd_prediction_t {
 
     /// Evaluates `net` on `x` into `self`: the mixture and the decomposition
     /// straight into its arrays, then the fields derived from them.
-    fn evaluate(&mut self, net: &crate::Net, x: &[f32; UALFD_INPUTS]) -> Result<(), mdn_core::Error> {
+    fn evaluate(&mut self, net: &Net, x: &[f32; UALFD_INPUTS]) -> Result<(), mdn_core::Error> {
         let mut scratch = Scratch::new();
         let mut view = DynPrediction {
             weights: &mut self.weights,

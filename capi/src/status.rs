@@ -6,7 +6,6 @@
 //! caller's arguments, 10–39 a rejected weight blob, 40–49 an evaluation,
 //! 50–59 a sensor frame.
 
-use crate::storage::Plain;
 use core::ffi::c_char;
 use mdn_core::{BlobError, Dim, Field};
 
@@ -266,28 +265,4 @@ pub unsafe fn report(detail: *mut ualfd_error_t, e: ualfd_error_t) -> ualfd_stat
 pub unsafe fn done(detail: *mut ualfd_error_t, r: Result<(), ualfd_error_t>) -> ualfd_status_t {
     // SAFETY: the caller's promise, passed on.
     unsafe { report(detail, r.err().unwrap_or(ualfd_error_t::OK)) }
-}
-
-/// Runs `f`, which writes its answer into `out` in place (no copy of the
-/// answer through the stack), and writes its detail to `detail`; on an error
-/// `out` is set to `zero`, so that a failed call leaves no stale or NaN values.
-///
-/// # Safety
-/// `out` and `detail` are NULL or valid for writes of their types.
-pub unsafe fn answer<T: Plain>(
-    out: *mut T,
-    detail: *mut ualfd_error_t,
-    zero: T,
-    f: impl FnOnce(&mut T) -> Result<(), ualfd_error_t>,
-) -> ualfd_status_t {
-    // SAFETY: the caller's promise.
-    let r = unsafe { crate::storage::out(out) }.map_err(ualfd_error_t::of).and_then(|out| {
-        let r = f(out);
-        if r.is_err() {
-            *out = zero;
-        }
-        r
-    });
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
 }

@@ -16,8 +16,8 @@
 //! the stack first: the paper's f32 network is 323 KB, far more than an
 //! ECU's stack.
 
-use crate::status::{ualfd_error_t, ualfd_status_t};
-use crate::{Net, QNet};
+use crate::paper::{Net, QNet};
+use crate::status::{done, ualfd_error_t, ualfd_status_t};
 use core::mem::{align_of, size_of};
 use core::ptr::addr_of_mut;
 use mdn_core::blob::Metadata;
@@ -415,6 +415,30 @@ pub unsafe fn bytes<'a>(p: *const u8, len: usize) -> Result<&'a [u8], ualfd_stat
         // SAFETY: `len` readable bytes at `p` (the caller's promise).
         Ok(unsafe { core::slice::from_raw_parts(p, len) })
     }
+}
+
+/// Runs `f`, which writes its answer into `out` in place (no copy of the
+/// answer through the stack), and writes its detail to `detail`; on an error
+/// `out` is set to `zero`, so that a failed call leaves no stale or NaN values.
+///
+/// # Safety
+/// `out` and `detail` are NULL or valid for writes of their types.
+pub unsafe fn answer<T: Plain>(
+    out: *mut T,
+    detail: *mut ualfd_error_t,
+    zero: T,
+    f: impl FnOnce(&mut T) -> Result<(), ualfd_error_t>,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promise.
+    let r = unsafe { self::out(out) }.map_err(ualfd_error_t::of).and_then(|out| {
+        let r = f(out);
+        if r.is_err() {
+            *out = zero;
+        }
+        r
+    });
+    // SAFETY: as above.
+    unsafe { done(detail, r) }
 }
 
 #[cfg(test)]
