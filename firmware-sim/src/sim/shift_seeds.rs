@@ -440,7 +440,10 @@ fn power_section(pooled: &[PooledRegime]) -> String {
 }
 
 fn regimes_section(all: &[Study]) -> String {
-    let mut md = String::from("\n## Per regime\n\nSeeds' median [range] per policy; the pictures draw the medians.\n");
+    let mut md = String::from(
+        "\n## Per regime\n\nSeeds' median [range] per policy; the pictures draw the medians. A policy whose threshold \
+         each seed calibrates itself is named by its percentile (each seed's threshold: `shift_seed<seed>.md`).\n",
+    );
     for (r, g) in all[0].regimes.iter().enumerate() {
         let t = &g.traffic;
         md += &format!(
@@ -455,7 +458,7 @@ fn regimes_section(all: &[Study]) -> String {
             g.starts.summary(),
             g.limit_s
         );
-        for (p, row) in g.rows.iter().enumerate() {
+        for p in 0..g.rows.len() {
             let cell = |v: fn(&Row) -> f64, scale: f64| {
                 let (m, lo, hi) =
                     median_range(&all.iter().map(|s| scale * v(&s.regimes[r].rows[p])).collect::<Vec<_>>());
@@ -463,7 +466,7 @@ fn regimes_section(all: &[Study]) -> String {
             };
             md += &format!(
                 "| {} | {} | {} | {} | {} |\n",
-                row.policy,
+                pooled_name(all.iter().map(|s| s.regimes[r].rows[p].policy.as_str()), &g.plan[p].label),
                 cell(|x| x.collision_pct, 1.0),
                 cell(|x| x.ego_caused_pct, 1.0),
                 cell(|x| x.safe_share, 100.0),
@@ -473,6 +476,18 @@ fn regimes_section(all: &[Study]) -> String {
         md += &format!("\n![operating curve](curve_{}.png)\n", file_part(&g.name));
     }
     md
+}
+
+/// A policy's name over the seeds: the name if every seed gives the same,
+/// else (a threshold each seed calibrates) the name before its threshold
+/// and the curve point `label`: `UALfD (K=10), at p99`.
+fn pooled_name<'a>(mut names: impl Iterator<Item = &'a str>, label: &str) -> String {
+    let first = names.next().unwrap_or_default();
+    if names.all(|n| n == first) {
+        first.to_string()
+    } else {
+        format!("{}, at {label}", first.split(',').next().unwrap_or(first))
+    }
 }
 
 /// The pooled report as JSON (every seed's own report is beside it).
@@ -523,6 +538,11 @@ mod tests {
         assert!((d.interval.0 - 0.2).abs() < 1e-12, "paired: the resample's mean difference, {:?}", d.interval);
         assert_eq!(d.seeds_below_zero(), "1 of 2");
         let none = Pooled::new(&[f64::NAN], &[vec![0.1]]);
+        assert_eq!(
+            pooled_name(["UALfD (K=10), ln V > -3.50", "UALfD (K=10), ln V > -3.61"].into_iter(), "p99"),
+            "UALfD (K=10), at p99"
+        );
+        assert_eq!(pooled_name(["MDN (K=10), gap < 5.0 m"; 2].into_iter(), "5 m"), "MDN (K=10), gap < 5.0 m");
         assert!(none.mean.is_nan() && none.interval.0.is_nan() && none.side_of(0.0) == 0);
     }
 }
