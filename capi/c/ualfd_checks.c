@@ -20,7 +20,10 @@ static uint8_t corrupt[200 * 1024];
 
 static uint32_t failures;
 
-void ualfd_check_print_u32(uint32_t v) {
+/* The platform's output, set by ualfd_check_all. */
+static ualfd_check_print_t say;
+
+void ualfd_check_print_u32(ualfd_check_print_t print, uint32_t v) {
   char buf[11];
   int i = 10;
   buf[i] = 0;
@@ -28,16 +31,16 @@ void ualfd_check_print_u32(uint32_t v) {
     buf[--i] = (char)('0' + v % 10);
     v /= 10;
   } while (v != 0);
-  ualfd_check_print(&buf[i]);
+  print(&buf[i]);
 }
 
 static void fail(const char *what, uint32_t index) {
   failures++;
-  ualfd_check_print("MISMATCH ");
-  ualfd_check_print(what);
-  ualfd_check_print(" ");
-  ualfd_check_print_u32(index);
-  ualfd_check_print("\n");
+  say("MISMATCH ");
+  say(what);
+  say(" ");
+  ualfd_check_print_u32(say, index);
+  say("\n");
 }
 
 static void expect(int ok, const char *what) {
@@ -84,12 +87,12 @@ static uint32_t tally(int ok, const char *what, uint32_t index) {
 }
 
 static void summary(const char *what, uint32_t good, uint32_t all) {
-  ualfd_check_print(what);
-  ualfd_check_print(": ");
-  ualfd_check_print_u32(good);
-  ualfd_check_print("/");
-  ualfd_check_print_u32(all);
-  ualfd_check_print(" bit-exact through the C API\n");
+  say(what);
+  say(": ");
+  ualfd_check_print_u32(say, good);
+  say("/");
+  ualfd_check_print_u32(say, all);
+  say(" bit-exact through the C API\n");
 }
 
 /* The prediction's golden words, in the golden file's order. */
@@ -346,12 +349,13 @@ static void check_errors(const ualfd_check_blobs_t *b) {
     expect(name[0] == 'U' && name[1] == 'A', "status name");
   }
   expect(ualfd_status_name(5)[0] == 'u', "unknown status");
-  ualfd_check_print("c error paths: ");
-  ualfd_check_print(failures == before ? "all" : "NOT all");
-  ualfd_check_print(" return their documented status and detail\n");
+  say("c error paths: ");
+  say(failures == before ? "all" : "NOT all");
+  say(" return their documented status and detail\n");
 }
 
-uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs) {
+uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs, ualfd_check_print_t print) {
+  say = print;
   failures = 0;
   check_replay(blobs);
   check_errors(blobs);

@@ -24,16 +24,17 @@ typedef struct {
   size_t drive_fixed_len;
 } ualfd_check_blobs_t;
 
-/* Provided by the platform: writes a NUL-terminated string. */
-void ualfd_check_print(const char *s);
+/* The platform's output: writes a NUL-terminated string. The platform
+ * passes it in, so the checks call nothing of the platform's by name. */
+typedef void (*ualfd_check_print_t)(const char *s);
 
-/* Prints an unsigned number in decimal. */
-void ualfd_check_print_u32(uint32_t v);
+/* Prints an unsigned number in decimal through print. */
+void ualfd_check_print_u32(ualfd_check_print_t print, uint32_t v);
 
-/* Runs every check; prints one line per group and each mismatch. Returns
- * the number of failed checks (0: all passed). Leaves the golden networks
- * loaded in ualfd_check_net and ualfd_check_qnet. */
-uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs);
+/* Runs every check; prints one line per group and each mismatch through
+ * print. Returns the number of failed checks (0: all passed). Leaves the
+ * golden networks loaded in ualfd_check_net and ualfd_check_qnet. */
+uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs, ualfd_check_print_t print);
 
 /* The networks the checks load (static storage: 323 KB and 165 KB). */
 extern ualfd_net_t ualfd_check_net;

@@ -17,8 +17,6 @@
 extern const uint8_t blob_paper_f32[], blob_paper_fixed[], blob_drive_f32[], blob_drive_fixed[];
 extern const uint32_t blob_paper_f32_len, blob_paper_fixed_len, blob_drive_f32_len, blob_drive_fixed_len;
 
-void ualfd_check_print(const char *s) { firmware_print(s); }
-
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
@@ -133,7 +131,7 @@ static uint32_t median(uint32_t *c, uint32_t n) {
 
 static void figure(const char *label, uint32_t value, const char *unit) {
   firmware_print(label);
-  ualfd_check_print_u32(value);
+  ualfd_check_print_u32(firmware_print, value);
   firmware_print(unit);
 }
 
@@ -148,7 +146,7 @@ int main(void) {
 #endif
   const ualfd_check_blobs_t blobs = {blob_paper_f32, blob_paper_f32_len, blob_paper_fixed, blob_paper_fixed_len,
                                      blob_drive_f32, blob_drive_f32_len, blob_drive_fixed, blob_drive_fixed_len};
-  uint32_t failures = ualfd_check_all(&blobs);
+  uint32_t failures = ualfd_check_all(&blobs, firmware_print);
 
   /* Instructions of one call, median over the golden inputs (the f32 ones
    * with an output, as qemu-m4 counts them). */

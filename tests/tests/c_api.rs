@@ -26,7 +26,7 @@ struct Blobs {
 }
 
 extern "C" {
-    fn ualfd_check_all(blobs: *const Blobs) -> u32;
+    fn ualfd_check_all(blobs: *const Blobs, print: extern "C" fn(*const c_char)) -> u32;
     // capi/c/example.c, the docs' example.
     fn ecu_init(blob: *const u8, len: usize) -> i32;
     fn ecu_tick_10hz(frame: *const u8);
@@ -35,9 +35,8 @@ extern "C" {
 /// What the C checks printed.
 static PRINTED: Mutex<String> = Mutex::new(String::new());
 
-/// The platform's print function of `ualfd_checks.h`.
-#[no_mangle]
-extern "C" fn ualfd_check_print(s: *const c_char) {
+/// The platform's print function the checks are given (`ualfd_check_print_t`).
+extern "C" fn print_to_buffer(s: *const c_char) {
     // SAFETY: the checks pass NUL-terminated strings.
     let s = unsafe { CStr::from_ptr(s) }.to_string_lossy();
     PRINTED.lock().unwrap().push_str(&s);
@@ -63,7 +62,7 @@ fn c_checks_pass_on_the_host() {
         drive_fixed_len: d.len(),
     };
     // SAFETY: the blobs outlive the call; the checks run single-threaded.
-    let failures = unsafe { ualfd_check_all(&blobs) };
+    let failures = unsafe { ualfd_check_all(&blobs, print_to_buffer) };
     let printed = PRINTED.lock().unwrap().clone();
     println!("{printed}");
     assert_eq!(failures, 0, "{printed}");
