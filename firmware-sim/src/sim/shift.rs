@@ -1,7 +1,7 @@
 //! The distribution-shift study: does the explained variance flag states
 //! unlike the demonstrations, and does switching on it prevent collisions?
 //! The paper's central claim, measured on traffic the models were not
-//! trained on ([`run`], `firmware-sim shift`).
+//! trained on ([`crate::sim::shift_seeds::run_seeds`], `firmware-sim shift`).
 //!
 //! From one seed, in one command:
 //! 1. the expert's demonstrations on the training regime (the sparse

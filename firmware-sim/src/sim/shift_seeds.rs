@@ -4,7 +4,7 @@
 //! Every seed trains its own models ([`study`]) and drives the same starts
 //! of every regime (one traffic seed). A figure is then reported as its
 //! mean over the seeds with a 95 % interval, and as the seeds' median
-//! [range]. The interval is a cluster bootstrap over the regime's
+//! \[range\]. The interval is a cluster bootstrap over the regime's
 //! recordings: [`SHIFT_BOOTSTRAP_REPS`] resamples, the same for every seed,
 //! signal and policy (`RegimeResult::resamples`), so the mean over the
 //! seeds, and every difference between two signals or between a gate and

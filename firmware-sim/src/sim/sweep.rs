@@ -181,7 +181,7 @@ pub struct SeedSweep {
 /// demonstrations and trains the paper family's networks (blobs in `work`,
 /// removed after), takes its own thresholds and
 /// drives the same starts; writes `sweep.md` (mean, Wilson interval at one
-/// seed's count, the seeds' median [range]), `sweep.json` (every seed) and
+/// seed's count, the seeds' median \[range\]), `sweep.json` (every seed) and
 /// one `sweep_<run>.png` per run (the seeds' medians) into `out`, all or
 /// nothing; returns the markdown.
 ///
