@@ -54,16 +54,16 @@ fn main() {
     drive::<7, 2>(
         &root,
         &out,
-        "firmware-sim/models/mdn_k10.blob",
-        "tests/golden/driving_mdn_k10_fixed.blob",
+        "models/mdn_k10.blob",
+        "models/mdn_k10_fixed.blob",
         "tests/golden/replay.txt",
         "drive",
     );
     drive::<10, 3>(
         &root,
         &out,
-        "firmware-sim/models/speed/mdn_k10.blob",
-        "tests/golden/driving_speed_mdn_k10_fixed.blob",
+        "models/speed/mdn_k10.blob",
+        "models/speed/mdn_k10_fixed.blob",
         "tests/golden/replay_speed.txt",
         "speed",
     );

@@ -24,7 +24,7 @@ Install (not needed by the Rust build, the tests or CI):
 
 Run from the repository root (builds what it needs in release):
 
-    /work/venv-onnx/bin/python scripts/compare_onnxruntime.py [--blob firmware-sim/models/mdn_k10.blob]
+    /work/venv-onnx/bin/python scripts/compare_onnxruntime.py [--blob models/mdn_k10.blob]
 
 The machine should be otherwise idle: the ratios are per round, so a slow
 moment that hits both sides of a round cancels, but not one that hits one side.
@@ -249,7 +249,7 @@ def session(model, threads):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--blob", default="firmware-sim/models/mdn_k10.blob")
+    p.add_argument("--blob", default="models/mdn_k10.blob")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--millis", type=int, default=1000, help="measuring time of each batch-1 figure")
     p.add_argument("--grid-reps", type=int, default=5)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Recompute the driving study's tables from its per-episode file.
 
-Reads episodes.jsonl.gz (written by `firmware-sim study`), and prints per run
+Reads episodes.jsonl.gz (written by `driving-study study`), and prints per run
 and policy the collision and ego-caused rates (mean over the training seeds)
 with Wilson 95 % intervals, and the exact McNemar test of each pair the study compares (read from
 study.json beside it) per seed. With --check it also compares the counts with

@@ -10,11 +10,11 @@
 #   scripts/driving_study.sh          # writes into docs/driving/
 set -euo pipefail
 cd "$(dirname "$0")/.."
-run() { echo "== $*" >&2; cargo run --release -q -p firmware-sim -- "$@"; }
+run() { echo "== $*" >&2; cargo run --release -q -p studies -- "$@"; }
 run study --out docs/driving/study
 run study --family speed --out docs/driving/speed/study
 run eval --traffic all --replay both --out docs/driving
-run eval --models firmware-sim/models/speed --traffic all --replay both --out docs/driving/speed
+run eval --models models/speed --traffic all --replay both --out docs/driving/speed
 run sweep --training-seeds 101,102,103,104,105 --seed 2026121801 --out docs/driving/sweep
 run shift --training-seeds 101,102,103,104,105 --seed 2026121801 --out docs/driving/shift
 for d in docs/driving/study docs/driving/speed/study; do

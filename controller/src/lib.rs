@@ -4,7 +4,7 @@
 //! → features → `mdn-core` inference and variance decomposition → mode
 //! switch → heading or safe controller → `(v, w)` command. `no_std` without
 //! features, no heap, RAM fixed at compile time, no `unsafe`; the host
-//! simulator (`firmware-sim`) drives exactly this code.
+//! simulator (`driving-study`) drives exactly this code.
 //!
 //! Conventions (the paper's, with our deviations in
 //! `docs/driving/method.md`). Units everywhere: metres, seconds, m/s; angles

@@ -100,7 +100,7 @@ fn gates() -> [Gate; 5] {
 #[test]
 fn the_f32_controller_keeps_its_invariants_on_any_frame_sequence() {
     let mut net = Box::new(PaperNetwork::zeroed());
-    net.load_into(include_bytes!("../../firmware-sim/models/mdn_k10.blob")).expect("the shipped blob loads");
+    net.load_into(include_bytes!("../../models/mdn_k10.blob")).expect("the shipped blob loads");
     for (i, gate) in gates().into_iter().enumerate() {
         for seed in 0..20 {
             drive(&mut Controller::new(Some(&*net), gate), 100 * i as u64 + seed, 300);
@@ -111,7 +111,7 @@ fn the_f32_controller_keeps_its_invariants_on_any_frame_sequence() {
 #[test]
 fn the_fixed_point_controller_keeps_its_invariants_on_any_frame_sequence() {
     let mut net = Box::new(QPaperNetwork::zeroed());
-    net.load_into(include_bytes!("../../tests/golden/driving_mdn_k10_fixed.blob")).expect("the fixed blob loads");
+    net.load_into(include_bytes!("../../models/mdn_k10_fixed.blob")).expect("the fixed blob loads");
     for (i, gate) in gates().into_iter().enumerate() {
         for seed in 0..20 {
             drive(&mut Controller::new(Some(&*net), gate), 1000 + 100 * i as u64 + seed, 300);

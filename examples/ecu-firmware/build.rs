@@ -7,9 +7,9 @@ fn main() {
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
     let hard_float = env::var("CARGO_CFG_TARGET_ABI").as_deref() == Ok("eabihf");
     let blob = if hard_float {
-        "../../firmware-sim/models/mdn_k10.blob"
+        "../../models/mdn_k10.blob"
     } else {
-        "../../tests/golden/driving_mdn_k10_fixed.blob"
+        "../../models/mdn_k10_fixed.blob"
     };
     let bytes = fs::read(blob).unwrap();
     let mut src = String::new();

@@ -68,12 +68,12 @@ fuzz_target!(|data: &[u8]| {
     let Some((&g, records)) = data.split_first() else { return };
     let f = F32.get_or_init(|| {
         let mut n = Box::new(PaperNetwork::zeroed());
-        n.load_into(include_bytes!("../../firmware-sim/models/mdn_k10.blob")).unwrap();
+        n.load_into(include_bytes!("../../models/mdn_k10.blob")).unwrap();
         n
     });
     let q = FIXED.get_or_init(|| {
         let mut n = Box::new(QPaperNetwork::zeroed());
-        n.load_into(include_bytes!("../../tests/golden/driving_mdn_k10_fixed.blob")).unwrap();
+        n.load_into(include_bytes!("../../models/mdn_k10_fixed.blob")).unwrap();
         n
     });
     let gate = [Gate::UALFD.with_threshold(f.safe_threshold), Gate::UALFD2, Gate::FRONT_GAP, Gate::AlwaysSafe]

@@ -1,8 +1,8 @@
 //! Arbitrary bytes into the NGSIM trajectory reader (both layouts): a
 //! recording or an error naming a line, never a panic.
 #![no_main]
-use firmware_sim::sim::ngsim::Recording;
 use libfuzzer_sys::fuzz_target;
+use simulator::ngsim::Recording;
 
 fuzz_target!(|data: &[u8]| {
     match Recording::from_reader(data) {

@@ -193,8 +193,8 @@ fn avx2_kernels_match_scalar_on_the_shipped_blobs() {
             assert_eq!(words(&a), words(&b), "{name}, input {n}");
         }
     }
-    check::<7, 2, 10>(include_bytes!("../../firmware-sim/models/mdn_k10.blob"), "mdn_k10");
-    check::<7, 2, 1>(include_bytes!("../../firmware-sim/models/mdn_k1.blob"), "mdn_k1");
-    check::<7, 2, 1>(include_bytes!("../../firmware-sim/models/regnet.blob"), "regnet");
-    check::<10, 3, 10>(include_bytes!("../../firmware-sim/models/speed/mdn_k10.blob"), "speed/mdn_k10");
+    check::<7, 2, 10>(include_bytes!("../../models/mdn_k10.blob"), "mdn_k10");
+    check::<7, 2, 1>(include_bytes!("../../models/mdn_k1.blob"), "mdn_k1");
+    check::<7, 2, 1>(include_bytes!("../../models/regnet.blob"), "regnet");
+    check::<10, 3, 10>(include_bytes!("../../models/speed/mdn_k10.blob"), "speed/mdn_k10");
 }

@@ -10,11 +10,11 @@ use mdn_test_vectors::replay_words::{frame_of, integer_telemetry_words, integer_
 use ualfd_controller::fixed::QController;
 use ualfd_controller::{Controller, Gate};
 
-const BLOB: &[u8] = include_bytes!("../../firmware-sim/models/mdn_k10.blob");
-const QBLOB: &[u8] = include_bytes!("../golden/driving_mdn_k10_fixed.blob");
+const BLOB: &[u8] = include_bytes!("../../models/mdn_k10.blob");
+const QBLOB: &[u8] = include_bytes!("../../models/mdn_k10_fixed.blob");
 const TEXT: &str = include_str!("../golden/replay.txt");
-const SPEED_BLOB: &[u8] = include_bytes!("../../firmware-sim/models/speed/mdn_k10.blob");
-const SPEED_QBLOB: &[u8] = include_bytes!("../golden/driving_speed_mdn_k10_fixed.blob");
+const SPEED_BLOB: &[u8] = include_bytes!("../../models/speed/mdn_k10.blob");
+const SPEED_QBLOB: &[u8] = include_bytes!("../../models/speed/mdn_k10_fixed.blob");
 const SPEED_TEXT: &str = include_str!("../golden/replay_speed.txt");
 
 #[test]

@@ -1,4 +1,4 @@
-//! What the two command-line tools (`mdn-train`, `firmware-sim`) share:
+//! What the two command-line tools (`mdn-train`, `driving-study`) share:
 //! printing to a standard output that the reader may close, and the exit code.
 //!
 //! A closed standard output (`mdn-train export m.blob | head`) is a normal end

@@ -5,7 +5,7 @@
 //!
 //! | module | job |
 //! |---|---|
-//! | [`cli`] | what `mdn-train` and `firmware-sim` share: printing to a closable stdout, exit codes |
+//! | [`cli`] | what `mdn-train` and `driving-study` share: printing to a closable stdout, exit codes |
 //! | [`calibrate`] | the safe-mode threshold as a percentile of validation ln(explained variance) |
 //! | [`data`] | CSV reading with line-numbered errors, z-score statistics |
 //! | [`scalar`] | `f32`/`f64` with a strided GEMM (matrixmultiply) |

@@ -3,7 +3,7 @@
 //! evidence of the driving study: Wilson intervals on rates, the exact
 //! McNemar test on paired outcomes, cluster-bootstrap intervals and the
 //! restricted mean time to an event under censoring. The synthetic study
-//! (`study`), the driving studies (`firmware-sim`) and the fixed-point
+//! (`study`), the driving studies (`driving-study`) and the fixed-point
 //! accuracy report use these and no other copies.
 
 use rand::rngs::StdRng;

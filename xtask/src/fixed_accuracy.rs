@@ -1,7 +1,7 @@
 //! Measures the fixed-point path against the f32 path and writes
 //! `docs/fixed-point/accuracy.md` (or the file named by the first argument):
 //!
-//! 1. the shipped driving MDN (`firmware-sim/models/mdn_k10.blob`) on 10 000
+//! 1. the shipped driving MDN (`models/mdn_k10.blob`) on 10 000
 //!    held-out demonstration rows (expert runs on traffic seeds the pipeline
 //!    never trains on): mixture-mean error as a fraction of the output range,
 //!    ln(explained variance) error, and agreement of UALfD's safe-mode decision;
@@ -11,12 +11,12 @@
 //!
 //! Usage: `cargo xtask fixed-accuracy [--out FILE.md]`
 
-use firmware_sim::sim::expert::collect;
-use firmware_sim::sim::traffic::{generate, TrafficConfig};
 use mdn_core::fixed::{q16_from_f32, q16_to_f64, q32_to_f64};
 use mdn_core::fixed::{QNetwork, QScratch};
 use mdn_core::{Network, Scratch};
 use rand::SeedableRng;
+use simulator::expert::collect;
+use simulator::traffic::{generate, TrafficConfig};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use trainer::export::to_blob;
@@ -44,7 +44,7 @@ pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
     let mut md = String::from("# Fixed-point path: accuracy against f32\n\nRegenerate: `cargo xtask fixed-accuracy`\n");
 
     // 1. Driving model on held-out demonstrations.
-    let f32_blob = std::fs::read(root.join("firmware-sim/models/mdn_k10.blob"))?;
+    let f32_blob = std::fs::read(root.join("models/mdn_k10.blob"))?;
     let (q_blob, report) = quantise(&f32_blob, None)?;
     let mut f = Box::new(Network::<7, 256, 256, 10, 2>::zeroed());
     f.load_into(&f32_blob)?;
@@ -86,11 +86,7 @@ pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
         agree_gate += usize::from((uf || gap) == (uq || gap));
     }
     let n = rows.len() as f64;
-    writeln!(
-        md,
-        "\n## Driving model (firmware-sim/models/mdn_k10.blob), {} held-out demonstration rows\n",
-        rows.len()
-    )?;
+    writeln!(md, "\n## Driving model (models/mdn_k10.blob), {} held-out demonstration rows\n", rows.len())?;
     writeln!(
         md,
         "Output ranges over these rows: cos θ {:.4}, sin θ {:.4}. Weight exponents per layer (min, max): {:?}.\n",

@@ -46,7 +46,7 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     }
     write("controller", "drive.bin", &controller_seed(false))?;
     write("controller", "faults.bin", &controller_seed(true))?;
-    let data = root.join("firmware-sim/tests/data");
+    let data = root.join("simulator/tests/data");
     for f in ["us101_sample.txt", "us101_sample.csv"] {
         let text = std::fs::read(data.join(f))?;
         // The first rows suffice as a seed.

@@ -1,7 +1,7 @@
 //! `cargo xtask`: the commands that regenerate what the repository commits
 //! besides source — the golden vectors and recorded drives in
 //! `tests/golden/`, the fuzz seed corpora, the fixed-point accuracy
-//! report, and the C API's header. Each writes deterministically from the sources and the shipped
+//! report, the C API's header and the plan of the house. Each writes deterministically from the sources and the shipped
 //! blobs, so a regenerated file that differs is a behaviour change to
 //! explain in its commit (`tests/golden/README.md`).
 
@@ -9,6 +9,7 @@ mod c_header;
 mod fixed_accuracy;
 mod fuzz_corpus;
 mod golden;
+mod house;
 mod replay;
 
 use clap::{Parser, Subcommand};
@@ -47,6 +48,9 @@ enum Task {
     /// The C API's header capi/include/ualfd.h, by cbindgen from capi/src (a test fails
     /// while the committed one is stale): rerun after changing an exported item.
     CHeader,
+    /// The plan of the house: every crate by floor with who builds on whom, from the
+    /// manifests; writes docs/house.png and prints the README's table (a test checks it).
+    House,
 }
 
 /// The workspace root (this crate's parent directory).
@@ -62,6 +66,7 @@ fn main() -> ExitCode {
         Task::FuzzCorpus => fuzz_corpus::run(),
         Task::FixedAccuracy { out } => fixed_accuracy::run(out),
         Task::CHeader => c_header::run(),
+        Task::House => house::run().map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

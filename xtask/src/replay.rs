@@ -4,22 +4,22 @@
 //! f32 controller with the fixed-point network (the same blob quantised,
 //! written beside it) and of the integer controller tick with that network,
 //! on the same frames. One drive per policy family: the paper's
-//! (`firmware-sim/models/mdn_k10.blob`, sparse traffic) and the speed-aware
-//! one (`firmware-sim/models/speed/mdn_k10.blob`, `gen-us101-0750` traffic).
+//! (`models/mdn_k10.blob`, sparse traffic) and the speed-aware
+//! one (`models/speed/mdn_k10.blob`, `gen-us101-0750` traffic).
 //!
-//! Writes `tests/golden/driving_mdn_k10_fixed.blob`, `tests/golden/replay.txt`,
-//! `tests/golden/driving_speed_mdn_k10_fixed.blob` and `tests/golden/replay_speed.txt`.
+//! Writes `models/mdn_k10_fixed.blob`, `tests/golden/replay.txt`,
+//! `models/speed/mdn_k10_fixed.blob` and `tests/golden/replay_speed.txt`.
 //! Usage: `cargo xtask replay`
 
-use firmware_sim::sim::episode::{limit_ticks, run_with_sensors, Scene};
-use firmware_sim::sim::faults::{Fault, Injector};
-use firmware_sim::sim::start::valid_starts;
-use firmware_sim::sim::traffic::{generate, TrafficConfig, TrafficPreset};
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;
 use mdn_test_vectors::replay::{format, Tick};
 use mdn_test_vectors::replay_words::{frame_words, integer_telemetry_words, integer_tick, telemetry_words};
+use simulator::episode::{limit_ticks, run_with_sensors, Scene};
+use simulator::start::valid_starts;
+use simulator::traffic::{generate, TrafficConfig, TrafficPreset};
 use std::path::Path;
+use studies::faults::{Fault, Injector};
 use ualfd_controller::fixed::QController;
 use ualfd_controller::{Controller, Gate};
 
@@ -45,8 +45,8 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     record::<7, 2>(
         &root,
         &Drive {
-            blob: "firmware-sim/models/mdn_k10.blob",
-            fixed: "tests/golden/driving_mdn_k10_fixed.blob",
+            blob: "models/mdn_k10.blob",
+            fixed: "models/mdn_k10_fixed.blob",
             replay: "tests/golden/replay.txt",
             traffic: |seed| TrafficConfig { seed, frames: 1500, ..TrafficConfig::default() },
         },
@@ -55,8 +55,8 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     record::<10, 3>(
         &root,
         &Drive {
-            blob: "firmware-sim/models/speed/mdn_k10.blob",
-            fixed: "tests/golden/driving_speed_mdn_k10_fixed.blob",
+            blob: "models/speed/mdn_k10.blob",
+            fixed: "models/speed/mdn_k10_fixed.blob",
             replay: "tests/golden/replay_speed.txt",
             traffic: |seed| TrafficPreset::Us101Early.config(seed, 1500),
         },

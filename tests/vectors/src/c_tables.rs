@@ -24,8 +24,8 @@ impl Sources<'_> {
         [
             ("paper_f32", r.join("tests/golden/paper_f32.blob")),
             ("paper_fixed", r.join("tests/golden/paper_fixed.blob")),
-            ("drive_f32", r.join("firmware-sim/models/mdn_k10.blob")),
-            ("drive_fixed", r.join("tests/golden/driving_mdn_k10_fixed.blob")),
+            ("drive_f32", r.join("models/mdn_k10.blob")),
+            ("drive_fixed", r.join("models/mdn_k10_fixed.blob")),
         ]
     }
 

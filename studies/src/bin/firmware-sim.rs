@@ -1,0 +1,6 @@
+//! `firmware-sim`: the old name of `driving-study`, kept for one release
+//! (docs/design.md, "Names").
+
+fn main() -> std::process::ExitCode {
+    studies::cli::main()
+}

@@ -1,0 +1,1301 @@
+//! The distribution-shift study: does the explained variance flag states
+//! unlike the demonstrations, and does switching on it prevent collisions?
+//! The paper's central claim, measured on traffic the models were not
+//! trained on ([`crate::shift_seeds::run_seeds`], `driving-study shift`).
+//!
+//! From one seed, in one command:
+//! 1. the expert's demonstrations on the training regime (the sparse
+//!    built-in traffic, as [`PipelineConfig::full`]) and, as the
+//!    in-distribution reference, held-out demonstrations of the same expert
+//!    on [`HELD_OUT_RECORDINGS`] further recordings no model trains on;
+//! 2. the three driving models ([`train_blobs`]), a deep ensemble of
+//!    [`ENSEMBLE_M`] MDNs (K = 10; member 0 is the MDN itself, member `m`
+//!    trains with seed `seed + 1000·m`) and an MC-dropout density network
+//!    (keep [`MC_KEEP`], [`MC_PASSES`] passes);
+//! 3. every regime ([`built_in_regimes`], then NGSIM files): the table
+//!    policies ([`table_policies`]) with every tick kept, and the operating
+//!    curves ([`curve_policies`]) on the same starts;
+//! 4. per regime and table policy, over its valid ticks: four signals (ln
+//!    of the explained and unexplained variance of the MDN, of the ensemble's
+//!    disagreement and of MC dropout's epistemic variance, each summed over
+//!    the outputs), their percentiles, the share of ticks over each signal's
+//!    p99, and two AUROCs per signal: for "far from the demonstrations" and
+//!    for "a collision follows within 1 s" ([`warning_label`]).
+//!
+//! Every threshold is a percentile of its signal on the held-out rows. A
+//! state is *far from the demonstrations* when its Euclidean distance to
+//! the nearest demonstration row (all training rows; z-scored with the
+//! MDN's input statistics, the space the network sees; [`KdTree`]) exceeds
+//! the [`FAR_PERCENTILE`]-th percentile of the held-out rows' distances.
+//!
+//! "At equal time in safe mode": the MDN (K = 10) behind other gap gates
+//! ([`GAP_GATES_M`], plus its own 2.5 m and Safe Mode as the 100 % end)
+//! buys safety with time in safe mode without any variance; its
+//! ego-caused collision rate, linearly interpolated at a variance-gated
+//! policy's time in safe mode ([`at_equal_safe_time`]), is what the
+//! variance gate has to beat.
+
+use crate::eval::{warning_label, EvalConfig, Models, Net, Outcome, Policy, Row, StartKey, Traffic, ENSEMBLE_M};
+use crate::nearest::KdTree;
+use crate::pipeline::{
+    dataset, demonstrations, demonstrations_on, evaluate_runs, file_part, mdn_head, model_from_bytes, progress_bar,
+    train_blobs, train_config, PipelineConfig, Run, KINDS,
+};
+use crate::sweep::{plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
+use anyhow::{anyhow, Result};
+use mdn_core::blob::ModelKind;
+use nalgebra::DMatrix;
+use plotters::style::{RGBColor, BLACK, BLUE, GREEN, RED};
+use rayon::prelude::*;
+use serde_json::json;
+use simulator::episode::EpisodeResult;
+use simulator::expert::Demo;
+use simulator::judge::Blame;
+use simulator::start::StartReport;
+use simulator::traffic::{LaneChanging, TrafficConfig, TrafficPreset};
+use simulator::traffic_stats::TrafficStats;
+use std::path::Path;
+use trainer::export::to_blob;
+use trainer::model::Arch;
+use trainer::stats::{auroc, cluster_resamples, nearest_rank, spearman, RankedScores};
+use trainer::train::{train, TrainConfig, Trained};
+use ualfd_controller::{Ensemble, PolicyNet};
+
+/// Further recordings of the training regime whose demonstrations are held
+/// out as the in-distribution reference.
+pub const HELD_OUT_RECORDINGS: usize = 20;
+/// MC-dropout keep probability (the synthetic study's).
+pub const MC_KEEP: f64 = 0.8;
+/// MC-dropout passes per tick.
+pub const MC_PASSES: usize = 20;
+/// A state is far from the demonstrations beyond this percentile of the
+/// held-out rows' nearest-demonstration distances.
+pub const FAR_PERCENTILE: f64 = 99.0;
+/// The percentile of the held-out rows at which the table's gated policies
+/// switch (UALfD, UALfD2, ensemble).
+pub const TABLE_PERCENTILE: f64 = 99.0;
+/// The other percentiles of the operating curves.
+pub const CURVE_PERCENTILES: [f64; 4] = [90.0, 95.0, 99.5, 99.9];
+/// The other gap gates \[m\] of MDN (K = 10), the curve without variance
+/// (its own is 2.5 m). 1.5 m is UALfD's own gap gate: MDN (K = 10) there is
+/// UALfD without its variance gate.
+pub const GAP_GATES_M: [f32; 6] = [0.0, 1.5, 5.0, 10.0, 20.0, 40.0];
+/// Frames of a built-in regime's recording (150 s at 10 Hz).
+pub const REGIME_FRAMES: u32 = 1500;
+/// Resamples of a regime's recordings in the cluster bootstrap of its
+/// AUROCs and equal-safe-time differences.
+pub const SHIFT_BOOTSTRAP_REPS: usize = 1000;
+/// Seed of regime `i`'s bootstrap resamples is this plus `i`: a constant,
+/// so every training seed, signal and policy is resampled alike (paired).
+pub const SHIFT_BOOTSTRAP_SEED: u64 = 0x5_41F7;
+
+/// One of the four uncertainty signals, each the natural log of a variance
+/// summed over the two outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// The MDN's explained variance V(E[y|x,k]) (UALfD's gate).
+    Explained,
+    /// The MDN's unexplained variance E[V(y|x,k)] (UALfD2's gate).
+    Unexplained,
+    /// The deep ensemble's disagreement of means.
+    Ensemble,
+    /// MC dropout's epistemic variance (variance of the sampled means).
+    McDropout,
+}
+
+impl Signal {
+    /// All four, in table order.
+    pub const ALL: [Signal; 4] = [Signal::Explained, Signal::Unexplained, Signal::Ensemble, Signal::McDropout];
+
+    /// Its name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Signal::Explained => "explained V(E)",
+            Signal::Unexplained => "unexplained E[V]",
+            Signal::Ensemble => "ensemble",
+            Signal::McDropout => "MC dropout",
+        }
+    }
+
+    /// Its key in the JSON.
+    pub fn key(self) -> &'static str {
+        match self {
+            Signal::Explained => "explained",
+            Signal::Unexplained => "unexplained",
+            Signal::Ensemble => "ensemble",
+            Signal::McDropout => "mc_dropout",
+        }
+    }
+}
+
+/// The four signals at one tick, ln, [`Signal::ALL`] order.
+pub type Scores = [f64; 4];
+
+/// Everything the study trains, and its reference set.
+pub struct StudyModels {
+    /// The driving models with the ensemble.
+    pub models: Models,
+    /// The MC-dropout density network.
+    pub mc: Trained,
+    /// Seed of the MC-dropout masks.
+    pub seed: u64,
+}
+
+impl StudyModels {
+    /// The four signals for each feature row ([`Scores`]); a row whose
+    /// signals are not all finite numbers gives `None`. Deterministic: the
+    /// MC-dropout masks of chunk `c` come from seed `seed + c`.
+    pub fn scores(&self, x: &[[f32; 7]]) -> Vec<Option<Scores>> {
+        let Some(ensemble) = self.models.ensemble.as_ref() else { return vec![None; x.len()] };
+        let nets: Vec<Option<[f64; 3]>> = x
+            .par_iter()
+            .map_init(<Net<10> as PolicyNet>::scratch, |s, f| {
+                let m = self.models.mdn10.infer(f, s)?;
+                let e = ensemble.infer(f, s)?;
+                Some([m.variances[0], m.variances[1], e.variances[0]].map(|v| f64::from(v).ln()))
+            })
+            .collect();
+        const CHUNK: usize = 8192;
+        let mc: Vec<f64> = x
+            .par_chunks(CHUNK)
+            .enumerate()
+            .flat_map_iter(|(c, rows)| {
+                let m = DMatrix::from_fn(rows.len(), 7, |r, k| rows[r][k]);
+                let t = &self.mc;
+                let p = trainer::mc_dropout::predict(
+                    &t.arch,
+                    &t.params,
+                    &t.input_norm,
+                    &t.output_norm,
+                    &m,
+                    MC_PASSES,
+                    MC_KEEP,
+                    self.seed.wrapping_add(c as u64),
+                );
+                (0..rows.len()).map(move |r| (p.epistemic[(r, 0)] + p.epistemic[(r, 1)]).ln()).collect::<Vec<_>>()
+            })
+            .collect();
+        nets.into_iter()
+            .zip(mc)
+            .map(|(n, mc)| {
+                let [e, u, ens] = n?;
+                let s = [e, u, ens, mc];
+                s.iter().all(|v| !v.is_nan() && *v < f64::INFINITY).then_some(s)
+            })
+            .collect()
+    }
+}
+
+/// The reference set: the demonstrations' nearest-neighbour index and the
+/// held-out rows' signal and distance percentiles.
+pub struct Reference {
+    /// Nearest-neighbour index over the z-scored demonstration rows.
+    pub tree: KdTree<7>,
+    /// z-score of the features: the MDN's input mean and standard deviation.
+    pub mean: [f32; 7],
+    /// As above.
+    pub std: [f32; 7],
+    /// Held-out rows used (those with all four signals finite).
+    pub held_out: usize,
+    /// Held-out rows skipped for a non-finite signal.
+    pub held_out_skipped: usize,
+    /// Distance beyond which a state is far ([`FAR_PERCENTILE`]).
+    pub far_distance: f64,
+    /// Each signal's percentiles on the held-out rows: `(p, ln value)`,
+    /// [`Signal::ALL`] order, percentiles ascending.
+    pub thresholds: [Vec<(f64, f64)>; 4],
+}
+
+impl Reference {
+    /// The z-scored distance from `x` to the nearest demonstration row.
+    pub fn distance(&self, x: &[f32; 7]) -> Option<f64> {
+        self.tree.nearest_distance(&z_scored(x, &self.mean, &self.std)).map(f64::from)
+    }
+
+    /// Signal `s`'s threshold at percentile `p` (one of the study's).
+    pub fn threshold(&self, s: Signal, p: f64) -> Option<f64> {
+        let i = Signal::ALL.iter().position(|&x| x == s)?;
+        self.thresholds[i].iter().find(|t| t.0 == p).map(|t| t.1)
+    }
+}
+
+/// The features as the networks see them (`mdn-core`'s z-score).
+fn z_scored(x: &[f32; 7], mean: &[f32; 7], std: &[f32; 7]) -> [f32; 7] {
+    std::array::from_fn(|i| mdn_core::z_score(x[i], mean[i], std[i]))
+}
+
+/// All percentiles the study uses, ascending.
+fn study_percentiles() -> Vec<f64> {
+    let mut p: Vec<f64> = CURVE_PERCENTILES.iter().copied().chain([TABLE_PERCENTILE]).collect();
+    p.sort_by(f64::total_cmp);
+    p
+}
+
+/// Builds the reference from the demonstrations (the tree) and the
+/// held-out rows (percentiles).
+///
+/// # Errors
+/// No held-out row with finite signals.
+pub fn reference(study: &StudyModels, demos: &[Demo], held_out: &[Demo]) -> Result<Reference> {
+    let (mean, std) = (study.models.mdn10.input_mean, study.models.mdn10.input_std);
+    let tree = KdTree::new(demos.iter().map(|d| z_scored(&d.0, &mean, &std)).collect());
+    let x: Vec<[f32; 7]> = held_out.iter().map(|d| d.0).collect();
+    let scores = study.scores(&x);
+    let mut columns: [Vec<f64>; 4] = Default::default();
+    let mut used = 0;
+    for s in scores.iter().flatten() {
+        used += 1;
+        for (c, v) in columns.iter_mut().zip(s) {
+            c.push(*v);
+        }
+    }
+    if used == 0 {
+        return Err(anyhow!("no held-out demonstration row has four finite signals"));
+    }
+    let mut distances: Vec<f64> =
+        x.par_iter().filter_map(|r| tree.nearest_distance(&z_scored(r, &mean, &std)).map(f64::from)).collect();
+    distances.sort_by(f64::total_cmp);
+    let percentiles = study_percentiles();
+    let thresholds = columns.map(|mut c| {
+        c.sort_by(f64::total_cmp);
+        percentiles.iter().filter_map(|&p| Some((p, nearest_rank(&c, p)?))).collect()
+    });
+    Ok(Reference {
+        tree,
+        mean,
+        std,
+        held_out: used,
+        held_out_skipped: scores.len() - used,
+        far_distance: nearest_rank(&distances, FAR_PERCENTILE).ok_or_else(|| anyhow!("no held-out distance"))?,
+        thresholds,
+    })
+}
+
+/// A policy of the study with the family its curve draws it in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planned {
+    /// The policy.
+    pub policy: Policy,
+    /// Its family: `UALfD`, `UALfD2`, `ensemble`, `gap gate`, or the paper's
+    /// other policies' names.
+    pub family: &'static str,
+    /// Its point label in the curve (`p99`, `5 m`).
+    pub label: String,
+}
+
+/// The table's policies: the paper's six (UALfD and UALfD2 at the held-out
+/// p99 of their variance) and the ensemble at its p99. Every tick is kept
+/// and analysed.
+pub fn table_policies(r: &Reference) -> Vec<Planned> {
+    let t = |s| r.threshold(s, TABLE_PERCENTILE).unwrap_or(f64::from(PAPER_LN_THRESHOLD)) as f32;
+    let label = format!("p{TABLE_PERCENTILE}");
+    vec![
+        Planned { policy: Policy::Ualfd(Some(t(Signal::Explained))), family: "UALfD", label: label.clone() },
+        Planned { policy: Policy::Ualfd2(Some(t(Signal::Unexplained))), family: "UALfD2", label: label.clone() },
+        Planned { policy: Policy::Mdn10, family: "gap gate", label: "2.5 m".into() },
+        Planned { policy: Policy::Mdn1, family: "MDN (K=1)", label: String::new() },
+        Planned { policy: Policy::RegNet, family: "RegNet", label: String::new() },
+        Planned { policy: Policy::SafeMode, family: "Safe Mode", label: String::new() },
+        Planned { policy: Policy::Ensemble(t(Signal::Ensemble)), family: "ensemble", label },
+    ]
+}
+
+/// The operating curves' further points: UALfD, UALfD2 and the ensemble at
+/// [`CURVE_PERCENTILES`] (UALfD and UALfD2 also at the paper's −2), and MDN
+/// (K = 10) behind the gap gates [`GAP_GATES_M`].
+pub fn curve_policies(r: &Reference) -> Vec<Planned> {
+    let mut v = Vec::new();
+    for (family, signal) in
+        [("UALfD", Signal::Explained), ("UALfD2", Signal::Unexplained), ("ensemble", Signal::Ensemble)]
+    {
+        for p in CURVE_PERCENTILES {
+            let Some(t) = r.threshold(signal, p) else { continue };
+            let policy = match signal {
+                Signal::Explained => Policy::Ualfd(Some(t as f32)),
+                Signal::Unexplained => Policy::Ualfd2(Some(t as f32)),
+                _ => Policy::Ensemble(t as f32),
+            };
+            v.push(Planned { policy, family, label: format!("p{p}") });
+        }
+        let paper = Some(PAPER_LN_THRESHOLD);
+        match signal {
+            Signal::Explained => v.push(Planned { policy: Policy::Ualfd(paper), family, label: "-2".into() }),
+            Signal::Unexplained => v.push(Planned { policy: Policy::Ualfd2(paper), family, label: "-2".into() }),
+            _ => {}
+        }
+    }
+    v.extend(GAP_GATES_M.iter().map(|&m| Planned {
+        policy: Policy::GapGate(m),
+        family: "gap gate",
+        label: format!("{m} m"),
+    }));
+    v
+}
+
+/// Percentiles and shares of one signal over a policy's ticks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignalStats {
+    /// AUROC for "far from the demonstrations" (0.5 = chance).
+    pub auroc_far: f64,
+    /// AUROC for "a collision follows within 1 s".
+    pub auroc_collision: f64,
+    /// AUROC for "an ego-caused collision follows within 1 s" (the last
+    /// second of ego-caused collisions against episodes without one; other
+    /// collisions left out). NaN without an ego-caused collision.
+    pub auroc_ego_collision: f64,
+    /// Spearman correlation with the nearest-demonstration distance.
+    pub spearman_distance: f64,
+    /// Median, 90th and 99th percentile of the ln signal.
+    pub percentiles: [f64; 3],
+    /// Share of ticks above the signal's held-out p99 (1 % in distribution).
+    pub over_p99: f64,
+}
+
+/// The signals on one policy's ticks in one regime.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Analysis {
+    /// Ticks analysed (a valid frame and four finite signals).
+    pub ticks: usize,
+    /// Ticks skipped: no frame, an invalid frame, or a non-finite signal.
+    pub skipped: usize,
+    /// Share of the ticks far from the demonstrations.
+    pub far_share: f64,
+    /// Median nearest-demonstration distance (z-scored).
+    pub median_distance: f64,
+    /// Ticks in the last second before a collision (positives).
+    pub warning_ticks: usize,
+    /// Ticks of episodes without a collision (negatives).
+    pub clear_ticks: usize,
+    /// Collisions among the episodes.
+    pub collisions: usize,
+    /// Ego-caused collisions among the episodes.
+    pub ego_collisions: usize,
+    /// Per signal, [`Signal::ALL`] order.
+    pub signals: [SignalStats; 4],
+    /// If resamples were given: per signal the AUROCs for far, for a
+    /// collision within 1 s and for an ego-caused one ([`Label::ALL`]
+    /// order), one per resample of the recordings (NaN where a resample
+    /// holds no positive or no negative).
+    pub replicates: Option<[[Vec<f64>; 3]; 4]>,
+}
+
+/// The three labels a signal is scored against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Label {
+    /// Far from the demonstrations.
+    Far,
+    /// A collision follows within 1 s.
+    Collision,
+    /// An ego-caused collision follows within 1 s.
+    EgoCollision,
+}
+
+impl Label {
+    /// All three, in [`Analysis::replicates`] order.
+    pub const ALL: [Label; 3] = [Label::Far, Label::Collision, Label::EgoCollision];
+
+    /// Its name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Label::Far => "far from the demonstrations",
+            Label::Collision => "a collision within 1 s",
+            Label::EgoCollision => "an ego-caused collision within 1 s",
+        }
+    }
+
+    /// Its key in the JSON.
+    pub fn key(self) -> &'static str {
+        match self {
+            Label::Far => "far",
+            Label::Collision => "collision_within_1s",
+            Label::EgoCollision => "ego_collision_within_1s",
+        }
+    }
+
+    /// Its AUROC in `s`.
+    pub fn of(self, s: &SignalStats) -> f64 {
+        match self {
+            Label::Far => s.auroc_far,
+            Label::Collision => s.auroc_collision,
+            Label::EgoCollision => s.auroc_ego_collision,
+        }
+    }
+}
+
+/// One tick's analysis inputs.
+struct TickPoint {
+    scores: Scores,
+    distance: f64,
+    warning: Option<bool>,
+    ego_warning: Option<bool>,
+    cluster: u32,
+}
+
+/// The ego-caused warning label: [`warning_label`] with the collisions
+/// the ego did not cause left out.
+fn ego_warning_label(warning: Option<bool>, ego_caused: bool) -> Option<bool> {
+    match warning {
+        Some(true) => ego_caused.then_some(true),
+        w => w,
+    }
+}
+
+/// Analyses one policy's episodes (every tick kept). `clusters` gives each
+/// episode's recording index; with `resamples` (counts per recording,
+/// [`cluster_resamples`]) the AUROCs are also taken on every resample.
+pub fn analyse(
+    study: &StudyModels,
+    reference: &Reference,
+    episodes: &[EpisodeResult],
+    clusters: &[u32],
+    resamples: Option<&[Vec<u32>]>,
+) -> Analysis {
+    let mut x = Vec::new();
+    let mut labels = Vec::new();
+    let mut skipped = 0;
+    for (e, r) in episodes.iter().enumerate() {
+        let n = r.steps.len();
+        let ego = r.blame == Some(Blame::Ego);
+        let cluster = clusters.get(e).copied().unwrap_or(u32::MAX);
+        for (i, s) in r.steps.iter().enumerate() {
+            match s.frame.filter(|f| f.validate().is_ok()) {
+                Some(f) => {
+                    x.push(f.features());
+                    let w = warning_label(r.collided, i, n);
+                    labels.push((w, ego_warning_label(w, ego), cluster));
+                }
+                None => skipped += 1,
+            }
+        }
+    }
+    let scores = study.scores(&x);
+    let distances: Vec<Option<f64>> = x.par_iter().map(|f| reference.distance(f)).collect();
+    let points: Vec<TickPoint> = scores
+        .into_iter()
+        .zip(distances)
+        .zip(labels)
+        .filter_map(|((s, d), (w, ew, c))| {
+            Some(TickPoint { scores: s?, distance: d?, warning: w, ego_warning: ew, cluster: c })
+        })
+        .collect();
+    skipped += x.len() - points.len();
+    let far: Vec<bool> = points.iter().map(|p| p.distance > reference.far_distance).collect();
+    let distance: Vec<f64> = points.iter().map(|p| p.distance).collect();
+    let labelled: Vec<(usize, bool)> =
+        points.iter().enumerate().filter_map(|(i, p)| p.warning.map(|w| (i, w))).collect();
+    let ego_labelled: Vec<(usize, bool)> =
+        points.iter().enumerate().filter_map(|(i, p)| p.ego_warning.map(|w| (i, w))).collect();
+    let warning_positive: Vec<bool> = labelled.iter().map(|l| l.1).collect();
+    let ego_positive: Vec<bool> = ego_labelled.iter().map(|l| l.1).collect();
+    let ego_collisions = episodes.iter().filter(|r| r.blame == Some(Blame::Ego)).count();
+    // Undefined without a positive: NaN, not chance.
+    let defined =
+        |v: f64, labels: &[bool]| if labels.contains(&true) && labels.contains(&false) { v } else { f64::NAN };
+    let all_clusters: Vec<u32> = points.iter().map(|p| p.cluster).collect();
+    let replicates = resamples.map(|rs| {
+        std::array::from_fn(|k| {
+            let v: Vec<f64> = points.iter().map(|p| p.scores[k]).collect();
+            let sets: [(Vec<f64>, Vec<bool>, Vec<u32>); 3] = [
+                (v.clone(), far.clone(), all_clusters.clone()),
+                (
+                    labelled.iter().map(|l| v[l.0]).collect(),
+                    warning_positive.clone(),
+                    labelled.iter().map(|l| all_clusters[l.0]).collect(),
+                ),
+                (
+                    ego_labelled.iter().map(|l| v[l.0]).collect(),
+                    ego_positive.clone(),
+                    ego_labelled.iter().map(|l| all_clusters[l.0]).collect(),
+                ),
+            ];
+            sets.map(|(score, positive, cluster)| {
+                let ranked = RankedScores::new(&score, &positive, &cluster);
+                rs.par_iter().map(|w| ranked.auroc(Some(w))).collect()
+            })
+        })
+    });
+    let signals = std::array::from_fn(|k| {
+        let v: Vec<f64> = points.iter().map(|p| p.scores[k]).collect();
+        let lv: Vec<f64> = labelled.iter().map(|l| v[l.0]).collect();
+        let ev: Vec<f64> = ego_labelled.iter().map(|l| v[l.0]).collect();
+        let mut sorted = v.clone();
+        sorted.sort_by(f64::total_cmp);
+        let pct = |p| nearest_rank(&sorted, p).unwrap_or(f64::NAN);
+        let p99 = reference.threshold(Signal::ALL[k], TABLE_PERCENTILE).unwrap_or(f64::INFINITY);
+        SignalStats {
+            auroc_far: defined(auroc(&v, &far), &far),
+            auroc_collision: defined(auroc(&lv, &warning_positive), &warning_positive),
+            auroc_ego_collision: defined(auroc(&ev, &ego_positive), &ego_positive),
+            spearman_distance: spearman(&v, &distance),
+            percentiles: [pct(50.0), pct(90.0), pct(99.0)],
+            over_p99: share(v.iter().map(|&s| s > p99)),
+        }
+    });
+    let mut sorted_d = distance.clone();
+    sorted_d.sort_by(f64::total_cmp);
+    let warning_ticks = warning_positive.iter().filter(|&&w| w).count();
+    Analysis {
+        ticks: points.len(),
+        skipped,
+        far_share: share(far.iter().copied()),
+        median_distance: nearest_rank(&sorted_d, 50.0).unwrap_or(f64::NAN),
+        warning_ticks,
+        clear_ticks: warning_positive.len() - warning_ticks,
+        collisions: episodes.iter().filter(|r| r.collided).count(),
+        ego_collisions,
+        signals,
+        replicates,
+    }
+}
+
+/// Share of `true` (0 for none).
+fn share(v: impl Iterator<Item = bool>) -> f64 {
+    let (mut yes, mut n) = (0usize, 0usize);
+    for b in v {
+        yes += usize::from(b);
+        n += 1;
+    }
+    if n == 0 {
+        0.0
+    } else {
+        yes as f64 / n as f64
+    }
+}
+
+/// The ego-caused collision rate [%] of the curve `points` (time in safe
+/// mode [0–1], ego-caused [%]) at time in safe mode `safe`: linear between
+/// the two neighbouring points after sorting by time in safe mode; `None`
+/// outside the points' range.
+pub fn at_equal_safe_time(points: &[(f64, f64)], safe: f64) -> Option<f64> {
+    let mut p: Vec<(f64, f64)> = points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).collect();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let i = p.iter().position(|q| q.0 >= safe)?;
+    if p[i].0 == safe || i == 0 {
+        return (p[i].0 == safe).then_some(p[i].1);
+    }
+    let (a, b) = (p[i - 1], p[i]);
+    Some(a.1 + (b.1 - a.1) * (safe - a.0) / (b.0 - a.0))
+}
+
+/// A traffic regime of the study.
+pub struct Regime<'a> {
+    /// Short name (`train`, `denser`, …).
+    pub name: String,
+    /// What is shifted.
+    pub description: String,
+    /// Its traffic.
+    pub traffic: Traffic<'a>,
+}
+
+/// The built-in regimes: the training regime itself (fresh recordings),
+/// then denser, slower, more cut-ins, and the two US-101 presets.
+pub fn built_in_regimes() -> Vec<Regime<'static>> {
+    let base = TrafficPreset::Sparse.config(1, REGIME_FRAMES);
+    let generated = |name: &str, description: &str, cfg: TrafficConfig| Regime {
+        name: name.into(),
+        description: description.into(),
+        traffic: Traffic::Generated { name: name.into(), cfg },
+    };
+    vec![
+        generated("train", "the training regime (sparse preset), recordings no model saw", base),
+        generated(
+            "denser",
+            "sparse drivers at twice the density (30 vehicles/km/lane at the start and inflow)",
+            TrafficConfig { density_per_km: 30.0, inflow_per_km: 30.0, ..base },
+        ),
+        generated(
+            "slower",
+            "sparse density, desired speeds 9 m/s ± 30 % instead of 16",
+            TrafficConfig { desired_speed_m_s: 9.0, ..base },
+        ),
+        generated(
+            "cut-ins",
+            "sparse traffic of selfish, eager lane changers who accept short gaps (LaneChanging::AGGRESSIVE)",
+            TrafficConfig { lane_changing: LaneChanging::AGGRESSIVE, ..base },
+        ),
+        generated(
+            "gen-us101-0750",
+            TrafficPreset::Us101Early.description(),
+            TrafficPreset::Us101Early.config(1, REGIME_FRAMES),
+        ),
+        generated(
+            "gen-us101-0805",
+            TrafficPreset::Us101Late.description(),
+            TrafficPreset::Us101Late.config(1, REGIME_FRAMES),
+        ),
+    ]
+}
+
+/// Settings of a study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShiftConfig {
+    /// Seed of the demonstrations and the training (the training seed).
+    pub seed: u64,
+    /// Seed of the evaluation's traffic: the same for every training seed,
+    /// so all drive the same starts.
+    pub traffic_seed: u64,
+    /// Episodes per regime and policy.
+    pub episodes: usize,
+    /// Reactive replay.
+    pub reactive: bool,
+    /// Training sizes (demonstrations, epochs, widths).
+    pub pipeline: PipelineConfig,
+}
+
+impl ShiftConfig {
+    /// The full study of training seed `seed` on the traffic of
+    /// `traffic_seed`, with `episodes` per regime.
+    pub fn full(seed: u64, traffic_seed: u64, episodes: usize) -> ShiftConfig {
+        ShiftConfig { seed, traffic_seed, episodes, reactive: false, pipeline: PipelineConfig::full(seed) }
+    }
+}
+
+/// One regime's results.
+pub struct RegimeResult {
+    /// Name.
+    pub name: String,
+    /// What is shifted.
+    pub description: String,
+    /// Its traffic's statistics.
+    pub traffic: TrafficStats,
+    /// The start search.
+    pub starts: StartReport,
+    /// Time limit \[s\].
+    pub limit_s: f32,
+    /// Every policy, [`table_policies`] then [`curve_policies`].
+    pub plan: Vec<Planned>,
+    /// Their rows, in the same order.
+    pub rows: Vec<Row>,
+    /// The table policies' analyses, in [`table_policies`] order; MDN
+    /// (K = 10)'s with its bootstrap replicates.
+    pub analyses: Vec<Analysis>,
+    /// The episodes' starts, in episode order (the same for every policy).
+    pub keys: Vec<StartKey>,
+    /// Each episode's recording, numbered `0..` in order of appearance:
+    /// the bootstrap's clusters.
+    pub clusters: Vec<u32>,
+    /// Every policy's episode outcomes, `[policy][episode]`, in plan order.
+    pub outcomes: Vec<Vec<Outcome>>,
+    /// The resamples of the recordings ([`cluster_resamples`], seeded by
+    /// [`SHIFT_BOOTSTRAP_SEED`] and the regime's index).
+    pub resamples: Vec<Vec<u32>>,
+}
+
+impl RegimeResult {
+    /// The (time in safe mode, ego-caused %) points of the gap-gate curve:
+    /// MDN (K = 10) at every gap gate, and Safe Mode.
+    pub fn gap_curve(&self) -> Vec<(f64, f64)> {
+        self.plan
+            .iter()
+            .zip(&self.rows)
+            .filter(|(p, _)| p.family == "gap gate" || p.policy == Policy::SafeMode)
+            .map(|(_, r)| (r.safe_share, r.ego_caused_pct))
+            .collect()
+    }
+
+    /// The row of the table policy of `family`.
+    pub fn table_row(&self, family: &str) -> Option<&Row> {
+        self.plan.iter().zip(&self.rows).find(|(p, _)| p.family == family).map(|(_, r)| r)
+    }
+
+    /// MDN (K = 10)'s analysis (its gate ignores every variance, so its
+    /// ticks are the learned policy's own states).
+    pub fn mdn_analysis(&self) -> Option<&Analysis> {
+        self.plan.iter().position(|p| p.policy == Policy::Mdn10).and_then(|i| self.analyses.get(i))
+    }
+
+    /// (time in safe mode [0–1], ego-caused collisions [%]) of policy `i`
+    /// over its episodes, each weighted by its recording's entry of `weight`
+    /// (a resample); `None` weights every episode 1 (the table's row).
+    pub fn weighted_point(&self, i: usize, weight: Option<&[u32]>) -> Option<(f64, f64)> {
+        let (mut w_sum, mut safe, mut ego) = (0.0, 0.0, 0.0);
+        for (o, &c) in self.outcomes.get(i)?.iter().zip(&self.clusters) {
+            let w = weight.map_or(1.0, |w| f64::from(w.get(c as usize).copied().unwrap_or(0)));
+            w_sum += w;
+            safe += w * f64::from(o.safe_share);
+            ego += w * f64::from(u8::from(o.ego_caused()));
+        }
+        (w_sum > 0.0).then(|| (safe / w_sum, 100.0 * ego / w_sum))
+    }
+
+    /// The equal-safe-time difference of the table policy of `family`:
+    /// its ego-caused collisions [%] minus the gap-gate curve's at its time
+    /// in safe mode ([`at_equal_safe_time`]), in percentage points;
+    /// negative: the gated policy collides less. Episodes weighted as in
+    /// [`RegimeResult::weighted_point`]; `None` outside the curve.
+    pub fn equal_safe_difference(&self, family: &str, weight: Option<&[u32]>) -> Option<f64> {
+        let gated = self.plan.iter().position(|p| p.family == family)?;
+        let curve: Vec<(f64, f64)> = self
+            .plan
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.family == "gap gate" || p.policy == Policy::SafeMode)
+            .filter_map(|(i, _)| self.weighted_point(i, weight))
+            .collect();
+        let (safe, ego) = self.weighted_point(gated, weight)?;
+        Some(ego - at_equal_safe_time(&curve, safe)?)
+    }
+}
+
+/// Numbers each start's recording `0..` in order of first appearance.
+pub fn recording_clusters(keys: &[StartKey]) -> Vec<u32> {
+    let mut seen: Vec<u64> = Vec::new();
+    keys.iter()
+        .map(|k| {
+            let i = seen.iter().position(|&r| r == k.recording).unwrap_or_else(|| {
+                seen.push(k.recording);
+                seen.len() - 1
+            });
+            i as u32
+        })
+        .collect()
+}
+
+/// Host cost of one tick's network: median time \[ns\] of one MDN inference
+/// and of one ensemble inference, over `reps` interleaved rounds of the
+/// rows `x`.
+pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 2]> {
+    let ensemble = models.ensemble.as_ref()?;
+    let mut scratch = <Net<10> as PolicyNet>::scratch();
+    let (mut single, mut many) = (Vec::new(), Vec::new());
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        for f in x {
+            std::hint::black_box(models.mdn10.infer(std::hint::black_box(f), &mut scratch));
+        }
+        single.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
+        let t = std::time::Instant::now();
+        for f in x {
+            std::hint::black_box(ensemble.infer(std::hint::black_box(f), &mut scratch));
+        }
+        many.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
+    }
+    single.sort_by(f64::total_cmp);
+    many.sort_by(f64::total_cmp);
+    Some([nearest_rank(&single, 50.0)?, nearest_rank(&many, 50.0)?])
+}
+
+/// Trains the study's models from the demonstrations `demos`.
+///
+/// # Errors
+/// Training export or blob loading errors.
+pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, progress: bool) -> Result<StudyModels> {
+    let pc = &cfg.pipeline;
+    let blobs = train_blobs(demos, groups, pc, progress)?;
+    let blob = |name: &str| blobs.iter().find(|b| b.0 == name).map(|b| &b.1[..]).ok_or_else(|| anyhow!("no {name}"));
+    let mdn10: Box<Net<10>> = model_from_bytes(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?;
+    let data = dataset(demos, groups)?;
+    let arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(10, 2) };
+    // Members 1.. and the MC-dropout network: independent, deterministic
+    // trainings, in parallel.
+    let bar = progress_bar(ENSEMBLE_M, "ensemble and MC dropout", progress);
+    let trained: Vec<Trained> = (1..=ENSEMBLE_M)
+        .into_par_iter()
+        .map(|m| {
+            let t = match m {
+                ENSEMBLE_M => train(
+                    Arch { input: 7, hidden: pc.hidden, head: mdn_head(1, 2) },
+                    &data,
+                    &TrainConfig { dropout_keep: Some(MC_KEEP), ..train_config(pc, false) },
+                ),
+                _ => train(
+                    arch,
+                    &data,
+                    &TrainConfig { seed: pc.seed.wrapping_add(1000 * m as u64), ..train_config(pc, false) },
+                ),
+            };
+            bar.inc(1);
+            t
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut trained = trained.into_iter();
+    let mut members = vec![model_from_bytes::<7, 10, 2>(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?];
+    for (m, t) in (1..ENSEMBLE_M).zip(trained.by_ref()) {
+        let name = format!("ensemble member {m}");
+        members.push(model_from_bytes(&to_blob(&t, &name, None)?, &name, &[ModelKind::Mdn])?);
+    }
+    let mc = trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?;
+    let members: [Box<Net<10>>; ENSEMBLE_M] =
+        members.try_into().map_err(|_| anyhow!("the ensemble needs {ENSEMBLE_M} members"))?;
+    let models = Models {
+        mdn10,
+        mdn1: model_from_bytes(blob(KINDS[1].0)?, KINDS[1].0, KINDS[1].1)?,
+        regnet: model_from_bytes(blob(KINDS[2].0)?, KINDS[2].0, KINDS[2].1)?,
+        ensemble: Some(Ensemble { members }),
+    };
+    Ok(StudyModels { models, mc, seed: cfg.seed })
+}
+
+/// A whole study's results.
+pub struct Study {
+    /// Its settings.
+    pub cfg: ShiftConfig,
+    /// Demonstration rows trained on, and held out.
+    pub rows: [usize; 2],
+    /// The reference set.
+    pub reference: Reference,
+    /// Per regime.
+    pub regimes: Vec<RegimeResult>,
+    /// Host time of one MDN and one ensemble inference \[ns\] (median).
+    pub host_ns: Option<[f64; 2]>,
+}
+
+/// Runs the study on `regimes` (progress bars if `progress`).
+///
+/// # Errors
+/// Training, reference or evaluation errors.
+pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Result<Study> {
+    if regimes.is_empty() {
+        return Err(anyhow!("no regime to evaluate"));
+    }
+    let pc = &cfg.pipeline;
+    let (demos, stats) = demonstrations(pc, progress);
+    let (held_out, _) = demonstrations_on(pc, pc.demo_traffic..pc.demo_traffic + HELD_OUT_RECORDINGS, progress);
+    if demos.is_empty() || held_out.is_empty() {
+        return Err(anyhow!("the expert gave no demonstration ({} trained, {} held out)", demos.len(), held_out.len()));
+    }
+    let models = train_study_models(&demos, &stats.groups(), cfg, progress)?;
+    let reference = reference(&models, &demos, &held_out)?;
+    let table = table_policies(&reference);
+    let curve = curve_policies(&reference);
+    let eval = |policies: &[Planned], keep_steps| EvalConfig {
+        episodes: cfg.episodes,
+        densities: vec![1.0],
+        seed: cfg.traffic_seed,
+        reactive: cfg.reactive,
+        policies: policies.iter().map(|p| p.policy).collect(),
+        keep_steps,
+    };
+    let mut results = Vec::new();
+    for (i, regime) in regimes.iter().enumerate() {
+        if progress {
+            eprintln!("regime {}/{}: {}", i + 1, regimes.len(), regime.name);
+        }
+        let run = [Run { traffic: regime.traffic.clone(), reactive: cfg.reactive }];
+        let mut kept = evaluate_runs(&models.models, &run, &eval(&table, true), progress)?;
+        let e = kept.pop().ok_or_else(|| anyhow!("{}: no evaluation", regime.name))?;
+        let d = e.densities.into_iter().next().ok_or_else(|| anyhow!("{}: no density", regime.name))?;
+        let clusters = recording_clusters(&e.keys);
+        let recordings = clusters.iter().max().map_or(0, |&m| m as usize + 1);
+        let resamples = cluster_resamples(recordings, SHIFT_BOOTSTRAP_REPS, SHIFT_BOOTSTRAP_SEED + i as u64);
+        let analyses = d
+            .episodes
+            .iter()
+            .zip(&table)
+            .map(|(eps, p)| {
+                let boot = (p.policy == Policy::Mdn10).then_some(&resamples[..]);
+                analyse(&models, &reference, eps, &clusters, boot)
+            })
+            .collect();
+        let (mut rows, mut outcomes) = (d.rows, d.outcomes);
+        for c in evaluate_runs(&models.models, &run, &eval(&curve, false), progress)? {
+            if c.keys != e.keys {
+                return Err(anyhow!("{}: the curve's policies drove other starts than the table's", regime.name));
+            }
+            for d in c.densities {
+                rows.extend(d.rows);
+                outcomes.extend(d.outcomes);
+            }
+        }
+        results.push(RegimeResult {
+            name: regime.name.clone(),
+            description: regime.description.clone(),
+            traffic: e.traffic_stats,
+            starts: e.starts,
+            limit_s: e.limit_s,
+            plan: table.iter().chain(&curve).cloned().collect(),
+            rows,
+            analyses,
+            keys: e.keys,
+            clusters,
+            outcomes,
+            resamples,
+        });
+    }
+    let probe: Vec<[f32; 7]> = held_out.iter().take(2000).map(|d| d.0).collect();
+    Ok(Study {
+        cfg: *cfg,
+        rows: [demos.len(), held_out.len()],
+        reference,
+        regimes: results,
+        host_ns: host_cost(&models.models, &probe, 7),
+    })
+}
+
+/// Instructions of one f32 MDN inference with its decomposition on
+/// Cortex-M4F under QEMU (`qemu-m4/run.sh`; the median over the golden
+/// inputs, as in the README and docs/performance.md): the ensemble costs
+/// [`ENSEMBLE_M`] of them.
+pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 132_800;
+
+/// `v` with `digits` decimals, or – if it is not finite.
+pub(crate) fn f(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "–".into()
+    }
+}
+
+/// The report's markdown; with `pictures` it shows each regime's
+/// `curve_<regime>.png`.
+pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
+    let r = &s.reference;
+    let mut md = format!(
+        "# Distribution-shift study\n\nRegenerate: `{command}` (training seed {}, traffic seed {}, {} episodes per regime \
+         and policy, {} replay, 100 % density).\n\n",
+        s.cfg.seed,
+        s.cfg.traffic_seed,
+        s.cfg.episodes,
+        if s.cfg.reactive { "reactive" } else { "non-reactive" }
+    );
+    md += &format!(
+        "Trained on {} expert rows of the sparse built-in traffic; {} held-out rows of {HELD_OUT_RECORDINGS} further \
+         recordings of it are the in-distribution reference ({} skipped for a non-finite signal). Every threshold is a \
+         percentile of its signal on the held-out rows; a state is **far** from the demonstrations when its z-scored \
+         distance to the nearest demonstration row exceeds {:.3}, the held-out rows' p{FAR_PERCENTILE}. Method: \
+         `docs/driving/method.md`, section *Distribution-shift study*.\n\n",
+        s.rows[0], s.rows[1], r.held_out_skipped, r.far_distance
+    );
+    md += "| signal (ln, summed over outputs) |";
+    let pct = study_percentiles();
+    for p in &pct {
+        md += &format!(" p{p} |");
+    }
+    md += "\n|---|";
+    md += &"---|".repeat(pct.len());
+    md += "\n";
+    for (k, sig) in Signal::ALL.iter().enumerate() {
+        md += &format!("| {} |", sig.name());
+        for (_, v) in &r.thresholds[k] {
+            md += &format!(" {v:.3} |");
+        }
+        md += "\n";
+    }
+    md += &summary(s);
+    for g in &s.regimes {
+        md += &regime_markdown(g, pictures);
+    }
+    md += &cost(s);
+    md
+}
+
+/// The answers: per regime, the variance gates against the gap-gate curve
+/// at equal time in safe mode, and the far-from-data AUROCs.
+fn summary(s: &Study) -> String {
+    let mut md = String::from(
+        "\n## Answers\n\n**At equal time in safe mode, do the variance gates cause fewer collisions than MDN (K=10) \
+         behind a gap gate alone?** Ego-caused collisions [%] of each gated policy at its held-out p99, and of the \
+         gap-gate curve (MDN K=10 at gap gates of 0–40 m, Safe Mode at 100 %) interpolated at the same time in safe mode.\n\n\
+         | regime | UALfD: safe % / ego % | gap gates at that safe % | UALfD2 | gap gates | ensemble | gap gates |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let (mut better, mut compared) = (0, 0);
+    for g in &s.regimes {
+        let curve = g.gap_curve();
+        md += &format!("| {} |", g.name);
+        for family in ["UALfD", "UALfD2", "ensemble"] {
+            let Some(row) = g.table_row(family) else {
+                md += " – | – |";
+                continue;
+            };
+            let at = at_equal_safe_time(&curve, row.safe_share);
+            md += &format!(
+                " {} / {} | {} |",
+                f(100.0 * row.safe_share, 1),
+                f(row.ego_caused_pct, 1),
+                at.map_or("outside".into(), |v| f(v, 1))
+            );
+            if family == "UALfD" {
+                if let Some(v) = at {
+                    compared += 1;
+                    better += usize::from(row.ego_caused_pct < v);
+                }
+            }
+        }
+        md += "\n";
+    }
+    md += &format!(
+        "\nUALfD has fewer ego-caused collisions than the gap gates at its time in safe mode in **{better} of \
+         {compared}** regimes where the gap-gate curve reaches that time.\n\n"
+    );
+    md += "**Which signal separates far-from-data states best?** AUROC for *far* on the ticks of MDN (K=10) (its gate \
+           ignores every variance, so the states are the learned policy's own), and the share of its ticks that are far.\n\n\
+           | regime | far ticks | explained V(E) | unexplained E[V] | ensemble | MC dropout | best |\n|---|---|---|---|---|---|---|\n";
+    let mut wins = [0usize; 4];
+    for g in &s.regimes {
+        let Some(a) = g.mdn_analysis() else {
+            continue;
+        };
+        let au: Vec<f64> = a.signals.iter().map(|x| x.auroc_far).collect();
+        let best = (0..4).max_by(|&i, &j| au[i].total_cmp(&au[j])).unwrap_or(0);
+        wins[best] += 1;
+        md += &format!(
+            "| {} | {} % | {} | {} | {} | {} | {} |\n",
+            g.name,
+            f(100.0 * a.far_share, 1),
+            f(au[0], 3),
+            f(au[1], 3),
+            f(au[2], 3),
+            f(au[3], 3),
+            Signal::ALL[best].name()
+        );
+    }
+    md += &format!(
+        "\nBest far-from-data AUROC: explained {}, unexplained {}, ensemble {}, MC dropout {} of {} regimes.\n",
+        wins[0],
+        wins[1],
+        wins[2],
+        wins[3],
+        s.regimes.len()
+    );
+    md += &versus_ensemble(s);
+    md
+}
+
+/// The single-pass explained variance against the ensemble it is meant to
+/// replace: AUROC differences per regime, on the MDN (K = 10) policy's ticks.
+fn versus_ensemble(s: &Study) -> String {
+    let mut md = String::from(
+        "\n**The explained variance against the deep ensemble** (AUROC of the explained variance minus the \
+         ensemble's, on MDN (K=10)'s ticks; positive: the single pass is better):\n\n\
+         | regime | far | collision within 1 s |\n|---|---|---|\n",
+    );
+    let (mut far, mut warn) = (Vec::new(), Vec::new());
+    for g in &s.regimes {
+        let Some(a) = g.mdn_analysis() else {
+            continue;
+        };
+        let d_far = a.signals[0].auroc_far - a.signals[2].auroc_far;
+        let d_warn = a.signals[0].auroc_collision - a.signals[2].auroc_collision;
+        far.push((g.name.as_str(), d_far));
+        warn.push((g.name.as_str(), d_warn));
+        md += &format!("| {} | {:+.3} | {:+.3} |\n", g.name, d_far, d_warn);
+    }
+    let wins = |v: &[(&str, f64)]| -> String {
+        let w: Vec<&str> = v.iter().filter(|x| x.1 > 0.0).map(|x| x.0).collect();
+        if w.is_empty() {
+            "in no regime".into()
+        } else {
+            format!("in {}", w.join(", "))
+        }
+    };
+    let mut d: Vec<f64> = far.iter().map(|x| x.1).collect();
+    d.sort_by(f64::total_cmp);
+    md += &format!(
+        "\nFar from the demonstrations, the explained variance beats the ensemble {} (median difference {}); \
+         before collisions {}.\n",
+        wins(&far),
+        nearest_rank(&d, 50.0).map_or("–".into(), |m| format!("{m:+.3}")),
+        wins(&warn)
+    );
+    md
+}
+
+fn regime_markdown(g: &RegimeResult, pictures: bool) -> String {
+    let t = &g.traffic;
+    let mut md = format!(
+        "\n## {}: {}\n\n{:.1} vehicles/km/lane, space-mean speed {:.1} m/s, {:.2} lane changes per vehicle-km, \
+         {:.0} % of vehicle-frames below 2 m/s. Starts: {}. Time limit {:.0} s.\n\n",
+        g.name,
+        g.description,
+        t.vehicles_per_km_lane,
+        t.space_mean_speed_m_s,
+        t.lane_changes_per_vehicle_km,
+        100.0 * t.slow_share,
+        g.starts.summary(),
+        g.limit_s
+    );
+    md += "| policy | collisions [%] | ego-caused [%] | completed [%] | elapsed [s] | safe [%] | gap | hold | variance | sensor |\n\
+           |---|---|---|---|---|---|---|---|---|---|\n";
+    for r in &g.rows {
+        let b = r.safe_by_reason;
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.policy,
+            f(r.collision_pct, 1),
+            f(r.ego_caused_pct, 1),
+            f(r.completed_pct, 1),
+            f(r.elapsed_s, 2),
+            f(100.0 * r.safe_share, 1),
+            f(100.0 * b.gap, 1),
+            f(100.0 * b.hold, 1),
+            f(100.0 * b.variance, 1),
+            f(100.0 * b.sensor, 1)
+        );
+    }
+    md += &match pictures {
+        true => format!("\n![operating curve](curve_{}.png)\n\n", file_part(&g.name)),
+        false => "\n".into(),
+    };
+    md += "Signals on each table policy's ticks: AUROC for far / for a collision within 1 s, per signal; far share; \
+           ticks (last-second / clear).\n\n\
+           | policy | ticks | far | explained | unexplained | ensemble | MC dropout | ρ(explained, distance) |\n\
+           |---|---|---|---|---|---|---|---|\n";
+    for (a, r) in g.analyses.iter().zip(&g.rows) {
+        let s = &a.signals;
+        md += &format!(
+            "| {} | {} ({} / {}) | {} % | {} | {} | {} | {} | {} |\n",
+            r.policy,
+            a.ticks,
+            a.warning_ticks,
+            a.clear_ticks,
+            f(100.0 * a.far_share, 1),
+            pair(&s[0]),
+            pair(&s[1]),
+            pair(&s[2]),
+            pair(&s[3]),
+            f(s[0].spearman_distance, 2)
+        );
+    }
+    md += "\nPercentiles p50 / p90 / p99 of each ln signal, and the share of ticks over its held-out p99 (1 % in \
+           distribution):\n\n| policy | explained | unexplained | ensemble | MC dropout |\n|---|---|---|---|---|\n";
+    for (a, r) in g.analyses.iter().zip(&g.rows) {
+        md += &format!("| {} |", r.policy);
+        for s in &a.signals {
+            let [p50, p90, p99] = s.percentiles;
+            md += &format!(" {} / {} / {}; {} % over |", f(p50, 2), f(p90, 2), f(p99, 2), f(100.0 * s.over_p99, 1));
+        }
+        md += "\n";
+    }
+    md
+}
+
+fn pair(s: &SignalStats) -> String {
+    format!("{} / {}", f(s.auroc_far, 2), f(s.auroc_collision, 2))
+}
+
+/// The ensemble's cost section of the report.
+pub(crate) fn cost(s: &Study) -> String {
+    let m4 = M4F_INFERENCE_INSTRUCTIONS;
+    let mut md = format!(
+        "\n## Cost of the ensemble\n\nPer tick the ensemble runs {ENSEMBLE_M} inferences where the explained variance \
+         needs one: on Cortex-M4F {ENSEMBLE_M} × {m4} = {} instructions (the f32 inference measured under QEMU, \
+         README), plus a few dozen for the disagreement.",
+        ENSEMBLE_M as u64 * m4
+    );
+    if let Some([one, many]) = s.host_ns {
+        md += &format!(
+            " On this host (one run, median of 7 rounds over 2000 held-out rows): {:.1} µs for the MDN, {:.1} µs for \
+             the ensemble ({:.2}×).",
+            one / 1000.0,
+            many / 1000.0,
+            many / one
+        );
+    }
+    md + "\n"
+}
+
+/// The study as JSON.
+pub fn to_json(s: &Study) -> serde_json::Value {
+    let signal_json = |x: &SignalStats| {
+        json!({
+            "auroc_far": x.auroc_far, "auroc_collision_within_1s": x.auroc_collision,
+            "auroc_ego_collision_within_1s": x.auroc_ego_collision,
+            "spearman_distance": x.spearman_distance, "p50_p90_p99": x.percentiles, "share_over_p99": x.over_p99,
+        })
+    };
+    json!({
+        "seed": s.cfg.seed,
+        "traffic_seed": s.cfg.traffic_seed,
+        "episodes": s.cfg.episodes,
+        "reactive": s.cfg.reactive,
+        "demonstration_rows": s.rows[0],
+        "held_out_rows": s.rows[1],
+        "far_distance": s.reference.far_distance,
+        "thresholds": Signal::ALL.iter().zip(&s.reference.thresholds).map(|(sig, t)| json!({
+            "signal": sig.key(), "percentiles": t.iter().map(|(p, v)| json!({"p": p, "ln": v})).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "host_ns_per_inference": s.host_ns.map(|[a, b]| json!({"mdn": a, "ensemble": b})),
+        "m4f_instructions": {"mdn": M4F_INFERENCE_INSTRUCTIONS, "ensemble": ENSEMBLE_M as u64 * M4F_INFERENCE_INSTRUCTIONS},
+        "regimes": s.regimes.iter().map(|g| json!({
+            "name": g.name,
+            "description": g.description,
+            "vehicles_per_km_lane": g.traffic.vehicles_per_km_lane,
+            "space_mean_speed_m_s": g.traffic.space_mean_speed_m_s,
+            "lane_changes_per_vehicle_km": g.traffic.lane_changes_per_vehicle_km,
+            "starts": {"requested": g.starts.requested, "used": g.starts.used, "distinct": g.starts.distinct,
+                       "candidates": g.starts.candidates, "valid": g.starts.valid},
+            "time_limit_s": g.limit_s,
+            "policies": g.plan.iter().zip(&g.rows).enumerate().map(|(i, (p, r))| {
+                let b = r.safe_by_reason;
+                let mut v = json!({
+                    "policy": r.policy, "family": p.family, "label": p.label, "episodes": r.episodes,
+                    "collision_pct": r.collision_pct, "ego_caused_pct": r.ego_caused_pct,
+                    "completed_pct": r.completed_pct,
+                    "elapsed_s": if r.elapsed_s.is_finite() { json!(r.elapsed_s) } else { json!(null) },
+                    "safe_share": r.safe_share,
+                    "safe_by_reason": {"gap": b.gap, "hold": b.hold, "variance": b.variance, "sensor": b.sensor, "other": b.other},
+                });
+                if let Some(a) = g.analyses.get(i) {
+                    v["analysis"] = json!({
+                        "ticks": a.ticks, "skipped": a.skipped, "far_share": a.far_share,
+                        "median_distance": a.median_distance, "warning_ticks": a.warning_ticks, "clear_ticks": a.clear_ticks,
+                        "collisions": a.collisions, "ego_collisions": a.ego_collisions,
+                        "signals": Signal::ALL.iter().zip(&a.signals).map(|(sig, x)| (sig.key().to_string(), signal_json(x)))
+                            .collect::<serde_json::Map<_, _>>(),
+                    });
+                }
+                v
+            }).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// Colours of the curve families.
+const FAMILIES: [(&str, RGBColor); 4] =
+    [("UALfD", BLUE), ("UALfD2", RED), ("ensemble", RGBColor(150, 60, 200)), ("gap gate", GREEN)];
+
+/// One regime's operating-curve picture of `rows` (in plan order: its own,
+/// or the seeds' medians).
+///
+/// # Errors
+/// Plotting errors.
+pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
+    let series: Vec<CurveSeries<'_>> = FAMILIES
+        .iter()
+        .map(|&(family, colour)| {
+            let mut points: Vec<(&Row, String)> = g
+                .plan
+                .iter()
+                .zip(rows)
+                .filter(|(p, _)| p.family == family)
+                .map(|(p, r)| (r, p.label.clone()))
+                .collect();
+            points.sort_by(|a, b| a.0.safe_share.total_cmp(&b.0.safe_share));
+            let name = match family {
+                "gap gate" => "MDN (K=10), gap gates 0-40 m".to_string(),
+                "ensemble" => format!("deep ensemble (M={ENSEMBLE_M})"),
+                f => format!("{f} (K=10)"),
+            };
+            CurveSeries { name, colour, points }
+        })
+        .collect();
+    let safe = g.plan.iter().zip(rows).find(|(p, _)| p.policy == Policy::SafeMode).map(|(_, r)| r);
+    let markers: Vec<(&Row, RGBColor, &str)> = safe.into_iter().map(|r| (r, BLACK, "Safe Mode")).collect();
+    plot_curves(path, &format!("Operating curves, {}: {}", g.name, g.description), &series, &markers)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_safe_time_interpolates_between_neighbours() {
+        let curve = [(0.5, 2.0), (0.1, 10.0), (1.0, 0.0), (0.3, 6.0)];
+        assert_eq!(at_equal_safe_time(&curve, 0.2), Some(8.0));
+        assert_eq!(at_equal_safe_time(&curve, 0.3), Some(6.0));
+        assert_eq!(at_equal_safe_time(&curve, 0.75), Some(1.0));
+        assert_eq!(at_equal_safe_time(&curve, 0.05), None, "below the curve");
+        assert_eq!(at_equal_safe_time(&curve, 1.0), Some(0.0));
+        assert_eq!(at_equal_safe_time(&[(0.2, f64::NAN), (0.4, 1.0)], 0.3), None);
+    }
+
+    #[test]
+    fn shares_and_labels() {
+        assert_eq!(share([true, false, false, true].into_iter()), 0.5);
+        assert_eq!(share(std::iter::empty()), 0.0);
+        assert_eq!(file_part("us101 0750/x"), "us101_0750_x");
+    }
+}
