@@ -141,7 +141,6 @@ fn lines_note(lines: &Option<(u64, u64)>) -> String {
 /// Column positions of the fields this reader uses.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
-    csv: bool,
     fields: usize,
     at: [usize; 9],
 }
@@ -151,16 +150,15 @@ const USED: [usize; 9] = [0, 1, 4, 5, 8, 9, 10, 11, 13];
 
 impl Layout {
     fn text() -> Layout {
-        Layout { csv: false, fields: 18, at: USED }
+        Layout { fields: 18, at: USED }
     }
 
-    fn from_header(line: &str) -> Result<Layout, NgsimError> {
-        let names: Vec<&str> = line.split(',').map(str::trim).collect();
+    fn from_header(names: &csv::StringRecord) -> Result<Layout, NgsimError> {
         let mut at = [0; 9];
         for (slot, &col) in at.iter_mut().zip(&USED) {
-            *slot = names.iter().position(|n| *n == COLUMNS[col]).ok_or(NgsimError::MissingColumn(COLUMNS[col]))?;
+            *slot = names.iter().position(|n| n == COLUMNS[col]).ok_or(NgsimError::MissingColumn(COLUMNS[col]))?;
         }
-        Ok(Layout { csv: true, fields: names.len(), at })
+        Ok(Layout { fields: names.len(), at })
     }
 }
 
@@ -176,9 +174,7 @@ fn bounds(col: usize) -> Option<(f64, f64, bool, &'static str)> {
     }
 }
 
-fn parse_row(line: &str, layout: &Layout, line_no: u64) -> Result<Record, NgsimError> {
-    let fields: Vec<&str> =
-        if layout.csv { line.split(',').map(str::trim).collect() } else { line.split_whitespace().collect() };
+fn parse_row(fields: &[&str], layout: &Layout, line_no: u64) -> Result<Record, NgsimError> {
     let bad = |reason: String| NgsimError::Row { line: line_no, reason };
     if fields.len() != layout.fields {
         return Err(bad(format!("{} fields, expected {}", fields.len(), layout.fields)));
@@ -244,33 +240,77 @@ pub fn read(input: impl BufRead, mut each: impl FnMut(Record)) -> Result<(), Ngs
     read_numbered(input, |r, _| each(r))
 }
 
-/// [`read`], also passing each record's 1-based line number.
-fn read_numbered(input: impl BufRead, mut each: impl FnMut(Record, u64)) -> Result<(), NgsimError> {
-    let mut layout: Option<Layout> = None;
-    for (i, line) in input.lines().enumerate() {
-        let line_no = i as u64 + 1;
-        let line = line.map_err(|e| match e.kind() {
-            std::io::ErrorKind::InvalidData => {
-                NgsimError::Row { line: line_no, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() }
-            }
+/// [`read`], also passing each record's 1-based line number. The first
+/// non-empty line decides the layout: a header naming `Vehicle_ID` means
+/// the CSV export, read from there on by the `csv` crate (quoted fields,
+/// fields trimmed); otherwise the text layout, one record per line,
+/// fields split at whitespace.
+fn read_numbered(mut input: impl BufRead, mut each: impl FnMut(Record, u64)) -> Result<(), NgsimError> {
+    let not_utf8 =
+        |line: u64| NgsimError::Row { line, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() };
+    let mut line_no = 0u64;
+    let mut line = String::new();
+    let first = loop {
+        line.clear();
+        line_no += 1;
+        let n = input.read_line(&mut line).map_err(|e| match e.kind() {
+            std::io::ErrorKind::InvalidData => not_utf8(line_no),
             _ => NgsimError::Io(e),
         })?;
-        let line = if i == 0 { line.strip_prefix('\u{feff}').unwrap_or(&line) } else { &line };
-        let trimmed = line.trim();
-        if trimmed.is_empty() {
-            continue;
+        if n == 0 {
+            return Ok(());
         }
-        let l = match layout {
-            Some(l) => l,
-            None if trimmed.contains("Vehicle_ID") => {
-                layout = Some(Layout::from_header(trimmed)?);
+        let text = if line_no == 1 { line.strip_prefix('\u{feff}').unwrap_or(&line) } else { &line };
+        if !text.trim().is_empty() {
+            break text.trim().to_string();
+        }
+    };
+    if first.contains("Vehicle_ID") {
+        let header_line = line_no;
+        let mut csv_layout = csv::ReaderBuilder::new();
+        csv_layout.has_headers(false).flexible(true).trim(csv::Trim::All);
+        let mut names = csv::StringRecord::new();
+        csv_layout.from_reader(first.as_bytes()).read_record(&mut names).map_err(|e| csv_error(e, header_line - 1))?;
+        let layout = Layout::from_header(&names)?;
+        let mut rows = csv_layout.from_reader(input);
+        let mut row = csv::StringRecord::new();
+        while rows.read_record(&mut row).map_err(|e| csv_error(e, header_line))? {
+            let at = header_line + row.position().map_or(0, csv::Position::line);
+            let fields: Vec<&str> = row.iter().collect();
+            if fields.iter().all(|f| f.is_empty()) {
                 continue;
             }
-            None => *layout.insert(Layout::text()),
-        };
-        each(parse_row(trimmed, &l, line_no)?, line_no);
+            each(parse_row(&fields, &layout, at)?, at);
+        }
+        return Ok(());
+    }
+    let layout = Layout::text();
+    each(parse_row(&first.split_whitespace().collect::<Vec<_>>(), &layout, line_no)?, line_no);
+    for (i, text) in input.lines().enumerate() {
+        let at = line_no + 1 + i as u64;
+        let text = text.map_err(|e| match e.kind() {
+            std::io::ErrorKind::InvalidData => not_utf8(at),
+            _ => NgsimError::Io(e),
+        })?;
+        if !text.trim().is_empty() {
+            each(parse_row(&text.split_whitespace().collect::<Vec<_>>(), &layout, at)?, at);
+        }
     }
     Ok(())
+}
+
+/// A `csv` reading error as this reader's error: bad UTF-8 names its line
+/// (the reader's line plus `offset`, the lines read before it), an I/O
+/// error stays one.
+fn csv_error(e: csv::Error, offset: u64) -> NgsimError {
+    let line = e.position().map_or(offset, |p| offset + p.line());
+    match e.into_kind() {
+        csv::ErrorKind::Io(io) => NgsimError::Io(io),
+        csv::ErrorKind::Utf8 { .. } => {
+            NgsimError::Row { line, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() }
+        }
+        other => NgsimError::Row { line, reason: format!("{other:?}") },
+    }
 }
 
 /// A recording indexed by frame: every frame's vehicles are contiguous, so
@@ -500,6 +540,33 @@ mod tests {
                 assert!((p - q).abs() < 1e-4, "{p} vs {q}");
             }
         }
+    }
+
+    #[test]
+    fn the_csv_layout_is_read_as_csv_quotes_blank_lines_and_all() {
+        let plain = Recording::from_reader(CSV.as_bytes()).unwrap();
+        // Quoted header names and fields, and spaces around bare fields,
+        // read as the bare ones.
+        let mut lines: Vec<String> = CSV.lines().map(String::from).collect();
+        lines[0] = lines[0].split(',').map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(",");
+        lines[1] = lines[1].split(',').map(|f| format!("\"{f}\"")).collect::<Vec<_>>().join(",");
+        lines[2] = lines[2].split(',').map(|f| format!(" {f} ")).collect::<Vec<_>>().join(",");
+        let quoted = lines.join("\n") + "\n";
+        assert_eq!(Recording::from_reader(quoted.as_bytes()).unwrap(), plain);
+        // Blank lines are skipped and the lines after them keep their numbers.
+        let mut gappy = lines.clone();
+        gappy.insert(2, String::new());
+        gappy.insert(3, "  ".into());
+        let bad_at = 5;
+        gappy[bad_at - 1] = gappy[bad_at - 1].replacen(',', ",x", 1);
+        let e = Recording::from_reader((gappy.join("\n") + "\n").as_bytes()).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("line {bad_at}:")), "{e}");
+        // Bytes that are not UTF-8 name their line.
+        let mut bytes = CSV.as_bytes().to_vec();
+        let second_row = CSV.find("\n2,13,").unwrap() + 1;
+        bytes[second_row] = 0xff;
+        let e = Recording::from_reader(&bytes[..]).unwrap_err().to_string();
+        assert!(e.starts_with("line 3:") && e.contains("UTF-8"), "{e}");
     }
 
     #[test]
