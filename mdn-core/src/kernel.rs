@@ -28,7 +28,7 @@
 //! [`crate::activation::tanh`] operation for operation, so both give the
 //! same bits; the tests compare them on every golden vector. [`Isa::Vfp`]
 //! (Cortex-M4F/M7 with the hard-float ABI, `cfg(mdn_vfp)` from the build
-//! script) runs tiles of 16 and 8 outputs in VFP assembly (`kernel_vfp`: one
+//! script) runs tiles of 16 and 8 outputs in VFP assembly (`kernel/vfp.rs`: one
 //! `VLDM` loads 8 weights) with the same operations in the same order; the
 //! qemu-m4 firmware compares it with the scalar kernel on the target.
 //!
@@ -42,11 +42,21 @@
 
 use crate::layout::TILE;
 
+// The instruction-set kernels, one module each, all here: AVX2 (x86-64,
+// chosen at run time), the M4F's VFP tiles (`cfg(mdn_vfp)`) and the
+// integer `SMLAD` kernel of the fixed-point path (`cfg(mdn_smlad)`), beside
+// the portable integer dot product they and the fixed-point portable kernel
+// share. Each is tested bit for bit against the portable kernel.
 #[cfg(target_arch = "x86_64")]
 // The crate's only unsafe code: CPUID, the entry into the AVX2 functions, and
 // their vector loads and stores, each block with its `// SAFETY:` comment.
 #[allow(unsafe_code)]
 mod avx2;
+pub(crate) mod dot;
+#[cfg(mdn_smlad)]
+pub(crate) mod smlad;
+#[cfg(mdn_vfp)]
+mod vfp;
 
 /// Which implementation of the f32 dense kernels runs. Both give the same
 /// bits (see the module docs); only the speed differs.
@@ -222,7 +232,7 @@ impl<'a, 'o> Stream<'a, 'o> {
 #[cfg_attr(not(mdn_vfp), allow(unused_variables))]
 fn vfp_or_tile<const T: usize>(t: Tile<'_, '_, T>, x: &[f32], vfp: bool) {
     #[cfg(mdn_vfp)]
-    if vfp && crate::kernel_vfp::tile(t.rows.as_flattened(), t.bias, x, t.out) {
+    if vfp && vfp::tile(t.rows.as_flattened(), t.bias, x, t.out) {
         return;
     }
     *t.out = tile(t.rows, t.bias, x);

@@ -56,8 +56,6 @@ mod error;
 pub mod fixed;
 mod forward;
 mod kernel;
-#[cfg(mdn_vfp)]
-mod kernel_vfp;
 pub mod layout;
 mod mixture;
 mod network;

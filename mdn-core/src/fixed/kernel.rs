@@ -19,7 +19,7 @@
 //! ([`row_fits`]); then no partial sum can leave the `i32` range, whatever the
 //! input, and the wrapping adds below are exact.
 
-use super::dot::dot;
+use crate::kernel::dot::dot;
 
 /// Whether an output with these weights and bias can never overflow the
 /// `i32` accumulator for any `i16` input (see the module docs).
@@ -42,7 +42,7 @@ pub(crate) fn row_fits(weights: impl IntoIterator<Item = i32>, bias: i32) -> boo
 #[inline]
 pub fn dense_q(w: &[i16], bias: &[i32], x: &[i16], out: &mut [i32]) {
     #[cfg(mdn_smlad)]
-    if super::smlad::dense_q(w, bias, x, out) {
+    if crate::kernel::smlad::dense_q(w, bias, x, out) {
         return;
     }
     dense_q_portable(w, bias, x, out);

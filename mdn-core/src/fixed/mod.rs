@@ -68,11 +68,8 @@
 
 pub(crate) mod activation;
 pub mod blob;
-mod dot;
 pub(crate) mod kernel;
 mod network;
-#[cfg(mdn_smlad)]
-mod smlad;
 
 pub use blob::QBlob;
 pub use network::{QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};

@@ -1,11 +1,11 @@
 //! The integer dense kernel in hand-scheduled `SMLAD` assembly, for cores
 //! with the Armv7E-M DSP extension (Cortex-M4/M7: every `thumbv7em-*`
 //! target; the build script sets `cfg(mdn_smlad)` for them). Everywhere else
-//! [`super::kernel::dense_q_portable`] runs, and it stays the reference.
+//! [`crate::fixed::kernel::dense_q_portable`] runs, and it stays the reference.
 //!
 //! # What it computes
 //!
-//! Exactly [`super::kernel::dense_q_portable`]: `out[i] = bias[i] + Σ_j
+//! Exactly [`crate::fixed::kernel::dense_q_portable`]: `out[i] = bias[i] + Σ_j
 //! w(j, i)·x[j]` in `i32`. `SMLAD acc, a, b, acc` adds `a.lo·b.lo + a.hi·b.hi`
 //! (signed 16 × 16 products of the two halves) to `acc` modulo 2^32, which is
 //! the portable kernel's `wrapping_add` of the same products; integer sums
@@ -47,11 +47,11 @@ fn word_aligned(s: &[i16]) -> bool {
     s.as_ptr().align_offset(4) == 0
 }
 
-/// The `SMLAD` kernel with [`super::kernel::dense_q`]'s contract. Returns
+/// The `SMLAD` kernel with [`crate::fixed::kernel::dense_q`]'s contract. Returns
 /// `false`, having written nothing, when the layer does not meet the module
 /// docs' conditions; `true` when every output was computed.
 #[inline]
-pub(super) fn dense_q(w: &[i16], bias: &[i32], x: &[i16], out: &mut [i32]) -> bool {
+pub(crate) fn dense_q(w: &[i16], bias: &[i32], x: &[i16], out: &mut [i32]) -> bool {
     let n = x.len();
     let m = out.len();
     if n == 0 || !n.is_multiple_of(2) || bias.len() != m || n.checked_mul(m) != Some(w.len()) {

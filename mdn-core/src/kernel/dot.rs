@@ -1,11 +1,11 @@
 //! The portable dot product of one output, shared by the portable kernel
-//! ([`super::kernel`]) and the `SMLAD` kernel's left-over rows
+//! ([`crate::fixed::kernel`]) and the `SMLAD` kernel's left-over rows
 //! (`super::smlad`).
 
 /// `bias + Σ_j w[j]·x[j]`, inputs in pairs: two 16×16 products summed into
 /// 32 bits per step, which LLVM turns into one `SMLAD` on Cortex-M4.
 #[inline(always)]
-pub(super) fn dot(w: &[i16], x: &[i16], bias: i32) -> i32 {
+pub(crate) fn dot(w: &[i16], x: &[i16], bias: i32) -> i32 {
     let (w_pairs, w_rest) = w.as_chunks::<2>();
     let (x_pairs, x_rest) = x.as_chunks::<2>();
     let mut acc = bias;
