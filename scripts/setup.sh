@@ -11,7 +11,7 @@ for t in "${targets[@]}"; do
 done
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
-# llvm-objdump, for qemu-m4/check-no-float.sh (the fixed-point path's no-float check).
+# llvm-objdump, for qemu-cortex-m/check-no-float.sh (the fixed-point path's no-float check).
 rustup component list --installed | grep -q '^llvm-tools' || rustup component add llvm-tools
 
 # Debian packages: QEMU for the Cortex-M runs, the Arm GCC for the C API's

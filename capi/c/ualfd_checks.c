@@ -213,7 +213,7 @@ static ualfd_frame_t frame_of(const uint32_t w[14]) {
   return f;
 }
 
-/* The paper family's recorded drive through both ticks, as qemu-m4 replays
+/* The paper family's recorded drive through both ticks, as qemu-cortex-m replays
  * it: UALfD's gate at the f32 blob's calibrated threshold for both. */
 static void check_replay(const ualfd_check_blobs_t *b) {
   ualfd_error_t e;

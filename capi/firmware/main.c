@@ -4,7 +4,7 @@
  * the C API's checks (capi/c/ualfd_checks.c: golden vectors, the recorded
  * drive, error paths) and reports the C calls' instructions (SysTick, exact
  * under -icount shift=0) and stack (painting), in the lines run.sh compares
- * with the Rust firmware's (qemu-m4). Exits non-zero on any mismatch.
+ * with the Rust firmware's (qemu-cortex-m). Exits non-zero on any mismatch.
  * SPDX-License-Identifier: MIT OR Apache-2.0
  */
 #include <stdint.h>
@@ -149,7 +149,7 @@ int main(void) {
   uint32_t failures = ualfd_check_all(&blobs, firmware_print);
 
   /* Instructions of one call, median over the golden inputs (the f32 ones
-   * with an output, as qemu-m4 counts them). */
+   * with an output, as qemu-cortex-m counts them). */
   static uint32_t counts[GOLDEN_F32_CASES + GOLDEN_FIXED_CASES];
   uint32_t n = 0;
   for (uint32_t i = 0; i < GOLDEN_F32_CASES && i < GOLDEN_FIXED_CASES; i++) {
@@ -169,7 +169,7 @@ int main(void) {
   figure("c qevaluate stack: ", stack_bytes(evaluate_fixed), " bytes\n");
 
   /* One tick of each controller (informative: the tick's own WCET is
-   * qemu-m4's). */
+   * qemu-cortex-m's). */
   tick_frame = (ualfd_frame_t){{60, 40, 60}, {60, 30, 60}, 0.2f, 1.0f, 25, 25, 25, 1, 1, 7};
   ualfd_qframe_from_frame(&tick_frame, &tick_qframe, 0);
   prime_ticks();

@@ -5,7 +5,7 @@
 # counts) and fails if a golden vector, a replay tick or an error path
 # differs, or if a C call's instructions or stack exceed the Rust
 # firmware's for the same network, called through a reference as a library
-# is, by more than 5 % (qemu-m4/run.sh writes those figures: run it first;
+# is, by more than 5 % (qemu-cortex-m/run.sh writes those figures: run it first;
 # docs/c-api.md has them).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -37,9 +37,9 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
     -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" 2>&1 | tee "$out/$target/run.log"
 
   # The C calls against the Rust firmware's own figures for the same networks.
-  rust="qemu-m4/target/$target/run.log"
+  rust="qemu-cortex-m/target/$target/run.log"
   if [ ! -f "$rust" ]; then
-    echo "no Rust firmware figures in $rust: run qemu-m4/run.sh first" >&2
+    echo "no Rust firmware figures in $rust: run qemu-cortex-m/run.sh first" >&2
     exit 1
   fi
   pick() { sed -n "s/^$2\([0-9]*\).*/\1/p" "$1" | head -n 1; }
@@ -57,7 +57,7 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   }
   log="$out/$target/run.log"
   # The Rust firmware's calls through a reference to the network, as a
-  # library sees a network loaded at run time (qemu-m4's "by reference").
+  # library sees a network loaded at run time (qemu-cortex-m's "by reference").
   compare "f32 evaluate, instructions" "$(pick "$log" 'c evaluate: median ')" \
     "$(pick "$rust" 'by reference: inference median ')"
   compare "f32 evaluate, stack bytes" "$(pick "$log" 'c evaluate stack: ')" \

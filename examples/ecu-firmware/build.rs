@@ -6,11 +6,7 @@ use std::{env, fs, path::PathBuf};
 fn main() {
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
     let hard_float = env::var("CARGO_CFG_TARGET_ABI").as_deref() == Ok("eabihf");
-    let blob = if hard_float {
-        "../../models/mdn_k10.blob"
-    } else {
-        "../../models/mdn_k10_fixed.blob"
-    };
+    let blob = if hard_float { "../../models/mdn_k10.blob" } else { "../../models/mdn_k10_fixed.blob" };
     let bytes = fs::read(blob).unwrap();
     let mut src = String::new();
     if hard_float {

@@ -30,7 +30,7 @@
 //! (Cortex-M4F/M7 with the hard-float ABI, `cfg(mdn_vfp)` from the build
 //! script) runs tiles of 16 and 8 outputs in VFP assembly (`kernel/vfp.rs`: one
 //! `VLDM` loads 8 weights) with the same operations in the same order; the
-//! qemu-m4 firmware compares it with the scalar kernel on the target.
+//! qemu-cortex-m firmware compares it with the scalar kernel on the target.
 //!
 //! # No panics
 //!

@@ -70,7 +70,7 @@ pub use network::{Network, Prediction, Scratch};
 pub use normalise::{z_score, NORM_CLAMP};
 
 /// Not part of the API, and not covered by semantic versioning: the dense
-/// kernels on their own, for per-stage instruction counts (the `qemu-m4`
+/// kernels on their own, for per-stage instruction counts (the `qemu-cortex-m`
 /// firmware) and benchmarks.
 #[doc(hidden)]
 pub mod __kernels {

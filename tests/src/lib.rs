@@ -2,5 +2,5 @@
 //!
 //! The golden files live in `tests/golden/` (see its README): their formats
 //! and the golden network are the `mdn-test-vectors` crate (`tests/vectors/`),
-//! shared with the Cortex-M firmware in `qemu-m4/`; `cargo xtask golden` and
+//! shared with the Cortex-M firmware in `qemu-cortex-m/`; `cargo xtask golden` and
 //! `cargo xtask replay` regenerate them.

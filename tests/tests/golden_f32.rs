@@ -1,5 +1,5 @@
 //! The committed f32 golden vectors, checked bit for bit on the host (the
-//! Cortex-M4F firmware in `qemu-m4/` checks the same file under QEMU).
+//! Cortex-M4F firmware in `qemu-cortex-m/` checks the same file under QEMU).
 
 use mdn_core::{PaperNetwork, Scratch};
 use mdn_test_vectors::golden::{self, Case};

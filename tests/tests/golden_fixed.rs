@@ -1,5 +1,5 @@
 //! The fixed-point path on the host: the committed integer golden vectors bit
-//! for bit (qemu-m4 checks the same file on Cortex-M4, hard- and soft-float),
+//! for bit (qemu-cortex-m checks the same file on Cortex-M4, hard- and soft-float),
 //! agreement with the f32 path, and the strictness of the version-2 loader.
 
 use mdn_core::fixed::blob::QSection;

@@ -1,7 +1,7 @@
 //! The committed replay (`tests/golden/replay.txt`): its frames, replayed
 //! through the firmware on the host, give every recorded command bit for bit,
 //! with the f32 and with the fixed-point network, and through the integer
-//! controller tick (qemu-m4 checks the same on Cortex-M4).
+//! controller tick (qemu-cortex-m checks the same on Cortex-M4).
 
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;

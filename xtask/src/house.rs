@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The crates outside the workspace, by manifest folder.
-const OUTSIDE: [&str; 4] = ["qemu-m4", "examples/ecu-firmware", "panic-check", "fuzz"];
+const OUTSIDE: [&str; 4] = ["qemu-cortex-m", "examples/ecu-firmware", "panic-check", "fuzz"];
 
 /// One crate of the house.
 #[derive(Clone, Debug, PartialEq)]

@@ -33,7 +33,7 @@ enum Task {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// The recorded drives qemu-m4 replays (tests/golden/replay*.txt and the quantised
+    /// The recorded drives qemu-cortex-m replays (tests/golden/replay*.txt and the quantised
     /// driving blobs): rerun after a shipped driving blob or the controller changes.
     Replay,
     /// The fuzz targets' seed corpora in fuzz/corpus/ (regression-* files are kept).

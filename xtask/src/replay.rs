@@ -1,4 +1,4 @@
-//! Records the drives that `qemu-m4` replays: UALfD with a shipped driving
+//! Records the drives that `qemu-cortex-m` replays: UALfD with a shipped driving
 //! MDN on generated traffic, with 5 % NaN dropouts and 5 % lost frames
 //! injected, and for every tick the telemetry of the f32 controller, of the
 //! f32 controller with the fixed-point network (the same blob quantised,

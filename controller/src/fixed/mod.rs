@@ -4,7 +4,7 @@
 //! ([`mdn_core::fixed::QNetwork`]), the variance gate, the hold, the heading
 //! and safe controllers and dead reckoning — in integer arithmetic, so a
 //! soft-float build calls no floating-point routine in a tick
-//! (`qemu-m4/check-no-float.sh` checks it).
+//! (`qemu-cortex-m/check-no-float.sh` checks it).
 //!
 //! Units and formats: every physical value is Q16.16 in the f32
 //! controller's unit (m, m/s, m/s², deg, deg/s: [`q16`]); variances are Q32

@@ -12,7 +12,7 @@
 //! explained (2), unexplained (2). A case whose evaluation fails is written
 //! with the single output word `ERR`.
 //!
-//! Feature `std`: the generators and `qemu-m4/build.rs` use it.
+//! Feature `std`: the generators and `qemu-cortex-m/build.rs` use it.
 
 use std::fmt::Write as _;
 

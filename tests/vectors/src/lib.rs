@@ -1,5 +1,5 @@
 //! What the host tests, the generators (`cargo xtask`) and the Cortex-M
-//! firmware in `qemu-m4/` share about the committed test vectors in
+//! firmware in `qemu-cortex-m/` share about the committed test vectors in
 //! `tests/golden/`, so every side checks the same thing:
 //!
 //! * `no_std`: [`golden_words`] and [`replay_words`] pack predictions,

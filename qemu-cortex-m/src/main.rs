@@ -19,7 +19,7 @@ use ualfd_controller::{heading_controller, Controller, Gate, PolicyNet, SensorFr
 
 use mdn_test_vectors::rng::SplitMix64;
 use mdn_test_vectors::{golden_words, replay_words};
-use qemu_m4::stack;
+use qemu_cortex_m::stack;
 
 static NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
 type GoldenCase = ([u32; 7], Option<[u32; 56]>);
@@ -435,7 +435,7 @@ fn main() -> ! {
     });
     let (i, a, b) = per_mac(l2_portable, 256 * 256);
     hprintln!("kernel 256x256 portable loop (the reference): {} instructions, {}.{:02}/MAC", i, a, b);
-    let kf = qemu_m4::kernel_check::compare_random_f32_layers(0x5EED_F032, 400);
+    let kf = qemu_cortex_m::kernel_check::compare_random_f32_layers(0x5EED_F032, 400);
     hprintln!(
         "f32 kernel vs portable: {}/{} random layers bit-exact ({} with subnormal to 2^40 values)",
         kf.layers - kf.mismatches,
@@ -501,7 +501,7 @@ fn main() -> ! {
     core::hint::black_box((&hlogits, &hmeans, &hvars));
     let (i, a, b) = per_mac(kh, 256 * 50);
     hprintln!("fixed heads kernels (256x50): {} instructions, {}.{:02}/MAC", i, a, b);
-    let kc = qemu_m4::kernel_check::compare_random_layers(0x5EED_0016, 600);
+    let kc = qemu_cortex_m::kernel_check::compare_random_layers(0x5EED_0016, 600);
     hprintln!(
         "fixed kernel vs portable: {}/{} random layers bit-exact ({} at the overflow bound, {} unaligned)",
         kc.layers - kc.mismatches,
@@ -629,10 +629,10 @@ fn main() -> ! {
         && used <= 8192
         && qused <= 8192
     {
-        hprintln!("qemu-m4: PASS");
+        hprintln!("qemu-cortex-m: PASS");
         debug::exit(debug::EXIT_SUCCESS);
     } else {
-        hprintln!("qemu-m4: FAIL");
+        hprintln!("qemu-cortex-m: FAIL");
         debug::exit(debug::EXIT_FAILURE);
     }
     // Semihosting exit does not return under QEMU; wait here if it ever does.

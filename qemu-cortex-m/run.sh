@@ -20,16 +20,16 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   # The log keeps this build's figures for capi/firmware/run.sh's comparison.
   mkdir -p "target/$target"
   cargo run --release --target "$target" "$@" | tee "target/$target/run.log"
-  sizes "target/$target/release/qemu-m4"
+  sizes "target/$target/release/m4"
 done
 echo "== thumbv6m-none-eabi (Cortex-M0): the fixed-point golden network alone"
 cargo run --release --bin m0 --target thumbv6m-none-eabi
 sizes target/thumbv6m-none-eabi/release/m0
-./check-no-float.sh target/thumbv7em-none-eabi/release/qemu-m4 infer_fixed
+./check-no-float.sh target/thumbv7em-none-eabi/release/m4 infer_fixed
 # The whole integer controller tick, network included.
-./check-no-float.sh target/thumbv7em-none-eabi/release/qemu-m4 integer_tick
+./check-no-float.sh target/thumbv7em-none-eabi/release/m4 integer_tick
 # The check must be able to fail: the f32 inference does call soft-float routines.
-if ./check-no-float.sh target/thumbv7em-none-eabi/release/qemu-m4 infer >/dev/null 2>&1; then
+if ./check-no-float.sh target/thumbv7em-none-eabi/release/m4 infer >/dev/null 2>&1; then
   echo "check-no-float found no float routine in the f32 inference: the check is broken" >&2
   exit 1
 fi

@@ -51,14 +51,7 @@ fn main() {
 
     // The recorded drives and their driving networks: the paper's family and
     // the speed-aware one.
-    drive::<7, 2>(
-        &root,
-        &out,
-        "models/mdn_k10.blob",
-        "models/mdn_k10_fixed.blob",
-        "tests/golden/replay.txt",
-        "drive",
-    );
+    drive::<7, 2>(&root, &out, "models/mdn_k10.blob", "models/mdn_k10_fixed.blob", "tests/golden/replay.txt", "drive");
     drive::<10, 3>(
         &root,
         &out,
