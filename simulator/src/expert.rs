@@ -144,7 +144,7 @@ pub struct DemoStats {
     /// Rows kept.
     pub rows: usize,
     /// Rows kept per recording, in row order (filled when several
-    /// recordings are gathered, [`crate::pipeline::gather`]).
+    /// recordings are gathered, e.g. by the studies' `pipeline::gather`).
     pub recording_rows: Vec<usize>,
 }
 
