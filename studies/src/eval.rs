@@ -18,7 +18,7 @@ use simulator::start::{spread, valid_starts, Start, StartReport};
 use simulator::traffic::{generate, TrafficConfig};
 use simulator::traffic_stats::{measure, TrafficStats};
 use std::collections::BTreeMap;
-use trainer::stats::{auroc, median_range};
+use trainer::stats::{auroc, cluster_resamples, median_range, RankedScores};
 use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet};
 
 /// Episodes drawn from one generated recording.
@@ -350,6 +350,12 @@ fn summarise(policy: String, rs: &[EpisodeResult]) -> Row {
 /// Ticks before a collision that count as its warning period (1 s).
 pub const WARNING_TICKS: usize = 10;
 
+/// Seed of the recording bootstrap of the warning AUROCs
+/// ([`EvalConfig::warning_resamples`]): one seed for every evaluation, so
+/// evaluations on the same starts (e.g. of different training seeds) draw
+/// the same resamples and their AUROCs can be pooled paired.
+pub const WARNING_BOOTSTRAP_SEED: u64 = 0x003A_120C;
+
 /// Does a variance rise before a collision? Over the ticks of the MDN
 /// (K = 10) policy, whose gate ignores the variances: the AUROC of each
 /// variance for telling the last [`WARNING_TICKS`] ticks before a collision
@@ -370,6 +376,13 @@ pub struct CollisionWarning {
     /// The same AUROCs with only the ego-caused collisions' warning periods
     /// as positives (the traffic-caused collisions' episodes left out).
     pub auroc_ego: [f64; 3],
+    /// [`Self::auroc`] on each of the recording-bootstrap resamples
+    /// ([`EvalConfig::warning_resamples`] of them, drawn with
+    /// [`WARNING_BOOTSTRAP_SEED`] over the starts' recordings; NaN in a
+    /// resample without a positive or a negative tick); empty without.
+    pub resampled: [Vec<f64>; 3],
+    /// [`Self::auroc_ego`] on the same resamples.
+    pub resampled_ego: [Vec<f64>; 3],
 }
 
 /// The label of tick `i` of an episode of `n` ticks for "a collision
@@ -385,38 +398,81 @@ pub fn warning_label(collided: bool, i: usize, n: usize) -> Option<bool> {
     }
 }
 
-fn collision_warning(rs: &[EpisodeResult]) -> CollisionWarning {
-    let all = warning_scores(rs.iter());
-    let ego = warning_scores(rs.iter().filter(|r| !r.collided || r.blame == Some(Blame::Ego)));
+/// The warning AUROCs of the episodes `rs`, whose starts' recordings are
+/// `clusters` (one per episode, `0..`, [`recording_clusters`]), on the
+/// recordings' `resamples` ([`cluster_resamples`]) too.
+fn collision_warning(rs: &[EpisodeResult], clusters: &[u32], resamples: &[Vec<u32>]) -> CollisionWarning {
+    let all = warning_scores(rs.iter().zip(clusters));
+    let ego = warning_scores(rs.iter().zip(clusters).filter(|(r, _)| !r.collided || r.blame == Some(Blame::Ego)));
     CollisionWarning {
         collisions: rs.iter().filter(|r| r.collided).count(),
-        positive_ticks: all.2,
-        negative_ticks: all.3,
-        auroc: all.0.map(|s| auroc(&s, &all.1)),
+        positive_ticks: all.positive_ticks(),
+        negative_ticks: all.positive.len() - all.positive_ticks(),
+        auroc: all.scores.each_ref().map(|s| auroc(s, &all.positive)),
         ego_collisions: rs.iter().filter(|r| r.blame == Some(Blame::Ego)).count(),
-        auroc_ego: ego.0.map(|s| auroc(&s, &ego.1)),
+        auroc_ego: ego.scores.each_ref().map(|s| auroc(s, &ego.positive)),
+        resampled: all.resampled(resamples),
+        resampled_ego: ego.resampled(resamples),
     }
 }
 
-/// The three variances' scores, the labels, and the positive and negative
-/// tick counts over the ticks [`warning_label`] labels.
-fn warning_scores<'a>(rs: impl Iterator<Item = &'a EpisodeResult>) -> ([Vec<f64>; 3], Vec<bool>, usize, usize) {
-    let mut scores: [Vec<f64>; 3] = Default::default();
-    let mut positive = Vec::new();
-    for r in rs {
+/// The labelled ticks of some episodes ([`warning_label`]): the three
+/// variances' scores, the labels and each tick's recording.
+struct WarningTicks {
+    scores: [Vec<f64>; 3],
+    positive: Vec<bool>,
+    cluster: Vec<u32>,
+}
+
+impl WarningTicks {
+    fn positive_ticks(&self) -> usize {
+        self.positive.iter().filter(|&&p| p).count()
+    }
+
+    /// Each variance's AUROC on each of `resamples` (its ticks weighted by
+    /// their recording's count); empty without resamples.
+    fn resampled(&self, resamples: &[Vec<u32>]) -> [Vec<f64>; 3] {
+        self.scores.each_ref().map(|s| match resamples {
+            [] => Vec::new(),
+            _ => {
+                let ranked = RankedScores::new(s, &self.positive, &self.cluster);
+                resamples.iter().map(|w| ranked.auroc(Some(w))).collect()
+            }
+        })
+    }
+}
+
+/// The ticks [`warning_label`] labels, of episodes paired with their
+/// recording's cluster.
+fn warning_scores<'a>(rs: impl Iterator<Item = (&'a EpisodeResult, &'a u32)>) -> WarningTicks {
+    let mut t = WarningTicks { scores: Default::default(), positive: Vec::new(), cluster: Vec::new() };
+    for (r, &c) in rs {
         let n = r.steps.len();
         for (i, step) in r.steps.iter().enumerate() {
             let Some(v) = step.telemetry.variances else { continue };
             let Some(label) = warning_label(r.collided, i, n) else { continue };
-            positive.push(label);
-            for (s, v) in scores.iter_mut().zip(v) {
+            t.positive.push(label);
+            t.cluster.push(c);
+            for (s, v) in t.scores.iter_mut().zip(v) {
                 s.push(f64::from(v));
             }
         }
     }
-    let positive_ticks = positive.iter().filter(|&&p| p).count();
-    let negative_ticks = positive.len() - positive_ticks;
-    (scores, positive, positive_ticks, negative_ticks)
+    t
+}
+
+/// Numbers each start's recording `0..` in order of first appearance.
+pub fn recording_clusters(keys: &[StartKey]) -> Vec<u32> {
+    let mut seen: Vec<u64> = Vec::new();
+    keys.iter()
+        .map(|k| {
+            let i = seen.iter().position(|&r| r == k.recording).unwrap_or_else(|| {
+                seen.push(k.recording);
+                seen.len() - 1
+            });
+            i as u32
+        })
+        .collect()
 }
 
 /// Where an episode started: the recording (the generator's seed, or the
@@ -537,6 +593,9 @@ pub struct EvalConfig {
     pub policies: Vec<Policy>,
     /// Keep every episode's ticks ([`DensityResult::episodes`]).
     pub keep_steps: bool,
+    /// Recording-bootstrap resamples of the warning AUROCs
+    /// ([`CollisionWarning::resampled`]); 0 for none.
+    pub warning_resamples: usize,
 }
 
 impl EvalConfig {
@@ -550,6 +609,7 @@ impl EvalConfig {
             reactive: false,
             policies: STANDARD.to_vec(),
             keep_steps: false,
+            warning_resamples: 0,
         }
     }
 }
@@ -662,6 +722,9 @@ pub fn evaluate<const IN: usize, const D: usize>(
     if results.is_empty() {
         return Err(EvalError::NoValidStart { name, summary: starts.summary() });
     }
+    let clusters = recording_clusters(&keys);
+    let recordings = clusters.iter().max().map_or(0, |&m| m as usize + 1);
+    let resamples = cluster_resamples(recordings, cfg.warning_resamples, WARNING_BOOTSTRAP_SEED);
     let densities = cfg
         .densities
         .iter()
@@ -676,11 +739,10 @@ pub fn evaluate<const IN: usize, const D: usize>(
                     summarise(policy.name(), &results.iter().map(|r| r[di][p].clone()).collect::<Vec<_>>())
                 })
                 .collect(),
-            warning: cfg
-                .policies
-                .iter()
-                .position(|&p| p == Policy::Mdn10)
-                .map(|m| collision_warning(&results.iter().map(|r| r[di][m].clone()).collect::<Vec<_>>())),
+            warning: cfg.policies.iter().position(|&p| p == Policy::Mdn10).map(|m| {
+                let eps: Vec<EpisodeResult> = results.iter().map(|r| r[di][m].clone()).collect();
+                collision_warning(&eps, &clusters, &resamples)
+            }),
             sample: results.first().map(|r| r[di].clone()).unwrap_or_default(),
             outcomes: (0..cfg.policies.len())
                 .map(|p| results.iter().map(|r| Outcome::of(&r[di][p])).collect())
@@ -882,14 +944,32 @@ mod tests {
         // The variance rises over the last second before the collision: a perfect warning.
         let crash = episode(50, true, |i| if i >= 40 { 0.5 } else { 0.01 });
         let calm = episode(50, false, |_| 0.01);
-        let w = collision_warning(&[crash.clone(), calm.clone()]);
+        let w = collision_warning(&[crash.clone(), calm.clone()], &[0, 1], &[]);
         assert_eq!((w.collisions, w.positive_ticks, w.negative_ticks), (1, WARNING_TICKS, 50));
         assert_eq!(w.auroc[0], 1.0);
         assert_eq!(w.auroc[1], 0.5, "the unexplained variance is constant: chance");
         // High variance everywhere but before the collision: worse than chance.
         let misleading = episode(50, false, |_| 0.9);
-        assert_eq!(collision_warning(&[crash, misleading]).auroc[0], 0.0);
+        assert_eq!(collision_warning(&[crash.clone(), misleading], &[0, 1], &[]).auroc[0], 0.0);
         // No collision at all: chance, not a division by zero.
-        assert_eq!(collision_warning(&[calm]).auroc, [0.5; 3]);
+        assert_eq!(collision_warning(std::slice::from_ref(&calm), &[0], &[]).auroc, [0.5; 3]);
+        assert!(w.resampled.iter().all(Vec::is_empty), "no resamples asked for");
+    }
+
+    #[test]
+    fn the_warning_auroc_is_resampled_over_recordings() {
+        // Recording 0 warns perfectly, recording 1 misleads: each resample
+        // weighs them by its counts, so a resample of recording 0 alone is
+        // 1, of recording 1 alone (no positive tick) undefined.
+        let crash = episode(50, true, |i| if i >= 40 { 0.5 } else { 0.01 });
+        let calm = episode(50, false, |_| 0.01);
+        let misleading = episode(50, false, |_| 0.9);
+        let eps = [crash, calm, misleading];
+        let resamples = vec![vec![2, 0], vec![0, 2], vec![1, 1]];
+        let w = collision_warning(&eps, &[0, 0, 1], &resamples);
+        assert_eq!(w.resampled[0][0], 1.0);
+        assert!(w.resampled[0][1].is_nan(), "no positive tick in the resample");
+        assert_eq!(w.resampled[0][2], w.auroc[0], "every recording once: the plain AUROC");
+        assert_eq!(w.resampled_ego[0].len(), 3);
     }
 }

@@ -35,7 +35,9 @@
 //! policy's time in safe mode ([`at_equal_safe_time`]), is what the
 //! variance gate has to beat.
 
-use crate::eval::{warning_label, EvalConfig, Models, Net, Outcome, Policy, Row, StartKey, Traffic, ENSEMBLE_M};
+use crate::eval::{
+    recording_clusters, warning_label, EvalConfig, Models, Net, Outcome, Policy, Row, StartKey, Traffic, ENSEMBLE_M,
+};
 use crate::nearest::KdTree;
 use crate::pipeline::{
     dataset, demonstrations, demonstrations_on, evaluate_runs, file_part, mdn_head, model_from_bytes, progress_bar,
@@ -737,20 +739,6 @@ impl RegimeResult {
     }
 }
 
-/// Numbers each start's recording `0..` in order of first appearance.
-pub fn recording_clusters(keys: &[StartKey]) -> Vec<u32> {
-    let mut seen: Vec<u64> = Vec::new();
-    keys.iter()
-        .map(|k| {
-            let i = seen.iter().position(|&r| r == k.recording).unwrap_or_else(|| {
-                seen.push(k.recording);
-                seen.len() - 1
-            });
-            i as u32
-        })
-        .collect()
-}
-
 /// Host cost of one tick's network: median time \[ns\] of one MDN inference
 /// and of one ensemble inference, over `reps` interleaved rounds of the
 /// rows `x`.
@@ -866,6 +854,7 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
         reactive: cfg.reactive,
         policies: policies.iter().map(|p| p.policy).collect(),
         keep_steps,
+        warning_resamples: 0,
     };
     let mut results = Vec::new();
     for (i, regime) in regimes.iter().enumerate() {
@@ -924,7 +913,7 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
 }
 
 /// Instructions of one f32 MDN inference with its decomposition on
-/// Cortex-M4F under QEMU (`qemu-m4/run.sh`; the median over the golden
+/// Cortex-M4F under QEMU (`qemu-cortex-m/run.sh`; the median over the golden
 /// inputs, as in the README and docs/performance.md): the ensemble costs
 /// [`ENSEMBLE_M`] of them.
 pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 132_800;

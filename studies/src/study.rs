@@ -18,17 +18,22 @@
 //!   difference over starts both completed, and the difference of the
 //!   restricted mean time to the goal (a crash censors; the horizon is the
 //!   time limit), both with recording-bootstrap intervals over the seeds
-//!   pooled.
+//!   pooled;
+//! * a warning AUROC is the mean over the seeds with a 95 % interval from a
+//!   bootstrap over recordings whose resamples every seed shares (the same
+//!   starts, [`crate::eval::WARNING_BOOTSTRAP_SEED`]), and the seeds'
+//!   median \[range\].
 //!
 //! The design constants are frozen before a headline run on each family's
 //! [`test_seeds`], which no development run used; [`DEV_TRAFFIC_SEED`] and
 //! [`DEV_TRAINING_SEEDS`] are the development set every earlier table of
 //! the project was made on.
 
-use crate::eval::{EvalConfig, Evaluation, FamilyNet, Gated, Outcome, Policy, StartKey};
+use crate::eval::{CollisionWarning, EvalConfig, Evaluation, FamilyNet, Gated, Outcome, Policy, StartKey};
 use crate::pipeline::{
     demonstrations, evaluate_runs, load_models, run_title, train_models, DemoRow, Family, PipelineConfig, Run,
 };
+use crate::shift_seeds::Pooled;
 use crate::sweep::thresholds_on;
 use anyhow::{anyhow, Context, Result};
 use serde_json::json;
@@ -168,6 +173,7 @@ pub fn run(
             reactive: false,
             policies: policies(p2),
             keep_steps: false,
+            warning_resamples: BOOTSTRAP_REPS,
         };
         let (thresholds, evaluations) = match family {
             Family::Paper => {
@@ -386,23 +392,57 @@ pub fn markdown(family: Family, traffic_seed: u64, all: &[SeedRun]) -> String {
                 t.rmtg_diff_s.1 .1
             );
         }
-        let warn: Vec<_> =
-            all.iter().filter_map(|x| x.evaluations.get(r)?.densities.first()?.warning.clone()).collect();
-        let auc = |f: &dyn Fn(&crate::eval::CollisionWarning) -> f64| {
-            let (m, lo, hi) = median_range(&warn.iter().map(f).collect::<Vec<_>>());
-            format!("{m:.2} [{lo:.2}–{hi:.2}]")
-        };
+        let [all_collisions, ego] = warning_aurocs(all, r);
         s += &format!(
-            "\nWarning AUROC of MDN (K=10)'s ticks, \"a collision follows within 1 s\" (seeds' median [range]): all \
-             collisions: explained {}, unexplained {}; ego-caused only: explained {}, unexplained {} (0.5 = chance).\n",
-            auc(&|w| w.auroc[0]),
-            auc(&|w| w.auroc[1]),
-            auc(&|w| w.auroc_ego[0]),
-            auc(&|w| w.auroc_ego[1]),
+            "\nWarning AUROC of MDN (K=10)'s ticks, \"a collision follows within 1 s\" (mean over the seeds \
+             [95 % recording-bootstrap interval, the resamples shared by the seeds] · seeds' median [range]; 0.5 = \
+             chance): all collisions: explained {}, unexplained {}; ego-caused only: explained {}, unexplained {}.\n",
+            warning_cell(&all_collisions[0]),
+            warning_cell(&all_collisions[1]),
+            warning_cell(&ego[0]),
+            warning_cell(&ego[1]),
         );
     }
     s += &sensitivity(all);
     s
+}
+
+/// The warning AUROCs of run `r` over the seeds: for all collisions and
+/// for the ego-caused ones, of the explained and the unexplained variance,
+/// each pooled with its paired recording-bootstrap interval
+/// ([`EvalConfig::warning_resamples`]).
+///
+/// A seed whose MDN (K = 10) had no such collision has no AUROC (not the
+/// 0.5 the evaluation's report writes for it): it is left out of the mean,
+/// and a resample in which a seed used has no such collision is left out
+/// of the interval ([`Pooled`]; [`warning_cell`] says how many of each).
+fn warning_aurocs(all: &[SeedRun], r: usize) -> [[Pooled; 2]; 2] {
+    let warn: Vec<_> = all.iter().filter_map(|x| x.evaluations.get(r)?.densities.first()?.warning.clone()).collect();
+    let pool = |point: &dyn Fn(&CollisionWarning) -> f64, reps: &dyn Fn(&CollisionWarning) -> Vec<f64>| {
+        Pooled::new(&warn.iter().map(point).collect::<Vec<_>>(), &warn.iter().map(reps).collect::<Vec<_>>())
+    };
+    let defined = |count: usize, auroc: f64| if count == 0 { f64::NAN } else { auroc };
+    [
+        [0, 1].map(|v| pool(&|w| defined(w.collisions, w.auroc[v]), &|w| w.resampled[v].clone())),
+        [0, 1].map(|v| pool(&|w| defined(w.ego_collisions, w.auroc_ego[v]), &|w| w.resampled_ego[v].clone())),
+    ]
+}
+
+/// A pooled warning AUROC as a cell: [`Pooled::cell`], then how many of the
+/// seeds had a collision to warn of and how many resamples defined the
+/// interval, where not all.
+fn warning_cell(p: &Pooled) -> String {
+    let mut notes = Vec::new();
+    if p.seeds < p.per_seed.len() {
+        notes.push(format!("{} of {} seeds with a collision", p.seeds, p.per_seed.len()));
+    }
+    if p.seeds > 0 && p.resamples < BOOTSTRAP_REPS {
+        notes.push(format!("{} of {BOOTSTRAP_REPS} resamples with one", p.resamples));
+    }
+    match notes.is_empty() {
+        true => p.cell(2),
+        false => format!("{} ({})", p.cell(2), notes.join(", ")),
+    }
 }
 
 /// The judge's sensitivity: ego-caused collisions [%] (mean over seeds) of
@@ -463,7 +503,14 @@ pub fn json(family: Family, traffic_seed: u64, all: &[SeedRun]) -> serde_json::V
                     })
                 })
                 .collect();
-            json!({"run": run_title(e), "episodes": e.keys.len(), "time_limit_s": e.limit_s, "policies": policies})
+            let [all_collisions, ego] = warning_aurocs(all, r);
+            let warning = json!({
+                "signal": ["explained", "unexplained"],
+                "all_collisions": all_collisions.iter().map(Pooled::json).collect::<Vec<_>>(),
+                "ego_caused": ego.iter().map(Pooled::json).collect::<Vec<_>>(),
+            });
+            json!({"run": run_title(e), "episodes": e.keys.len(), "time_limit_s": e.limit_s, "policies": policies,
+                   "warning_auroc_mdn_k10": warning})
         })
         .collect();
     json!({
@@ -512,4 +559,24 @@ pub fn write_episodes(w: impl Write, all: &[SeedRun]) -> Result<()> {
     }
     gz.finish()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_warning_cell_says_how_many_seeds_and_resamples_it_rests_on() {
+        let reps = |v: f64| vec![v; BOOTSTRAP_REPS];
+        let all = Pooled::new(&[0.6, 0.7], &[reps(0.6), reps(0.7)]);
+        assert_eq!(warning_cell(&all), all.cell(2), "every seed and resample: no note");
+        // One seed without a collision (no AUROC), and the other's interval
+        // defined in half the resamples.
+        let mut half = reps(0.7);
+        half[..BOOTSTRAP_REPS / 2].fill(f64::NAN);
+        let some = Pooled::new(&[f64::NAN, 0.7], &[reps(f64::NAN), half]);
+        let cell = warning_cell(&some);
+        assert!(cell.starts_with("0.70 [0.70–0.70]"), "{cell}");
+        assert!(cell.contains("1 of 2 seeds with a collision") && cell.contains("1000 of 2000 resamples"), "{cell}");
+    }
 }
