@@ -246,17 +246,12 @@ pub fn read(input: impl BufRead, mut each: impl FnMut(Record)) -> Result<(), Ngs
 /// fields trimmed); otherwise the text layout, one record per line,
 /// fields split at whitespace.
 fn read_numbered(mut input: impl BufRead, mut each: impl FnMut(Record, u64)) -> Result<(), NgsimError> {
-    let not_utf8 =
-        |line: u64| NgsimError::Row { line, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() };
     let mut line_no = 0u64;
     let mut line = String::new();
     let first = loop {
         line.clear();
         line_no += 1;
-        let n = input.read_line(&mut line).map_err(|e| match e.kind() {
-            std::io::ErrorKind::InvalidData => not_utf8(line_no),
-            _ => NgsimError::Io(e),
-        })?;
+        let n = input.read_line(&mut line).map_err(|e| line_error(e, line_no))?;
         if n == 0 {
             return Ok(());
         }
@@ -288,15 +283,26 @@ fn read_numbered(mut input: impl BufRead, mut each: impl FnMut(Record, u64)) -> 
     each(parse_row(&first.split_whitespace().collect::<Vec<_>>(), &layout, line_no)?, line_no);
     for (i, text) in input.lines().enumerate() {
         let at = line_no + 1 + i as u64;
-        let text = text.map_err(|e| match e.kind() {
-            std::io::ErrorKind::InvalidData => not_utf8(at),
-            _ => NgsimError::Io(e),
-        })?;
+        let text = text.map_err(|e| line_error(e, at))?;
         if !text.trim().is_empty() {
             each(parse_row(&text.split_whitespace().collect::<Vec<_>>(), &layout, at)?, at);
         }
     }
     Ok(())
+}
+
+/// Line `line` is not UTF-8.
+fn not_utf8(line: u64) -> NgsimError {
+    NgsimError::Row { line, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() }
+}
+
+/// An error reading line `line` as this reader's error: bad UTF-8 names the
+/// line, any other stays an I/O error.
+fn line_error(e: std::io::Error, line: u64) -> NgsimError {
+    match e.kind() {
+        std::io::ErrorKind::InvalidData => not_utf8(line),
+        _ => NgsimError::Io(e),
+    }
 }
 
 /// A `csv` reading error as this reader's error: bad UTF-8 names its line
@@ -306,9 +312,7 @@ fn csv_error(e: csv::Error, offset: u64) -> NgsimError {
     let line = e.position().map_or(offset, |p| offset + p.line());
     match e.into_kind() {
         csv::ErrorKind::Io(io) => NgsimError::Io(io),
-        csv::ErrorKind::Utf8 { .. } => {
-            NgsimError::Row { line, reason: "not valid UTF-8 (is the file UTF-16 or binary?)".into() }
-        }
+        csv::ErrorKind::Utf8 { .. } => not_utf8(line),
         other => NgsimError::Row { line, reason: format!("{other:?}") },
     }
 }
