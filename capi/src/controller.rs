@@ -245,28 +245,28 @@ impl ualfd_qframe_t {
 
     fn frame(&self) -> QSensorFrame {
         QSensorFrame {
-            front: self.front,
-            back: self.back,
-            lane_dev: self.lane_dev,
-            heading_dev: self.heading_dev,
-            speed_front: (self.has_speed_front != 0).then_some(self.speed_front),
-            speed_back: (self.has_speed_back != 0).then_some(self.speed_back),
-            ego_speed: self.ego_speed,
+            front_m: self.front,
+            back_m: self.back,
+            lane_dev_m: self.lane_dev,
+            heading_dev_deg: self.heading_dev,
+            speed_front_m_s: (self.has_speed_front != 0).then_some(self.speed_front),
+            speed_back_m_s: (self.has_speed_back != 0).then_some(self.speed_back),
+            ego_speed_m_s: self.ego_speed,
             counter: self.counter,
         }
     }
 
     fn of(q: &QSensorFrame) -> ualfd_qframe_t {
         ualfd_qframe_t {
-            front: q.front,
-            back: q.back,
-            lane_dev: q.lane_dev,
-            heading_dev: q.heading_dev,
-            speed_front: q.speed_front.unwrap_or(0),
-            speed_back: q.speed_back.unwrap_or(0),
-            ego_speed: q.ego_speed,
-            has_speed_front: q.speed_front.is_some().into(),
-            has_speed_back: q.speed_back.is_some().into(),
+            front: q.front_m,
+            back: q.back_m,
+            lane_dev: q.lane_dev_m,
+            heading_dev: q.heading_dev_deg,
+            speed_front: q.speed_front_m_s.unwrap_or(0),
+            speed_back: q.speed_back_m_s.unwrap_or(0),
+            ego_speed: q.ego_speed_m_s,
+            has_speed_front: q.speed_front_m_s.is_some().into(),
+            has_speed_back: q.speed_back_m_s.is_some().into(),
             counter: q.counter,
         }
     }
@@ -361,8 +361,8 @@ impl ualfd_qtelemetry_t {
             explained,
             unexplained,
             total,
-            v: t.command.v,
-            w: t.command.w,
+            v: t.command.v_m_s,
+            w: t.command.w_deg_s,
             mode: mode_of(t.mode) as u8,
             reason: ualfd_reason_t::from(t.reason) as u8,
             ran_network: t.variances.is_some().into(),
@@ -499,7 +499,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick(
         answer(out, detail, ualfd_qtelemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
             let frame = storage::optional_input(frame)?.map(ualfd_qframe_t::frame);
-            *out = ualfd_qtelemetry_t::of(&c.tick(frame.as_ref().map_or(QInput::Lost, QInput::Frame)));
+            *out = ualfd_qtelemetry_t::of(&c.tick(frame.as_ref()));
             Ok(())
         })
     }
@@ -570,7 +570,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick_faulty(
     unsafe {
         answer(out, detail, ualfd_qtelemetry_t::ZERO, |out| {
             let c = storage::ready_mut(ctrl)?;
-            *out = ualfd_qtelemetry_t::of(&c.tick(QInput::Faulty(fault?)));
+            *out = ualfd_qtelemetry_t::of(&c.tick_input(QInput::Faulty(fault?)));
             Ok(())
         })
     }

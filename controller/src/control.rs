@@ -1,88 +1,101 @@
-//! The two controllers: the heading controller after the learned policy, and
-//! the paper's rule-based safe controller.
+//! The two controllers in either arithmetic ([`crate::scalar::Scalar`]):
+//! the heading controller after the learned policy, and the paper's
+//! rule-based safe controller, with the stopping envelope both plan with
+//! and the gap the gates test.
 
-use super::car::{max_following_speed, reachable_speed, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S, W_MAX_DEG_S};
-use super::frame::{SensorFrame, SENSING_RANGE_M};
+use crate::frame::Frame;
+pub use crate::params::{EMERGENCY_GAP_M, REAR_GAP_M, REAR_HORIZON_S, SAFE_GAP_M};
+use crate::scalar::{computed_if, Scalar};
 
-/// A drive command.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Command {
+/// A drive command, in arithmetic `S`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Command<S = f32> {
     /// Speed [m/s], ≥ 0.
-    pub v_m_s: f32,
+    pub v_m_s: S,
     /// Yaw rate [deg/s], counter-clockwise positive, `|w| ≤ W_MAX_DEG_S`.
-    pub w_deg_s: f32,
+    pub w_deg_s: S,
 }
-
-/// Gap below which the safe controller reacts to the car ahead or behind \[m\];
-/// also the gap its comfortable-braking cap keeps to the car ahead.
-pub const SAFE_GAP_M: f32 = 3.0;
-/// Gap its emergency-braking cap keeps to the car ahead \[m\].
-pub const EMERGENCY_GAP_M: f32 = 1.0;
-
-/// How far ahead the speed-aware family's rear floor looks at the car
-/// behind \[s\] ([`rear_floor`]).
-pub const REAR_HORIZON_S: f32 = 2.0;
-/// Gap the rear floor keeps to the car behind over that horizon \[m\].
-pub const REAR_GAP_M: f32 = SAFE_GAP_M;
 
 /// Wraps an angle \[deg\] to `(−180, 180]`.
 pub fn wrap_deg(a: f32) -> f32 {
-    let r = a - 360.0 * libm::floorf((a + 180.0) / 360.0);
-    // r ∈ [−180, 180); map −180 to +180.
-    if r <= -180.0 {
-        r + 360.0
-    } else {
-        r
-    }
+    f32::wrap_deg(a)
+}
+
+/// `target` [m/s] limited to what the car reaches in one tick from
+/// `current` [m/s]: within `−DECEL_MAX_M_S2 … +ACCEL_MAX_M_S2`, never below 0
+/// and never above [`crate::frame::MAX_SPEED_M_S`], the largest speed a
+/// frame may report (without that bound, ticks that dead-reckon the last
+/// frame through an outage could raise the command by one tick's
+/// acceleration each).
+pub fn reachable_speed<S: Scalar>(target: S, current: S) -> S {
+    let c = S::TICK;
+    let lo = S::max(S::sub(current, c.decel_step), S::ZERO);
+    let hi = S::add(current, c.accel_step);
+    // max/min rather than clamp: no panic even if `current` is not finite.
+    S::max(S::min(S::max(target, lo), S::min(hi, c.max_speed)), S::ZERO)
+}
+
+/// The highest speed [m/s] at which the car, after one more tick at that
+/// speed, can still stop `room_m` \[m\] short of where the car ahead, now at
+/// `v_front_m_s` [m/s], would stop if both braked at `braking` (f32: the
+/// rate in m/s²): the positive root of
+/// `v·TICK_S + v²/(2·decel) = room + v_front²/(2·decel)` (0 when the
+/// right-hand side is ≤ 0). Assuming the car ahead may brake as hard as we
+/// can makes the cap hold behind a car that is slowing down.
+pub fn max_following_speed<S: Scalar>(room_m: S, v_front_m_s: S, braking: S::Braking) -> S {
+    let tick = S::TICK.tick;
+    let reach = S::add(room_m, S::over_2_decel(S::mul(v_front_m_s, v_front_m_s), braking));
+    // `!(reach <= 0)`: a NaN reach (f32) is computed, as it always was.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let positive = !(reach <= S::ZERO);
+    computed_if::<S, _>(positive, || {
+        let root = S::sqrt(S::add(S::mul(tick, tick), S::twice_over_decel(reach, braking)));
+        S::mul(S::decel(braking), S::sub(root, tick))
+    })
+    .unwrap_or(S::ZERO)
 }
 
 /// `w = clamp(2 · sign(θdiff) · θdiff², ±W_MAX)` [deg/s], where `θdiff` is
 /// the desired heading `atan2(sin, cos)` minus the current heading deviation,
-/// wrapped to `(−180, 180]` degrees.
-pub fn heading_controller(cos_sin: [f32; 2], heading_dev_deg: f32) -> f32 {
+/// wrapped to `(−180, 180]` degrees (0 if not finite).
+pub fn heading_controller<S: Scalar>(cos_sin: [S; 2], heading_dev_deg: S) -> S {
     let [c, s] = cos_sin;
-    let desired_deg = libm::atan2f(s, c).to_degrees();
-    let diff = wrap_deg(desired_deg - heading_dev_deg);
-    let w = 2.0 * diff * libm::fabsf(diff);
-    if w.is_finite() {
-        w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S)
-    } else {
-        0.0
-    }
+    let diff = S::wrap_deg(S::angle_sub(S::atan2_deg(s, c), heading_dev_deg));
+    let w = S::mul(S::scale(diff, 2), S::abs(diff));
+    let w_max = S::TICK.w_max;
+    S::clamp_finite(w, S::neg(w_max), w_max)
 }
 
 /// The paper's safe controller with the car's limits (see the module docs
-/// of [`super`]). `lane_speed_m_s` [m/s] stands in for the speed of a car
-/// ahead that is not in range (the [`super::Controller`] keeps it as a
+/// of [`crate`]). `lane_speed_m_s` [m/s] stands in for the speed of a car
+/// ahead that is not in range (the [`crate::Controller`] keeps it as a
 /// running estimate of the own lane's speed).
 ///
 /// Speed, in order:
 /// 1. the paper's rule: `vF_C − 5` if `dF_C < 3 m`, `vB_C + 3` if
 ///    `dB_C < 3 m`, else `(vF_C + vB_C)/2`;
-/// 2. capped so that, if the car ahead braked at [`DECEL_COMFORT_M_S2`],
+/// 2. capped so that, if the car ahead braked at `DECEL_COMFORT_M_S2`,
 ///    the car could brake as hard and stop [`SAFE_GAP_M`] behind it
-///    ([`super::max_following_speed`]);
+///    ([`max_following_speed`]);
 /// 3. braking no harder than comfortable towards that speed…
-/// 4. …unless the emergency cap (both braking at [`DECEL_MAX_M_S2`],
+/// 4. …unless the emergency cap (both braking at `DECEL_MAX_M_S2`,
 ///    stopping [`EMERGENCY_GAP_M`] short) needs more;
 /// 5. what the car reaches in one tick ([`reachable_speed`]).
 ///
 /// Steering: `w = −5·θ_dev + 50·d_dev` [deg/s], clamped to `±W_MAX_DEG_S`.
-pub fn safe_controller(f: &SensorFrame, lane_speed_m_s: f32) -> Command {
-    let front = f.front_m[1];
-    let back = f.back_m[1];
-    let ahead = f.speed_front_m_s.filter(|_| front < SENSING_RANGE_M);
-    let v_front = ahead.unwrap_or(lane_speed_m_s);
-    let v_back = f.speed_back_m_s.filter(|_| back < SENSING_RANGE_M).unwrap_or(v_front);
-    let rule = if front < SAFE_GAP_M {
-        v_front - 5.0
-    } else if back < SAFE_GAP_M {
-        v_back + 3.0
+pub fn safe_controller<S: Scalar>(f: &Frame<S>, lane_speed_m_s: S) -> Command<S> {
+    let c = S::TICK;
+    let v_front = f.car_ahead().unwrap_or(lane_speed_m_s);
+    let v_back = f.car_behind().unwrap_or(v_front);
+    let rule = if f.front_m[1] < c.safe_gap {
+        S::sub(v_front, c.rule_slower)
+    } else if f.back_m[1] < c.safe_gap {
+        S::add(v_back, c.rule_faster)
     } else {
-        0.5 * (v_front + v_back)
+        S::midpoint(v_front, v_back)
     };
-    let w = -5.0 * f.heading_dev_deg + 50.0 * f.lane_dev_m;
-    Command { v_m_s: within_stopping_caps(f, rule), w_deg_s: w.clamp(-W_MAX_DEG_S, W_MAX_DEG_S) }
+    let w = S::add(S::scale(f.heading_dev_deg, -5), S::scale(f.lane_dev_m, 50));
+    Command { v_m_s: within_stopping_caps(f, rule), w_deg_s: S::clamp_finite(w, S::neg(c.w_max), c.w_max) }
 }
 
 /// `wanted` [m/s] within the car's stopping envelope: steps 2–5 of
@@ -90,14 +103,20 @@ pub fn safe_controller(f: &SensorFrame, lane_speed_m_s: f32) -> Command {
 /// braking no harder than comfortable unless the emergency cap needs it,
 /// what the car reaches in one tick). The safe controller's rule goes
 /// through it, and so does the speed-aware family's learned speed.
-pub fn within_stopping_caps(f: &SensorFrame, wanted: f32) -> f32 {
+pub fn within_stopping_caps<S: Scalar>(f: &Frame<S>, wanted: S) -> S {
+    let c = S::TICK;
     let front = f.front_m[1];
-    let ahead = f.speed_front_m_s.filter(|_| front < SENSING_RANGE_M);
-    let cap = |gap_m: f32, decel: f32| ahead.map_or(f32::INFINITY, |v| max_following_speed(front - gap_m, v, decel));
-    let v = wanted
-        .min(cap(SAFE_GAP_M, DECEL_COMFORT_M_S2))
-        .max(f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S)
-        .min(cap(EMERGENCY_GAP_M, DECEL_MAX_M_S2));
+    let ahead = f.car_ahead();
+    // Predictable arithmetic computes both caps with or without a car ahead.
+    let cap = |gap: S, braking: S::Braking| {
+        computed_if::<S, _>(ahead.is_some(), || {
+            max_following_speed(S::sub(front, gap), ahead.unwrap_or(S::ZERO), braking)
+        })
+        .unwrap_or(S::UNBOUNDED)
+    };
+    let v = S::min(wanted, cap(c.safe_gap, c.decel_comfort));
+    let v = S::max(v, S::sub(f.ego_speed_m_s, c.comfort_step));
+    let v = S::min(v, cap(c.emergency_gap, c.decel_max));
     reachable_speed(v, f.ego_speed_m_s)
 }
 
@@ -110,16 +129,40 @@ pub fn within_stopping_caps(f: &SensorFrame, wanted: f32) -> f32 {
 /// the controller's, not learned, and plays the part of the paper's safe
 /// rule `vB_C + 3` within 3 m, which looks at the car behind only once it
 /// is that close.
-pub fn rear_floor(f: &SensorFrame) -> f32 {
-    let back = f.back_m[1];
-    f.speed_back_m_s
-        .filter(|_| back < SENSING_RANGE_M)
-        .map_or(0.0, |v_back| v_back - (back - REAR_GAP_M) / REAR_HORIZON_S)
+pub fn rear_floor<S: Scalar>(f: &Frame<S>) -> S {
+    let c = S::TICK;
+    let behind = f.car_behind();
+    computed_if::<S, _>(behind.is_some(), || {
+        S::sub(behind.unwrap_or(S::ZERO), S::mul(S::sub(f.back_m[1], c.rear_gap), c.rear_inverse_horizon))
+    })
+    .unwrap_or(S::ZERO)
+}
+
+/// The gap ahead \[m\] that would be left if the car drove one more tick at
+/// `v_next_m_s` and then braked at `DECEL_MAX_M_S2` to the speed of the
+/// car ahead, which is assumed to keep its measured speed (the gap itself
+/// when no car is in range). The gates test this rather than the gap now:
+/// at 25 m/s behind a 10 m/s car one tick closes 1.5 m, UALfD's whole
+/// margin, and braking to 10 m/s takes another 14 m. With unlimited braking
+/// it is the gap one tick leaves.
+pub fn stopping_gap<S: Scalar>(f: &Frame<S>, v_next_m_s: S) -> S {
+    let c = S::TICK;
+    let front = f.front_m[1];
+    match f.car_ahead() {
+        Some(v) => {
+            let closing = S::max(S::sub(v_next_m_s, v), S::ZERO);
+            S::sub(S::sub(front, S::mul(closing, c.tick)), S::over_2_decel(S::mul(closing, closing), c.decel_max))
+        }
+        None => front,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fixed::q16::q16;
+    use crate::frame::SensorFrame;
+    use crate::params::{DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S};
 
     fn frame() -> SensorFrame {
         SensorFrame {
@@ -280,5 +323,47 @@ mod tests {
         assert_eq!(wrap_deg(190.0), -170.0);
         assert_eq!(wrap_deg(-190.0), 170.0);
         assert_eq!(wrap_deg(720.0 + 10.0), 10.0);
+    }
+
+    /// Whether Q16.16 `a` is within `tol` of `b`.
+    fn close(a: i32, b: f32, tol: f32) -> bool {
+        (f64::from(a) / 65536.0 - f64::from(b)).abs() <= f64::from(tol)
+    }
+
+    #[test]
+    fn each_step_matches_the_f32_controller() {
+        let mut f = crate::frame::example_frame();
+        for (front, speed_front, ego, lane_dev, heading) in [
+            (30.0, Some(10.0), 11.0, 0.1, 0.0),
+            (2.0, Some(12.0), 25.0, -0.5, 4.0),
+            (60.0, None, 0.0, 1.2, -30.0),
+            (8.0, Some(0.0), 20.0, 0.0, 89.0),
+        ] {
+            f.front_m[1] = front;
+            f.speed_front_m_s = speed_front;
+            f.ego_speed_m_s = ego;
+            f.lane_dev_m = lane_dev;
+            f.heading_dev_deg = heading;
+            let q = Frame::<i32>::from_frame(&f).unwrap();
+            let (a, b) = (safe_controller(&q, q16(14.0)), safe_controller(&f, 14.0));
+            assert!(close(a.v_m_s, b.v_m_s, 2e-3) && close(a.w_deg_s, b.w_deg_s, 1e-3), "{a:?} vs {b:?} for {f:?}");
+            for v in [0.0, 10.0, 25.0] {
+                assert!(close(stopping_gap(&q, q16(v)), stopping_gap(&f, v), 1e-3));
+                assert!(close(within_stopping_caps(&q, q16(v)), within_stopping_caps(&f, v), 2e-3));
+            }
+        }
+        for (back, speed_back) in
+            [(60.0, Some(20.0)), (12.0, Some(20.0)), (2.0, Some(5.0)), (30.0, None), (0.5, Some(0.0))]
+        {
+            f.back_m[1] = back;
+            f.speed_back_m_s = speed_back;
+            let q = Frame::<i32>::from_frame(&f).unwrap();
+            assert!(close(rear_floor(&q), rear_floor(&f), 1e-3), "{back} {speed_back:?}");
+        }
+        for (c, s, dev) in [(1.0, 0.0, 0.0), (0.9, 0.2, 3.0), (0.99, -0.05, -1.0), (-1.0, 0.01, 10.0), (0.0, 0.0, 0.0)]
+        {
+            let w = heading_controller([q16(c), q16(s)], q16(dev));
+            assert!(close(w, heading_controller([c, s], dev), 2e-3), "{c} {s} {dev}");
+        }
     }
 }

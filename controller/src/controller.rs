@@ -19,22 +19,22 @@
 //! [`Reason::Hold`]. The paper says when to hand over, not when to hand
 //! back; without the hold a gap gate lets the car leave safe mode at
 //! exactly the gate's gap and cover it at 90 km/h in the next tick.
+//!
+//! The tick is written once, over its arithmetic ([`Scalar`]): f32 with an
+//! FPU, Q16.16 without ([`crate::fixed::QController`], which calls no
+//! floating-point routine in a tick: `qemu-cortex-m/check-no-float.sh`).
+//! The integer tick is [`Scalar::PREDICTABLE`]: every fresh frame computes
+//! the safe command and every inference the heading command, whichever the
+//! tick sends, so a tick costs about the same on either path; a command
+//! computed but not sent changes nothing the tick reports.
 
-use super::car::{reachable_speed, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, TICK_S};
-use super::control::{heading_controller, rear_floor, safe_controller, within_stopping_caps, Command};
-use super::frame::{FrameFault, SensorFrame, SENSING_RANGE_M};
-use super::plausibility::{Implausible, Plausibility};
-use super::policy::PolicyNet;
-use super::unicycle::{Libm, Pose};
-
-/// Ticks the gate must stay clear after a safe tick before the learned
-/// policy drives again (0.5 s at 10 Hz).
-pub const SAFE_HOLD_TICKS: u8 = 5;
-/// Time constant of the lane-speed estimate \[s\] (see [`Controller`]).
-pub const LANE_SPEED_TAU_S: f32 = 2.0;
-/// Implausible frames in a row the safe controller bridges on the last
-/// plausible frame, dead-reckoned (0.3 s); beyond, it drives on the newest.
-pub const IMPLAUSIBLE_DEAD_RECKON_TICKS: u8 = 3;
+pub use crate::control::stopping_gap;
+use crate::control::{heading_controller, reachable_speed, rear_floor, safe_controller, within_stopping_caps, Command};
+use crate::frame::{Frame, FrameFault, Input};
+pub use crate::params::{IMPLAUSIBLE_DEAD_RECKON_TICKS, LANE_SPEED_TAU_S, SAFE_HOLD_TICKS};
+use crate::plausibility::{Implausible, Plausibility};
+use crate::policy::PolicyNet;
+use crate::scalar::Scalar;
 
 /// When the learned policy hands over to the safe controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -142,34 +142,69 @@ impl From<Implausible> for Reason {
     }
 }
 
-/// The fixed-size record every tick reports.
+/// The fixed-size record every tick reports, in arithmetic `S`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Telemetry {
+pub struct Telemetry<S: Scalar = f32> {
     /// Mode of the tick.
     pub mode: Mode,
     /// Why.
     pub reason: Reason,
     /// Explained, unexplained and total variance (summed over outputs), if
-    /// the network ran this tick.
-    pub variances: Option<[f32; 3]>,
+    /// the network ran this tick (f32, or Q32 in the integer tick).
+    pub variances: Option<[S::Variance; 3]>,
     /// The command sent; always finite.
-    pub command: Command,
+    pub command: Command<S>,
 }
 
 /// A tick's frame after [`Controller::screen`].
-enum Screened<'f> {
+enum Screened<'f, S> {
     /// Valid, new and plausible: it drives the tick.
-    Fresh(&'f SensorFrame),
+    Fresh(&'f Frame<S>),
     /// Valid and new, but implausible after the previous fresh frame.
-    Implausible(&'f SensorFrame, Reason),
+    Implausible(&'f Frame<S>, Reason),
     /// Lost, invalid or stale, for this reason.
     Unusable(Reason),
+}
+
+/// [`Gate`] in the tick's arithmetic, converted once at construction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TickGate<S: Scalar> {
+    /// On the explained (`unexplained: false`) or unexplained variance.
+    Variance {
+        unexplained: bool,
+        threshold: S::Threshold,
+        min_front_gap: S,
+    },
+    FrontGap {
+        min_front_gap: S,
+    },
+    AlwaysSafe,
+}
+
+impl<S: Scalar> TickGate<S> {
+    fn of(g: Gate) -> TickGate<S> {
+        match g {
+            Gate::Explained { ln_threshold, min_front_gap_m } => TickGate::Variance {
+                unexplained: false,
+                threshold: S::threshold(ln_threshold),
+                min_front_gap: S::from_f32(min_front_gap_m),
+            },
+            Gate::Unexplained { ln_threshold, min_front_gap_m } => TickGate::Variance {
+                unexplained: true,
+                threshold: S::threshold(ln_threshold),
+                min_front_gap: S::from_f32(min_front_gap_m),
+            },
+            Gate::FrontGap { min_front_gap_m } => TickGate::FrontGap { min_front_gap: S::from_f32(min_front_gap_m) },
+            Gate::AlwaysSafe => TickGate::AlwaysSafe,
+        }
+    }
 }
 
 /// The firmware's state: the network (borrowed, e.g. from flash; f32
 /// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
 /// gate, the last valid frame, the previous fresh frame for the
-/// plausibility check, and the lane-speed estimate.
+/// plausibility check, and the lane-speed estimate; in arithmetic `S`
+/// (f32, or `i32` as Q16.16: [`crate::fixed::QController`]).
 ///
 /// The lane-speed estimate [m/s] is what the safe controller assumes for a
 /// car ahead that is not in range: a first-order filter (time constant
@@ -177,15 +212,15 @@ enum Screened<'f> {
 /// in the own lane, started at the ego's own speed. A fixed guess (we had
 /// 10 m/s) makes the car crawl on an empty lane and be tailgated by the
 /// replayed traffic, or race into a jam.
-pub struct Controller<'n, N: PolicyNet> {
+pub struct Controller<'n, N: PolicyNet<S>, S: Scalar = f32> {
     net: Option<&'n N>,
     scratch: N::Scratch,
-    gate: Gate,
-    last_valid: Option<SensorFrame>,
+    gate: TickGate<S>,
+    last_valid: Option<Frame<S>>,
     /// Clear ticks still needed before the learned policy drives again.
     hold: u8,
-    lane_speed_m_s: Option<f32>,
-    plausibility: Plausibility,
+    lane_speed_m_s: Option<S>,
+    plausibility: Plausibility<S>,
     /// Whether an implausible frame sends the tick to safe mode (always, but
     /// in the studies' ablation [`Controller::without_plausibility_checks`]).
     check_plausibility: bool,
@@ -193,17 +228,16 @@ pub struct Controller<'n, N: PolicyNet> {
     implausible_run: u8,
 }
 
-/// A stop: the command when nothing trustworthy is known.
-const STOP: Command = Command { v_m_s: 0.0, w_deg_s: 0.0 };
-
-impl<'n, N: PolicyNet> Controller<'n, N> {
+impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
     /// A controller for `net` (`None` when the blob was missing or invalid:
-    /// every tick is then safe mode with [`Reason::NoNetwork`]).
+    /// every tick is then safe mode with [`Reason::NoNetwork`]) behind
+    /// `gate`, whose thresholds are converted here, once (in the integer
+    /// tick, the only floating-point operations of the type).
     pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
         Controller {
             net,
             scratch: N::scratch(),
-            gate,
+            gate: TickGate::of(gate),
             last_valid: None,
             hold: 0,
             lane_speed_m_s: None,
@@ -223,114 +257,117 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
     }
 
     /// The lane-speed estimate [m/s] (`None` before the first valid frame).
-    pub fn lane_speed_m_s(&self) -> Option<f32> {
+    pub fn lane_speed_m_s(&self) -> Option<S> {
         self.lane_speed_m_s
     }
 
-    /// Folds a valid frame into the lane-speed estimate; returns it [m/s].
-    fn update_lane_speed(&mut self, f: &SensorFrame) -> f32 {
-        let front = f.speed_front_m_s.filter(|_| f.front_m[1] < SENSING_RANGE_M);
-        let back = f.speed_back_m_s.filter(|_| f.back_m[1] < SENSING_RANGE_M);
-        let seen = match (front, back) {
-            (Some(a), Some(b)) => Some(0.5 * (a + b)),
-            (a, b) => a.or(b),
-        };
-        let estimate = self.lane_speed_m_s.unwrap_or(f.ego_speed_m_s);
-        let updated = seen.map_or(estimate, |v| estimate + (TICK_S / LANE_SPEED_TAU_S) * (v - estimate));
-        self.lane_speed_m_s = Some(updated);
-        updated
-    }
-
-    /// The gate in use.
-    pub fn gate(&self) -> Gate {
-        self.gate
-    }
-
     /// One tick. `frame` is `None` when no new sensor data arrived.
-    pub fn tick(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
-        let telemetry = self.decide(frame);
+    pub fn tick(&mut self, frame: Option<&Frame<S>>) -> Telemetry<S> {
+        self.tick_input(Input::from(frame))
+    }
+
+    /// One tick on what the sensor interface delivered, a faulty frame
+    /// included (e.g. one that could not be converted to Q16.16).
+    pub fn tick_input(&mut self, input: Input<'_, S>) -> Telemetry<S> {
+        let telemetry = self.decide(input);
         self.hold = next_hold(self.hold, telemetry.mode, telemetry.reason);
         telemetry
     }
 
-    /// Safe mode without a fresh frame: the safe controller on the last valid
-    /// frame, which is then dead-reckoned by the command (see
-    /// [`dead_reckon`]); a stop if there has been none.
-    fn safe_on_last(&mut self, reason: Reason) -> Telemetry {
-        self.safe_on_last_with(reason, None)
+    /// Folds a valid frame into the lane-speed estimate; returns it [m/s].
+    fn update_lane_speed(&mut self, f: &Frame<S>) -> S {
+        let seen = match (f.car_ahead(), f.car_behind()) {
+            (Some(a), Some(b)) => Some(S::midpoint(a, b)),
+            (a, b) => a.or(b),
+        };
+        let estimate = self.lane_speed_m_s.unwrap_or(f.ego_speed_m_s);
+        let gain = S::TICK.lane_speed_gain;
+        let updated = seen.map_or(estimate, |v| S::add(estimate, S::mul(gain, S::sub(v, estimate))));
+        self.lane_speed_m_s = Some(updated);
+        updated
     }
 
-    /// [`Controller::safe_on_last`], but with `implausible`'s gaps where they
-    /// are shorter (for this tick's command only): a car that cut in must
-    /// not wait for the confirming frame; a jump away does.
-    fn safe_on_last_with(&mut self, reason: Reason, implausible: Option<&SensorFrame>) -> Telemetry {
+    /// Safe mode without a fresh frame: the safe controller on the last
+    /// valid frame, which is then dead-reckoned by the command (see
+    /// [`dead_reckon`]); a stop if there has been none. With an
+    /// `implausible` frame, its gaps are used where they are shorter (for
+    /// this tick's command only): a car that cut in must not wait for the
+    /// confirming frame; a jump away does.
+    fn safe_on_last(&mut self, reason: Reason, implausible: Option<&Frame<S>>) -> Telemetry<S> {
         let lane_speed = self.lane_speed_m_s;
         let command = match self.last_valid.as_mut() {
             Some(last) => {
                 let mut seen = *last;
                 if let Some(f) = implausible {
                     for (g, n) in seen.front_m.iter_mut().zip(f.front_m).chain(seen.back_m.iter_mut().zip(f.back_m)) {
-                        *g = g.min(n);
+                        *g = S::min(*g, n);
                     }
                 }
                 let command = safe_controller(&seen, lane_speed.unwrap_or(last.ego_speed_m_s));
                 dead_reckon(last, command);
                 command
             }
-            None => STOP,
+            None => Command { v_m_s: S::ZERO, w_deg_s: S::ZERO },
         };
         Telemetry { mode: Mode::Safe, reason, variances: None, command }
     }
 
-    /// What this tick's frame is: fresh and plausible, implausible after the
-    /// previous fresh frame, or no use at all (lost, invalid, stale).
-    fn screen<'f>(&mut self, frame: Option<&'f SensorFrame>) -> Screened<'f> {
-        let fault = match frame.map(|f| (f, f.validate())) {
-            None => Reason::LostFrame,
-            Some((_, Err(FrameFault::NonFinite))) => Reason::NonFiniteSensor,
-            Some((_, Err(FrameFault::OutOfRange))) => Reason::OutOfRangeSensor,
-            Some((f, Ok(()))) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
-            Some((f, Ok(()))) => {
-                return match self.plausibility.check(f) {
-                    Err(why) if self.check_plausibility => {
-                        self.implausible_run = self.implausible_run.saturating_add(1);
-                        Screened::Implausible(f, Reason::from(why))
-                    }
-                    _ => {
-                        self.implausible_run = 0;
-                        Screened::Fresh(f)
+    /// What this tick's input is: a fresh and plausible frame, one
+    /// implausible after the previous fresh frame, or no use at all (lost,
+    /// invalid, stale).
+    fn screen<'f>(&mut self, input: Input<'f, S>) -> Screened<'f, S> {
+        let fault = match input {
+            Input::Lost => Reason::LostFrame,
+            Input::Faulty(fault) => Reason::from(fault),
+            Input::Frame(f) => match f.validate() {
+                Err(fault) => Reason::from(fault),
+                Ok(()) if self.plausibility.previous_counter() == Some(f.counter) => Reason::StaleFrame,
+                Ok(()) => {
+                    return match self.plausibility.check(f) {
+                        Err(why) if self.check_plausibility => {
+                            self.implausible_run = self.implausible_run.saturating_add(1);
+                            Screened::Implausible(f, Reason::from(why))
+                        }
+                        _ => {
+                            self.implausible_run = 0;
+                            Screened::Fresh(f)
+                        }
                     }
                 }
-            }
+            },
         };
         self.plausibility.no_fresh_frame();
         Screened::Unusable(fault)
     }
 
-    fn decide(&mut self, frame: Option<&SensorFrame>) -> Telemetry {
-        let (frame, implausible) = match self.screen(frame) {
+    fn decide(&mut self, input: Input<'_, S>) -> Telemetry<S> {
+        let (frame, implausible) = match self.screen(input) {
             Screened::Fresh(f) => (f, None),
-            Screened::Unusable(reason) => return self.safe_on_last(reason),
+            Screened::Unusable(reason) => return self.safe_on_last(reason, None),
             Screened::Implausible(f, reason)
                 if self.implausible_run <= IMPLAUSIBLE_DEAD_RECKON_TICKS && self.last_valid.is_some() =>
             {
-                return self.safe_on_last_with(reason, Some(f))
+                return self.safe_on_last(reason, Some(f))
             }
             // A long run of implausible frames: the newest is the best there is.
             Screened::Implausible(f, reason) => (f, Some(reason)),
         };
         self.last_valid = Some(*frame);
         let lane_speed = self.update_lane_speed(frame);
+        // Predictable arithmetic computes the safe command on every fresh
+        // frame, whichever mode the tick ends in (`black_box` keeps the
+        // compiler from moving it into the safe branches).
+        let early_safe = S::PREDICTABLE.then(|| core::hint::black_box(safe_controller(frame, lane_speed)));
         let safe = |reason, variances| Telemetry {
             mode: Mode::Safe,
             reason,
             variances,
-            command: safe_controller(frame, lane_speed),
+            command: early_safe.unwrap_or_else(|| safe_controller(frame, lane_speed)),
         };
         if let Some(reason) = implausible {
             return safe(reason, None);
         }
-        if self.gate == Gate::AlwaysSafe {
+        if self.gate == TickGate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }
         let Some(net) = self.net else {
@@ -341,26 +378,35 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
+        // The MAP component's heading (paper Sec. III-B): with two equally
+        // good manoeuvres it commits to one instead of averaging them.
+        let heading = || heading_controller(inference.heading, frame.heading_dev_deg);
+        let early_w = S::PREDICTABLE.then(|| core::hint::black_box(heading()));
         // The paper's family cruises at 90 km/h (reachable in one tick). The
         // speed-aware one accelerates as its network says, but at least to
         // the rear floor (a closing car behind), within the same stopping
         // envelope as the safe controller: no harder braking than
         // comfortable unless the emergency cap needs it.
+        let c = S::TICK;
         let cruise = match inference.accel_m_s2 {
-            Some(a) => within_stopping_caps(frame, (frame.ego_speed_m_s + a * TICK_S).max(rear_floor(frame))),
-            None => reachable_speed(CRUISE_SPEED_M_S, frame.ego_speed_m_s),
+            Some(a) => {
+                within_stopping_caps(frame, S::max(S::add(frame.ego_speed_m_s, S::mul(a, c.tick)), rear_floor(frame)))
+            }
+            None => reachable_speed(c.cruise, frame.ego_speed_m_s),
         };
         let front = stopping_gap(frame, cruise);
         let reason = match self.gate {
-            Gate::Explained { ln_threshold, min_front_gap_m } => {
-                gate_reason(explained, ln_threshold, front, min_front_gap_m)
+            TickGate::Variance { min_front_gap, .. } if front < min_front_gap => Reason::FrontGap,
+            TickGate::Variance { unexplained: false, threshold, .. } if S::exceeds(explained, threshold) => {
+                Reason::Uncertain
             }
-            Gate::Unexplained { ln_threshold, min_front_gap_m } => {
-                gate_reason(unexplained, ln_threshold, front, min_front_gap_m)
+            TickGate::Variance { unexplained: true, threshold, .. } if S::exceeds(unexplained, threshold) => {
+                Reason::Uncertain
             }
-            Gate::FrontGap { min_front_gap_m } if front < min_front_gap_m => Reason::FrontGap,
-            Gate::FrontGap { .. } => Reason::Confident,
-            Gate::AlwaysSafe => Reason::SafePolicy,
+            TickGate::Variance { .. } => Reason::Confident,
+            TickGate::FrontGap { min_front_gap } if front < min_front_gap => Reason::FrontGap,
+            TickGate::FrontGap { .. } => Reason::Confident,
+            TickGate::AlwaysSafe => Reason::SafePolicy,
         };
         if reason != Reason::Confident {
             return safe(reason, variances);
@@ -368,17 +414,40 @@ impl<'n, N: PolicyNet> Controller<'n, N> {
         if self.hold > 0 {
             return safe(Reason::Hold, variances);
         }
-        // The MAP component's heading (paper Sec. III-B): with two equally
-        // good manoeuvres it commits to one instead of averaging them.
-        let w = heading_controller(inference.heading, frame.heading_dev_deg);
+        let w = early_w.unwrap_or_else(heading);
         Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: cruise, w_deg_s: w } }
+    }
+}
+
+impl<N: PolicyNet<f32>> Controller<'_, N, f32> {
+    /// The gate in use.
+    pub fn gate(&self) -> Gate {
+        match self.gate {
+            TickGate::Variance { unexplained: false, threshold, min_front_gap } => {
+                Gate::Explained { ln_threshold: threshold, min_front_gap_m: min_front_gap }
+            }
+            TickGate::Variance { unexplained: true, threshold, min_front_gap } => {
+                Gate::Unexplained { ln_threshold: threshold, min_front_gap_m: min_front_gap }
+            }
+            TickGate::FrontGap { min_front_gap } => Gate::FrontGap { min_front_gap_m: min_front_gap },
+            TickGate::AlwaysSafe => Gate::AlwaysSafe,
+        }
+    }
+}
+
+impl From<FrameFault> for Reason {
+    fn from(fault: FrameFault) -> Reason {
+        match fault {
+            FrameFault::NonFinite => Reason::NonFiniteSensor,
+            FrameFault::OutOfRange => Reason::OutOfRangeSensor,
+        }
     }
 }
 
 /// The clear ticks still needed after a tick of `mode` for `reason`: the
 /// hold counts down through [`Reason::Hold`] ticks, restarts at
 /// [`SAFE_HOLD_TICKS`] after any other safe tick and is 0 after a learned one.
-pub(crate) fn next_hold(hold: u8, mode: Mode, reason: Reason) -> u8 {
+fn next_hold(hold: u8, mode: Mode, reason: Reason) -> u8 {
     match (mode, reason) {
         (Mode::Safe, Reason::Hold) => hold.saturating_sub(1),
         (Mode::Safe, _) => SAFE_HOLD_TICKS,
@@ -387,50 +456,29 @@ pub(crate) fn next_hold(hold: u8, mode: Mode, reason: Reason) -> u8 {
 }
 
 /// Advances `frame` by one tick of `command`: the ego's own heading, lateral
-/// deviation and speed move as the unicycle does ([`Pose::step`], the lane
-/// deviation as its `y`); the gaps and the other cars' speeds stay as last
-/// seen. Without it, the safe controller would apply the same yaw rate for
-/// as long as the sensors are out and turn the car off the road.
-pub fn dead_reckon(frame: &mut SensorFrame, command: Command) {
-    let mut pose = Pose { x_m: 0.0, y_m: frame.lane_dev_m, heading_deg: frame.heading_dev_deg };
-    pose.step::<Libm>(command.v_m_s, command.w_deg_s, TICK_S);
+/// deviation and speed move as the unicycle does (the explicit-Euler step of
+/// [`crate::unicycle::Pose::step`], the lane deviation as its `y`: the
+/// heading first, then `y −= v·sin θ·dt`); the gaps and the other cars'
+/// speeds stay as last seen. Without it, the safe controller would apply
+/// the same yaw rate for as long as the sensors are out and turn the car
+/// off the road.
+pub fn dead_reckon<S: Scalar>(frame: &mut Frame<S>, command: Command<S>) {
+    let tick = S::TICK.tick;
+    let heading = S::add(frame.heading_dev_deg, S::mul(command.w_deg_s, tick));
+    frame.lane_dev_m = S::sub(frame.lane_dev_m, S::mul(S::mul(command.v_m_s, S::sin_deg(heading)), tick));
+    frame.heading_dev_deg = heading;
     frame.ego_speed_m_s = command.v_m_s;
-    frame.heading_dev_deg = pose.heading_deg;
-    frame.lane_dev_m = pose.y_m;
-}
-
-/// The gap ahead \[m\] that would be left if the car drove one more tick at
-/// `v_next_m_s` and then braked at [`DECEL_MAX_M_S2`] to the speed of the
-/// car ahead, which is assumed to keep its measured speed (the gap itself
-/// when no car is in range). The gates test this rather than the gap now:
-/// at 25 m/s behind a 10 m/s car one tick closes 1.5 m, UALfD's whole
-/// margin, and braking to 10 m/s takes another 14 m. With unlimited braking
-/// it is the gap one tick leaves.
-pub fn stopping_gap(frame: &SensorFrame, v_next_m_s: f32) -> f32 {
-    let front = frame.front_m[1];
-    match frame.speed_front_m_s {
-        Some(v) if front < SENSING_RANGE_M => {
-            let closing = (v_next_m_s - v).max(0.0);
-            front - closing * TICK_S - closing * closing / (2.0 * DECEL_MAX_M_S2)
-        }
-        _ => front,
-    }
-}
-
-fn gate_reason(variance: f32, ln_threshold: f32, front_m: f32, min_front_gap_m: f32) -> Reason {
-    if front_m < min_front_gap_m {
-        Reason::FrontGap
-    } else if libm::logf(variance) > ln_threshold {
-        Reason::Uncertain
-    } else {
-        Reason::Confident
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::car::W_MAX_DEG_S;
+    use crate::frame::SensorFrame;
+    use crate::params::{ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, SENSING_RANGE_M, TICK_S, W_MAX_DEG_S};
+    use mdn_core::fixed::QPaperNetwork;
+
+    /// A stop.
+    const STOP: Command = Command { v_m_s: 0.0, w_deg_s: 0.0 };
 
     use mdn_core::Network;
 
@@ -672,6 +720,22 @@ mod tests {
     }
 
     #[test]
+    fn dead_reckoning_is_the_unicycle_step_bit_for_bit() {
+        use crate::unicycle::{Libm, Pose};
+        let mut f = SensorFrame { lane_dev_m: 0.37, heading_dev_deg: -4.2, ..frame() };
+        for (v, w) in [(11.0, 25.0), (24.3, -30.0), (0.0, 7.5), (3.1, 0.0)] {
+            let mut pose = Pose { x_m: 0.0, y_m: f.lane_dev_m, heading_deg: f.heading_dev_deg };
+            pose.step::<Libm>(v, w, TICK_S);
+            dead_reckon(&mut f, Command { v_m_s: v, w_deg_s: w });
+            assert_eq!(
+                (f.lane_dev_m.to_bits(), f.heading_dev_deg.to_bits()),
+                (pose.y_m.to_bits(), pose.heading_deg.to_bits())
+            );
+            assert_eq!(f.ego_speed_m_s, v);
+        }
+    }
+
+    #[test]
     fn dead_reckoning_moves_heading_and_deviation_like_the_car() {
         // Off centre to the right and straight: the safe controller turns left…
         let mut f = SensorFrame { lane_dev_m: 0.5, heading_dev_deg: 0.0, ..frame() };
@@ -720,11 +784,11 @@ mod tests {
         // An acceleration beyond the car's is limited to it.
         n.mean_b = [[1.0, 0.0, 40.0]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
-        assert_eq!(t.command.v_m_s, f.ego_speed_m_s + crate::car::ACCEL_MAX_M_S2 * TICK_S);
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s + ACCEL_MAX_M_S2 * TICK_S);
         // Hard braking without a reason ahead is limited to comfortable braking.
         n.mean_b = [[1.0, 0.0, -8.0]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
-        assert_eq!(t.command.v_m_s, f.ego_speed_m_s - crate::car::DECEL_COMFORT_M_S2 * TICK_S);
+        assert_eq!(t.command.v_m_s, f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S);
         // The paper's family cruises at 90 km/h, reached within the car's limits.
         let t = Controller::new(Some(&net(0.0, -20.0)), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, reachable_speed(CRUISE_SPEED_M_S, f.ego_speed_m_s));
@@ -735,5 +799,24 @@ mod tests {
         n.mean_b = [[1.0, 0.0, 1.5]];
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&close));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::FrontGap));
+    }
+
+    fn input(f: &SensorFrame) -> Option<Result<Frame<i32>, FrameFault>> {
+        Some(Frame::<i32>::from_frame(f))
+    }
+
+    #[test]
+    fn the_ablation_without_plausibility_checks_ignores_only_their_verdicts() {
+        // No network: a plausible frame's reason is NoNetwork, an implausible
+        // one's its implausibility, unless the checks are off.
+        let steady = crate::SensorFrame { counter: 0, ..frame() };
+        let jump = crate::SensorFrame { front_m: [60.0, 40.0, 60.0], counter: 1, ..frame() };
+        for (checks, expected) in [(true, Reason::ImplausibleGap), (false, Reason::NoNetwork)] {
+            let c = Controller::<QPaperNetwork, i32>::new(None, Gate::FRONT_GAP);
+            let mut c = if checks { c } else { c.without_plausibility_checks() };
+            assert_eq!(c.tick_input(Input::of(&input(&steady))).reason, Reason::NoNetwork);
+            assert_eq!(c.tick_input(Input::of(&input(&jump))).reason, expected, "checks {checks}");
+            assert_eq!(c.tick_input(Input::of(&input(&jump))).reason, Reason::StaleFrame, "checks {checks}");
+        }
     }
 }

@@ -31,9 +31,21 @@
 //!   model both the dead reckoning through a sensor outage and the simulator
 //!   integrate.
 //!
-//! For ECUs without an FPU, [`fixed`] is the same tick in integer arithmetic
-//! (Q16.16 frames and commands, the integer network, a Q32 variance gate):
-//! [`fixed::QController`].
+//! The tick is written once, generic over its arithmetic ([`Scalar`]): f32,
+//! and for ECUs without an FPU `i32` as Q16.16 (Q16.16 frames and commands,
+//! the integer network, a Q32 variance gate: [`fixed::QController`]).
+//!
+//! | module | what |
+//! |---|---|
+//! | [`params`] | every parameter in SI units |
+//! | [`scalar`] | the arithmetic: [`Scalar`] for f32 and Q16.16 |
+//! | [`frame`] | [`Frame`], its validation and features; [`frame::Input`] |
+//! | [`plausibility`] | [`Plausibility`] across frames |
+//! | [`control`] | heading and safe controllers, stopping envelope, [`Command`] |
+//! | [`policy`] | [`PolicyNet`]: what the tick needs from a network; [`Ensemble`] |
+//! | [`controller`] | [`Controller`]: the tick, [`Gate`], [`Telemetry`] |
+//! | [`fixed`] | the Q16.16 names and operations ([`fixed::q16`]) |
+//! | [`unicycle`] | the car's kinematics, shared with the simulator |
 #![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 // `missing_docs` comes from the workspace lints. mdn-core's panic guards, for
@@ -53,21 +65,23 @@
     )
 )]
 
-pub mod car;
 pub mod control;
 pub mod controller;
 pub mod fixed;
 pub mod frame;
+pub mod params;
 pub mod plausibility;
 pub mod policy;
+pub mod scalar;
 pub mod unicycle;
 
-pub use car::{
-    max_following_speed, reachable_speed, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, TICK_S,
+pub use control::{heading_controller, max_following_speed, reachable_speed, safe_controller, Command};
+pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
+pub use frame::{Frame, SensorFrame, FEATURES, SPEED_FEATURES};
+pub use params::{
+    ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, LANE_WIDTH_M, SENSING_RANGE_M, TICK_S,
     W_MAX_DEG_S,
 };
-pub use control::{heading_controller, safe_controller, Command};
-pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
-pub use frame::{SensorFrame, FEATURES, SENSING_RANGE_M, SPEED_FEATURES};
-pub use plausibility::{Implausible, Plausibility, LANE_WIDTH_M};
+pub use plausibility::{Implausible, Plausibility};
 pub use policy::{Ensemble, Inference, PolicyNet};
+pub use scalar::Scalar;

@@ -1,5 +1,5 @@
 //! Plausibility across frames, the usual automotive signal check: a frame
-//! whose values passed [`SensorFrame::validate`] is compared with the
+//! whose values passed [`Frame::validate`] is compared with the
 //! previous fresh frame (the last one with a new alive counter), and flagged
 //! when the change between them is impossible for the cars it describes.
 //!
@@ -25,16 +25,9 @@
 //! previous one. Finding it needs a second, independent reading of the same
 //! quantity (see `docs/reliability.md`).
 
-use super::car::{ACCEL_MAX_M_S2, DECEL_MAX_M_S2, TICK_S};
-use super::frame::{SensorFrame, SENSING_RANGE_M};
-
-/// Width of a lane \[m\] (12 ft, the US-101's and the simulator's).
-pub const LANE_WIDTH_M: f32 = 12.0 * 0.3048;
-/// Measurement tolerance of a gap \[m\] beyond what the cars' motion explains.
-pub const GAP_TOLERANCE_M: f32 = 1.0;
-/// Measurement tolerance of the lateral deviation [m per elapsed tick]
-/// beyond what the ego's own motion explains.
-pub const LANE_DEV_TOLERANCE_M: f32 = 0.15;
+use crate::frame::Frame;
+pub use crate::params::{GAP_TOLERANCE_M, LANE_DEV_TOLERANCE_M, LANE_WIDTH_M};
+use crate::scalar::Scalar;
 
 /// What made a frame implausible.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,43 +40,21 @@ pub enum Implausible {
     LaneDevJump,
 }
 
-/// A frame the plausibility check can follow: the f32 [`SensorFrame`] and the
-/// integer tick's `fixed::QSensorFrame`, each with its own arithmetic.
-pub trait CheckedFrame: Copy {
-    /// The alive counter.
-    fn counter(&self) -> u8;
-    /// Whether `next`, `ticks` ticks after `previous`, is plausible.
-    ///
-    /// # Errors
-    /// The first [`Implausible`] change found: counter, then the lateral
-    /// deviation, then gaps.
-    fn follows(previous: &Self, next: &Self, ticks: u8) -> Result<(), Implausible>;
-}
-
-impl CheckedFrame for SensorFrame {
-    fn counter(&self) -> u8 {
-        self.counter
-    }
-    fn follows(previous: &Self, next: &Self, ticks: u8) -> Result<(), Implausible> {
-        compare(previous, next, ticks)
-    }
-}
-
-/// The previous fresh frame and the ticks since it.
+/// The previous fresh frame and the ticks since it, in arithmetic `S`.
 #[derive(Clone, Copy, Debug)]
-pub struct Plausibility<F = SensorFrame> {
-    previous: Option<F>,
+pub struct Plausibility<S = f32> {
+    previous: Option<Frame<S>>,
     /// Ticks since `previous` arrived (1 in the tick after it).
     elapsed: u8,
 }
 
-impl<F> Default for Plausibility<F> {
+impl<S> Default for Plausibility<S> {
     fn default() -> Self {
         Plausibility { previous: None, elapsed: 0 }
     }
 }
 
-impl<F: CheckedFrame> Plausibility<F> {
+impl<S: Scalar> Plausibility<S> {
     /// Nothing seen yet: the first fresh frame is plausible.
     pub const fn new() -> Self {
         Plausibility { previous: None, elapsed: 0 }
@@ -91,7 +62,7 @@ impl<F: CheckedFrame> Plausibility<F> {
 
     /// The counter of the previous fresh frame, if any.
     pub fn previous_counter(&self) -> Option<u8> {
-        self.previous.map(|p| p.counter())
+        self.previous.map(|p| p.counter)
     }
 
     /// A tick without a fresh frame (lost, invalid or stale).
@@ -103,12 +74,13 @@ impl<F: CheckedFrame> Plausibility<F> {
     /// previous fresh frame, then makes `f` the previous one.
     ///
     /// # Errors
-    /// The first [`Implausible`] change found ([`CheckedFrame::follows`]).
-    pub fn check(&mut self, f: &F) -> Result<(), Implausible> {
+    /// The first [`Implausible`] change found: counter, then the lateral
+    /// deviation, then gaps.
+    pub fn check(&mut self, f: &Frame<S>) -> Result<(), Implausible> {
         let elapsed = self.elapsed.saturating_add(1);
         let verdict = match &self.previous {
             None => Ok(()),
-            Some(p) => F::follows(p, f, elapsed),
+            Some(p) => compare(p, f, elapsed),
         };
         self.previous = Some(*f);
         self.elapsed = 0;
@@ -116,36 +88,38 @@ impl<F: CheckedFrame> Plausibility<F> {
     }
 }
 
-fn compare(p: &SensorFrame, f: &SensorFrame, ticks: u8) -> Result<(), Implausible> {
+/// Whether `f`, `ticks` ticks after `p`, is plausible.
+fn compare<S: Scalar>(p: &Frame<S>, f: &Frame<S>, ticks: u8) -> Result<(), Implausible> {
     if f.counter.wrapping_sub(p.counter) > ticks {
         return Err(Implausible::CounterJump);
     }
-    let dt = f32::from(ticks) * TICK_S;
-    let v = 0.5 * (p.ego_speed_m_s + f.ego_speed_m_s);
-    let heading = (0.5 * (p.heading_dev_deg + f.heading_dev_deg)).to_radians();
-    let moved = -v * libm::sinf(heading) * dt;
-    let off = f.lane_dev_m - p.lane_dev_m - moved;
-    let tolerance = LANE_DEV_TOLERANCE_M * f32::from(ticks);
-    let crossed = (off - LANE_WIDTH_M).abs() <= tolerance || (off + LANE_WIDTH_M).abs() <= tolerance;
-    if off.abs() > tolerance && !crossed {
+    let c = S::TICK;
+    let dt = S::times(c.tick, ticks);
+    let v = S::midpoint(p.ego_speed_m_s, f.ego_speed_m_s);
+    let heading = S::midpoint(p.heading_dev_deg, f.heading_dev_deg);
+    let moved = S::neg(S::mul(S::mul(v, S::sin_deg(heading)), dt));
+    let off = S::sub(S::sub(f.lane_dev_m, p.lane_dev_m), moved);
+    let tolerance = S::times(c.lane_dev_tolerance, ticks);
+    let crossed = S::abs(S::sub(off, c.lane_width)) <= tolerance || S::abs(S::add(off, c.lane_width)) <= tolerance;
+    if S::abs(off) > tolerance && !crossed {
         return Err(Implausible::LaneDevJump);
     }
     if crossed {
         return Ok(());
     }
     // Both cars braking or accelerating as hard as a car can, for `dt`.
-    let slack = GAP_TOLERANCE_M + 0.5 * (ACCEL_MAX_M_S2 + DECEL_MAX_M_S2) * dt * dt;
-    let gap_ok = |gap_then: f32, gap_now: f32, other: Option<f32>, closing_sign: f32| {
-        if gap_then >= SENSING_RANGE_M || gap_now >= SENSING_RANGE_M {
+    let slack = S::add(c.gap_tolerance, S::mul(S::mul(c.half_accel_span, dt), dt));
+    let gap_ok = |gap_then: S, gap_now: S, other: Option<S>, closing_sign: i8| {
+        if gap_then >= c.sensing_range || gap_now >= c.sensing_range {
             return true;
         }
         // The gap grows at (v_other − v_ego) ahead and (v_ego − v_other) behind.
-        let rate = other.map_or(0.0, |o| closing_sign * (o - p.ego_speed_m_s));
-        let unknown = if other.is_some() { 0.0 } else { super::frame::MAX_SPEED_M_S * dt };
-        (gap_now - gap_then - rate * dt).abs() <= slack + unknown
+        let rate = other.map_or(S::ZERO, |o| S::scale(S::sub(o, p.ego_speed_m_s), closing_sign));
+        let unknown = if other.is_some() { S::ZERO } else { S::mul(c.max_speed, dt) };
+        S::abs(S::sub(S::sub(gap_now, gap_then), S::mul(rate, dt))) <= S::add(slack, unknown)
     };
-    let ahead = gap_ok(p.front_m[1], f.front_m[1], p.speed_front_m_s, 1.0);
-    let behind = gap_ok(p.back_m[1], f.back_m[1], p.speed_back_m_s, -1.0);
+    let ahead = gap_ok(p.front_m[1], f.front_m[1], p.speed_front_m_s, 1);
+    let behind = gap_ok(p.back_m[1], f.back_m[1], p.speed_back_m_s, -1);
     if ahead && behind {
         Ok(())
     } else {
@@ -156,7 +130,8 @@ fn compare(p: &SensorFrame, f: &SensorFrame, ticks: u8) -> Result<(), Implausibl
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::example_frame;
+    use crate::frame::{example_frame, SensorFrame};
+    use crate::params::{SENSING_RANGE_M, TICK_S};
 
     /// `example_frame` one tick later, moved as its speeds say.
     fn next(f: &SensorFrame) -> SensorFrame {
@@ -253,5 +228,40 @@ mod tests {
         assert_eq!(p.check(&g), Ok(()));
         let h = SensorFrame { counter: 3, ..g };
         assert_eq!(p.check(&h), Err(Implausible::CounterJump));
+    }
+
+    #[test]
+    fn agrees_with_the_f32_check_away_from_its_thresholds() {
+        // A drive of consistent frames with jumps of every kind mixed in.
+        let (mut a, mut b) = (Plausibility::new(), Plausibility::<i32>::new());
+        let mut f = example_frame();
+        let mut rng = mdn_test_rng(7);
+        let mut disagreements = 0;
+        for i in 0..3000u32 {
+            let mut n = f;
+            n.counter = f.counter.wrapping_add(1 + u8::from(i % 97 == 0));
+            n.front_m[1] = (f.front_m[1] + (f.speed_front_m_s.unwrap_or(0.0) - f.ego_speed_m_s) * 0.1).clamp(0.5, 59.0);
+            n.back_m[1] = (f.back_m[1] - (f.speed_back_m_s.unwrap_or(0.0) - f.ego_speed_m_s) * 0.1).clamp(0.5, 59.0);
+            n.heading_dev_deg = (f.heading_dev_deg + (rng() - 0.5) * 4.0).clamp(-20.0, 20.0);
+            n.lane_dev_m = (f.lane_dev_m + (rng() - 0.5) * 0.2).clamp(-1.5, 1.5);
+            match i % 13 {
+                3 => n.front_m[1] = (n.front_m[1] + 6.0 * (rng() - 0.5)).clamp(0.5, 59.0),
+                7 => n.lane_dev_m += 3.0 * (rng() - 0.5),
+                _ => {}
+            }
+            let q = Frame::<i32>::from_frame(&n).unwrap();
+            if a.check(&n).is_ok() != b.check(&q).is_ok() {
+                disagreements += 1;
+            }
+            f = n;
+        }
+        assert!(disagreements <= 3, "{disagreements} of 3000 verdicts differ");
+    }
+
+    /// Uniform in [0, 1) from the workspace's test generator, for the
+    /// test's random walk.
+    fn mdn_test_rng(seed: u64) -> impl FnMut() -> f32 {
+        let mut rng = mdn_core::__test_rng::SplitMix64(seed);
+        move || rng.unit()
     }
 }

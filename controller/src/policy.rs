@@ -9,35 +9,40 @@
 //! states and the loader checks: a network with another input count does
 //! not compile into a controller.
 
-use super::frame::{FEATURES, SPEED_FEATURES};
+use crate::frame::{FEATURES, SPEED_FEATURES};
+use crate::scalar::Scalar;
 use mdn_core::fixed::{q16_from_f32, q16_to_f32, q32_to_f32, QNetwork, QScratch};
 use mdn_core::{Network, Scratch};
 
-/// The network's answer for one tick.
+/// The network's answer for one tick, in arithmetic `S` (variances in
+/// `S::Variance`: f32, or Q32 for the integer network).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Inference {
+pub struct Inference<S: Scalar = f32> {
     /// `(cos θ, sin θ)` of the MAP component's heading.
-    pub heading: [f32; 2],
+    pub heading: [S; 2],
     /// The MAP component's acceleration [m/s²] (speed-aware family only).
-    pub accel_m_s2: Option<f32>,
+    pub accel_m_s2: Option<S>,
     /// The mixture mean of the outputs (`(cos θ, sin θ, 0)` for the
     /// paper's family).
-    pub mean: [f32; 3],
+    pub mean: [S; 3],
     /// Explained, unexplained and total variance, summed over the outputs.
-    pub variances: [f32; 3],
+    pub variances: [S::Variance; 3],
 }
 
-/// A policy network the [`super::Controller`] can run.
-pub trait PolicyNet {
+/// A policy network the [`crate::Controller`] can run in arithmetic `S`:
+/// `S` features in, an [`Inference<S>`] out. The f32 [`Network`] runs in
+/// f32; the integer [`QNetwork`] runs in both: in Q16.16 with no
+/// conversion, and in f32 between two conversions.
+pub trait PolicyNet<S: Scalar = f32> {
     /// Its caller-owned activation memory.
     type Scratch;
     /// Fresh scratch.
     fn scratch() -> Self::Scratch;
     /// One evaluation on the first inputs of `features`, as many as the
     /// network has ([`FEATURES`] or [`SPEED_FEATURES`]; the controller passes
-    /// [`super::SensorFrame::speed_features`], whose first seven are the
+    /// [`crate::Frame::speed_features`], whose first seven are the
     /// paper's); `None` on an evaluator error or too few features.
-    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference>;
+    fn infer(&self, features: &[S], scratch: &mut Self::Scratch) -> Option<Inference<S>>;
 }
 
 /// Refuses, at compile time, a network whose sizes are no policy family's.
@@ -51,11 +56,11 @@ impl<const IN: usize, const D: usize> Family<IN, D> {
 }
 
 /// The first three of `v`, zero-padded.
-fn first3(v: &[f32]) -> [f32; 3] {
-    core::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0))
+fn first3<S: Scalar>(v: &[S]) -> [S; 3] {
+    core::array::from_fn(|i| v.get(i).copied().unwrap_or(S::ZERO))
 }
 
-impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet<f32>
     for Network<IN, H1, H2, K, D>
 {
     type Scratch = Scratch<H1, H2>;
@@ -79,7 +84,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     }
 }
 
-impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet<f32>
     for QNetwork<IN, H1, H2, K, D>
 {
     type Scratch = QScratch<H1, H2>;
@@ -101,6 +106,32 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean.map(q16_to_f32)),
             variances: [q32_to_f32(p.explained_sum()), q32_to_f32(p.unexplained_sum()), q32_to_f32(p.total_sum())],
+        })
+    }
+}
+
+/// The integer network in the integer tick: Q16.16 features in, the MAP
+/// heading (and acceleration) and the mixture mean in Q16.16 and the summed
+/// variances in Q32 out, with no conversion to float.
+impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> PolicyNet<i32>
+    for QNetwork<IN, H1, H2, K, D>
+{
+    type Scratch = QScratch<H1, H2>;
+
+    fn scratch() -> Self::Scratch {
+        QScratch::new()
+    }
+
+    fn infer(&self, features: &[i32], scratch: &mut Self::Scratch) -> Option<Inference<i32>> {
+        let () = Family::<IN, D>::CHECK;
+        let x: &[i32; IN] = features.get(..IN)?.try_into().ok()?;
+        let p = self.evaluate(x, scratch);
+        let map = p.map_prediction();
+        Some(Inference {
+            heading: [*map.first()?, *map.get(1)?],
+            accel_m_s2: map.get(2).copied(),
+            mean: first3(&p.mean),
+            variances: [p.explained_sum(), p.unexplained_sum(), p.total_sum()],
         })
     }
 }
@@ -143,15 +174,15 @@ pub struct Ensemble<B, const M: usize> {
     pub members: [B; M],
 }
 
-impl<B, const M: usize> PolicyNet for Ensemble<B, M>
+impl<B, const M: usize> PolicyNet<f32> for Ensemble<B, M>
 where
     B: core::ops::Deref,
-    B::Target: PolicyNet,
+    B::Target: PolicyNet<f32>,
 {
-    type Scratch = <B::Target as PolicyNet>::Scratch;
+    type Scratch = <B::Target as PolicyNet<f32>>::Scratch;
 
     fn scratch() -> Self::Scratch {
-        <B::Target as PolicyNet>::scratch()
+        <B::Target as PolicyNet<f32>>::scratch()
     }
 
     /// `None` if there is no member or any member fails.

@@ -1,6 +1,6 @@
 //! Arbitrary frame sequences through `Controller::tick` with the shipped f32
 //! network and its fixed-point twin, and through the integer tick
-//! `QController::tick`: every command is finite, |w| ≤ `W_MAX_DEG_S`,
+//! `QController::tick_input`: every command is finite, |w| ≤ `W_MAX_DEG_S`,
 //! 0 ≤ v ≤ `MAX_SPEED_M_S`, and the mode is learned exactly when the reason
 //! says the gate was clear.
 //!
@@ -56,10 +56,10 @@ fn run_integer(net: &QPaperNetwork, gate: Gate, records: &[u8]) {
     let mut c = QController::new(Some(net), gate);
     for r in records.chunks_exact(RECORD) {
         let f = frame(r);
-        let t = c.tick(QInput::of(&f.as_ref().map(QSensorFrame::from_frame)));
+        let t = c.tick_input(QInput::of(&f.as_ref().map(QSensorFrame::from_frame)));
         let cmd = t.command;
-        assert!(cmd.w.abs() <= q16(W_MAX_DEG_S), "{t:?}");
-        assert!((0..=q16(MAX_SPEED_M_S)).contains(&cmd.v), "{t:?}");
+        assert!(cmd.w_deg_s.abs() <= q16(W_MAX_DEG_S), "{t:?}");
+        assert!((0..=q16(MAX_SPEED_M_S)).contains(&cmd.v_m_s), "{t:?}");
         assert_eq!(t.mode == Mode::Learned, t.reason == Reason::Confident, "{t:?}");
     }
 }

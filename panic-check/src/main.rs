@@ -3,7 +3,7 @@
 //! This binary calls every public loading and evaluation function of
 //! `mdn-core` — f32 and fixed point, typed and run-time sized — and
 //! `Controller::tick` of the `no_std` controller (`ualfd-controller`) with an f32 and a
-//! fixed-point policy, and its integer tick `QController::tick`, every gate, and
+//! fixed-point policy, and its integer tick `QController::tick_input`, every gate, and
 //! a frame, a faulty one or none, and every function the C API (`ualfd-capi`)
 //! exports, with pointers to storage and outputs, on data the optimiser
 //! cannot see through (`core::hint::black_box`). The panic handler
@@ -146,10 +146,10 @@ fn main() -> ! {
     let _ = black_box(qcontroller.tick(black_box(None)));
     let mut icontroller = QController::new(black_box(Some(&*qnet)), gate);
     if let Some(Ok(q)) = frame.map(QSensorFrame::from_frame) {
-        let _ = black_box(icontroller.tick(black_box(QInput::Frame(&q))));
+        let _ = black_box(icontroller.tick_input(black_box(QInput::Frame(&q))));
     }
-    let _ = black_box(icontroller.tick(black_box(QInput::Faulty(FrameFault::NonFinite))));
-    let _ = black_box(icontroller.tick(black_box(QInput::Lost)));
+    let _ = black_box(icontroller.tick_input(black_box(QInput::Faulty(FrameFault::NonFinite))));
+    let _ = black_box(icontroller.tick_input(black_box(QInput::Lost)));
 
     c_api(bytes);
 

@@ -14,7 +14,7 @@ use mdn_core::__kernels as kernel;
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use mdn_core::{PaperNetwork, Scratch};
 use panic_semihosting as _;
-use ualfd_controller::fixed::{QController, QInput, QPolicyNet, QSensorFrame};
+use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::{heading_controller, Controller, Gate, PolicyNet, SensorFrame};
 
 use mdn_test_vectors::rng::SplitMix64;
@@ -44,7 +44,7 @@ static SPEED_REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/speed_r
 /// fixed-point network `q`, and through the integer controller tick with
 /// `q`, all behind UALfD's gate at `f`'s calibrated threshold; returns the
 /// ticks whose telemetry differs from the host's.
-fn replay_drive<F: PolicyNet, Q: PolicyNet + QPolicyNet>(
+fn replay_drive<F: PolicyNet, Q: PolicyNet + PolicyNet<i32>>(
     f: &F,
     q: &Q,
     threshold: Option<f32>,
@@ -52,7 +52,7 @@ fn replay_drive<F: PolicyNet, Q: PolicyNet + QPolicyNet>(
 ) -> u32 {
     let gate = Gate::UALFD.with_threshold(threshold);
     let mut cf = Controller::new(Some(f), gate);
-    let mut cq = Controller::new(Some(q), gate);
+    let mut cq = Controller::<Q, f32>::new(Some(q), gate);
     let mut ci = QController::new(Some(q), gate);
     let mut failures = 0u32;
     for (i, (frame, want_f32, want_fixed, want_integer)) in ticks.iter().enumerate() {
@@ -118,11 +118,11 @@ pub fn infer_fixed(x: &[i32; 7], scratch: &mut QScratch<256, 256>) -> QPredictio
 /// One integer controller tick with the paper family's fixed-point driving
 /// network: no floating-point operation inside (CI checks this function's
 /// soft-float build, as for [`infer_fixed`]; the WCET loop and the replay
-/// run the same `QController::tick`).
+/// run the same `QController::tick_input`).
 #[inline(never)]
 #[no_mangle]
 pub fn integer_tick(c: &mut QController<'_, QPaperNetwork>, input: QInput<'_>) -> ualfd_controller::fixed::QTelemetry {
-    c.tick(input)
+    c.tick_input(input)
 }
 
 /// [`infer_fixed`] with its scratch on the stack (for the stack figure).
@@ -305,7 +305,7 @@ fn wcet<N: PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
 /// [`wcet_with`] for the integer controller tick ([`integer_tick`]) around
 /// `net`.
 fn wcet_integer(syst: &mut SYST, net: &QPaperNetwork, gate: Gate) -> Wcet {
-    let mut scratch = <QPaperNetwork as QPolicyNet>::scratch();
+    let mut scratch = <QPaperNetwork as PolicyNet<i32>>::scratch();
     wcet_with(
         syst,
         || QController::new(Some(net), gate),
@@ -313,7 +313,7 @@ fn wcet_integer(syst: &mut SYST, net: &QPaperNetwork, gate: Gate) -> Wcet {
         |c, q| integer_tick(c, QInput::of(q)).variances.is_some(),
         |q| {
             if let Some(Ok(f)) = q {
-                core::hint::black_box(QPolicyNet::infer(net, &f.features(), &mut scratch));
+                core::hint::black_box(PolicyNet::<i32>::infer(net, &f.features(), &mut scratch));
             }
         },
     )

@@ -1,37 +1,36 @@
-//! The integer controller tick, for ECUs without an FPU: [`QController`]
-//! runs the whole tick of [`crate::Controller`] — frame screening,
-//! plausibility, lane-speed estimate, the integer network
-//! ([`mdn_core::fixed::QNetwork`]), the variance gate, the hold, the heading
-//! and safe controllers and dead reckoning — in integer arithmetic, so a
-//! soft-float build calls no floating-point routine in a tick
-//! (`qemu-cortex-m/check-no-float.sh` checks it).
+//! The integer controller tick, for ECUs without an FPU: the one
+//! [`crate::Controller`] in Q16.16 arithmetic (`i32` as Q16.16, see
+//! [`crate::scalar`]) with the integer network
+//! ([`mdn_core::fixed::QNetwork`]), so a soft-float build calls no
+//! floating-point routine in a tick (`qemu-cortex-m/check-no-float.sh`
+//! checks it).
 //!
 //! Units and formats: every physical value is Q16.16 in the f32
 //! controller's unit (m, m/s, m/s², deg, deg/s: [`q16`]); variances are Q32
-//! (`u64`), as the integer network gives them. Each function is the twin of
-//! an f32 one, named in its docs, and the tests compare them; where the
-//! integer and the f32 tick disagree, it is at a threshold that a value
-//! straddles after rounding (measured on the recorded drives:
-//! docs/fixed-point/README.md).
+//! (`u64`), as the integer network gives them. Where the integer and the
+//! f32 tick disagree, it is at a threshold that a value straddles after
+//! rounding (measured on the recorded drives: docs/fixed-point/README.md).
 //!
-//! | module | what |
-//! |---|---|
-//! | [`q16`] | Q16.16 multiply, divide, square root, sine, atan2, with error bounds |
-//! | [`frame`] | [`QSensorFrame`], its validation and features |
-//! | [`plausibility`] | [`QPlausibility`] |
-//! | [`control`] | heading and safe controllers, stopping envelope, [`QCommand`] |
-//! | [`policy`] | [`QPolicyNet`]: the integer network's MAP heading and variances |
-//! | [`controller`] | [`QController`], [`QInput`], [`QTelemetry`] |
+//! The names below are the integer instances of the generic types.
 
-pub mod control;
-pub mod controller;
-pub mod frame;
-pub mod plausibility;
-pub mod policy;
 pub mod q16;
 
-pub use control::QCommand;
-pub use controller::{QController, QInput, QTelemetry};
-pub use frame::QSensorFrame;
-pub use plausibility::QPlausibility;
-pub use policy::{QInference, QPolicyNet};
+use crate::frame::{Frame, Input};
+
+/// [`crate::Controller`] in Q16.16, with no floating-point operation in
+/// its tick.
+pub type QController<'n, N> = crate::Controller<'n, N, i32>;
+/// [`crate::SensorFrame`] in Q16.16 (value · 2^16): metres, degrees, m/s.
+pub type QSensorFrame = Frame<i32>;
+/// [`crate::Command`] in Q16.16.
+pub type QCommand = crate::Command<i32>;
+/// [`crate::Telemetry`] of the integer tick: Q16.16 command, Q32 variances.
+pub type QTelemetry = crate::Telemetry<i32>;
+/// [`crate::frame::Input`] of Q16.16 frames.
+pub type QInput<'f> = Input<'f, i32>;
+/// [`crate::Plausibility`] on Q16.16 frames.
+pub type QPlausibility = crate::Plausibility<i32>;
+/// [`crate::Inference`] of the integer network in the integer tick.
+pub type QInference = crate::Inference<i32>;
+/// [`crate::SENSING_RANGE_M`] in Q16.16.
+pub const SENSING_RANGE_Q16: i32 = q16::q16(crate::SENSING_RANGE_M);

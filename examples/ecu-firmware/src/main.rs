@@ -59,8 +59,8 @@ mod platform {
 #[cfg(not(target_abi = "eabihf"))]
 mod platform {
     use ualfd_controller::fixed::q16::q16;
+    use ualfd_controller::fixed::QController;
     pub use ualfd_controller::fixed::{QCommand as Command, QSensorFrame as Frame, QTelemetry as Telemetry};
-    use ualfd_controller::fixed::{QController, QInput};
     use ualfd_controller::Gate;
     /// The network this core runs.
     pub type Net = mdn_core::fixed::QPaperNetwork;
@@ -73,7 +73,7 @@ mod platform {
     }
     /// One tick; `None`: no frame arrived.
     pub fn tick(c: &mut QController<'static, Net>, frame: Option<&Frame>) -> Telemetry {
-        c.tick(frame.map_or(QInput::Lost, QInput::Frame))
+        c.tick(frame)
     }
     /// Stub: the frame the sensor interface delivers this tick (`None`: no
     /// frame arrived; a frame with invalid signals would be
@@ -84,13 +84,13 @@ mod platform {
         const AHEAD: i32 = q16(40.0);
         const BEHIND: i32 = q16(30.0);
         Some(Frame {
-            front: [CLEAR, AHEAD, CLEAR],
-            back: [CLEAR, BEHIND, CLEAR],
-            lane_dev: 0,
-            heading_dev: 0,
-            speed_front: Some(SPEED),
-            speed_back: Some(SPEED),
-            ego_speed: SPEED,
+            front_m: [CLEAR, AHEAD, CLEAR],
+            back_m: [CLEAR, BEHIND, CLEAR],
+            lane_dev_m: 0,
+            heading_dev_deg: 0,
+            speed_front_m_s: Some(SPEED),
+            speed_back_m_s: Some(SPEED),
+            ego_speed_m_s: SPEED,
             counter,
         })
     }

@@ -1,8 +1,8 @@
 //! Frames and telemetry as replay-file words (see `replay.rs`). `no_std`,
 //! so the Cortex-M firmware replays with this same code.
 
-use ualfd_controller::fixed::{QController, QInput, QPolicyNet, QSensorFrame, QTelemetry};
-use ualfd_controller::{Command, Mode, SensorFrame, Telemetry};
+use ualfd_controller::fixed::{QController, QInput, QSensorFrame, QTelemetry};
+use ualfd_controller::{Command, Mode, PolicyNet, SensorFrame, Telemetry};
 
 /// A frame as 14 words.
 pub fn frame_words(f: &SensorFrame) -> [u32; 14] {
@@ -54,12 +54,12 @@ pub fn telemetry_words(t: &Telemetry) -> [u32; 4] {
 
 /// The integer tick's mode, reason and Q16.16 command as 4 words.
 pub fn integer_telemetry_words(t: &QTelemetry) -> [u32; 4] {
-    [u32::from(t.mode == Mode::Safe), t.reason as u32, t.command.v as u32, t.command.w as u32]
+    [u32::from(t.mode == Mode::Safe), t.reason as u32, t.command.v_m_s as u32, t.command.w_deg_s as u32]
 }
 
 /// One integer tick on an f32 frame (`None`: lost), converted by
 /// [`QSensorFrame::from_frame`] first, as a sensor gateway would: how every
 /// replay (host, xtask, Cortex-M) feeds the integer controller.
-pub fn integer_tick<N: QPolicyNet>(c: &mut QController<'_, N>, frame: Option<&SensorFrame>) -> QTelemetry {
-    c.tick(QInput::of(&frame.map(QSensorFrame::from_frame)))
+pub fn integer_tick<N: PolicyNet<i32>>(c: &mut QController<'_, N>, frame: Option<&SensorFrame>) -> QTelemetry {
+    c.tick_input(QInput::of(&frame.map(QSensorFrame::from_frame)))
 }
