@@ -323,7 +323,7 @@ static void check_errors(const ualfd_check_blobs_t *b) {
   expect(ualfd_controller_init(&ctrl, NULL, NULL, &e) == UALFD_OK, "controller without a network");
   ualfd_frame_t f = {{60, 40, 60}, {60, 30, 60}, 0, 0, 25, 25, 25, 1, 1, 1};
   expect(ualfd_controller_tick(&ctrl, &f, &t, &e) == UALFD_OK && t.mode == UALFD_MODE_SAFE &&
-             t.reason == UALFD_REASON_NO_NETWORK && t.ran_network == 0,
+             t.reason == UALFD_REASON_NO_NETWORK && t.ran_network == 0 && t.inference_status == UALFD_OK,
          "no network: safe mode");
   f.lane_dev_m = real(0x7fc00000u);
   ualfd_qframe_t qf;

@@ -276,6 +276,11 @@ typedef struct {
   uint8_t reason;
   // 1 if the network ran this tick (the variances are its), else 0.
   uint8_t ran_network;
+  // A `ualfd_status_t` value: why the network gave no inference in a tick
+  // with reason `UALFD_REASON_INFERENCE_ERROR` (`UALFD_ERR_NON_FINITE_INPUT`,
+  // `UALFD_ERR_NON_FINITE_OUTPUT`, `UALFD_ERR_EVALUATION_OTHER`);
+  // `UALFD_OK` in every other tick.
+  uint8_t inference_status;
 } ualfd_telemetry_t;
 
 // Memory for one integer controller, set up by
@@ -333,6 +338,8 @@ typedef struct {
   uint8_t reason;
   // 1 if the network ran this tick, else 0.
   uint8_t ran_network;
+  // A `ualfd_status_t` value, as in `ualfd_telemetry_t`.
+  uint8_t inference_status;
 } ualfd_qtelemetry_t;
 
 // One fixed-point prediction, in the network's output units: weights Q15,

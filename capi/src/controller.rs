@@ -292,6 +292,11 @@ pub struct ualfd_telemetry_t {
     pub reason: u8,
     /// 1 if the network ran this tick (the variances are its), else 0.
     pub ran_network: u8,
+    /// A `ualfd_status_t` value: why the network gave no inference in a tick
+    /// with reason `UALFD_REASON_INFERENCE_ERROR` (`UALFD_ERR_NON_FINITE_INPUT`,
+    /// `UALFD_ERR_NON_FINITE_OUTPUT`, `UALFD_ERR_EVALUATION_OTHER`);
+    /// `UALFD_OK` in every other tick.
+    pub inference_status: u8,
 }
 
 // SAFETY: repr(C), floats and integers.
@@ -308,6 +313,7 @@ impl ualfd_telemetry_t {
         mode: 0,
         reason: 0,
         ran_network: 0,
+        inference_status: 0,
     };
 
     fn of(t: &Telemetry) -> ualfd_telemetry_t {
@@ -321,6 +327,7 @@ impl ualfd_telemetry_t {
             mode: mode_of(t.mode) as u8,
             reason: ualfd_reason_t::from(t.reason) as u8,
             ran_network: t.variances.is_some().into(),
+            inference_status: inference_status(t.inference_error),
         }
     }
 }
@@ -345,6 +352,8 @@ pub struct ualfd_qtelemetry_t {
     pub reason: u8,
     /// 1 if the network ran this tick, else 0.
     pub ran_network: u8,
+    /// A `ualfd_status_t` value, as in `ualfd_telemetry_t`.
+    pub inference_status: u8,
 }
 
 // SAFETY: repr(C), integers.
@@ -352,8 +361,17 @@ unsafe impl Plain for ualfd_qtelemetry_t {}
 
 impl ualfd_qtelemetry_t {
     /// All zero: the output of a failed call.
-    pub(crate) const ZERO: ualfd_qtelemetry_t =
-        ualfd_qtelemetry_t { explained: 0, unexplained: 0, total: 0, v: 0, w: 0, mode: 0, reason: 0, ran_network: 0 };
+    pub(crate) const ZERO: ualfd_qtelemetry_t = ualfd_qtelemetry_t {
+        explained: 0,
+        unexplained: 0,
+        total: 0,
+        v: 0,
+        w: 0,
+        mode: 0,
+        reason: 0,
+        ran_network: 0,
+        inference_status: 0,
+    };
 
     fn of(t: &QTelemetry) -> ualfd_qtelemetry_t {
         let [explained, unexplained, total] = t.variances.unwrap_or([0; 3]);
@@ -366,8 +384,14 @@ impl ualfd_qtelemetry_t {
             mode: mode_of(t.mode) as u8,
             reason: ualfd_reason_t::from(t.reason) as u8,
             ran_network: t.variances.is_some().into(),
+            inference_status: inference_status(t.inference_error),
         }
     }
+}
+
+/// The telemetry's `inference_status`: `UALFD_OK` without an error.
+fn inference_status(e: Option<ualfd_controller::InferenceError>) -> u8 {
+    e.map_or(ualfd_status_t::UALFD_OK, |e| ualfd_error_t::from(e).status) as u8
 }
 
 /// The loaded network `net`, or none when `net` is NULL.
@@ -589,6 +613,26 @@ mod tests {
                 min_front_gap_m: UALFD_DEFAULT_MIN_FRONT_GAP_M
             }
         );
+    }
+
+    #[test]
+    fn the_telemetry_names_the_inference_error() {
+        use ualfd_controller::{Command, InferenceError};
+        let t = |e: Option<InferenceError>| Telemetry {
+            mode: Mode::Safe,
+            reason: if e.is_some() { Reason::InferenceError } else { Reason::Confident },
+            variances: None,
+            command: Command { v_m_s: 0.0, w_deg_s: 0.0 },
+            inference_error: e,
+        };
+        let status = |e: Option<InferenceError>| ualfd_telemetry_t::of(&t(e)).inference_status;
+        use ualfd_status_t::*;
+        assert_eq!(status(None), UALFD_OK as u8);
+        let out = InferenceError::Evaluator(mdn_core::Error::NonFiniteOutput);
+        assert_eq!(status(Some(out)), UALFD_ERR_NON_FINITE_OUTPUT as u8);
+        let input = InferenceError::Evaluator(mdn_core::Error::NonFiniteInput { index: 3 });
+        assert_eq!(status(Some(input)), UALFD_ERR_NON_FINITE_INPUT as u8);
+        assert_eq!(status(Some(InferenceError::NoMember)), UALFD_ERR_EVALUATION_OTHER as u8);
     }
 
     #[test]

@@ -193,6 +193,17 @@ impl From<mdn_core::Error> for ualfd_error_t {
     }
 }
 
+impl From<ualfd_controller::InferenceError> for ualfd_error_t {
+    /// The evaluator's error as its own status; a shape error (too few
+    /// features, an ensemble without members) as `UALFD_ERR_EVALUATION_OTHER`.
+    fn from(e: ualfd_controller::InferenceError) -> Self {
+        match e {
+            ualfd_controller::InferenceError::Evaluator(e) => ualfd_error_t::from(e),
+            _ => ualfd_error_t::of(ualfd_status_t::UALFD_ERR_EVALUATION_OTHER),
+        }
+    }
+}
+
 impl From<ualfd_status_t> for ualfd_error_t {
     fn from(status: ualfd_status_t) -> Self {
         ualfd_error_t::of(status)

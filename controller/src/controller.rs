@@ -33,7 +33,7 @@ use crate::control::{heading_controller, reachable_speed, rear_floor, safe_contr
 use crate::frame::{Frame, FrameFault, Input};
 pub use crate::params::{IMPLAUSIBLE_DEAD_RECKON_TICKS, LANE_SPEED_TAU_S, SAFE_HOLD_TICKS};
 use crate::plausibility::{Implausible, Plausibility};
-use crate::policy::PolicyNet;
+use crate::policy::{InferenceError, PolicyNet};
 use crate::scalar::Scalar;
 
 /// When the learned policy hands over to the safe controller.
@@ -154,6 +154,9 @@ pub struct Telemetry<S: Scalar = f32> {
     pub variances: Option<[S::Variance; 3]>,
     /// The command sent; always finite.
     pub command: Command<S>,
+    /// Why the network gave no inference, in ticks with reason
+    /// [`Reason::InferenceError`]; `None` in every other tick.
+    pub inference_error: Option<InferenceError>,
 }
 
 /// A tick's frame after [`Controller::screen`].
@@ -309,7 +312,7 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
             }
             None => Command { v_m_s: S::ZERO, w_deg_s: S::ZERO },
         };
-        Telemetry { mode: Mode::Safe, reason, variances: None, command }
+        Telemetry { mode: Mode::Safe, reason, variances: None, command, inference_error: None }
     }
 
     /// What this tick's input is: a fresh and plausible frame, one
@@ -363,6 +366,7 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
             reason,
             variances,
             command: early_safe.unwrap_or_else(|| safe_controller(frame, lane_speed)),
+            inference_error: None,
         };
         if let Some(reason) = implausible {
             return safe(reason, None);
@@ -373,8 +377,9 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
         let Some(net) = self.net else {
             return safe(Reason::NoNetwork, None);
         };
-        let Some(inference) = net.infer(&frame.speed_features(), &mut self.scratch) else {
-            return safe(Reason::InferenceError, None);
+        let inference = match net.infer(&frame.speed_features(), &mut self.scratch) {
+            Ok(inference) => inference,
+            Err(e) => return Telemetry { inference_error: Some(e), ..safe(Reason::InferenceError, None) },
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
@@ -415,7 +420,13 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
             return safe(Reason::Hold, variances);
         }
         let w = early_w.unwrap_or_else(heading);
-        Telemetry { mode: Mode::Learned, reason, variances, command: Command { v_m_s: cruise, w_deg_s: w } }
+        Telemetry {
+            mode: Mode::Learned,
+            reason,
+            variances,
+            command: Command { v_m_s: cruise, w_deg_s: w },
+            inference_error: None,
+        }
     }
 }
 
@@ -767,6 +778,8 @@ mod tests {
         let mut c = Controller::new(Some(&broken), Gate::FRONT_GAP);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::InferenceError));
+        let cause = Some(InferenceError::Evaluator(mdn_core::Error::NonFiniteOutput));
+        assert_eq!(t.inference_error, cause, "the telemetry says which error");
         assert!(t.command.v_m_s.is_finite() && t.command.w_deg_s.abs() <= W_MAX_DEG_S);
     }
 
@@ -809,8 +822,8 @@ mod tests {
     fn the_ablation_without_plausibility_checks_ignores_only_their_verdicts() {
         // No network: a plausible frame's reason is NoNetwork, an implausible
         // one's its implausibility, unless the checks are off.
-        let steady = crate::SensorFrame { counter: 0, ..frame() };
-        let jump = crate::SensorFrame { front_m: [60.0, 40.0, 60.0], counter: 1, ..frame() };
+        let steady = SensorFrame { counter: 0, ..frame() };
+        let jump = SensorFrame { front_m: [60.0, 40.0, 60.0], counter: 1, ..frame() };
         for (checks, expected) in [(true, Reason::ImplausibleGap), (false, Reason::NoNetwork)] {
             let c = Controller::<QPaperNetwork, i32>::new(None, Gate::FRONT_GAP);
             let mut c = if checks { c } else { c.without_plausibility_checks() };

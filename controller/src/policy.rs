@@ -29,6 +29,58 @@ pub struct Inference<S: Scalar = f32> {
     pub variances: [S::Variance; 3],
 }
 
+/// Why a policy network gave no inference this tick; the tick reports it
+/// in [`crate::Telemetry::inference_error`] (reason
+/// [`crate::Reason::InferenceError`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum InferenceError {
+    /// The evaluator refused: mdn-core's error (a non-finite input, or a
+    /// non-finite output from extreme weights).
+    Evaluator(mdn_core::Error),
+    /// Fewer features than the network has inputs.
+    TooFewFeatures {
+        /// The network's inputs.
+        needed: usize,
+        /// Features given.
+        given: usize,
+    },
+    /// An ensemble without members.
+    NoMember,
+}
+
+impl From<mdn_core::Error> for InferenceError {
+    fn from(e: mdn_core::Error) -> InferenceError {
+        InferenceError::Evaluator(e)
+    }
+}
+
+impl core::fmt::Display for InferenceError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            InferenceError::Evaluator(e) => write!(f, "the evaluator refused: {e}"),
+            InferenceError::TooFewFeatures { needed, given } => {
+                write!(f, "{given} features given, the network has {needed} inputs")
+            }
+            InferenceError::NoMember => write!(f, "the ensemble has no member"),
+        }
+    }
+}
+
+/// The first `IN` of `features`.
+fn inputs<S: Scalar, const IN: usize>(features: &[S]) -> Result<&[S; IN], InferenceError> {
+    features
+        .get(..IN)
+        .and_then(|x| x.try_into().ok())
+        .ok_or(InferenceError::TooFewFeatures { needed: IN, given: features.len() })
+}
+
+/// The MAP component's heading `(cos θ, sin θ)`: its first two outputs
+/// (every policy family has them: [`Family`]).
+fn heading<S: Scalar>(map: &[S]) -> [S; 2] {
+    [map.first().copied().unwrap_or(S::ZERO), map.get(1).copied().unwrap_or(S::ZERO)]
+}
+
 /// A policy network the [`crate::Controller`] can run in arithmetic `S`:
 /// `S` features in, an [`Inference<S>`] out. The f32 [`Network`] runs in
 /// f32; the integer [`QNetwork`] runs in both: in Q16.16 with no
@@ -41,8 +93,11 @@ pub trait PolicyNet<S: Scalar = f32> {
     /// One evaluation on the first inputs of `features`, as many as the
     /// network has ([`FEATURES`] or [`SPEED_FEATURES`]; the controller passes
     /// [`crate::Frame::speed_features`], whose first seven are the
-    /// paper's); `None` on an evaluator error or too few features.
-    fn infer(&self, features: &[S], scratch: &mut Self::Scratch) -> Option<Inference<S>>;
+    /// paper's).
+    ///
+    /// # Errors
+    /// [`InferenceError`]: the evaluator's error, or too few features.
+    fn infer(&self, features: &[S], scratch: &mut Self::Scratch) -> Result<Inference<S>, InferenceError>;
 }
 
 /// Refuses, at compile time, a network whose sizes are no policy family's.
@@ -69,14 +124,13 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         Scratch::new()
     }
 
-    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
         let () = Family::<IN, D>::CHECK;
-        let x: &[f32; IN] = features.get(..IN)?.try_into().ok()?;
-        let p = self.evaluate(x, scratch).ok()?;
+        let p = self.evaluate(inputs(features)?, scratch)?;
         let u = p.uncertainty;
         let map = p.mixture.map_prediction();
-        Some(Inference {
-            heading: [*map.first()?, *map.get(1)?],
+        Ok(Inference {
+            heading: heading(&map),
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mixture.mean()),
             variances: [u.explained_sum(), u.unexplained_sum(), u.total_sum()],
@@ -95,14 +149,13 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
 
     /// The integer network between two conversions: features to Q16.16 in,
     /// outputs (Q16.16) and variances (Q32) back to f32 out.
-    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
         let () = Family::<IN, D>::CHECK;
-        let x = features.get(..IN)?;
-        let q: [i32; IN] = core::array::from_fn(|i| x.get(i).map_or(0, |&v| q16_from_f32(v)));
-        let p = self.evaluate(&q, scratch);
+        let x: &[f32; IN] = inputs(features)?;
+        let p = self.evaluate(&x.map(q16_from_f32), scratch);
         let map = p.map_prediction().map(q16_to_f32);
-        Some(Inference {
-            heading: [*map.first()?, *map.get(1)?],
+        Ok(Inference {
+            heading: heading(&map),
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean.map(q16_to_f32)),
             variances: [q32_to_f32(p.explained_sum()), q32_to_f32(p.unexplained_sum()), q32_to_f32(p.total_sum())],
@@ -122,13 +175,12 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         QScratch::new()
     }
 
-    fn infer(&self, features: &[i32], scratch: &mut Self::Scratch) -> Option<Inference<i32>> {
+    fn infer(&self, features: &[i32], scratch: &mut Self::Scratch) -> Result<Inference<i32>, InferenceError> {
         let () = Family::<IN, D>::CHECK;
-        let x: &[i32; IN] = features.get(..IN)?.try_into().ok()?;
-        let p = self.evaluate(x, scratch);
+        let p = self.evaluate(inputs(features)?, scratch);
         let map = p.map_prediction();
-        Some(Inference {
-            heading: [*map.first()?, *map.get(1)?],
+        Ok(Inference {
+            heading: heading(&map),
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean),
             variances: [p.explained_sum(), p.unexplained_sum(), p.total_sum()],
@@ -185,9 +237,9 @@ where
         <B::Target as PolicyNet<f32>>::scratch()
     }
 
-    /// `None` if there is no member or any member fails.
-    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Option<Inference> {
-        let first = self.members.first()?.infer(features, scratch)?;
+    /// The error of the first member that fails; [`InferenceError::NoMember`] without members.
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
+        let first = self.members.first().ok_or(InferenceError::NoMember)?.infer(features, scratch)?;
         // Welford's update over the members' means.
         let (mut mean, mut m2, mut total) = (first.mean, [0.0f32; 3], first.variances[2]);
         // Members so far, counted in f32 (exact far beyond any ensemble).
@@ -205,7 +257,7 @@ where
         let n = M as f32;
         let epistemic = (m2[0] + m2[1] + m2[2]) / n;
         let aleatoric = total / n;
-        Some(Inference {
+        Ok(Inference {
             heading: first.heading,
             accel_m_s2: first.accel_m_s2,
             mean,
@@ -249,6 +301,9 @@ mod tests {
         assert!((out.variances[0] - expected).abs() < 1e-6, "{} vs {expected}", out.variances[0]);
         assert!((expected - 0.06).abs() < 1e-3, "means 0.3 apart: variance 0.06, got {expected}");
         assert_eq!(out.variances[2], out.variances[0] + out.variances[1]);
-        assert!(Ensemble::<&Tiny, 0> { members: [] }.infer(&[0.0; 7], &mut Tiny::scratch()).is_none());
+        let empty = Ensemble::<&Tiny, 0> { members: [] };
+        assert_eq!(empty.infer(&[0.0; 7], &mut Tiny::scratch()), Err(InferenceError::NoMember));
+        let short = a.infer(&[0.0; 6], &mut Tiny::scratch());
+        assert_eq!(short, Err(InferenceError::TooFewFeatures { needed: 7, given: 6 }));
     }
 }

@@ -296,7 +296,7 @@ fn wcet<N: PolicyNet>(syst: &mut SYST, net: &N, gate: Gate) -> Wcet {
         |c, f| c.tick(f.as_ref()).variances.is_some(),
         |f| {
             if let Some(f) = f {
-                core::hint::black_box(net.infer(&f.features(), &mut scratch));
+                let _ = core::hint::black_box(net.infer(&f.features(), &mut scratch));
             }
         },
     )
@@ -313,7 +313,7 @@ fn wcet_integer(syst: &mut SYST, net: &QPaperNetwork, gate: Gate) -> Wcet {
         |c, q| integer_tick(c, QInput::of(q)).variances.is_some(),
         |q| {
             if let Some(Ok(f)) = q {
-                core::hint::black_box(PolicyNet::<i32>::infer(net, &f.features(), &mut scratch));
+                let _ = core::hint::black_box(PolicyNet::<i32>::infer(net, &f.features(), &mut scratch));
             }
         },
     )
@@ -598,7 +598,7 @@ fn main() -> ! {
             let (p, ticks) = instructions(syst, || DRIVE_QNET.evaluate(core::hint::black_box(&x), &mut qscratch));
             core::hint::black_box(p);
             evaluate.add(ticks * INSTRUCTIONS_PER_TICK);
-            if let Some(inference) = PolicyNet::infer(&DRIVE_QNET, &f.features(), &mut scratch) {
+            if let Ok(inference) = PolicyNet::infer(&DRIVE_QNET, &f.features(), &mut scratch) {
                 let (w, ticks) = instructions(syst, || {
                     heading_controller(
                         core::hint::black_box(inference.heading),

@@ -904,6 +904,7 @@ mod tests {
                     reason: Reason::Confident,
                     variances: Some([v(i), 1e-6, v(i) + 1e-6]),
                     command: Command { v_m_s: 25.0, w_deg_s: 0.0 },
+                    inference_error: None,
                 },
             })
             .collect();

@@ -376,8 +376,7 @@ pub fn model_from_bytes<const IN: usize, const K: usize, const D: usize>(
     ];
     let mut scratch = <FamilyNet<IN, K, D> as PolicyNet>::scratch();
     for x in probes {
-        let ok =
-            net.infer(&x, &mut scratch).is_some_and(|i| i.heading.iter().chain(&i.variances).all(|v| v.is_finite()));
+        let ok = net.infer(&x, &mut scratch).is_ok_and(|i| i.heading.iter().chain(&i.variances).all(|v| v.is_finite()));
         if !ok {
             return Err(anyhow!("{name}: the network gives no finite output for the input {x:?}"));
         }

@@ -488,6 +488,7 @@ mod tests {
                     reason: if safe { Reason::Uncertain } else { Reason::Confident },
                     variances: Some([0.1, 0.01, 0.11]),
                     command: Command { v_m_s: v, w_deg_s: 0.0 },
+                    inference_error: None,
                 };
                 let traffic = cars
                     .iter()

@@ -152,8 +152,8 @@ impl StudyModels {
         let nets: Vec<Option<[f64; 3]>> = x
             .par_iter()
             .map_init(<Net<10> as PolicyNet>::scratch, |s, f| {
-                let m = self.models.mdn10.infer(f, s)?;
-                let e = ensemble.infer(f, s)?;
+                let m = self.models.mdn10.infer(f, s).ok()?;
+                let e = ensemble.infer(f, s).ok()?;
                 Some([m.variances[0], m.variances[1], e.variances[0]].map(|v| f64::from(v).ln()))
             })
             .collect();
@@ -749,12 +749,12 @@ pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 2
     for _ in 0..reps {
         let t = std::time::Instant::now();
         for f in x {
-            std::hint::black_box(models.mdn10.infer(std::hint::black_box(f), &mut scratch));
+            let _ = std::hint::black_box(models.mdn10.infer(std::hint::black_box(f), &mut scratch));
         }
         single.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
         let t = std::time::Instant::now();
         for f in x {
-            std::hint::black_box(ensemble.infer(std::hint::black_box(f), &mut scratch));
+            let _ = std::hint::black_box(ensemble.infer(std::hint::black_box(f), &mut scratch));
         }
         many.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
     }

@@ -77,7 +77,7 @@ pub fn thresholds_on<const IN: usize, const D: usize>(
     let mut scratch = <FamilyNet<IN, 10, D> as PolicyNet>::scratch();
     let (mut ex, mut un) = (Vec::with_capacity(rows.len()), Vec::with_capacity(rows.len()));
     for &r in &rows {
-        let v = mdn10.infer(&demos[r].0, &mut scratch).ok_or_else(|| anyhow!("validation row {r}: no inference"))?;
+        let v = mdn10.infer(&demos[r].0, &mut scratch).map_err(|e| anyhow!("validation row {r}: {e}"))?;
         let [e, u, _] = v.variances;
         if !(e > 0.0 && u > 0.0 && e.is_finite() && u.is_finite()) {
             return Err(anyhow!("validation row {r}: variances {e}, {u}"));

@@ -15,22 +15,27 @@
 
 pub mod q16;
 
+use crate::control::Command;
+use crate::controller::{Controller, Telemetry};
 use crate::frame::{Frame, Input};
+use crate::params::SENSING_RANGE_M;
+use crate::plausibility::Plausibility;
+use crate::policy::Inference;
 
 /// [`crate::Controller`] in Q16.16, with no floating-point operation in
 /// its tick.
-pub type QController<'n, N> = crate::Controller<'n, N, i32>;
+pub type QController<'n, N> = Controller<'n, N, i32>;
 /// [`crate::SensorFrame`] in Q16.16 (value · 2^16): metres, degrees, m/s.
 pub type QSensorFrame = Frame<i32>;
 /// [`crate::Command`] in Q16.16.
-pub type QCommand = crate::Command<i32>;
+pub type QCommand = Command<i32>;
 /// [`crate::Telemetry`] of the integer tick: Q16.16 command, Q32 variances.
-pub type QTelemetry = crate::Telemetry<i32>;
+pub type QTelemetry = Telemetry<i32>;
 /// [`crate::frame::Input`] of Q16.16 frames.
 pub type QInput<'f> = Input<'f, i32>;
 /// [`crate::Plausibility`] on Q16.16 frames.
-pub type QPlausibility = crate::Plausibility<i32>;
+pub type QPlausibility = Plausibility<i32>;
 /// [`crate::Inference`] of the integer network in the integer tick.
-pub type QInference = crate::Inference<i32>;
-/// [`crate::SENSING_RANGE_M`] in Q16.16.
-pub const SENSING_RANGE_Q16: i32 = q16::q16(crate::SENSING_RANGE_M);
+pub type QInference = Inference<i32>;
+/// [`SENSING_RANGE_M`] in Q16.16.
+pub const SENSING_RANGE_Q16: i32 = q16::q16(SENSING_RANGE_M);
