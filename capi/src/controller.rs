@@ -432,7 +432,7 @@ pub unsafe extern "C" fn ualfd_controller_init(
     // SAFETY: the caller's promises, passed on.
     let r = unsafe {
         optional_net(net).and_then(|net| {
-            let gate = gate_or_default(gate, net.and_then(|n| n.safe_threshold))?;
+            let gate = gate_or_default(gate, net.and_then(|n| n.safe_threshold()))?;
             Ok(storage::put(ctrl, Controller::new(net, gate))?)
         })
     };
@@ -494,7 +494,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_init(
     // SAFETY: the caller's promises, passed on.
     let r = unsafe {
         optional_net(net).and_then(|net| {
-            let gate = gate_or_default(gate, crate::paper::ln_of_q32(net.and_then(|n| n.safe_threshold_q32)))?;
+            let gate = gate_or_default(gate, crate::paper::ln_of_q32(net.and_then(|n| n.safe_threshold_q32())))?;
             Ok(storage::put(ctrl, ualfd_controller::fixed::QController::new(net, gate))?)
         })
     };

@@ -81,7 +81,7 @@ pub unsafe extern "C" fn ualfd_net_info(
     unsafe {
         answer(out, detail, ualfd_net_info_t::ZERO, |out| {
             let n = storage::ready(net)?;
-            *out = ualfd_net_info_t::of(&n.meta, n.safe_threshold, None);
+            *out = ualfd_net_info_t::of(n.meta(), n.safe_threshold(), None);
             Ok(())
         })
     }
@@ -104,7 +104,8 @@ pub unsafe extern "C" fn ualfd_qnet_info(
     unsafe {
         answer(out, detail, ualfd_net_info_t::ZERO, |out| {
             let n = storage::ready(net)?;
-            *out = ualfd_net_info_t::of(&n.meta, crate::paper::ln_of_q32(n.safe_threshold_q32), n.safe_threshold_q32);
+            *out =
+                ualfd_net_info_t::of(n.meta(), crate::paper::ln_of_q32(n.safe_threshold_q32()), n.safe_threshold_q32());
             Ok(())
         })
     }

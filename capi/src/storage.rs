@@ -20,7 +20,6 @@ use crate::paper::{Net, QNet};
 use crate::status::{done, ualfd_error_t, ualfd_status_t};
 use core::mem::{align_of, size_of};
 use core::ptr::addr_of_mut;
-use mdn_core::blob::Metadata;
 use ualfd_controller::fixed::QController;
 use ualfd_controller::Controller;
 
@@ -121,28 +120,18 @@ pub trait InPlace {
 
 impl InPlace for Net {
     unsafe fn init_in_place(p: *mut Self) {
-        // SAFETY: `p` is valid for writes (the caller's promise). All-zero
-        // bytes are a valid value of every field but the two written next
-        // (f32 and u64 arrays); those get their empty values by raw pointer,
-        // before any reference to the network exists. `empty_fields_listed`
-        // below stops the build when a field is added.
-        unsafe {
-            p.write_bytes(0, 1);
-            addr_of_mut!((*p).safe_threshold).write(None);
-            addr_of_mut!((*p).meta).write(Metadata::UNTRAINED);
-        }
+        // SAFETY: `p` is valid for writes (the caller's promise), and all-zero
+        // bytes are a valid (empty) value of `mdn_core::Network`, which its
+        // docs guarantee and its tests keep true.
+        unsafe { p.write_bytes(0, 1) }
     }
 }
 
 impl InPlace for QNet {
     unsafe fn init_in_place(p: *mut Self) {
-        // SAFETY: as for `Net`: zero is valid for the integer arrays, and the
-        // two other fields are written by raw pointer.
-        unsafe {
-            p.write_bytes(0, 1);
-            addr_of_mut!((*p).safe_threshold_q32).write(None);
-            addr_of_mut!((*p).meta).write(Metadata::UNTRAINED);
-        }
+        // SAFETY: as for `Net`: `mdn_core::fixed::QNetwork` makes the same
+        // guarantee.
+        unsafe { p.write_bytes(0, 1) }
     }
 }
 
@@ -181,56 +170,6 @@ where
     slot.value.load(bytes)?;
     slot.set_ready();
     Ok(())
-}
-
-/// Lists every field of both networks without `..`: a new field fails this
-/// build until [`InPlace`] is checked for it.
-#[allow(dead_code)]
-fn empty_fields_listed(n: &Net, q: &QNet) {
-    let mdn_core::Network {
-        input_mean: _,
-        input_std: _,
-        output_mean: _,
-        output_std: _,
-        w1: _,
-        b1: _,
-        w2: _,
-        b2: _,
-        logit_w: _,
-        logit_b: _,
-        mean_w: _,
-        mean_b: _,
-        var_w: _,
-        var_b: _,
-        sigma_max: _,
-        safe_threshold: _,
-        meta: _,
-    } = n;
-    let mdn_core::fixed::QNetwork {
-        input_offset: _,
-        input_scale: _,
-        input_shift: _,
-        output_offset: _,
-        output_scale: _,
-        w1: _,
-        b1: _,
-        e1: _,
-        w2: _,
-        b2: _,
-        e2: _,
-        logit_w: _,
-        logit_b: _,
-        logit_e: _,
-        mean_w: _,
-        mean_b: _,
-        mean_e: _,
-        var_w: _,
-        var_b: _,
-        var_e: _,
-        sigma_max_q16: _,
-        safe_threshold_q32: _,
-        meta: _,
-    } = q;
 }
 
 /// `p` as a slot pointer: not null, aligned.

@@ -491,18 +491,24 @@ mod tests {
     /// A stop.
     const STOP: Command = Command { v_m_s: 0.0, w_deg_s: 0.0 };
 
-    use mdn_core::Network;
+    use mdn_core::{Network, NetworkParts};
 
     type Tiny = Network<7, 4, 4, 2, 2>;
 
     /// Two components with heading means (cos, sin) = (1, ±s): explained
     /// variance s² on the sin output, unexplained 2·σ_max·sigmoid(b).
     fn net(s: f32, var_bias: f32) -> Tiny {
-        let mut n = Tiny::zeroed();
-        n.mean_b = [[1.0, s], [1.0, -s]];
-        n.logit_b = [0.1, 0.0]; // component 0 is the MAP
-        n.var_b = [[var_bias; 2]; 2];
-        n
+        Tiny::from_parts(net_parts(s, var_bias)).unwrap()
+    }
+
+    /// The parts of [`net`].
+    fn net_parts(s: f32, var_bias: f32) -> NetworkParts<7, 4, 4, 2, 2> {
+        NetworkParts {
+            mean_b: [[1.0, s], [1.0, -s]],
+            logit_b: [0.1, 0.0], // component 0 is the MAP
+            var_b: [[var_bias; 2]; 2],
+            ..NetworkParts::zeroed()
+        }
     }
 
     use crate::frame::example_frame as frame;
@@ -771,10 +777,11 @@ mod tests {
         let mut c = Controller::<Tiny>::new(None, Gate::UALFD);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::NoNetwork));
-        let mut broken = net(0.1, -20.0);
-        broken.mean_w[0][0] = [f32::MAX; 2];
-        broken.b1 = [1.0; 4];
-        broken.w2[0] = [1.0; 4];
+        let mut p = net_parts(0.1, -20.0);
+        p.mean_w_tiled[0][0] = [f32::MAX; 2];
+        p.b1 = [1.0; 4];
+        p.w2_tiled[0] = [1.0; 4];
+        let broken = Tiny::from_parts(p).unwrap();
         let mut c = Controller::new(Some(&broken), Gate::FRONT_GAP);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::InferenceError));
@@ -786,20 +793,22 @@ mod tests {
     #[test]
     fn the_speed_aware_family_drives_at_its_acceleration() {
         // 10 features, outputs (cos θ, sin θ, acceleration): one component at +1.5 m/s².
-        let mut n = Network::<10, 4, 4, 1, 3>::zeroed();
-        n.mean_b = [[1.0, 0.0, 1.5]];
-        n.var_b = [[-20.0; 3]];
+        let speed = |accel_m_s2: f32| {
+            let p = NetworkParts { mean_b: [[1.0, 0.0, accel_m_s2]], var_b: [[-20.0; 3]], ..NetworkParts::zeroed() };
+            Network::<10, 4, 4, 1, 3>::from_parts(p).unwrap()
+        };
+        let n = speed(1.5);
         let mut c = Controller::new(Some(&n), Gate::FRONT_GAP);
         let f = frame(); // the ego at 11 m/s, a car 30 m ahead
         let t = c.tick(Some(&f));
         assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
         assert_eq!(t.command.v_m_s, reachable_speed(f.ego_speed_m_s + 0.15, f.ego_speed_m_s));
         // An acceleration beyond the car's is limited to it.
-        n.mean_b = [[1.0, 0.0, 40.0]];
+        let n = speed(40.0);
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, f.ego_speed_m_s + ACCEL_MAX_M_S2 * TICK_S);
         // Hard braking without a reason ahead is limited to comfortable braking.
-        n.mean_b = [[1.0, 0.0, -8.0]];
+        let n = speed(-8.0);
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&f));
         assert_eq!(t.command.v_m_s, f.ego_speed_m_s - DECEL_COMFORT_M_S2 * TICK_S);
         // The paper's family cruises at 90 km/h, reached within the car's limits.
@@ -809,7 +818,7 @@ mod tests {
         // 10 m/s car is ample and the gate stays open; behind a stopped car
         // 3 m ahead it is not.
         let close = SensorFrame { front_m: [60.0, 3.0, 60.0], speed_front_m_s: Some(0.0), ..f };
-        n.mean_b = [[1.0, 0.0, 1.5]];
+        let n = speed(1.5);
         let t = Controller::new(Some(&n), Gate::FRONT_GAP).tick(Some(&close));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::FrontGap));
     }

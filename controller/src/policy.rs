@@ -209,16 +209,16 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
 ///
 /// ```
 /// use ualfd_controller::{Ensemble, PolicyNet};
-/// use mdn_core::Network;
+/// use mdn_core::{Network, NetworkParts};
 /// type Tiny = Network<7, 4, 4, 1, 2>;
-/// let (mut a, mut b) = (Tiny::zeroed(), Tiny::zeroed());
-/// a.mean_b = [[1.0, 0.1]];
-/// b.mean_b = [[1.0, -0.1]];
+/// let member = |sin| Tiny::from_parts(NetworkParts { mean_b: [[1.0, sin]], ..NetworkParts::zeroed() });
+/// let (a, b) = (member(0.1)?, member(-0.1)?);
 /// let ensemble = Ensemble { members: [&a, &b] };
 /// let mut scratch = <Ensemble<&Tiny, 2> as PolicyNet>::scratch();
 /// let out = ensemble.infer(&[0.0; 7], &mut scratch).unwrap();
 /// assert!((out.variances[0] - 0.01).abs() < 1e-6); // the sin means differ by 0.2
 /// assert_eq!(out.heading, [1.0, 0.1]); // the first member's
+/// # Ok::<(), mdn_core::BlobError>(())
 /// ```
 #[derive(Clone, Copy, Debug)]
 pub struct Ensemble<B, const M: usize> {
@@ -273,10 +273,12 @@ mod tests {
     type Tiny = Network<7, 4, 4, 2, 2>;
 
     fn member(s: f32) -> Tiny {
-        let mut n = Tiny::zeroed();
-        n.mean_b = [[1.0, s], [1.0, s + 0.2]];
-        n.logit_b = [0.3, 0.0];
-        n
+        let p = mdn_core::NetworkParts {
+            mean_b: [[1.0, s], [1.0, s + 0.2]],
+            logit_b: [0.3, 0.0],
+            ..mdn_core::NetworkParts::zeroed()
+        };
+        Tiny::from_parts(p).unwrap()
     }
 
     #[test]

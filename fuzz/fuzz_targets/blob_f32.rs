@@ -20,7 +20,7 @@ fn check(data: &[u8]) {
         let header = *blob.header();
         let values: Vec<f32> = blob.values().collect();
         if let Ok(net) = DynNetwork::new(&header, &values) {
-            assert_eq!(net.scratch_len() > 0, true);
+            assert!(net.scratch_len() > 0);
         }
     }
     let mut net = Box::new(Small::zeroed());

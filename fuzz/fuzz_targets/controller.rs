@@ -76,7 +76,7 @@ fuzz_target!(|data: &[u8]| {
         n.load_into(include_bytes!("../../models/mdn_k10_fixed.blob")).unwrap();
         n
     });
-    let gate = [Gate::UALFD.with_threshold(f.safe_threshold), Gate::UALFD2, Gate::FRONT_GAP, Gate::AlwaysSafe]
+    let gate = [Gate::UALFD.with_threshold(f.safe_threshold()), Gate::UALFD2, Gate::FRONT_GAP, Gate::AlwaysSafe]
         [usize::from(g % 4)];
     run(&**f, gate, records);
     run(&**q, gate, records);

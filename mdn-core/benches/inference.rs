@@ -10,30 +10,31 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use mdn_core::__kernels::Isa;
+use mdn_core::blob::Section;
 use mdn_core::{PaperNetwork, Scratch};
 
 fn paper_network() -> Box<PaperNetwork> {
     // Deterministic, non-trivial weights (values do not change the timing:
     // the evaluator has no data-dependent branches in its kernels).
-    let mut net = Box::new(PaperNetwork::zeroed());
+    let mut net = Box::new(mdn_core::NetworkParts::zeroed());
     let mut rng = mdn_core::__test_rng::SplitMix64(0x1234_5678);
     let mut next = move || rng.uniform(-0.5, 0.5) * 0.15;
-    for w in net.w1.as_flattened_mut() {
+    for w in net.w1_tiled.as_flattened_mut() {
         *w = next() * 4.0;
     }
-    for w in net.w2.as_flattened_mut() {
+    for w in net.w2_tiled.as_flattened_mut() {
         *w = next();
     }
-    for w in net.logit_w.as_flattened_mut() {
+    for w in net.logit_w_tiled.as_flattened_mut() {
         *w = next();
     }
-    for w in net.mean_w.as_flattened_mut().as_flattened_mut() {
+    for w in net.mean_w_tiled.as_flattened_mut().as_flattened_mut() {
         *w = next();
     }
-    for w in net.var_w.as_flattened_mut().as_flattened_mut() {
+    for w in net.var_w_tiled.as_flattened_mut().as_flattened_mut() {
         *w = next();
     }
-    net
+    Box::new(PaperNetwork::from_parts(*net).unwrap())
 }
 
 /// The same forward pass as plain row-major loops with libm tanh: the
@@ -48,16 +49,17 @@ impl Naive {
         let rows = |w: &[f32], n: usize, m: usize| -> Vec<Vec<f32>> {
             (0..m).map(|i| (0..n).map(|j| w[tiled_index(n, m, j, i).unwrap()]).collect()).collect()
         };
-        let mut head_w = rows(net.logit_w.as_flattened(), 256, 10);
-        head_w.extend(rows(net.mean_w.as_flattened().as_flattened(), 256, 20));
-        head_w.extend(rows(net.var_w.as_flattened().as_flattened(), 256, 20));
-        let mut head_b = net.logit_b.to_vec();
-        head_b.extend(net.mean_b.as_flattened());
-        head_b.extend(net.var_b.as_flattened());
+        let s = |section| net.section(section);
+        let mut head_w = rows(s(Section::LogitW), 256, 10);
+        head_w.extend(rows(s(Section::MeanW), 256, 20));
+        head_w.extend(rows(s(Section::VarW), 256, 20));
+        let mut head_b = s(Section::LogitB).to_vec();
+        head_b.extend(s(Section::MeanB));
+        head_b.extend(s(Section::VarB));
         Naive {
             layers: vec![
-                (rows(net.w1.as_flattened(), 7, 256), net.b1.to_vec()),
-                (rows(net.w2.as_flattened(), 256, 256), net.b2.to_vec()),
+                (rows(s(Section::W1), 7, 256), s(Section::B1).to_vec()),
+                (rows(s(Section::W2), 256, 256), s(Section::B2).to_vec()),
                 (head_w, head_b),
             ],
         }
@@ -101,10 +103,20 @@ fn bench(c: &mut Criterion) {
     let h1 = [0.3f32; 256];
     let mut h2 = [0.0f32; 256];
     c.bench_function("dense_256x256", |b| {
-        b.iter(|| mdn_core::__kernels::dense(net.w2.as_flattened(), &net.b2, black_box(&h1), &mut h2))
+        b.iter(|| {
+            mdn_core::__kernels::dense(net.section(Section::W2), net.section(Section::B2), black_box(&h1), &mut h2)
+        })
     });
     c.bench_function("dense_256x256_scalar", |b| {
-        b.iter(|| mdn_core::__kernels::dense_with(Isa::Scalar, net.w2.as_flattened(), &net.b2, black_box(&h1), &mut h2))
+        b.iter(|| {
+            mdn_core::__kernels::dense_with(
+                Isa::Scalar,
+                net.section(Section::W2),
+                net.section(Section::B2),
+                black_box(&h1),
+                &mut h2,
+            )
+        })
     });
     println!("kernels detected: {:?}", Isa::detect());
 }

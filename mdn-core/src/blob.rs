@@ -239,23 +239,25 @@ pub enum Activation {
 }
 
 /// What the network was trained as; recorded for tools, not used by the
-/// evaluator.
+/// evaluator. `repr(u8)` with the header's codes as discriminants, so that a
+/// zero byte is `Untrained` (all-zero bytes are a valid network).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
+#[repr(u8)]
 pub enum ModelKind {
     /// Random or hand-set weights (tests, golden vectors).
-    Untrained,
+    Untrained = 0,
     /// Mixture density network, K ≥ 1.
-    Mdn,
+    Mdn = 1,
     /// Density network: an MDN with K = 1.
-    DensityNet,
+    DensityNet = 2,
     /// Squared-loss regression network stored as K = 1 whose variance head
     /// is meaningless (its weights are zero).
-    RegNet,
+    RegNet = 3,
     /// A density network trained with dropout for MC-dropout prediction
     /// (Kendall & Gal). `mdn-core` evaluates its deterministic pass; the
     /// trainer's `predict` samples dropout masks.
-    McDropout,
+    McDropout = 4,
 }
 
 impl ModelKind {

@@ -3,7 +3,9 @@
 //! A firmware's `build.rs` loads a blob (validating it exactly as at run
 //! time) and writes the expression with [`write_expr`] to a file in
 //! `OUT_DIR` (its example shows the build side); the firmware then holds the
-//! network in flash with no copy to RAM:
+//! network in flash with no copy to RAM, checked by the compiler (the
+//! expression builds it with the `const fn` [`Network::from_parts`], whose
+//! error stops the build):
 //! `static NET: mdn_core::Network<7, 256, 256, 10, 2> = include!(concat!(env!("OUT_DIR"), "/model.rs"));`.
 //! [`write_qexpr`] does the same for a fixed-point network.
 //!
@@ -14,14 +16,15 @@ use crate::blob::{Metadata, ModelKind};
 use crate::Network;
 use core::fmt::{self, Write};
 
-/// Writes `net` as a `::mdn_core::Network { .. }` expression.
+/// Writes `net` as a `::mdn_core::Network::from_parts(..)` expression for a
+/// `static` (an error of the checks is a compile error there).
 ///
 /// ```
 /// use mdn_core::{codegen, Network};
 ///
 /// // In build.rs: the blob (here written in place) validated as at run time …
-/// let mut source = Network::<2, 4, 4, 2, 1>::zeroed();
-/// source.mean_b = [[-1.0], [1.0]];
+/// let parts = mdn_core::NetworkParts { mean_b: [[-1.0], [1.0]], ..mdn_core::NetworkParts::zeroed() };
+/// let source = Network::<2, 4, 4, 2, 1>::from_parts(parts)?;
 /// let mut bytes = vec![0u8; source.blob_len()?];
 /// source.write_blob(&mut bytes)?;
 /// let mut net = Box::new(Network::<2, 4, 4, 2, 1>::zeroed());
@@ -29,7 +32,7 @@ use core::fmt::{self, Write};
 /// // … and written as a Rust expression, for `std::fs::write(out_dir.join("model.rs"), src)`.
 /// let mut src = String::new();
 /// codegen::write_expr(&net, &mut src)?;
-/// assert!(src.starts_with("::mdn_core::Network {"));
+/// assert!(src.starts_with("match ::mdn_core::Network::from_parts(::mdn_core::NetworkParts {"));
 /// assert!(src.contains("mean_b: [[-1.0,],\n[1.0,],\n],"));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
@@ -40,38 +43,39 @@ pub fn write_expr<W: Write, const IN: usize, const H1: usize, const H2: usize, c
     net: &Network<IN, H1, H2, K, D>,
     w: &mut W,
 ) -> fmt::Result {
-    w.write_str("::mdn_core::Network {\n")?;
-    field(w, "input_mean", &net.input_mean)?;
-    field(w, "input_std", &net.input_std)?;
-    field(w, "output_mean", &net.output_mean)?;
-    field(w, "output_std", &net.output_std)?;
-    matrix(w, "w1", &net.w1)?;
-    field(w, "b1", &net.b1)?;
-    matrix(w, "w2", &net.w2)?;
-    field(w, "b2", &net.b2)?;
-    matrix(w, "logit_w", &net.logit_w)?;
-    field(w, "logit_b", &net.logit_b)?;
-    w.write_str("mean_w: [")?;
-    for m in &net.mean_w {
+    w.write_str("match ::mdn_core::Network::from_parts(::mdn_core::NetworkParts {\n")?;
+    let p = net.to_parts();
+    field(w, "input_mean", &p.input_mean)?;
+    field(w, "input_std", &p.input_std)?;
+    field(w, "output_mean", &p.output_mean)?;
+    field(w, "output_std", &p.output_std)?;
+    matrix(w, "w1_tiled", &p.w1_tiled)?;
+    field(w, "b1", &p.b1)?;
+    matrix(w, "w2_tiled", &p.w2_tiled)?;
+    field(w, "b2", &p.b2)?;
+    matrix(w, "logit_w_tiled", &p.logit_w_tiled)?;
+    field(w, "logit_b", &p.logit_b)?;
+    w.write_str("mean_w_tiled: [")?;
+    for m in &p.mean_w_tiled {
         rows(w, m)?;
         w.write_str(",")?;
     }
     w.write_str("],\n")?;
-    matrix(w, "mean_b", &net.mean_b)?;
-    w.write_str("var_w: [")?;
-    for m in &net.var_w {
+    matrix(w, "mean_b", &p.mean_b)?;
+    w.write_str("var_w_tiled: [")?;
+    for m in &p.var_w_tiled {
         rows(w, m)?;
         w.write_str(",")?;
     }
     w.write_str("],\n")?;
-    matrix(w, "var_b", &net.var_b)?;
-    writeln!(w, "sigma_max: {:?}f32,", net.sigma_max)?;
-    match net.safe_threshold {
+    matrix(w, "var_b", &p.var_b)?;
+    writeln!(w, "sigma_max: {:?}f32,", p.sigma_max)?;
+    match p.safe_threshold {
         Some(t) => writeln!(w, "safe_threshold: Some({t:?}f32),")?,
         None => w.write_str("safe_threshold: None,\n")?,
     }
-    meta(w, &net.meta)?;
-    w.write_str("}\n")
+    meta(w, &p.meta)?;
+    w.write_str("}) {\nOk(net) => net,\nErr(_) => panic!(\"the network does not pass mdn-core's checks\"),\n}\n")
 }
 
 fn list<W: Write>(w: &mut W, v: &[f32]) -> fmt::Result {
@@ -119,9 +123,10 @@ fn meta<W: Write>(w: &mut W, m: &Metadata) -> fmt::Result {
     )
 }
 
-/// Writes a fixed-point network as a `::mdn_core::fixed::QNetwork { .. }`
-/// expression (integers print exactly), for a flash `static` like
-/// [`write_expr`].
+/// Writes a fixed-point network as a
+/// `::mdn_core::fixed::QNetwork::from_parts(..)` expression (integers print
+/// exactly), for a flash `static` like [`write_expr`]: the compiler runs the
+/// loader's checks, the overflow bound included.
 ///
 /// # Errors
 /// Only those of the writer.
@@ -129,23 +134,28 @@ pub fn write_qexpr<W: Write, const IN: usize, const H1: usize, const H2: usize, 
     net: &crate::fixed::QNetwork<IN, H1, H2, K, D>,
     w: &mut W,
 ) -> fmt::Result {
-    w.write_str("::mdn_core::fixed::QNetwork {\n")?;
+    let p = net.to_parts();
+    w.write_str("match ::mdn_core::fixed::QNetwork::from_parts(::mdn_core::fixed::QNetworkParts {\n")?;
     writeln!(
         w,
         "input_offset: {:?},\ninput_scale: {:?},\ninput_shift: {:?},",
-        net.input_offset, net.input_scale, net.input_shift
+        p.input_offset, p.input_scale, p.input_shift
     )?;
-    writeln!(w, "output_offset: {:?},\noutput_scale: {:?},", net.output_offset, net.output_scale)?;
-    writeln!(w, "w1: {:?},\nb1: {:?},\ne1: {:?},", net.w1, net.b1, net.e1)?;
-    writeln!(w, "w2: {:?},\nb2: {:?},\ne2: {:?},", net.w2, net.b2, net.e2)?;
-    writeln!(w, "logit_w: {:?},\nlogit_b: {:?},\nlogit_e: {:?},", net.logit_w, net.logit_b, net.logit_e)?;
-    writeln!(w, "mean_w: {:?},\nmean_b: {:?},\nmean_e: {:?},", net.mean_w, net.mean_b, net.mean_e)?;
-    writeln!(w, "var_w: {:?},\nvar_b: {:?},\nvar_e: {:?},", net.var_w, net.var_b, net.var_e)?;
-    writeln!(w, "sigma_max_q16: {},", net.sigma_max_q16)?;
-    match net.safe_threshold_q32 {
+    writeln!(w, "output_offset: {:?},\noutput_scale: {:?},", p.output_offset, p.output_scale)?;
+    writeln!(w, "w1_output_major: {:?},\nb1: {:?},\ne1: {:?},", p.w1_output_major, p.b1, p.e1)?;
+    writeln!(w, "w2_output_major: {:?},\nb2: {:?},\ne2: {:?},", p.w2_output_major, p.b2, p.e2)?;
+    writeln!(
+        w,
+        "logit_w_output_major: {:?},\nlogit_b: {:?},\nlogit_e: {:?},",
+        p.logit_w_output_major, p.logit_b, p.logit_e
+    )?;
+    writeln!(w, "mean_w_output_major: {:?},\nmean_b: {:?},\nmean_e: {:?},", p.mean_w_output_major, p.mean_b, p.mean_e)?;
+    writeln!(w, "var_w_output_major: {:?},\nvar_b: {:?},\nvar_e: {:?},", p.var_w_output_major, p.var_b, p.var_e)?;
+    writeln!(w, "sigma_max_q16: {},", p.sigma_max_q16)?;
+    match p.safe_threshold_q32 {
         Some(t) => writeln!(w, "safe_threshold_q32: Some({t}),")?,
         None => w.write_str("safe_threshold_q32: None,\n")?,
     }
-    meta(w, &net.meta)?;
-    w.write_str("}\n")
+    meta(w, &p.meta)?;
+    w.write_str("}) {\nOk(net) => net,\nErr(_) => panic!(\"the network does not pass mdn-core's checks\"),\n}\n")
 }

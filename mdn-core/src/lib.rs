@@ -60,6 +60,7 @@ pub mod layout;
 mod mixture;
 mod network;
 mod normalise;
+mod parts;
 mod test_rng;
 
 pub use blob::Blob;
@@ -68,6 +69,7 @@ pub use error::{BlobError, Buffer, Dim, Error, Field};
 pub use mixture::{ComponentSplit, Mixture, Uncertainty};
 pub use network::{Network, Prediction, Scratch};
 pub use normalise::{z_score, NORM_CLAMP};
+pub use parts::NetworkParts;
 
 /// Not part of the API, and not covered by semantic versioning: the dense
 /// kernels on their own, for per-stage instruction counts (the `qemu-cortex-m`

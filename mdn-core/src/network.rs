@@ -3,7 +3,52 @@
 use crate::blob::{self, Blob, Dims, Header, Metadata, SECTION_COUNT};
 use crate::forward::{forward, Buffers, Params};
 use crate::mixture::{Mixture, Uncertainty};
+use crate::parts::NetworkParts;
 use crate::{BlobError, DynPrediction, Error};
+
+/// An `Option<T>` whose all-zero bytes are `None`: a flag and a value (the
+/// value is zero when the flag is clear), so that all-zero bytes are a
+/// valid network.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Optional<T> {
+    set: bool,
+    value: T,
+}
+
+impl<T: Copy> Optional<T> {
+    /// The option.
+    pub(crate) const fn get(self) -> Option<T> {
+        if self.set {
+            Some(self.value)
+        } else {
+            None
+        }
+    }
+}
+
+impl Optional<f32> {
+    /// None.
+    pub(crate) const NONE: Self = Optional { set: false, value: 0.0 };
+    /// `o`, stored.
+    pub(crate) const fn of(o: Option<f32>) -> Self {
+        match o {
+            Some(value) => Optional { set: true, value },
+            None => Self::NONE,
+        }
+    }
+}
+
+impl Optional<u64> {
+    /// None.
+    pub(crate) const NONE: Self = Optional { set: false, value: 0 };
+    /// `o`, stored.
+    pub(crate) const fn of(o: Option<u64>) -> Self {
+        match o {
+            Some(value) => Optional { set: true, value },
+            None => Self::NONE,
+        }
+    }
+}
 
 /// A Mixture Density Network `IN → H1 → H2 → (K logits, K·D means, K·D raw
 /// variances)` with tanh hidden layers, all sizes fixed at compile time.
@@ -11,48 +56,57 @@ use crate::{BlobError, DynPrediction, Error};
 /// The paper's network is `Network<7, 256, 256, 10, 2>`:
 /// [`Network::PARAMETERS`] = 80 690 weights, 322 760 bytes as f32.
 ///
-/// Weights are plain `pub` arrays holding each layer's `inputs × outputs`
-/// weights in the tiled layout of [`crate::layout`] (address one with
-/// [`crate::layout::tiled_index`]; the array shapes only fix the sizes), so a
-/// network can live in a `static` in flash (see [`crate::codegen`]) or be loaded at run time into caller-owned memory with
-/// [`Network::load_into`]. The evaluator guards its outputs, so even
-/// hand-written non-finite weights cannot make it return NaN.
+/// The storage is private, so every network passed the loader's checks. A
+/// network is loaded at run time into caller-owned memory with
+/// [`Network::load_into`], lives in a `static` in flash (see
+/// [`crate::codegen`], whose expressions the compiler checks through
+/// [`Network::from_parts`]), or is built from [`crate::NetworkParts`] (the
+/// same checks). The weights are read back in their stored, tiled layout
+/// ([`Network::section`], [`Network::to_parts`]; [`crate::layout`] says
+/// where each weight is). The evaluator also guards its outputs, so no
+/// weights make it return NaN.
+///
+/// All-zero bytes are a valid (empty) value of this type: zero weights,
+/// zero normalisation, no threshold, untrained provenance (it evaluates
+/// without panicking, but no blob holds it). Caller-owned storage can be
+/// made valid in place so, before [`Network::load_into`] fills it (the C
+/// API does); a test keeps this true.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Network<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> {
     /// Mean of each raw input feature (z-score).
-    pub input_mean: [f32; IN],
+    pub(crate) input_mean: [f32; IN],
     /// Standard deviation of each raw input feature (> 0).
-    pub input_std: [f32; IN],
+    pub(crate) input_std: [f32; IN],
     /// Output de-normalisation mean (0 when outputs were not normalised).
-    pub output_mean: [f32; D],
+    pub(crate) output_mean: [f32; D],
     /// Output de-normalisation std (1 when outputs were not normalised).
-    pub output_std: [f32; D],
+    pub(crate) output_std: [f32; D],
     /// First layer weights (`IN × H1`, tiled).
-    pub w1: [[f32; H1]; IN],
+    pub(crate) w1: [[f32; H1]; IN],
     /// First layer biases.
-    pub b1: [f32; H1],
+    pub(crate) b1: [f32; H1],
     /// Second layer weights (`H1 × H2`, tiled).
-    pub w2: [[f32; H2]; H1],
+    pub(crate) w2: [[f32; H2]; H1],
     /// Second layer biases.
-    pub b2: [f32; H2],
+    pub(crate) b2: [f32; H2],
     /// Mixture-logit head weights (`H2 × K`, tiled).
-    pub logit_w: [[f32; K]; H2],
+    pub(crate) logit_w: [[f32; K]; H2],
     /// Mixture-logit head biases.
-    pub logit_b: [f32; K],
+    pub(crate) logit_b: [f32; K],
     /// Mean head weights (`H2 × K·D`, tiled; output `k·D + d` is μ_kd).
-    pub mean_w: [[[f32; D]; K]; H2],
+    pub(crate) mean_w: [[[f32; D]; K]; H2],
     /// Mean head biases.
-    pub mean_b: [[f32; D]; K],
+    pub(crate) mean_b: [[f32; D]; K],
     /// Raw-variance head weights (`H2 × K·D`, tiled, like `mean_w`).
-    pub var_w: [[[f32; D]; K]; H2],
+    pub(crate) var_w: [[[f32; D]; K]; H2],
     /// Raw-variance head biases.
-    pub var_b: [[f32; D]; K],
+    pub(crate) var_b: [[f32; D]; K],
     /// σ_max of paper eq. 3 (normalised units).
-    pub sigma_max: f32,
+    pub(crate) sigma_max: f32,
     /// Calibrated safe-mode threshold on ln(explained variance), if any.
-    pub safe_threshold: Option<f32>,
+    pub(crate) safe_threshold: Optional<f32>,
     /// Provenance from the blob.
-    pub meta: Metadata,
+    pub(crate) meta: Metadata,
 }
 
 /// Caller-owned activation memory for one evaluation: `4 · (H1 + H2)` bytes
@@ -116,9 +170,129 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             var_w: [[[0.0; D]; K]; H2],
             var_b: [[0.0; D]; K],
             sigma_max: 5.0,
-            safe_threshold: None,
+            safe_threshold: Optional::<f32>::NONE,
             meta: Metadata::UNTRAINED,
         }
+    }
+
+    /// The network of `parts`, if they pass the loader's checks (σ_max
+    /// finite and > 0, a finite threshold, every value finite, both
+    /// standard deviations > 0). A `const fn`, so that a flash `static`
+    /// built from parts ([`crate::codegen`]) is checked by the compiler.
+    ///
+    /// ```
+    /// use mdn_core::{BlobError, Field, Network, NetworkParts};
+    /// let parts = NetworkParts::<2, 4, 4, 2, 1> { mean_b: [[-1.0], [1.0]], ..NetworkParts::zeroed() };
+    /// let net = Network::from_parts(parts.clone())?;
+    /// assert_eq!(net.to_parts(), parts);
+    /// let bad = NetworkParts::<2, 4, 4, 2, 1> { input_std: [1.0, 0.0], ..NetworkParts::zeroed() };
+    /// assert!(matches!(Network::from_parts(bad), Err(BlobError::InvalidField(Field::NormStd { index: 1, .. }))));
+    /// # Ok::<(), BlobError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The loader's error for the first failed check.
+    pub const fn from_parts(parts: NetworkParts<IN, H1, H2, K, D>) -> Result<Self, BlobError> {
+        if let Err(e) = parts.check() {
+            return Err(e);
+        }
+        let NetworkParts {
+            input_mean,
+            input_std,
+            output_mean,
+            output_std,
+            w1_tiled,
+            b1,
+            w2_tiled,
+            b2,
+            logit_w_tiled,
+            logit_b,
+            mean_w_tiled,
+            mean_b,
+            var_w_tiled,
+            var_b,
+            sigma_max,
+            safe_threshold,
+            meta,
+        } = parts;
+        Ok(Network {
+            input_mean,
+            input_std,
+            output_mean,
+            output_std,
+            w1: w1_tiled,
+            b1,
+            w2: w2_tiled,
+            b2,
+            logit_w: logit_w_tiled,
+            logit_b,
+            mean_w: mean_w_tiled,
+            mean_b,
+            var_w: var_w_tiled,
+            var_b,
+            sigma_max,
+            safe_threshold: Optional::<f32>::of(safe_threshold),
+            meta,
+        })
+    }
+
+    /// A copy of the storage ([`Network::from_parts`] gives the network back).
+    pub fn to_parts(&self) -> NetworkParts<IN, H1, H2, K, D> {
+        NetworkParts {
+            input_mean: self.input_mean,
+            input_std: self.input_std,
+            output_mean: self.output_mean,
+            output_std: self.output_std,
+            w1_tiled: self.w1,
+            b1: self.b1,
+            w2_tiled: self.w2,
+            b2: self.b2,
+            logit_w_tiled: self.logit_w,
+            logit_b: self.logit_b,
+            mean_w_tiled: self.mean_w,
+            mean_b: self.mean_b,
+            var_w_tiled: self.var_w,
+            var_b: self.var_b,
+            sigma_max: self.sigma_max,
+            safe_threshold: self.safe_threshold.get(),
+            meta: self.meta,
+        }
+    }
+
+    /// Mean of each raw input feature (the z-score's).
+    pub const fn input_mean(&self) -> &[f32; IN] {
+        &self.input_mean
+    }
+
+    /// Standard deviation of each raw input feature (> 0).
+    pub const fn input_std(&self) -> &[f32; IN] {
+        &self.input_std
+    }
+
+    /// Output de-normalisation mean.
+    pub const fn output_mean(&self) -> &[f32; D] {
+        &self.output_mean
+    }
+
+    /// Output de-normalisation std (> 0).
+    pub const fn output_std(&self) -> &[f32; D] {
+        &self.output_std
+    }
+
+    /// σ_max of paper eq. 3 (normalised units).
+    pub const fn sigma_max(&self) -> f32 {
+        self.sigma_max
+    }
+
+    /// The calibrated safe-mode threshold on ln(explained variance), if the
+    /// blob has one.
+    pub const fn safe_threshold(&self) -> Option<f32> {
+        self.safe_threshold.get()
+    }
+
+    /// Provenance from the blob.
+    pub const fn meta(&self) -> &Metadata {
+        &self.meta
     }
 
     /// Header describing this network.
@@ -127,7 +301,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             dims: Self::DIMS,
             activation: blob::Activation::Tanh,
             sigma_max: self.sigma_max,
-            safe_threshold: self.safe_threshold,
+            safe_threshold: self.safe_threshold.get(),
             meta: self.meta,
         }
     }
@@ -142,8 +316,9 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// use mdn_core::{BlobError, Network};
     ///
     /// // A blob, as the trainer would write it (here: of a hand-set network).
-    /// let mut source = Network::<2, 4, 4, 2, 1>::zeroed();
-    /// source.mean_b = [[-1.0], [1.0]];
+    /// use mdn_core::NetworkParts;
+    /// let parts = NetworkParts { mean_b: [[-1.0], [1.0]], ..NetworkParts::zeroed() };
+    /// let source = Network::<2, 4, 4, 2, 1>::from_parts(parts)?;
     /// let mut bytes = vec![0u8; source.blob_len()?];
     /// source.write_blob(&mut bytes)?;
     ///
@@ -173,7 +348,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             }
         }
         self.sigma_max = h.sigma_max;
-        self.safe_threshold = h.safe_threshold;
+        self.safe_threshold = Optional::<f32>::of(h.safe_threshold);
         self.meta = h.meta;
         Ok(())
     }
@@ -309,6 +484,82 @@ mod tests {
     use crate::layout::tiled_index;
 
     type Tiny = Network<2, 3, 4, 2, 1>;
+
+    #[test]
+    #[allow(unsafe_code)]
+    fn all_zero_bytes_are_an_empty_network() {
+        // SAFETY: this is the guarantee the type documents; the test keeps it
+        // true (a field whose zero bytes are no value would read as another).
+        let net: Box<Tiny> = unsafe { Box::new_zeroed().assume_init() };
+        let zero = NetworkParts { input_std: [0.0; 2], output_std: [0.0; 1], sigma_max: 0.0, ..NetworkParts::zeroed() };
+        assert_eq!(net.to_parts(), zero);
+        assert_eq!((net.safe_threshold(), *net.meta()), (None, Metadata::UNTRAINED));
+        type Q = crate::fixed::QNetwork<2, 3, 4, 2, 1>;
+        // SAFETY: as above, for the fixed-point network.
+        let q: Box<Q> = unsafe { Box::new_zeroed().assume_init() };
+        let parts = q.to_parts();
+        assert_eq!((parts.safe_threshold_q32, parts.meta, parts.sigma_max_q16), (None, Metadata::UNTRAINED, 0));
+        assert!(parts.input_scale.iter().chain(parts.b1.iter()).all(|&v| v == 0));
+    }
+
+    #[test]
+    fn from_parts_agrees_with_the_loader() {
+        // Each change breaks one check; from_parts and the loader (through a
+        // blob written without the writer's checks) name the same error.
+        let breaks: [fn(&mut NetworkParts<2, 3, 4, 2, 1>); 5] = [
+            |p| p.b2[1] = f32::NAN,
+            |p| p.w2_tiled[0][2] = f32::INFINITY,
+            |p| p.input_std[1] = 0.0,
+            |p| p.output_std[0] = -2.0,
+            |p| p.sigma_max = -1.0,
+        ];
+        for (i, change) in breaks.iter().enumerate() {
+            let mut p = NetworkParts::zeroed();
+            p.mean_b = [[0.5], [-0.5]];
+            change(&mut p);
+            let from_parts = Tiny::from_parts(p.clone()).unwrap_err();
+            let header = Header {
+                dims: Tiny::DIMS,
+                activation: blob::Activation::Tanh,
+                sigma_max: p.sigma_max.max(1.0),
+                safe_threshold: None,
+                meta: p.meta,
+            };
+            let values: Vec<f32> = [
+                &p.input_mean[..],
+                &p.input_std,
+                &p.output_mean,
+                &p.output_std,
+                p.w1_tiled.as_flattened(),
+                &p.b1,
+                p.w2_tiled.as_flattened(),
+                &p.b2,
+                p.logit_w_tiled.as_flattened(),
+                &p.logit_b,
+                p.mean_w_tiled.as_flattened().as_flattened(),
+                p.mean_b.as_flattened(),
+                p.var_w_tiled.as_flattened().as_flattened(),
+                p.var_b.as_flattened(),
+            ]
+            .concat();
+            let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
+            if p.sigma_max > 0.0 {
+                // The writer would refuse the values; write them unchecked.
+                let payload = values.len() * 4;
+                blob::write_frame(&header, blob::FORMAT_VERSION, payload, &mut bytes, |out| {
+                    for (c, v) in out.chunks_exact_mut(4).zip(&values) {
+                        c.copy_from_slice(&v.to_le_bytes());
+                    }
+                    Ok(())
+                })
+                .unwrap();
+                let loaded = Tiny::zeroed().load_into(&bytes).unwrap_err();
+                assert_eq!(from_parts, loaded, "change {i}");
+            } else {
+                assert_eq!(from_parts, BlobError::InvalidField(crate::Field::SigmaMax { value: -1.0 }), "change {i}");
+            }
+        }
+    }
 
     #[test]
     fn sizes_of_the_paper_network() {

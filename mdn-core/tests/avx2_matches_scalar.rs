@@ -6,7 +6,7 @@
 
 use mdn_core::__kernels::{dense_tanh_with, dense_with, evaluate_with, Isa};
 use mdn_core::__test_rng::SplitMix64;
-use mdn_core::{Network, Scratch};
+use mdn_core::{Network, NetworkParts, Scratch};
 
 /// The workspace's test generator, with the draws these tests need.
 struct Rng(SplitMix64);
@@ -146,19 +146,19 @@ fn random_network<const IN: usize, const H1: usize, const H2: usize, const K: us
     seed: u64,
 ) -> Box<Network<IN, H1, H2, K, D>> {
     let mut rng = Rng::new(seed);
-    let mut net = Box::new(Network::<IN, H1, H2, K, D>::zeroed());
+    let mut p = Box::new(NetworkParts::<IN, H1, H2, K, D>::zeroed());
     let mut fill = |w: &mut [f32], scale: f32| w.iter_mut().for_each(|v| *v = rng.value() * scale);
-    fill(net.w1.as_flattened_mut(), 1.0);
-    fill(&mut net.b1, 0.5);
-    fill(net.w2.as_flattened_mut(), 2.0 / (H1 as f32).sqrt());
-    fill(&mut net.b2, 0.5);
-    fill(net.logit_w.as_flattened_mut(), 2.0 / (H2 as f32).sqrt());
-    fill(&mut net.logit_b, 1.0);
-    fill(net.mean_w.as_flattened_mut().as_flattened_mut(), 1.0);
-    fill(net.mean_b.as_flattened_mut(), 1.0);
-    fill(net.var_w.as_flattened_mut().as_flattened_mut(), 1.0);
-    fill(net.var_b.as_flattened_mut(), 1.0);
-    net
+    fill(p.w1_tiled.as_flattened_mut(), 1.0);
+    fill(&mut p.b1, 0.5);
+    fill(p.w2_tiled.as_flattened_mut(), 2.0 / (H1 as f32).sqrt());
+    fill(&mut p.b2, 0.5);
+    fill(p.logit_w_tiled.as_flattened_mut(), 2.0 / (H2 as f32).sqrt());
+    fill(&mut p.logit_b, 1.0);
+    fill(p.mean_w_tiled.as_flattened_mut().as_flattened_mut(), 1.0);
+    fill(p.mean_b.as_flattened_mut(), 1.0);
+    fill(p.var_w_tiled.as_flattened_mut().as_flattened_mut(), 1.0);
+    fill(p.var_b.as_flattened_mut(), 1.0);
+    Box::new(Network::from_parts(*p).unwrap())
 }
 
 fn check_network<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(seed: u64) {

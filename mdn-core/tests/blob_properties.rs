@@ -2,26 +2,45 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
 use mdn_core::blob::{self, Blob, Dims, Metadata, ModelKind, Note, Section};
-use mdn_core::{BlobError, Dim, Field, Network};
+use mdn_core::{BlobError, Dim, Field, Network, NetworkParts};
 use proptest::prelude::*;
 
 type Small = Network<3, 8, 6, 3, 2>;
 
-fn network(values: &[f32], threshold: Option<f32>, seed: u64) -> Box<Small> {
-    let mut net = Box::new(Small::zeroed());
+fn parts(values: &[f32], threshold: Option<f32>, seed: u64) -> Box<NetworkParts<3, 8, 6, 3, 2>> {
+    let mut p = Box::new(NetworkParts::zeroed());
     let mut it = values.iter().cycle().copied();
-    for w in [net.w1.as_flattened_mut(), net.w2.as_flattened_mut(), net.logit_w.as_flattened_mut()] {
+    for w in [p.w1_tiled.as_flattened_mut(), p.w2_tiled.as_flattened_mut(), p.logit_w_tiled.as_flattened_mut()] {
         w.iter_mut().for_each(|v| *v = it.next().unwrap());
     }
-    net.mean_w.as_flattened_mut().as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
-    net.var_b.as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
-    net.input_std = [0.5, 2.0, 1e-8];
-    net.output_mean = [1.0, -1.0];
-    net.sigma_max = 5.0;
-    net.safe_threshold = threshold;
-    net.meta =
-        Metadata { kind: ModelKind::Mdn, seed, data_hash: seed.rotate_left(17), note: Note::new("proptest ✓") };
-    net
+    p.mean_w_tiled.as_flattened_mut().as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
+    p.var_b.as_flattened_mut().iter_mut().for_each(|v| *v = it.next().unwrap());
+    p.input_std = [0.5, 2.0, 1e-8];
+    p.output_mean = [1.0, -1.0];
+    p.sigma_max = 5.0;
+    p.safe_threshold = threshold;
+    p.meta = Metadata { kind: ModelKind::Mdn, seed, data_hash: seed.rotate_left(17), note: Note::new("proptest ✓") };
+    p
+}
+
+fn network(values: &[f32], threshold: Option<f32>, seed: u64) -> Box<Small> {
+    Box::new(Small::from_parts(*parts(values, threshold, seed)).unwrap())
+}
+
+/// The payload of `p`, in blob order.
+fn payload(p: &NetworkParts<3, 8, 6, 3, 2>) -> Vec<f32> {
+    let mut v = [&p.input_mean[..], &p.input_std, &p.output_mean, &p.output_std].concat();
+    v.extend(p.w1_tiled.as_flattened());
+    v.extend(p.b1);
+    v.extend(p.w2_tiled.as_flattened());
+    v.extend(p.b2);
+    v.extend(p.logit_w_tiled.as_flattened());
+    v.extend(p.logit_b);
+    v.extend(p.mean_w_tiled.as_flattened().as_flattened());
+    v.extend(p.mean_b.as_flattened());
+    v.extend(p.var_w_tiled.as_flattened().as_flattened());
+    v.extend(p.var_b.as_flattened());
+    v
 }
 
 fn encode(net: &Small) -> Vec<u8> {
@@ -109,21 +128,41 @@ fn errors_name_what_is_wrong() {
 }
 
 #[test]
-fn writer_rejects_non_finite_weights_and_bad_fields() {
-    let mut net = network(&[0.1], None, 1);
+fn from_parts_and_the_writer_reject_non_finite_weights_and_bad_fields() {
+    let net = network(&[0.1], None, 1);
     let mut buf = vec![0u8; net.blob_len().unwrap()];
-    net.b2[3] = f32::NAN;
+    let mut p = parts(&[0.1], None, 1);
+    assert_payload_is_the_networks(&net, &p);
+    p.b2[3] = f32::NAN;
     let nan_index = 3 + 3 + 2 + 2 + 3 * 8 + 8 + 8 * 6 + 3;
-    assert_eq!(net.write_blob(&mut buf).unwrap_err(), BlobError::NonFiniteWeight { index: nan_index });
-    net.b2[3] = 0.0;
-    net.sigma_max = 0.0;
-    assert_eq!(net.write_blob(&mut buf).unwrap_err(), BlobError::InvalidField(Field::SigmaMax { value: 0.0 }));
-    net.sigma_max = 5.0;
+    let e = BlobError::NonFiniteWeight { index: nan_index };
+    assert_eq!(Small::from_parts((*p).clone()).unwrap_err(), e, "the same index as the writer's");
+    assert_eq!(blob::write(&net.header(), payload(&p), &mut buf).unwrap_err(), e);
+    p.b2[3] = 0.0;
+    p.sigma_max = 0.0;
+    let e = BlobError::InvalidField(Field::SigmaMax { value: 0.0 });
+    assert_eq!(Small::from_parts((*p).clone()).unwrap_err(), e);
+    let header = blob::Header { sigma_max: 0.0, ..net.header() };
+    assert_eq!(blob::write(&header, payload(&p), &mut buf).unwrap_err(), e);
+    p.sigma_max = 5.0;
+    p.safe_threshold = Some(f32::INFINITY);
+    let e = BlobError::InvalidField(Field::SafeThreshold { value: f32::INFINITY });
+    assert_eq!(Small::from_parts((*p).clone()).unwrap_err(), e);
+    p.safe_threshold = None;
+    p.output_std[1] = -1.0;
+    let e = Small::from_parts((*p).clone()).unwrap_err();
+    assert_eq!(e, BlobError::InvalidField(Field::NormStd { section: Section::OutputStd, index: 1, value: -1.0 }));
     let short = buf.len() - 1;
     assert!(matches!(net.write_blob(&mut buf[..short]), Err(BlobError::BufferTooSmall { .. })));
     // The dynamic writer checks the value count.
     let header = net.header();
     assert!(matches!(blob::write(&header, [1.0f32; 3], &mut buf), Err(BlobError::Truncated { .. })));
+}
+
+/// `payload` walks the sections as the network stores them.
+fn assert_payload_is_the_networks(net: &Small, p: &NetworkParts<3, 8, 6, 3, 2>) {
+    let stored: Vec<f32> = Section::ALL.iter().flat_map(|&s| net.section(s).iter().copied()).collect();
+    assert_eq!(stored, payload(p));
 }
 
 #[test]

@@ -11,6 +11,7 @@ use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::__kernels as kernel;
+use mdn_core::blob::Section;
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use mdn_core::{PaperNetwork, Scratch};
 use panic_semihosting as _;
@@ -393,29 +394,25 @@ fn main() -> ! {
     let z = [0.25f32; 7];
     let mut h1 = [0.0f32; 256];
     let mut h2 = [0.0f32; 256];
-    let (_, l1) =
-        instructions(syst, || kernel::dense_tanh(NET.w1.as_flattened(), &NET.b1, core::hint::black_box(&z), &mut h1));
-    let (_, l2) =
-        instructions(syst, || kernel::dense_tanh(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
-    let (_, l2_plain) =
-        instructions(syst, || kernel::dense(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2));
+    // The stored (tiled) layers, looked up before the counts.
+    let s = |section| NET.section(section);
+    let (w1, b1, w2, b2) = (s(Section::W1), s(Section::B1), s(Section::W2), s(Section::B2));
+    let heads_wb = [
+        (s(Section::LogitW), s(Section::LogitB)),
+        (s(Section::MeanW), s(Section::MeanB)),
+        (s(Section::VarW), s(Section::VarB)),
+    ];
+    let (_, l1) = instructions(syst, || kernel::dense_tanh(w1, b1, core::hint::black_box(&z), &mut h1));
+    let (_, l2) = instructions(syst, || kernel::dense_tanh(w2, b2, core::hint::black_box(&h1), &mut h2));
+    let (_, l2_plain) = instructions(syst, || kernel::dense(w2, b2, core::hint::black_box(&h1), &mut h2));
     let mut logits = [0.0f32; 10];
     let mut heads = [[0.0f32; 2]; 20];
     let (_, hd) = instructions(syst, || {
         let h2 = core::hint::black_box(&h2);
-        kernel::dense(NET.logit_w.as_flattened(), &NET.logit_b, h2, &mut logits);
-        kernel::dense(
-            NET.mean_w.as_flattened().as_flattened(),
-            NET.mean_b.as_flattened(),
-            h2,
-            heads[..10].as_flattened_mut(),
-        );
-        kernel::dense(
-            NET.var_w.as_flattened().as_flattened(),
-            NET.var_b.as_flattened(),
-            h2,
-            heads[10..].as_flattened_mut(),
-        );
+        let [(lw, lb), (mw, mb), (vw, vb)] = heads_wb;
+        kernel::dense(lw, lb, h2, &mut logits);
+        kernel::dense(mw, mb, h2, heads[..10].as_flattened_mut());
+        kernel::dense(vw, vb, h2, heads[10..].as_flattened_mut());
     });
     core::hint::black_box((&logits, &heads));
     let per_mac = |ticks: u32, macs: u32| {
@@ -430,9 +427,7 @@ fn main() -> ! {
     hprintln!("kernel 256x256 dense (no tanh): {} instructions, {}.{:02}/MAC", i, a, b);
     let (i, a, b) = per_mac(hd, 256 * 50);
     hprintln!("stage heads (256x50): {} instructions, {}.{:02}/MAC", i, a, b);
-    let (_, l2_portable) = instructions(syst, || {
-        kernel::dense_portable(NET.w2.as_flattened(), &NET.b2, core::hint::black_box(&h1), &mut h2)
-    });
+    let (_, l2_portable) = instructions(syst, || kernel::dense_portable(w2, b2, core::hint::black_box(&h1), &mut h2));
     let (i, a, b) = per_mac(l2_portable, 256 * 256);
     hprintln!("kernel 256x256 portable loop (the reference): {} instructions, {}.{:02}/MAC", i, a, b);
     let kf = qemu_cortex_m::kernel_check::compare_random_f32_layers(0x5EED_F032, 400);
@@ -479,13 +474,15 @@ fn main() -> ! {
     let zq = [1000i16; 7];
     let mut acc = [0i32; 256];
     let hq = [1000i16; 256];
-    let (_, k1) =
-        instructions(syst, || kernel::dense_q(QNET.w2.as_flattened(), &QNET.b2, core::hint::black_box(&hq), &mut acc));
+    let [_, ql2, ql, qm, qv] = QNET.layers();
+    let (_, k1) = instructions(syst, || {
+        kernel::dense_q(ql2.weights_output_major, ql2.biases, core::hint::black_box(&hq), &mut acc)
+    });
     core::hint::black_box((&zq, &acc));
     let (i, a, b) = per_mac(k1, 256 * 256);
     hprintln!("fixed kernel 256x256 dense (i16 x i16 -> i32): {} instructions, {}.{:02}/MAC", i, a, b);
     let (_, k1p) = instructions(syst, || {
-        kernel::dense_q_portable(QNET.w2.as_flattened(), &QNET.b2, core::hint::black_box(&hq), &mut acc)
+        kernel::dense_q_portable(ql2.weights_output_major, ql2.biases, core::hint::black_box(&hq), &mut acc)
     });
     let (i, a, b) = per_mac(k1p, 256 * 256);
     hprintln!("fixed kernel 256x256 portable loop (the reference): {} instructions, {}.{:02}/MAC", i, a, b);
@@ -494,9 +491,9 @@ fn main() -> ! {
     let mut hvars = [0i32; 20];
     let (_, kh) = instructions(syst, || {
         let h = core::hint::black_box(&hq);
-        kernel::dense_q(QNET.logit_w.as_flattened(), &QNET.logit_b, h, &mut hlogits);
-        kernel::dense_q(QNET.mean_w.as_flattened().as_flattened(), QNET.mean_b.as_flattened(), h, &mut hmeans);
-        kernel::dense_q(QNET.var_w.as_flattened().as_flattened(), QNET.var_b.as_flattened(), h, &mut hvars);
+        kernel::dense_q(ql.weights_output_major, ql.biases, h, &mut hlogits);
+        kernel::dense_q(qm.weights_output_major, qm.biases, h, &mut hmeans);
+        kernel::dense_q(qv.weights_output_major, qv.biases, h, &mut hvars);
     });
     core::hint::black_box((&hlogits, &hmeans, &hvars));
     let (i, a, b) = per_mac(kh, 256 * 50);
@@ -541,11 +538,11 @@ fn main() -> ! {
     //    controller firmware: every command bit for bit, f32 and fixed point.
     let mut replay_failures = 0u32;
     for (name, ticks, failures) in [
-        ("the paper's", REPLAY, replay_drive(&DRIVE_NET, &DRIVE_QNET, DRIVE_NET.safe_threshold, REPLAY)),
+        ("the paper's", REPLAY, replay_drive(&DRIVE_NET, &DRIVE_QNET, DRIVE_NET.safe_threshold(), REPLAY)),
         (
             "the speed-aware",
             SPEED_REPLAY,
-            replay_drive(&SPEED_NET, &SPEED_QNET, SPEED_NET.safe_threshold, SPEED_REPLAY),
+            replay_drive(&SPEED_NET, &SPEED_QNET, SPEED_NET.safe_threshold(), SPEED_REPLAY),
         ),
     ] {
         hprintln!(

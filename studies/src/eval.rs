@@ -163,11 +163,11 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
         let mdn10 = Some(&*self.mdn10);
         match policy {
             Policy::Ualfd(t) => {
-                boxed(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold))), checks)
+                boxed(Controller::new(mdn10, Gate::UALFD.with_threshold(t.or(self.mdn10.safe_threshold()))), checks)
             }
             Policy::Ualfd2(t) => boxed(Controller::new(mdn10, Gate::UALFD2.with_threshold(t)), checks),
             Policy::UalfdGap(m) => {
-                let ln_threshold = self.mdn10.safe_threshold.unwrap_or(-2.0);
+                let ln_threshold = self.mdn10.safe_threshold().unwrap_or(-2.0);
                 boxed(Controller::new(mdn10, Gate::Explained { ln_threshold, min_front_gap_m: m }), checks)
             }
             Policy::Mdn10 => boxed(Controller::new(mdn10, Gate::FRONT_GAP), checks),

@@ -218,7 +218,7 @@ pub fn campaign(blob: &[u8], episodes: usize, seed: u64) -> (Vec<FaultRow>, usiz
                 .zip(&nets)
                 .enumerate()
                 .map(|(fi, (&(_, fault), net))| {
-                    let threshold = net.as_ref().and_then(|n| n.safe_threshold);
+                    let threshold = net.as_ref().and_then(|n| n.safe_threshold());
                     let fault_seed = seed ^ ((fi as u64) << 32) ^ e as u64;
                     let mut ualfd = Controller::new(net.as_deref(), Gate::UALFD.with_threshold(threshold));
                     let mut safe = Controller::<Net<1>>::new(None, Gate::AlwaysSafe);

@@ -355,22 +355,22 @@ pub fn model_from_bytes<const IN: usize, const K: usize, const D: usize>(
 ) -> Result<Box<FamilyNet<IN, K, D>>> {
     let mut net = Box::new(FamilyNet::<IN, K, D>::zeroed());
     net.load_into(bytes).map_err(|e| anyhow!("{name}: {e}"))?;
-    if !kinds.contains(&net.meta.kind) {
+    if !kinds.contains(&net.meta().kind) {
         return Err(anyhow!(
             "{name}: the blob holds a {:?} model, expected {}",
-            net.meta.kind,
+            net.meta().kind,
             kinds.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(" or ")
         ));
     }
     // The input mean, and with the paper's features replaced by an open road
     // and by a car close ahead (any further features at their mean).
     let with = |first: [f32; 7]| -> [f32; IN] {
-        let mut x = net.input_mean;
+        let mut x = *net.input_mean();
         x.iter_mut().zip(first).for_each(|(v, f)| *v = f);
         x
     };
     let probes = [
-        net.input_mean,
+        *net.input_mean(),
         with([60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 0.0]),
         with([60.0, 5.0, 60.0, 60.0, 30.0, 60.0, 0.2]),
     ];
@@ -699,7 +699,7 @@ fn report_family<const IN: usize, const D: usize>(
     progress: bool,
 ) -> Result<String> {
     let evaluations = evaluate_runs(models, runs, cfg, progress)?;
-    let threshold = match models.mdn10.safe_threshold {
+    let threshold = match models.mdn10.safe_threshold() {
         Some(t) => format!("UALfD switches at ln(explained variance) > {t} (calibrated, from mdn_k10.blob)"),
         None => {
             "UALfD switches at ln(explained variance) > -2 (the paper's; the blob has no calibrated threshold)".into()
@@ -789,7 +789,7 @@ fn write_report<const IN: usize, const D: usize>(
             }
         }
         if i == 0 {
-            let ln_threshold = models.mdn10.safe_threshold.unwrap_or(-2.0);
+            let ln_threshold = models.mdn10.safe_threshold().unwrap_or(-2.0);
             if let Some(first) = r.sample.first() {
                 crate::plot::variance_along_road(&dir.join("variance_along_road.png"), first, ln_threshold)?;
                 files.push("variance_along_road.png".into());

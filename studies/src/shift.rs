@@ -239,7 +239,7 @@ fn study_percentiles() -> Vec<f64> {
 /// # Errors
 /// No held-out row with finite signals.
 pub fn reference(study: &StudyModels, demos: &[Demo], held_out: &[Demo]) -> Result<Reference> {
-    let (mean, std) = (study.models.mdn10.input_mean, study.models.mdn10.input_std);
+    let (mean, std) = (*study.models.mdn10.input_mean(), *study.models.mdn10.input_std());
     let tree = KdTree::new(demos.iter().map(|d| z_scored(&d.0, &mean, &std)).collect());
     let x: Vec<[f32; 7]> = held_out.iter().map(|d| d.0).collect();
     let scores = study.scores(&x);

@@ -220,7 +220,7 @@ where
         .map(|t| t.unexplained)
         .ok_or_else(|| anyhow!("no 99th percentile of the unexplained variance"))?;
     let evaluations = evaluate_runs(&models, runs, &cfg(p99), progress)?;
-    Ok(((models.mdn10.safe_threshold, p99), evaluations))
+    Ok(((models.mdn10.safe_threshold(), p99), evaluations))
 }
 
 /// The outcomes of policy `p` on run `r` of every seed.

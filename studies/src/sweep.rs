@@ -133,16 +133,16 @@ pub struct Curve {
 /// Model, threshold, evaluation, file or plotting errors.
 pub fn run(models_dir: &Path, out: &Path, runs: &[Run<'_>], cfg: &EvalConfig, progress: bool) -> Result<String> {
     let models = load_models::<7, 2>(models_dir)?;
-    let seed = models.mdn10.meta.seed;
+    let seed = models.mdn10.meta().seed;
     let thresholds = validation_thresholds(&models, seed, progress)?;
     let cfg = EvalConfig { densities: vec![1.0], policies: policies(&thresholds), ..cfg.clone() };
     let curves = curves(evaluate_runs(&models, runs, &cfg, progress)?);
-    let md = markdown(&thresholds, models.mdn10.safe_threshold, seed, &curves);
+    let md = markdown(&thresholds, models.mdn10.safe_threshold(), seed, &curves);
     write_staged(out, |dir| {
         std::fs::write(dir.join("sweep.md"), format!("# The variance gate's operating curve\n\n{md}"))?;
         let js = json!({
             "training_seed": seed,
-            "calibrated_threshold": models.mdn10.safe_threshold,
+            "calibrated_threshold": models.mdn10.safe_threshold(),
             "thresholds": thresholds_json(&thresholds),
             "runs": curves_json(&curves),
         });
@@ -217,7 +217,12 @@ pub fn run_seeds(
         } else if first_keys != keys {
             return Err(anyhow!("seed {seed} drove other starts than seed {}", all.first().map_or(seed, |s| s.seed)));
         }
-        all.push(SeedSweep { seed, calibrated: models.mdn10.safe_threshold, thresholds, curves: curves(evaluations) });
+        all.push(SeedSweep {
+            seed,
+            calibrated: models.mdn10.safe_threshold(),
+            thresholds,
+            curves: curves(evaluations),
+        });
     }
     let Some(first) = all.first() else { return Err(anyhow!("no training seed")) };
     let md = markdown_seeds(&all, cfg.seed);

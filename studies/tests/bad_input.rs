@@ -99,10 +99,12 @@ fn models_with(dir: &Path, edit: impl FnOnce(&Path)) -> PathBuf {
 }
 
 /// The shipped MDN (K = 10) blob rewritten with `change` applied to its network.
-fn rewritten_mdn(change: impl FnOnce(&mut mdn_core::Network<7, 256, 256, 10, 2>)) -> Vec<u8> {
+fn rewritten_mdn(change: impl FnOnce(&mut mdn_core::NetworkParts<7, 256, 256, 10, 2>)) -> Vec<u8> {
     let mut net = Box::new(mdn_core::Network::<7, 256, 256, 10, 2>::zeroed());
     net.load_into(&std::fs::read(Path::new(SHIPPED).join("mdn_k10.blob")).unwrap()).unwrap();
-    change(&mut net);
+    let mut parts = Box::new(net.to_parts());
+    change(&mut parts);
+    let net = Box::new(mdn_core::Network::from_parts(*parts).unwrap());
     let mut out = vec![0u8; net.blob_len().unwrap()];
     let n = net.write_blob(&mut out).unwrap();
     out.truncate(n);
@@ -119,12 +121,12 @@ fn blobs_of_the_wrong_kind_or_without_finite_outputs_are_refused() {
     });
     fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k1.blob", "RegNet"]);
     // An untrained blob as the MDN.
-    std::fs::write(m.join("mdn_k10.blob"), rewritten_mdn(|n| n.meta.kind = ModelKind::Untrained)).unwrap();
+    std::fs::write(m.join("mdn_k10.blob"), rewritten_mdn(|p| p.meta.kind = ModelKind::Untrained)).unwrap();
     std::fs::copy(Path::new(SHIPPED).join("mdn_k1.blob"), m.join("mdn_k1.blob")).unwrap();
     fails_cleanly(&["--models", m.to_str().unwrap(), "--episodes", "1"], &d, &["mdn_k10.blob", "Untrained"]);
     // A valid MDN whose every output overflows.
-    let broken = rewritten_mdn(|n| {
-        for row in n.mean_w.iter_mut() {
+    let broken = rewritten_mdn(|p| {
+        for row in p.mean_w_tiled.iter_mut() {
             for w in row.iter_mut() {
                 *w = [3.0e38; 2];
             }

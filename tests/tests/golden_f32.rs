@@ -164,7 +164,7 @@ fn avx2_kernels_match_scalar_on_the_shipped_blobs() {
             .map(|_| {
                 std::array::from_fn(|i| {
                     let u = (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
-                    net.input_mean[i] + (u - 0.5) * 8.0 * net.input_std[i]
+                    net.input_mean()[i] + (u - 0.5) * 8.0 * net.input_std()[i]
                 })
             })
             .collect();

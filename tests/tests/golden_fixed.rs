@@ -94,22 +94,24 @@ fn each_loader_refuses_the_other_format() {
 }
 
 #[test]
-fn a_layer_that_could_overflow_is_rejected_even_with_a_valid_checksum() {
-    let mut net = qnet();
+fn a_layer_that_could_overflow_is_rejected() {
+    // No network is built around the check: from_parts makes the loader's
+    // (mdn-core's tests compare the two error by error).
+    let mut p = Box::new(qnet().to_parts());
     // Max out one row of layer 2: Σ|w|·2^15 far above 2^31.
-    for row in net.w2.iter_mut().take(8) {
+    for row in p.w2_output_major.iter_mut().take(8) {
         row[0] = i16::MAX;
     }
-    let mut out = vec![0u8; net.blob_len().unwrap()];
-    let e = net.write_blob(&mut out).unwrap_err();
+    let e = QPaperNetwork::from_parts((*p).clone()).unwrap_err();
     assert!(matches!(e, BlobError::InvalidField(Field::Overflow { section: QSection::W2, output: 0..8 })), "{e}");
-    let mut net = qnet();
-    net.e1[3] = 25;
-    let e = net.write_blob(&mut out).unwrap_err();
+    let mut p = Box::new(qnet().to_parts());
+    p.e1[3] = 25;
+    let e = QPaperNetwork::from_parts(*p).unwrap_err();
     assert_eq!(e, BlobError::InvalidField(Field::FixedPoint { section: QSection::E1, index: 3, value: 25 }));
     assert_eq!(e.to_string(), "blob value out of range: fixed-point e1[3] = 25 (out of the section's range)");
     // And the untouched network round-trips to the same bytes.
     let net = qnet();
+    let mut out = vec![0u8; net.blob_len().unwrap()];
     let n = net.write_blob(&mut out).unwrap();
     assert!(out[..n] == *BLOB);
     let mut dest = Box::new(QPaperNetwork::zeroed());

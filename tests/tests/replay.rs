@@ -36,7 +36,7 @@ fn replay<const IN: usize, const D: usize>(blob: &[u8], qblob: &[u8], text: &str
     f.load_into(blob).unwrap();
     let mut q = Box::new(QNetwork::<IN, 256, 256, 10, D>::zeroed());
     q.load_into(qblob).unwrap();
-    let gate = Gate::UALFD.with_threshold(f.safe_threshold);
+    let gate = Gate::UALFD.with_threshold(f.safe_threshold());
     let (mut cf, mut cq) = (Controller::new(Some(&*f), gate), Controller::new(Some(&*q), gate));
     let mut ci = QController::new(Some(&*q), gate);
     let ticks = parse(text).unwrap();

@@ -341,14 +341,15 @@ fn sizes_the_blob_cannot_hold_are_refused_before_training() {
 /// A `Network` blob with `kind`, written by mdn-core: second hidden layer
 /// tanh(1) everywhere, every mean weight `mean_w`.
 fn forged<const K: usize>(kind: mdn_core::blob::ModelKind, mean_w: f32) -> Vec<u8> {
-    let mut net = Box::new(mdn_core::Network::<2, 4, 4, K, 2>::zeroed());
-    net.meta.kind = kind;
-    net.b2 = [1.0; 4];
-    for row in net.mean_w.iter_mut() {
+    let mut p = mdn_core::NetworkParts::<2, 4, 4, K, 2>::zeroed();
+    p.meta.kind = kind;
+    p.b2 = [1.0; 4];
+    for row in p.mean_w_tiled.iter_mut() {
         for w in row.iter_mut() {
             *w = [mean_w; 2];
         }
     }
+    let net = mdn_core::Network::from_parts(p).unwrap();
     let mut out = vec![0u8; net.blob_len().unwrap()];
     let n = net.write_blob(&mut out).unwrap();
     out.truncate(n);

@@ -58,8 +58,8 @@ pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
         seed += 1;
     }
     rows.truncate(10_000);
-    let threshold = f.safe_threshold.unwrap_or(-2.0);
-    let threshold_q = q.safe_threshold_q32.unwrap_or(((-2.0f64).exp() * 2f64.powi(32)) as u64);
+    let threshold = f.safe_threshold().unwrap_or(-2.0);
+    let threshold_q = q.safe_threshold_q32().unwrap_or(((-2.0f64).exp() * 2f64.powi(32)) as u64);
     let range: Vec<f64> = (0..2)
         .map(|d| {
             let (lo, hi) =

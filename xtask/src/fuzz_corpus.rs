@@ -7,7 +7,7 @@
 //!
 //! Usage: `cargo xtask fuzz-corpus`
 
-use mdn_core::Network;
+use mdn_core::{Network, NetworkParts};
 use mdn_test_vectors::paper_net::golden_inputs;
 use mdn_test_vectors::rng::SplitMix64;
 
@@ -19,18 +19,19 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     let root = crate::root();
     let corpus = root.join("fuzz/corpus");
     let mut rng = SplitMix64(7);
-    let mut net = Network::<2, 4, 4, 2, 1>::zeroed();
-    for w in net
-        .w1
+    let mut p = NetworkParts::<2, 4, 4, 2, 1>::zeroed();
+    for w in p
+        .w1_tiled
         .as_flattened_mut()
         .iter_mut()
-        .chain(net.w2.as_flattened_mut())
-        .chain(net.mean_w.as_flattened_mut().as_flattened_mut())
+        .chain(p.w2_tiled.as_flattened_mut())
+        .chain(p.mean_w_tiled.as_flattened_mut().as_flattened_mut())
     {
         *w = rng.uniform(-0.8, 0.8);
     }
-    net.mean_b = [[-1.0], [1.0]];
-    net.safe_threshold = Some(-2.0);
+    p.mean_b = [[-1.0], [1.0]];
+    p.safe_threshold = Some(-2.0);
+    let net = Network::from_parts(p)?;
     let mut blob = vec![0u8; net.blob_len()?];
     net.write_blob(&mut blob)?;
     let write = |target: &str, name: &str, bytes: &[u8]| -> std::io::Result<()> {

@@ -71,7 +71,7 @@ fn record<const IN: usize, const D: usize>(root: &Path, drive: &Drive) -> Result
     f.load_into(&blob)?;
     let mut q = Box::new(QNetwork::<IN, 256, 256, 10, D>::zeroed());
     q.load_into(&qblob)?;
-    let gate = Gate::UALFD.with_threshold(f.safe_threshold);
+    let gate = Gate::UALFD.with_threshold(f.safe_threshold());
     // The first seed whose drive lasts at least 12 s.
     for seed in 1..200u64 {
         let rec = generate(&(drive.traffic)(seed));

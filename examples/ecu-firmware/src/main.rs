@@ -29,7 +29,7 @@ mod platform {
     pub type Net = mdn_core::PaperNetwork;
     /// The controller, with UALfD's gate at the blob's calibrated threshold.
     pub fn controller(net: Option<&'static Net>) -> Controller<'static, Net> {
-        Controller::new(net, Gate::UALFD.with_threshold(net.and_then(|n| n.safe_threshold)))
+        Controller::new(net, Gate::UALFD.with_threshold(net.and_then(|n| n.safe_threshold())))
     }
     /// One tick; `None`: no frame arrived.
     pub fn tick(c: &mut Controller<'static, Net>, frame: Option<&Frame>) -> Telemetry {
@@ -68,7 +68,7 @@ mod platform {
     /// (stored in Q32; the gate takes its ln and converts it back once, here,
     /// at start-up: the only floating-point steps of this firmware).
     pub fn controller(net: Option<&'static Net>) -> QController<'static, Net> {
-        let ln = net.and_then(|n| n.safe_threshold_q32).map(|q| libm::logf(mdn_core::fixed::q32_to_f32(q)));
+        let ln = net.and_then(|n| n.safe_threshold_q32()).map(|q| libm::logf(mdn_core::fixed::q32_to_f32(q)));
         QController::new(net, Gate::UALFD.with_threshold(ln))
     }
     /// One tick; `None`: no frame arrived.

@@ -28,7 +28,12 @@ use crate::kernel::dot::dot;
 /// the sum saturates, so any count of any values is safe.
 pub(crate) fn row_fits(weights: impl IntoIterator<Item = i32>, bias: i32) -> bool {
     let l1 = weights.into_iter().fold(0u64, |a, w| a.saturating_add(u64::from(w.unsigned_abs())));
-    l1.saturating_mul(1 << 15).saturating_add(u64::from(bias.unsigned_abs())) <= i32::MAX as u64
+    l1_fits(l1, bias)
+}
+
+/// [`row_fits`] for a row whose `Σ|w|` is `l1`.
+pub(crate) const fn l1_fits(l1: u64, bias: i32) -> bool {
+    l1.saturating_mul(1 << 15).saturating_add(bias.unsigned_abs() as u64) <= i32::MAX as u64
 }
 
 /// `out[i] = bias[i] + Σ_j w(j, i)·x[j]`, `w` in the output-major layout of an

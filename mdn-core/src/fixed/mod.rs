@@ -55,24 +55,27 @@
 //! in docs/fixed-point/README.md.
 //!
 //! ```
-//! use mdn_core::fixed::{QNetwork, QScratch};
-//! let mut net = QNetwork::<2, 4, 4, 2, 1>::zeroed();
+//! use mdn_core::fixed::{QNetwork, QNetworkParts, QScratch};
 //! // Two components at y = −1 and +1 (Q16 means: e = 0, bias in Q15 → ±32768 is ±1.0).
-//! net.mean_b = [[-32768], [32768]];
+//! let parts = QNetworkParts { mean_b: [[-32768], [32768]], ..QNetworkParts::zeroed() };
+//! let net = QNetwork::<2, 4, 4, 2, 1>::from_parts(parts)?;
 //! let p = net.evaluate(&[0, 0], &mut QScratch::new());
 //! assert_eq!(p.weights, [16384, 16384]);                 // ½, ½
 //! assert_eq!(p.mean, [0]);
 //! assert_eq!(p.explained, [1 << 32]);                   // 1.0 in Q32
 //! assert_eq!(p.unexplained, [(5u64 << 32) / 2]);        // σ_max · sigmoid(0) = 2.5
+//! # Ok::<(), mdn_core::BlobError>(())
 //! ```
 
 pub(crate) mod activation;
 pub mod blob;
 pub(crate) mod kernel;
 mod network;
+mod parts;
 
 pub use blob::QBlob;
-pub use network::{QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};
+pub use network::{QLayer, QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};
+pub use parts::QNetworkParts;
 
 /// 2^16, one in Q16.16.
 const Q16_ONE: f32 = (1u32 << Q_RAW) as f32;

@@ -7,7 +7,20 @@ use crate::fixed::activation::{
 };
 use crate::fixed::blob::{self as qblob, QBlob, QSection, LAYERS};
 use crate::fixed::kernel::dense_q;
+use crate::fixed::parts::QNetworkParts;
+use crate::network::Optional;
 use crate::BlobError;
+
+/// One layer of a [`QNetwork`] as stored ([`QNetwork::layers`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QLayer<'a> {
+    /// `inputs × outputs` weights, output-major ([`crate::layout::qweight_index`]).
+    pub weights_output_major: &'a [i16],
+    /// One bias per output, Q(e + 12) in the first layer, Q(e + 15) after.
+    pub biases: &'a [i32],
+    /// One weight exponent per output.
+    pub exponents: &'a [i32],
+}
 
 /// Fraction bits of raw inputs and output means (Q16.16).
 pub const Q_RAW: u32 = 16;
@@ -22,7 +35,12 @@ pub const Q_VAR: u32 = 32;
 
 /// An integer-only MDN `IN → H1 → H2 → heads`, sizes fixed at compile time;
 /// the fixed-point twin of [`crate::Network`]. Load it with
-/// [`QNetwork::load_into`] from a fixed-point blob ([`crate::fixed::blob`]).
+/// [`QNetwork::load_into`] from a fixed-point blob ([`crate::fixed::blob`]),
+/// or build it with [`QNetwork::from_parts`] (the loader's checks, in a
+/// `const fn`: what [`crate::codegen::write_qexpr`] writes). The storage is
+/// private, so no network skips the check that its accumulators cannot
+/// overflow. As for [`crate::Network`], all-zero bytes are a valid (empty)
+/// value.
 ///
 /// `repr(C)`, so that every `i16` weight array follows an `i32` array and
 /// starts on a 4-byte boundary: the `SMLAD` kernel of Armv7E-M cores needs
@@ -31,52 +49,52 @@ pub const Q_VAR: u32 = 32;
 #[repr(C)]
 pub struct QNetwork<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> {
     /// Raw feature means, Q16.16.
-    pub input_offset: [i32; IN],
+    pub(crate) input_offset: [i32; IN],
     /// Normalisation multipliers (> 0).
-    pub input_scale: [i32; IN],
+    pub(crate) input_scale: [i32; IN],
     /// Normalisation shifts (0..=62).
-    pub input_shift: [i32; IN],
+    pub(crate) input_shift: [i32; IN],
     /// Output means, Q16.16.
-    pub output_offset: [i32; D],
+    pub(crate) output_offset: [i32; D],
     /// Output stds, Q16.16 (> 0).
-    pub output_scale: [i32; D],
+    pub(crate) output_scale: [i32; D],
     /// First layer weights, output-major ([`crate::layout`]).
-    pub w1: [[i16; H1]; IN],
+    pub(crate) w1: [[i16; H1]; IN],
     /// First layer biases, Q(e + 12).
-    pub b1: [i32; H1],
+    pub(crate) b1: [i32; H1],
     /// First layer weight exponents.
-    pub e1: [i32; H1],
+    pub(crate) e1: [i32; H1],
     /// Second layer weights.
-    pub w2: [[i16; H2]; H1],
+    pub(crate) w2: [[i16; H2]; H1],
     /// Second layer biases, Q(e + 15).
-    pub b2: [i32; H2],
+    pub(crate) b2: [i32; H2],
     /// Second layer exponents.
-    pub e2: [i32; H2],
+    pub(crate) e2: [i32; H2],
     /// Logit head weights.
-    pub logit_w: [[i16; K]; H2],
+    pub(crate) logit_w: [[i16; K]; H2],
     /// Logit head biases.
-    pub logit_b: [i32; K],
+    pub(crate) logit_b: [i32; K],
     /// Logit head exponents.
-    pub logit_e: [i32; K],
+    pub(crate) logit_e: [i32; K],
     /// Mean head weights (output k·D + d).
-    pub mean_w: [[[i16; D]; K]; H2],
+    pub(crate) mean_w: [[[i16; D]; K]; H2],
     /// Mean head biases.
-    pub mean_b: [[i32; D]; K],
+    pub(crate) mean_b: [[i32; D]; K],
     /// Mean head exponents.
-    pub mean_e: [[i32; D]; K],
+    pub(crate) mean_e: [[i32; D]; K],
     /// Raw-variance head weights.
-    pub var_w: [[[i16; D]; K]; H2],
+    pub(crate) var_w: [[[i16; D]; K]; H2],
     /// Raw-variance head biases.
-    pub var_b: [[i32; D]; K],
+    pub(crate) var_b: [[i32; D]; K],
     /// Raw-variance head exponents.
-    pub var_e: [[i32; D]; K],
+    pub(crate) var_e: [[i32; D]; K],
     /// σ_max, Q16 (> 0).
-    pub sigma_max_q16: i32,
+    pub(crate) sigma_max_q16: i32,
     /// Calibrated safe-mode threshold on the summed explained variance,
     /// Q32 raw units².
-    pub safe_threshold_q32: Option<u64>,
+    pub(crate) safe_threshold_q32: Optional<u64>,
     /// Provenance.
-    pub meta: Metadata,
+    pub(crate) meta: Metadata,
 }
 
 /// Caller-owned memory of one evaluation: `6 · (H1 + H2)` bytes (plus 2 of
@@ -215,9 +233,170 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             var_b: [[0; D]; K],
             var_e: [[0; D]; K],
             sigma_max_q16: 5 << 16,
-            safe_threshold_q32: None,
+            safe_threshold_q32: Optional::<u64>::NONE,
             meta: Metadata::UNTRAINED,
         }
+    }
+
+    /// The network of `parts`, if they pass the fixed-point loader's checks
+    /// (σ_max > 0, scales > 0, shifts and exponents in range, and every
+    /// output's `Σ|w|·2^15 + |b| ≤ i32::MAX`, so no accumulator overflows).
+    /// A `const fn`, so that a flash `static` built from parts is checked by
+    /// the compiler.
+    ///
+    /// ```
+    /// use mdn_core::fixed::blob::QSection;
+    /// use mdn_core::fixed::{QNetwork, QNetworkParts};
+    /// use mdn_core::{BlobError, Field};
+    /// let ok = QNetworkParts::<2, 4, 4, 2, 1> { mean_b: [[-65536], [65536]], ..QNetworkParts::zeroed() };
+    /// assert!(QNetwork::from_parts(ok).is_ok());
+    /// // A first-layer output whose weights could overflow its accumulator.
+    /// let mut big = QNetworkParts::<2, 4, 4, 2, 1>::zeroed();
+    /// big.w1_output_major = [[i16::MIN; 4]; 2];
+    /// let e = QNetwork::from_parts(big).unwrap_err();
+    /// assert_eq!(e, BlobError::InvalidField(Field::Overflow { section: QSection::W1, output: 0 }));
+    /// ```
+    ///
+    /// # Errors
+    /// The loader's error for the first failed check.
+    pub const fn from_parts(parts: QNetworkParts<IN, H1, H2, K, D>) -> Result<Self, BlobError> {
+        if let Err(e) = parts.check() {
+            return Err(e);
+        }
+        let QNetworkParts {
+            input_offset,
+            input_scale,
+            input_shift,
+            output_offset,
+            output_scale,
+            w1_output_major,
+            b1,
+            e1,
+            w2_output_major,
+            b2,
+            e2,
+            logit_w_output_major,
+            logit_b,
+            logit_e,
+            mean_w_output_major,
+            mean_b,
+            mean_e,
+            var_w_output_major,
+            var_b,
+            var_e,
+            sigma_max_q16,
+            safe_threshold_q32,
+            meta,
+        } = parts;
+        Ok(QNetwork {
+            input_offset,
+            input_scale,
+            input_shift,
+            output_offset,
+            output_scale,
+            w1: w1_output_major,
+            b1,
+            e1,
+            w2: w2_output_major,
+            b2,
+            e2,
+            logit_w: logit_w_output_major,
+            logit_b,
+            logit_e,
+            mean_w: mean_w_output_major,
+            mean_b,
+            mean_e,
+            var_w: var_w_output_major,
+            var_b,
+            var_e,
+            sigma_max_q16,
+            safe_threshold_q32: Optional::<u64>::of(safe_threshold_q32),
+            meta,
+        })
+    }
+
+    /// A copy of the storage ([`QNetwork::from_parts`] gives the network back).
+    pub fn to_parts(&self) -> QNetworkParts<IN, H1, H2, K, D> {
+        QNetworkParts {
+            input_offset: self.input_offset,
+            input_scale: self.input_scale,
+            input_shift: self.input_shift,
+            output_offset: self.output_offset,
+            output_scale: self.output_scale,
+            w1_output_major: self.w1,
+            b1: self.b1,
+            e1: self.e1,
+            w2_output_major: self.w2,
+            b2: self.b2,
+            e2: self.e2,
+            logit_w_output_major: self.logit_w,
+            logit_b: self.logit_b,
+            logit_e: self.logit_e,
+            mean_w_output_major: self.mean_w,
+            mean_b: self.mean_b,
+            mean_e: self.mean_e,
+            var_w_output_major: self.var_w,
+            var_b: self.var_b,
+            var_e: self.var_e,
+            sigma_max_q16: self.sigma_max_q16,
+            safe_threshold_q32: self.safe_threshold_q32.get(),
+            meta: self.meta,
+        }
+    }
+
+    /// The five layers in [`LAYERS`] order (first, second, logit, mean and
+    /// variance head): each one's weights output-major, biases and exponents.
+    pub fn layers(&self) -> [QLayer<'_>; 5] {
+        [
+            QLayer { weights_output_major: self.w1.as_flattened(), biases: &self.b1, exponents: &self.e1 },
+            QLayer { weights_output_major: self.w2.as_flattened(), biases: &self.b2, exponents: &self.e2 },
+            QLayer {
+                weights_output_major: self.logit_w.as_flattened(),
+                biases: &self.logit_b,
+                exponents: &self.logit_e,
+            },
+            QLayer {
+                weights_output_major: self.mean_w.as_flattened().as_flattened(),
+                biases: self.mean_b.as_flattened(),
+                exponents: self.mean_e.as_flattened(),
+            },
+            QLayer {
+                weights_output_major: self.var_w.as_flattened().as_flattened(),
+                biases: self.var_b.as_flattened(),
+                exponents: self.var_e.as_flattened(),
+            },
+        ]
+    }
+
+    /// Raw feature means, Q16.16.
+    pub const fn input_offset(&self) -> &[i32; IN] {
+        &self.input_offset
+    }
+
+    /// Output means, Q16.16.
+    pub const fn output_offset(&self) -> &[i32; D] {
+        &self.output_offset
+    }
+
+    /// Output stds, Q16.16.
+    pub const fn output_scale(&self) -> &[i32; D] {
+        &self.output_scale
+    }
+
+    /// σ_max, Q16.
+    pub const fn sigma_max_q16(&self) -> i32 {
+        self.sigma_max_q16
+    }
+
+    /// The calibrated safe-mode threshold on the summed explained variance,
+    /// Q32 raw units², if the blob has one.
+    pub const fn safe_threshold_q32(&self) -> Option<u64> {
+        self.safe_threshold_q32.get()
+    }
+
+    /// Provenance from the blob.
+    pub const fn meta(&self) -> &Metadata {
+        &self.meta
     }
 
     fn sections_mut(&mut self) -> [&mut [i32]; 15] {
@@ -243,7 +422,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// The payload, the [`QSection`]s in order, widened to `i32` (what
     /// [`qblob::write`] takes).
     pub(crate) fn payload(&self) -> impl Iterator<Item = i32> + '_ {
-        let (flag, lo, hi) = match self.safe_threshold_q32 {
+        let (flag, lo, hi) = match self.safe_threshold_q32.get() {
             Some(t) => (1, t as u32 as i32, (t >> 32) as u32 as i32),
             None => (0, 0, 0),
         };
@@ -313,7 +492,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             }
         }
         self.sigma_max_q16 = blob.sigma_max_q16();
-        self.safe_threshold_q32 = blob.safe_threshold_q32();
+        self.safe_threshold_q32 = Optional::<u64>::of(blob.safe_threshold_q32());
         self.meta = blob.header().meta;
         Ok(())
     }
@@ -466,6 +645,56 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn from_parts_agrees_with_the_loader() {
+        type Tiny = QNetwork<2, 3, 4, 2, 1>;
+        let breaks: [fn(&mut QNetworkParts<2, 3, 4, 2, 1>); 7] = [
+            |p| p.sigma_max_q16 = 0,
+            |p| p.input_scale[1] = 0,
+            |p| p.input_shift[0] = 63,
+            |p| p.output_scale[0] = -1,
+            |p| p.e2[3] = 25,
+            |p| p.w2_output_major = [[i16::MIN; 4]; 3],
+            |p| p.var_b[1][0] = i32::MIN,
+        ];
+        for (i, change) in breaks.iter().enumerate() {
+            let mut p = QNetworkParts::zeroed();
+            p.mean_b = [[1 << 16], [-(1 << 16)]];
+            change(&mut p);
+            let from_parts = Tiny::from_parts(p.clone()).unwrap_err();
+            let widen = |w: &[i16]| w.iter().map(|&v| i32::from(v)).collect::<Vec<_>>();
+            let values: Vec<i32> = [
+                &[p.sigma_max_q16, 0, 0, 0][..],
+                &p.input_offset,
+                &p.input_scale,
+                &p.input_shift,
+                &p.output_offset,
+                &p.output_scale,
+                &widen(p.w1_output_major.as_flattened()),
+                &p.b1,
+                &p.e1,
+                &widen(p.w2_output_major.as_flattened()),
+                &p.b2,
+                &p.e2,
+                &widen(p.logit_w_output_major.as_flattened()),
+                &p.logit_b,
+                &p.logit_e,
+                &widen(p.mean_w_output_major.as_flattened().as_flattened()),
+                p.mean_b.as_flattened(),
+                p.mean_e.as_flattened(),
+                &widen(p.var_w_output_major.as_flattened().as_flattened()),
+                p.var_b.as_flattened(),
+                p.var_e.as_flattened(),
+            ]
+            .concat();
+            let header = Tiny::zeroed().header();
+            let mut bytes = vec![0u8; qblob::encoded_len(&header).unwrap()];
+            let loaded = qblob::write(&header, values, &mut bytes).unwrap_err();
+            assert_eq!(from_parts, loaded, "change {i}");
+        }
+        assert!(Tiny::from_parts(QNetworkParts::zeroed()).is_ok());
+    }
 
     fn word_aligned(s: &[i16]) -> bool {
         (s.as_ptr() as usize).is_multiple_of(4)

@@ -4,7 +4,7 @@
 
 use crate::rng::SplitMix64;
 use mdn_core::blob::{Metadata, ModelKind, Note};
-use mdn_core::PaperNetwork;
+use mdn_core::{NetworkParts, PaperNetwork};
 
 /// Seed of the golden network.
 pub const GOLDEN_SEED: u64 = 20_181_001;
@@ -13,16 +13,16 @@ pub const GOLDEN_SEED: u64 = 20_181_001;
 /// like input statistics and a non-trivial output de-normalisation.
 pub fn golden_network() -> Box<PaperNetwork> {
     let mut rng = SplitMix64(GOLDEN_SEED);
-    let mut net = Box::new(PaperNetwork::zeroed());
+    let mut net = Box::new(NetworkParts::zeroed());
     let xavier = |rng: &mut SplitMix64, fan_in: usize, fan_out: usize, w: &mut [f32]| {
         let a = (6.0 / (fan_in + fan_out) as f32).sqrt();
         w.iter_mut().for_each(|v| *v = rng.uniform(-a, a));
     };
-    xavier(&mut rng, 7, 256, net.w1.as_flattened_mut());
-    xavier(&mut rng, 256, 256, net.w2.as_flattened_mut());
-    xavier(&mut rng, 256, 10, net.logit_w.as_flattened_mut());
-    xavier(&mut rng, 256, 20, net.mean_w.as_flattened_mut().as_flattened_mut());
-    xavier(&mut rng, 256, 20, net.var_w.as_flattened_mut().as_flattened_mut());
+    xavier(&mut rng, 7, 256, net.w1_tiled.as_flattened_mut());
+    xavier(&mut rng, 256, 256, net.w2_tiled.as_flattened_mut());
+    xavier(&mut rng, 256, 10, net.logit_w_tiled.as_flattened_mut());
+    xavier(&mut rng, 256, 20, net.mean_w_tiled.as_flattened_mut().as_flattened_mut());
+    xavier(&mut rng, 256, 20, net.var_w_tiled.as_flattened_mut().as_flattened_mut());
     for b in [&mut net.b1[..], &mut net.b2[..], &mut net.logit_b[..]] {
         b.iter_mut().for_each(|v| *v = rng.uniform(-0.1, 0.1));
     }
@@ -40,7 +40,8 @@ pub fn golden_network() -> Box<PaperNetwork> {
         data_hash: 0,
         note: Note::new("golden: seeded random weights"),
     };
-    net
+    // The values above pass every check (finite, positive stds).
+    Box::new(PaperNetwork::from_parts(*net).expect("the golden network's parts are valid"))
 }
 
 /// Golden raw inputs: random features around the statistics, then edge cases
