@@ -445,26 +445,6 @@ impl Recording {
     }
 }
 
-/// A 4.5 m × 1.8 m car at a constant `speed_m_s` [m/s] in the centre of
-/// `lane`, its front at `front0_m` \[m\] in frame 0, for `frames` frames: the
-/// building block of hand-made recordings in tests and examples.
-pub fn steady_track(vehicle: u32, lane: u8, front0_m: f32, speed_m_s: f32, frames: u32) -> Vec<Record> {
-    (0..frames)
-        .map(|f| Record {
-            vehicle,
-            frame: f,
-            lateral_m: crate::world::lane_centre_m(lane),
-            front_m: front0_m + speed_m_s * 0.1 * f as f32,
-            length_m: 4.5,
-            width_m: 1.8,
-            class: 2,
-            speed_m_s,
-            accel_m_s2: 0.0,
-            lane,
-        })
-        .collect()
-}
-
 /// Writes records in the CSV export layout (header + 18 columns), converting
 /// back to feet; columns this simulator does not model are written as 0.
 ///

@@ -148,7 +148,7 @@ mod tests {
     fn rec_of(cars: &[(u32, f32, f32)], frames: u32) -> Recording {
         Recording::from_records(
             cars.iter()
-                .flat_map(|&(id, front0, speed)| crate::ngsim::steady_track(id, 3, front0, speed, frames))
+                .flat_map(|&(id, front0, speed)| crate::world::steady_track(id, 3, front0, speed, frames))
                 .collect(),
         )
     }

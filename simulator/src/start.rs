@@ -241,7 +241,7 @@ mod tests {
     use crate::world::lane_centre_m;
 
     fn track(vehicle: u32, lane: u8, front0: f32, speed: f32, frames: u32) -> Vec<Record> {
-        crate::ngsim::steady_track(vehicle, lane, front0, speed, frames)
+        crate::world::steady_track(vehicle, lane, front0, speed, frames)
     }
 
     #[test]

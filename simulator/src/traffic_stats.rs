@@ -122,7 +122,7 @@ mod tests {
     use crate::ngsim::Record;
 
     fn rec(vehicle: u32, frame: u32, front_m: f32, speed_m_s: f32, lane: u8) -> Record {
-        let first = crate::ngsim::steady_track(vehicle, lane, front_m, speed_m_s, 1)[0];
+        let first = crate::world::steady_track(vehicle, lane, front_m, speed_m_s, 1)[0];
         Record { frame, ..first }
     }
 

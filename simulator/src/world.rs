@@ -10,7 +10,7 @@
 //! starts at the start of the third lane of the second segment
 //! ([`START_X_M`]); its goal is the start of the third ([`GOAL_X_M`]).
 
-use crate::ngsim::Recording;
+use crate::ngsim::{Record, Recording};
 use ualfd_controller::unicycle::{Pose, Trig};
 use ualfd_controller::{SensorFrame, ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_MAX_M_S2, SENSING_RANGE_M};
 
@@ -34,6 +34,26 @@ pub const EGO_WIDTH_M: f32 = 1.8;
 /// Centre `y` of lane `lane` (1-based) \[m\].
 pub fn lane_centre_m(lane: u8) -> f32 {
     (f32::from(lane) - 0.5) * LANE_WIDTH_M
+}
+
+/// A 4.5 m × 1.8 m car at a constant `speed_m_s` [m/s] in the centre of
+/// `lane`, its front at `front0_m` \[m\] in frame 0, for `frames` frames: the
+/// building block of hand-made recordings in tests and examples.
+pub fn steady_track(vehicle: u32, lane: u8, front0_m: f32, speed_m_s: f32, frames: u32) -> Vec<Record> {
+    (0..frames)
+        .map(|f| Record {
+            vehicle,
+            frame: f,
+            lateral_m: lane_centre_m(lane),
+            front_m: front0_m + speed_m_s * 0.1 * f as f32,
+            length_m: 4.5,
+            width_m: 1.8,
+            class: 2,
+            speed_m_s,
+            accel_m_s2: 0.0,
+            lane,
+        })
+        .collect()
 }
 
 /// The lane (1-based) a lateral position lies in, if on the road.

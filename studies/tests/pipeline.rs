@@ -104,7 +104,8 @@ fn the_same_seed_gives_the_same_report_bytes_twice() {
 
 /// Cars (id, front at frame 0 \[m\], length \[m\]) in lane 3 at 10 m/s, 1000 frames.
 fn lane3(cars: &[(u32, f32, f32)]) -> simulator::ngsim::Recording {
-    use simulator::ngsim::{steady_track, Record, Recording};
+    use simulator::ngsim::{Record, Recording};
+    use simulator::world::steady_track;
     let tracks = cars.iter().flat_map(|&(id, front0, length_m)| {
         steady_track(id, 3, front0, 10.0, 1000).into_iter().map(move |r| Record { length_m, ..r })
     });

@@ -7,12 +7,12 @@ use std::path::PathBuf;
 
 /// The committed header.
 fn header_path() -> PathBuf {
-    crate::root().join("capi/include/ualfd.h")
+    crate::repo::root().join("capi/include/ualfd.h")
 }
 
 /// The header the C API's sources generate.
 pub fn generate() -> Result<String, Box<dyn std::error::Error>> {
-    let capi = crate::root().join("capi");
+    let capi = crate::repo::root().join("capi");
     let config = cbindgen::Config::from_file(capi.join("cbindgen.toml"))?;
     let bindings = cbindgen::Builder::new().with_crate(&capi).with_config(config).generate()?;
     let mut out = Vec::new();

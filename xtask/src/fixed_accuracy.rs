@@ -39,7 +39,7 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 /// # Errors
 /// A blob cannot be read, quantised or loaded, or the report cannot be written.
 pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
-    let root = crate::root();
+    let root = crate::repo::root();
     let out = out.unwrap_or_else(|| root.join("docs/fixed-point/accuracy.md"));
     let mut md = String::from("# Fixed-point path: accuracy against f32\n\nRegenerate: `cargo xtask fixed-accuracy`\n");
 

@@ -16,7 +16,7 @@ use mdn_test_vectors::rng::SplitMix64;
 /// # Errors
 /// A blob cannot be serialised, or a file cannot be read or written.
 pub fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let root = crate::root();
+    let root = crate::repo::root();
     let corpus = root.join("fuzz/corpus");
     let mut rng = SplitMix64(7);
     let mut p = NetworkParts::<2, 4, 4, 2, 1>::zeroed();

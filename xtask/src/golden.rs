@@ -15,7 +15,7 @@ use std::path::PathBuf;
 /// # Errors
 /// The golden network cannot be serialised, or a file cannot be written.
 pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
-    let dir = out.unwrap_or_else(|| crate::root().join("tests/golden"));
+    let dir = out.unwrap_or_else(|| crate::repo::root().join("tests/golden"));
     std::fs::create_dir_all(&dir)?;
     let net = golden_network();
     let mut blob = vec![0u8; net.blob_len()?];

@@ -249,12 +249,15 @@ pub fn draw(crates: &[Crate], floor: &BTreeMap<String, usize>, path: &Path) -> R
     Ok(())
 }
 
-/// `cargo xtask house`: writes docs/house.png and prints the table.
+/// `cargo xtask house`: writes docs/house.png and prints the table, then
+/// checks every crate for import circles and for children that stand on
+/// their root ([`crate::imports`]).
 ///
 /// # Errors
-/// See [`crates`], [`floors`] and [`draw`].
+/// See [`crates`], [`floors`] and [`draw`]; a crate with an import circle or
+/// a root item its children import.
 pub fn run() -> Result<()> {
-    let root = crate::root();
+    let root = crate::repo::root();
     let crates = crates(&root)?;
     let floor = floors(&crates)?;
     let png = root.join("docs/house.png");
@@ -266,6 +269,18 @@ pub fn run() -> Result<()> {
         crates.len(),
         floor.values().max().map_or(0, |f| f + 1)
     );
+    for c in &crates {
+        let src = root.join(&c.folder).join("src");
+        if !src.is_dir() {
+            continue;
+        }
+        let circles = crate::imports::circles(&src)?;
+        let on_root = crate::imports::root_items_imported(&src)?;
+        if !circles.is_empty() || !on_root.is_empty() {
+            return Err(anyhow!("{}: import circles {circles:?}, root items its modules import {on_root:?}", c.name));
+        }
+    }
+    eprintln!("no crate has an import circle, and no crate root is imported for more than re-exports");
     Ok(())
 }
 
@@ -275,7 +290,7 @@ mod tests {
 
     #[test]
     fn the_readme_shows_the_houses_table_as_the_manifests_say() {
-        let root = crate::root();
+        let root = crate::repo::root();
         let crates = crates(&root).unwrap();
         let t = table(&crates, &floors(&crates).unwrap());
         let readme = std::fs::read_to_string(root.join("README.md")).unwrap();

@@ -10,7 +10,9 @@ mod fixed_accuracy;
 mod fuzz_corpus;
 mod golden;
 mod house;
+mod imports;
 mod replay;
+mod repo;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -51,12 +53,6 @@ enum Task {
     /// The plan of the house: every crate by floor with who builds on whom, from the
     /// manifests; writes docs/house.png and prints the README's table (a test checks it).
     House,
-}
-
-/// The workspace root (this crate's parent directory).
-fn root() -> PathBuf {
-    let xtask = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    xtask.parent().unwrap_or(xtask).to_path_buf()
 }
 
 fn main() -> ExitCode {

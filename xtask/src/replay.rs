@@ -41,7 +41,7 @@ struct Drive {
 /// A shipped blob cannot be read or quantised, no seed gives a long enough
 /// drive, or a file cannot be written.
 pub fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let root = crate::root();
+    let root = crate::repo::root();
     record::<7, 2>(
         &root,
         &Drive {
