@@ -390,8 +390,8 @@ impl ualfd_qtelemetry_t {
 }
 
 /// The telemetry's `inference_status`: `UALFD_OK` without an error.
-fn inference_status(e: Option<ualfd_controller::InferenceError>) -> u8 {
-    e.map_or(ualfd_status_t::UALFD_OK, |e| ualfd_error_t::from(e).status) as u8
+fn inference_status(kind: Option<ualfd_controller::InferenceErrorKind>) -> u8 {
+    kind.map_or(ualfd_status_t::UALFD_OK, ualfd_status_t::from) as u8
 }
 
 /// The loaded network `net`, or none when `net` is NULL.
@@ -623,7 +623,7 @@ mod tests {
             reason: if e.is_some() { Reason::InferenceError } else { Reason::Confident },
             variances: None,
             command: Command { v_m_s: 0.0, w_deg_s: 0.0 },
-            inference_error: e,
+            inference_error: e.map(|e| e.kind()),
         };
         let status = |e: Option<InferenceError>| ualfd_telemetry_t::of(&t(e)).inference_status;
         use ualfd_status_t::*;

@@ -193,13 +193,16 @@ impl From<mdn_core::Error> for ualfd_error_t {
     }
 }
 
-impl From<ualfd_controller::InferenceError> for ualfd_error_t {
-    /// The evaluator's error as its own status; a shape error (too few
-    /// features, an ensemble without members) as `UALFD_ERR_EVALUATION_OTHER`.
-    fn from(e: ualfd_controller::InferenceError) -> Self {
-        match e {
-            ualfd_controller::InferenceError::Evaluator(e) => ualfd_error_t::from(e),
-            _ => ualfd_error_t::of(ualfd_status_t::UALFD_ERR_EVALUATION_OTHER),
+impl From<ualfd_controller::InferenceErrorKind> for ualfd_status_t {
+    /// The evaluator's non-finite input and output as their own statuses;
+    /// any other kind (a shape error, another evaluator error) as
+    /// `UALFD_ERR_EVALUATION_OTHER`.
+    fn from(kind: ualfd_controller::InferenceErrorKind) -> Self {
+        use ualfd_controller::InferenceErrorKind as K;
+        match kind {
+            K::NonFiniteInput => ualfd_status_t::UALFD_ERR_NON_FINITE_INPUT,
+            K::NonFiniteOutput => ualfd_status_t::UALFD_ERR_NON_FINITE_OUTPUT,
+            _ => ualfd_status_t::UALFD_ERR_EVALUATION_OTHER,
         }
     }
 }

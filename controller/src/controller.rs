@@ -33,7 +33,7 @@ use crate::control::{heading_controller, reachable_speed, rear_floor, safe_contr
 use crate::frame::{Frame, FrameFault, Input};
 pub use crate::params::{IMPLAUSIBLE_DEAD_RECKON_TICKS, LANE_SPEED_TAU_S, SAFE_HOLD_TICKS};
 use crate::plausibility::{Implausible, Plausibility};
-use crate::policy::{InferenceError, PolicyNet};
+use crate::policy::{InferenceErrorKind, PolicyNet};
 use crate::scalar::Scalar;
 
 /// When the learned policy hands over to the safe controller.
@@ -154,9 +154,10 @@ pub struct Telemetry<S: Scalar = f32> {
     pub variances: Option<[S::Variance; 3]>,
     /// The command sent; always finite.
     pub command: Command<S>,
-    /// Why the network gave no inference, in ticks with reason
-    /// [`Reason::InferenceError`]; `None` in every other tick.
-    pub inference_error: Option<InferenceError>,
+    /// What kind of error the network gave instead of an inference, in
+    /// ticks with reason [`Reason::InferenceError`]; `None` in every other
+    /// tick. One byte: the error itself is [`PolicyNet::infer`]'s.
+    pub inference_error: Option<InferenceErrorKind>,
 }
 
 /// A tick's frame after [`Controller::screen`].
@@ -379,7 +380,7 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
         };
         let inference = match net.infer(&frame.speed_features(), &mut self.scratch) {
             Ok(inference) => inference,
-            Err(e) => return Telemetry { inference_error: Some(e), ..safe(Reason::InferenceError, None) },
+            Err(e) => return Telemetry { inference_error: Some(e.kind()), ..safe(Reason::InferenceError, None) },
         };
         let [explained, unexplained, _] = inference.variances;
         let variances = Some(inference.variances);
@@ -785,8 +786,7 @@ mod tests {
         let mut c = Controller::new(Some(&broken), Gate::FRONT_GAP);
         let t = c.tick(Some(&frame()));
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::InferenceError));
-        let cause = Some(InferenceError::Evaluator(mdn_core::Error::NonFiniteOutput));
-        assert_eq!(t.inference_error, cause, "the telemetry says which error");
+        assert_eq!(t.inference_error, Some(InferenceErrorKind::NonFiniteOutput), "the telemetry says which error");
         assert!(t.command.v_m_s.is_finite() && t.command.w_deg_s.abs() <= W_MAX_DEG_S);
     }
 

@@ -83,5 +83,5 @@ pub use params::{
     W_MAX_DEG_S,
 };
 pub use plausibility::{Implausible, Plausibility};
-pub use policy::{Ensemble, Inference, InferenceError, PolicyNet};
+pub use policy::{Ensemble, Inference, InferenceError, InferenceErrorKind, PolicyNet};
 pub use scalar::Scalar;

@@ -49,6 +49,35 @@ pub enum InferenceError {
     NoMember,
 }
 
+/// The kind of an [`InferenceError`], one byte: what the telemetry of a
+/// tick keeps ([`crate::Telemetry::inference_error`]), as embedded-hal's
+/// error kinds do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+#[repr(u8)]
+pub enum InferenceErrorKind {
+    /// A feature is NaN or ±∞ (mdn-core's `Error::NonFiniteInput`).
+    NonFiniteInput = 1,
+    /// The network's output is not finite (`Error::NonFiniteOutput`).
+    NonFiniteOutput = 2,
+    /// The network and its input do not fit: too few features, no member.
+    Shape = 3,
+    /// Another evaluator error.
+    Other = 4,
+}
+
+impl InferenceError {
+    /// Its kind.
+    pub fn kind(&self) -> InferenceErrorKind {
+        match self {
+            InferenceError::Evaluator(mdn_core::Error::NonFiniteInput { .. }) => InferenceErrorKind::NonFiniteInput,
+            InferenceError::Evaluator(mdn_core::Error::NonFiniteOutput) => InferenceErrorKind::NonFiniteOutput,
+            InferenceError::Evaluator(_) => InferenceErrorKind::Other,
+            InferenceError::TooFewFeatures { .. } | InferenceError::NoMember => InferenceErrorKind::Shape,
+        }
+    }
+}
+
 impl From<mdn_core::Error> for InferenceError {
     fn from(e: mdn_core::Error) -> InferenceError {
         InferenceError::Evaluator(e)
