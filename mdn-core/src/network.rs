@@ -154,25 +154,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// All-zero weights, unit normalisation, σ_max = 5. Usable in `const`
     /// and `static` items (e.g. as the RAM destination of [`Self::load_into`]).
     pub const fn zeroed() -> Self {
-        Network {
-            input_mean: [0.0; IN],
-            input_std: [1.0; IN],
-            output_mean: [0.0; D],
-            output_std: [1.0; D],
-            w1: [[0.0; H1]; IN],
-            b1: [0.0; H1],
-            w2: [[0.0; H2]; H1],
-            b2: [0.0; H2],
-            logit_w: [[0.0; K]; H2],
-            logit_b: [0.0; K],
-            mean_w: [[[0.0; D]; K]; H2],
-            mean_b: [[0.0; D]; K],
-            var_w: [[[0.0; D]; K]; H2],
-            var_b: [[0.0; D]; K],
-            sigma_max: 5.0,
-            safe_threshold: Optional::<f32>::NONE,
-            meta: Metadata::UNTRAINED,
-        }
+        Self::assemble(NetworkParts::zeroed())
     }
 
     /// The network of `parts`, if they pass the loader's checks (σ_max
@@ -193,9 +175,15 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// # Errors
     /// The loader's error for the first failed check.
     pub const fn from_parts(parts: NetworkParts<IN, H1, H2, K, D>) -> Result<Self, BlobError> {
-        if let Err(e) = parts.check() {
-            return Err(e);
+        match parts.check() {
+            Ok(()) => Ok(Self::assemble(parts)),
+            Err(e) => Err(e),
         }
+    }
+
+    /// The network of `parts`, unchecked: for [`Self::zeroed`] (whose parts
+    /// pass) and [`Self::from_parts`] (after the checks).
+    const fn assemble(parts: NetworkParts<IN, H1, H2, K, D>) -> Self {
         let NetworkParts {
             input_mean,
             input_std,
@@ -215,7 +203,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             safe_threshold,
             meta,
         } = parts;
-        Ok(Network {
+        Network {
             input_mean,
             input_std,
             output_mean,
@@ -233,7 +221,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             sigma_max,
             safe_threshold: Optional::<f32>::of(safe_threshold),
             meta,
-        })
+        }
     }
 
     /// A copy of the storage ([`Network::from_parts`] gives the network back).

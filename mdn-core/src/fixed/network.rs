@@ -211,31 +211,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// All-zero weights, identity normalisation (scale 1, shift 4 maps Q16 to
     /// Q12), unit output std, σ_max = 5.
     pub const fn zeroed() -> Self {
-        QNetwork {
-            input_offset: [0; IN],
-            input_scale: [1; IN],
-            input_shift: [4; IN],
-            output_offset: [0; D],
-            output_scale: [1 << 16; D],
-            w1: [[0; H1]; IN],
-            b1: [0; H1],
-            e1: [0; H1],
-            w2: [[0; H2]; H1],
-            b2: [0; H2],
-            e2: [0; H2],
-            logit_w: [[0; K]; H2],
-            logit_b: [0; K],
-            logit_e: [0; K],
-            mean_w: [[[0; D]; K]; H2],
-            mean_b: [[0; D]; K],
-            mean_e: [[0; D]; K],
-            var_w: [[[0; D]; K]; H2],
-            var_b: [[0; D]; K],
-            var_e: [[0; D]; K],
-            sigma_max_q16: 5 << 16,
-            safe_threshold_q32: Optional::<u64>::NONE,
-            meta: Metadata::UNTRAINED,
-        }
+        Self::assemble(QNetworkParts::zeroed())
     }
 
     /// The network of `parts`, if they pass the fixed-point loader's checks
@@ -260,9 +236,15 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
     /// # Errors
     /// The loader's error for the first failed check.
     pub const fn from_parts(parts: QNetworkParts<IN, H1, H2, K, D>) -> Result<Self, BlobError> {
-        if let Err(e) = parts.check() {
-            return Err(e);
+        match parts.check() {
+            Ok(()) => Ok(Self::assemble(parts)),
+            Err(e) => Err(e),
         }
+    }
+
+    /// The network of `parts`, unchecked: for [`Self::zeroed`] (whose parts
+    /// pass) and [`Self::from_parts`] (after the checks).
+    const fn assemble(parts: QNetworkParts<IN, H1, H2, K, D>) -> Self {
         let QNetworkParts {
             input_offset,
             input_scale,
@@ -288,7 +270,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             safe_threshold_q32,
             meta,
         } = parts;
-        Ok(QNetwork {
+        QNetwork {
             input_offset,
             input_scale,
             input_shift,
@@ -312,7 +294,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             sigma_max_q16,
             safe_threshold_q32: Optional::<u64>::of(safe_threshold_q32),
             meta,
-        })
+        }
     }
 
     /// A copy of the storage ([`QNetwork::from_parts`] gives the network back).
