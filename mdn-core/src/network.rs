@@ -56,7 +56,8 @@ impl Optional<u64> {
 /// The paper's network is `Network<7, 256, 256, 10, 2>`:
 /// [`Network::PARAMETERS`] = 80 690 weights, 322 760 bytes as f32.
 ///
-/// The storage is private, so every network passed the loader's checks. A
+/// The storage is private, so every network made in safe code passed the
+/// loader's checks. A
 /// network is loaded at run time into caller-owned memory with
 /// [`Network::load_into`], lives in a `static` in flash (see
 /// [`crate::codegen`], whose expressions the compiler checks through
@@ -67,8 +68,9 @@ impl Optional<u64> {
 /// weights make it return NaN.
 ///
 /// All-zero bytes are a valid (empty) value of this type: zero weights,
-/// zero normalisation, no threshold, untrained provenance (it evaluates
-/// without panicking, but no blob holds it). Caller-owned storage can be
+/// zero normalisation, no threshold, untrained provenance. It fails the
+/// loader's checks (no blob holds it) and evaluates without panicking, to
+/// an error. Caller-owned storage can be
 /// made valid in place so, before [`Network::load_into`] fills it (the C
 /// API does); a test keeps this true.
 #[derive(Clone, Debug, PartialEq)]

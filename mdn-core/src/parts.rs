@@ -15,8 +15,13 @@
 use crate::blob::{Metadata, Section};
 use crate::{BlobError, Field};
 
-/// Everything a [`crate::Network`] stores, as public fields (see the
-/// [module docs](self) for the layout).
+/// Everything a [`crate::Network`] stores, as public fields, for
+/// [`crate::Network::from_parts`] (the loader's checks, in a `const fn`) and
+/// [`crate::Network::to_parts`]. Each `*_tiled` array holds a layer's
+/// `inputs × outputs` weights in the tiled layout of [`crate::layout`]: its
+/// shape only fixes the size, so `w1_tiled[i][j]` is not the weight from
+/// input `i` to output `j` ([`crate::layout::tiled_index`] says where that
+/// one is).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetworkParts<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize> {
     /// Mean of each raw input feature (z-score).

@@ -326,7 +326,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         }
     }
 
-    /// The five layers in [`LAYERS`] order (first, second, logit, mean and
+    /// The five layers, input to output (first, second, logit, mean and
     /// variance head): each one's weights output-major, biases and exponents.
     pub fn layers(&self) -> [QLayer<'_>; 5] {
         [
