@@ -480,13 +480,13 @@ mod tests {
     fn all_zero_bytes_are_an_empty_network() {
         // SAFETY: this is the guarantee the type documents; the test keeps it
         // true (a field whose zero bytes are no value would read as another).
-        let net: Box<Tiny> = unsafe { Box::new_zeroed().assume_init() };
+        let net: Tiny = unsafe { core::mem::zeroed() };
         let zero = NetworkParts { input_std: [0.0; 2], output_std: [0.0; 1], sigma_max: 0.0, ..NetworkParts::zeroed() };
         assert_eq!(net.to_parts(), zero);
         assert_eq!((net.safe_threshold(), *net.meta()), (None, Metadata::UNTRAINED));
         type Q = crate::fixed::QNetwork<2, 3, 4, 2, 1>;
         // SAFETY: as above, for the fixed-point network.
-        let q: Box<Q> = unsafe { Box::new_zeroed().assume_init() };
+        let q: Q = unsafe { core::mem::zeroed() };
         let parts = q.to_parts();
         assert_eq!((parts.safe_threshold_q32, parts.meta, parts.sigma_max_q16), (None, Metadata::UNTRAINED, 0));
         assert!(parts.input_scale.iter().chain(parts.b1.iter()).all(|&v| v == 0));
