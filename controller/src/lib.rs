@@ -29,7 +29,8 @@
 //!   estimate (see [`control::safe_controller`]).
 //! * Kinematics: the car is a unicycle ([`unicycle::Pose::step`]), the one
 //!   model both the dead reckoning through a sensor outage and the simulator
-//!   integrate.
+//!   integrate (the dead reckoning writes the same step over the tick's
+//!   arithmetic; in f32 it gives the same bits, tested).
 //!
 //! The tick is written once, generic over its arithmetic ([`Scalar`]): f32,
 //! and for ECUs without an FPU `i32` as Q16.16 (Q16.16 frames and commands,
@@ -45,7 +46,7 @@
 //! | [`policy`] | [`PolicyNet`]: what the tick needs from a network; [`Ensemble`] |
 //! | [`controller`] | [`Controller`]: the tick, [`Gate`], [`Telemetry`] |
 //! | [`fixed`] | the Q16.16 names and operations ([`fixed::q16`]) |
-//! | [`unicycle`] | the car's kinematics, shared with the simulator |
+//! | [`unicycle`] | the car's kinematics, the simulator's ego car |
 #![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 // `missing_docs` comes from the workspace lints. mdn-core's panic guards, for

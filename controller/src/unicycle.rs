@@ -1,11 +1,13 @@
-//! The car's kinematics: a unicycle, integrated by explicit Euler. One step
-//! serves both the controller's dead reckoning through a sensor outage
-//! ([`crate::controller::dead_reckon`]) and the host simulator's ego car.
+//! The car's kinematics: a unicycle, integrated by explicit Euler: the host
+//! simulator's ego car. The controller's dead reckoning through a sensor
+//! outage ([`crate::controller::dead_reckon`]) is the same step written over
+//! the controller's arithmetic (lateral position and heading only); in f32
+//! it gives this step's bits with [`Libm`] (tested).
 //!
-//! The step is generic over its sine and cosine ([`Trig`]): the controller
-//! takes libm's ([`Libm`]), the same bits on every target; the simulator has
-//! always taken the host's (`f32::sin`, `f32::cos`), which differ from libm's
-//! in the last bit for about one angle in 1 300, so keeping each side's
+//! The step is generic over its sine and cosine ([`Trig`]): libm's
+//! ([`Libm`]) are the same bits on every target; the simulator has always
+//! taken the host's (`f32::sin`, `f32::cos`), which differ from libm's in
+//! the last bit for about one angle in 1 300, so keeping each side's
 //! functions keeps every recorded drive and report as it was.
 
 /// Sine and cosine of an angle \[rad\].
