@@ -515,23 +515,7 @@ mod tests {
                 safe_threshold: None,
                 meta: p.meta,
             };
-            let values: Vec<f32> = [
-                &p.input_mean[..],
-                &p.input_std,
-                &p.output_mean,
-                &p.output_std,
-                p.w1_tiled.as_flattened(),
-                &p.b1,
-                p.w2_tiled.as_flattened(),
-                &p.b2,
-                p.logit_w_tiled.as_flattened(),
-                &p.logit_b,
-                p.mean_w_tiled.as_flattened().as_flattened(),
-                p.mean_b.as_flattened(),
-                p.var_w_tiled.as_flattened().as_flattened(),
-                p.var_b.as_flattened(),
-            ]
-            .concat();
+            let values: Vec<f32> = p.sections().concat();
             let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
             if p.sigma_max > 0.0 {
                 // The writer would refuse the values; write them unchecked.

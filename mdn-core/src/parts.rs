@@ -85,6 +85,26 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         }
     }
 
+    /// The payload sections, in [`Section::ALL`] order (the blob's).
+    pub(crate) const fn sections(&self) -> [&[f32]; crate::blob::SECTION_COUNT] {
+        [
+            &self.input_mean,
+            &self.input_std,
+            &self.output_mean,
+            &self.output_std,
+            self.w1_tiled.as_flattened(),
+            &self.b1,
+            self.w2_tiled.as_flattened(),
+            &self.b2,
+            self.logit_w_tiled.as_flattened(),
+            &self.logit_b,
+            self.mean_w_tiled.as_flattened().as_flattened(),
+            self.mean_b.as_flattened(),
+            self.var_w_tiled.as_flattened().as_flattened(),
+            self.var_b.as_flattened(),
+        ]
+    }
+
     /// The loader's checks, in its order: σ_max and the threshold, then
     /// every payload value finite (its index counted over the sections in
     /// payload order, as [`BlobError::NonFiniteWeight`] counts it), then
@@ -101,22 +121,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         if self.meta.note.len as usize > crate::blob::NOTE_CAPACITY {
             return Err(BlobError::InvalidField(Field::Note { len: self.meta.note.len }));
         }
-        let sections: [&[f32]; crate::blob::SECTION_COUNT] = [
-            &self.input_mean,
-            &self.input_std,
-            &self.output_mean,
-            &self.output_std,
-            self.w1_tiled.as_flattened(),
-            &self.b1,
-            self.w2_tiled.as_flattened(),
-            &self.b2,
-            self.logit_w_tiled.as_flattened(),
-            &self.logit_b,
-            self.mean_w_tiled.as_flattened().as_flattened(),
-            self.mean_b.as_flattened(),
-            self.var_w_tiled.as_flattened().as_flattened(),
-            self.var_b.as_flattened(),
-        ];
+        let sections = self.sections();
         let mut base = 0usize;
         let mut rest: &[&[f32]] = &sections;
         while let [section, tail @ ..] = rest {
