@@ -6,7 +6,7 @@ use std::{
     path::{Path, PathBuf},
 };
 
-use mdn_test_vectors::{golden, replay};
+use ualfd_test_vectors::{golden, replay};
 
 fn main() {
     let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());

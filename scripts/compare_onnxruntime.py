@@ -58,7 +58,7 @@ def cargo_target_dir():
 
 def build():
     """Builds the timing example and the trainer's CLI in release."""
-    for args in (["-p", "mdn-core", "--example", "host_timing"], ["-p", "trainer", "--bin", "mdn-train"]):
+    for args in (["-p", "mdn-core", "--example", "host_timing"], ["-p", "mdn-train", "--bin", "mdn-train"]):
         subprocess.run(["cargo", "build", "--release", "--quiet", *args], cwd=ROOT, check=True)
     target = os.path.join(cargo_target_dir(), "release")
     return os.path.join(target, "examples", "host_timing"), os.path.join(target, "mdn-train")

@@ -10,7 +10,7 @@
 #   scripts/driving_study.sh          # writes into docs/driving/
 set -euo pipefail
 cd "$(dirname "$0")/.."
-run() { echo "== $*" >&2; cargo run --release -q -p studies -- "$@"; }
+run() { echo "== $*" >&2; cargo run --release -q -p ualfd-studies -- "$@"; }
 run study --out docs/driving/study
 run study --family speed --out docs/driving/speed/study
 run eval --traffic all --replay both --out docs/driving

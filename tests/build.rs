@@ -7,8 +7,8 @@ use std::{env, path::PathBuf};
 fn main() {
     let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap()).join("..").canonicalize().unwrap();
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
-    let src = mdn_test_vectors::c_tables::Sources { root: &root };
-    mdn_test_vectors::c_tables::write(&src, &out).unwrap();
+    let src = ualfd_test_vectors::c_tables::Sources { root: &root };
+    ualfd_test_vectors::c_tables::write(&src, &out).unwrap();
     for p in src.texts().iter().chain(src.blobs().iter().map(|(_, p)| p)) {
         println!("cargo:rerun-if-changed={}", p.display());
     }

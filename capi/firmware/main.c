@@ -1,6 +1,6 @@
 /*
  * The C firmware: a C program on a bare Cortex-M4 (QEMU mps2-an386, hard-
- * and soft-float builds) linked against libualfd.a through ualfd.h. It runs
+ * and soft-float builds) linked against libualfd_capi.a through ualfd.h. It runs
  * the C API's checks (capi/c/ualfd_checks.c: golden vectors, the recorded
  * drive, error paths) and reports the C calls' instructions (SysTick, exact
  * under -icount shift=0) and stack (painting), in the lines run.sh compares

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The C firmware under QEMU: builds libualfd.a (cargo rustc, profile `firmware`)
+# The C firmware under QEMU: builds libualfd_capi.a (cargo rustc, profile `firmware`)
 # and the C firmware (arm-none-eabi-gcc) for the hard- and the soft-float
 # Cortex-M4 ABI, runs each on mps2-an386 (-icount shift=0: exact instruction
 # counts) and fails if a golden vector, a replay tick or an error path
@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 unset RUSTFLAGS
 out=target/c-firmware
-cargo run -q -p mdn-test-vectors --features std --bin c-tables -- "$out/gen"
+cargo run -q -p ualfd-test-vectors --features std --bin c-tables -- "$out/gen"
 status=0
 for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   echo "== C firmware, $target"
@@ -26,7 +26,7 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
     -Wall -Wextra -Werror -ffreestanding -ffunction-sections -fdata-sections -nostdlib \
     -I capi/include -I capi/c -I "$out/gen" -T capi/firmware/an386.ld -Wl,--gc-sections -Wl,-z,noexecstack \
     capi/firmware/startup.c capi/firmware/main.c capi/c/ualfd_checks.c capi/firmware/blobs.S \
-    "target/$target/firmware/libualfd.a" -lgcc -o "$elf"
+    "target/$target/firmware/libualfd_capi.a" -lgcc -o "$elf"
   arm-none-eabi-size -A "$elf" | awk '
     $1 == ".vectors" || $1 == ".text" || $1 == ".rodata" || $1 == ".ARM.exidx" { flash += $2 }
     $1 == ".text" { text = $2 }

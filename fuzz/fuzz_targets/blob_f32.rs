@@ -7,7 +7,7 @@ use mdn_core::{Blob, DynNetwork, Network, Scratch};
 
 type Small = Network<2, 4, 4, 2, 1>;
 
-use mdn_fuzz::crc_fixup::with_valid_crc;
+use ualfd_fuzz::crc_fixup::with_valid_crc;
 
 fuzz_target!(|raw: &[u8]| {
     for data in [raw, &with_valid_crc(raw)[..]] {

@@ -2,7 +2,7 @@
 //! naming the line, never a panic.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use trainer::data::{parse_csv, Columns, HeaderRow};
+use mdn_train::data::{parse_csv, Columns, HeaderRow};
 
 fuzz_target!(|data: &[u8]| {
     for (inputs, outputs) in [(Columns::First(1), Columns::Rest), (Columns::First(2), Columns::Rest)] {

@@ -2,7 +2,7 @@
 //! recording or an error naming a line, never a panic.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use simulator::ngsim::Recording;
+use ualfd_simulator::ngsim::Recording;
 
 fuzz_target!(|data: &[u8]| {
     match Recording::from_reader(data) {

@@ -1,7 +1,7 @@
 //! SplitMix64 (Steele, Lea & Flood 2014): a tiny, fully specified generator,
 //! so no committed vector depends on a crate's RNG version, and host and
 //! Cortex-M draw the same numbers. The one generator of every seeded test,
-//! benchmark and golden file in the workspace (`mdn_test_vectors::rng`
+//! benchmark and golden file in the workspace (`ualfd_test_vectors::rng`
 //! re-exports it); it lives here because every crate that needs it already
 //! depends on mdn-core.
 

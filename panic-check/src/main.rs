@@ -40,15 +40,15 @@ fn panic(_: &PanicInfo) -> ! {
     unsafe { mdn_core_reached_a_panic() }
 }
 
-static mut C_NET: ualfd::ualfd_net_t = unsafe { core::mem::zeroed() };
-static mut C_QNET: ualfd::ualfd_qnet_t = unsafe { core::mem::zeroed() };
-static mut C_CTRL: ualfd::ualfd_controller_t = unsafe { core::mem::zeroed() };
-static mut C_QCTRL: ualfd::ualfd_qcontroller_t = unsafe { core::mem::zeroed() };
+static mut C_NET: ualfd_capi::ualfd_net_t = unsafe { core::mem::zeroed() };
+static mut C_QNET: ualfd_capi::ualfd_qnet_t = unsafe { core::mem::zeroed() };
+static mut C_CTRL: ualfd_capi::ualfd_controller_t = unsafe { core::mem::zeroed() };
+static mut C_QCTRL: ualfd_capi::ualfd_qcontroller_t = unsafe { core::mem::zeroed() };
 
 /// Every function the C API exports, on opaque pointers and values.
 fn c_api(bytes: &[u8]) {
     use core::ptr::{addr_of, addr_of_mut};
-    use ualfd::*;
+    use ualfd_capi::*;
     let detail: *mut ualfd_error_t = black_box(core::ptr::null_mut());
     let x: [f32; 7] = black_box([0.0; 7]);
     let xq: [i32; 7] = black_box([0; 7]);

@@ -5,7 +5,7 @@
 //! `thumbv7em-none-eabihf`) against [`dense_portable`].
 
 use mdn_core::__kernels::{dense, dense_portable, dense_q, dense_q_portable};
-use mdn_test_vectors::rng::SplitMix64;
+use ualfd_test_vectors::rng::SplitMix64;
 
 /// Most inputs of a random layer.
 pub const MAX_INPUTS: usize = 300;

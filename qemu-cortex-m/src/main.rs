@@ -18,9 +18,9 @@ use panic_semihosting as _;
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::{heading_controller, Controller, Gate, PolicyNet, SensorFrame};
 
-use mdn_test_vectors::rng::SplitMix64;
-use mdn_test_vectors::{golden_words, replay_words};
 use qemu_cortex_m::stack;
+use ualfd_test_vectors::rng::SplitMix64;
+use ualfd_test_vectors::{golden_words, replay_words};
 
 static NET: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
 type GoldenCase = ([u32; 7], Option<[u32; 56]>);

@@ -150,7 +150,7 @@ pub struct DemoStats {
 
 impl DemoStats {
     /// The recording of every row, in row order: the groups that the
-    /// validation split keeps apart ([`trainer::train::validation_split`]).
+    /// validation split keeps apart ([`mdn_train::train::validation_split`]).
     pub fn groups(&self) -> Vec<u64> {
         self.recording_rows.iter().enumerate().flat_map(|(i, &n)| std::iter::repeat_n(i as u64, n)).collect()
     }

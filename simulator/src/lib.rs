@@ -1,4 +1,4 @@
-//! # simulator
+//! # ualfd-simulator
 //!
 //! The host highway simulator that drives the 10 Hz controller,
 //! [`ualfd_controller`] (every simulated tick runs exactly that code):
@@ -12,7 +12,7 @@
 //! speed-aware one for dense traffic ([`speed_expert`]).
 //!
 //! The studies built on it (evaluation, seeds, sweep, shift, faults,
-//! reports) are the `studies` crate. The rules are in
+//! reports) are the `ualfd-studies` crate. The rules are in
 //! `docs/driving/method.md`.
 //!
 //! Units everywhere: metres, seconds, m/s; angles in degrees,

@@ -872,7 +872,7 @@ mod tests {
             let s = evaluate(&rec, 30, 7);
             println!("{preset}: {s:?}");
             assert!(s.starts >= 25, "{preset}: {s:?}");
-            // Under the simulator's judge (simulator::judge) the expert slowed down
+            // Under the simulator's judge (ualfd_simulator::judge) the expert slowed down
             // for nothing once in these 30 stop-and-go starts of gen-us101-0805
             // (it ignores the car behind); at most one in ten is allowed.
             assert!(s.blamed(Blame::Ego) * 10 <= s.starts, "{preset}: {s:?}");

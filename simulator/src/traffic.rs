@@ -705,7 +705,7 @@ mod tests {
     }
 
     fn median(v: Vec<f64>) -> f64 {
-        trainer::stats::median_range(&v).0
+        mdn_train::stats::median_range(&v).0
     }
 
     /// Median density and speed over `seeds` × 1 500 frames.
@@ -825,7 +825,7 @@ mod tests {
 
     /// The presets' statistics over 10 seeds × 1 500 frames (median and
     /// range), with the share of slow vehicle-frames in each third of the
-    /// study area: `cargo test --release -p studies --lib preset_table
+    /// study area: `cargo test --release -p ualfd-studies --lib preset_table
     /// -- --ignored --nocapture`.
     #[test]
     #[ignore = "a 30-recording measurement behind the preset docs; run in release"]
@@ -843,7 +843,7 @@ mod tests {
             ];
             for (name, get) in columns {
                 let v: Vec<f64> = stats.iter().map(get).collect();
-                let (m, lo, hi) = trainer::stats::median_range(&v);
+                let (m, lo, hi) = mdn_train::stats::median_range(&v);
                 println!("  {name:24} median {m:7.3}  range {lo:7.3} … {hi:7.3}");
             }
             let mut thirds = [(0usize, 0usize); 3];

@@ -1,12 +1,12 @@
 //! Hand-built scenarios whose blame is known, pinned against the
-//! simulator's judge (`simulator::judge`, default constants: hard braking above
+//! simulator's judge (`ualfd_simulator::judge`, default constants: hard braking above
 //! 4 m/s², a 3 s window, 0.5 s reaction). Each scenario moves the ego and
 //! the other cars by fixed plans, tick by tick, and asks the judge about the
 //! first contact. They replace the old validity check "Safe Mode is never
 //! blamed": Safe Mode's blame is now a measured figure of the study.
 
-use simulator::judge::{Blame, Contact, Judge, JudgeParams};
-use simulator::world::{collides, lane_centre_m, Ego, Vehicle, EGO_LENGTH_M, LANE_WIDTH_M};
+use ualfd_simulator::judge::{Blame, Contact, Judge, JudgeParams};
+use ualfd_simulator::world::{collides, lane_centre_m, Ego, Vehicle, EGO_LENGTH_M, LANE_WIDTH_M};
 
 const DT_S: f32 = 0.1;
 

@@ -1,8 +1,8 @@
 //! The measurement behind the speed-aware expert's IDM time headway
-//! (`simulator::speed_expert::HEADWAY_S` = 0.9 s), committed so it can be rerun:
+//! (`ualfd_simulator::speed_expert::HEADWAY_S` = 0.9 s), committed so it can be rerun:
 //!
 //! ```sh
-//! cargo test --release -p studies --test headway -- --ignored --nocapture
+//! cargo test --release -p ualfd-studies --test headway -- --ignored --nocapture
 //! ```
 //!
 //! On development traffic (`gen-us101-0750`, traffic seeds 1–3, 3 000
@@ -12,12 +12,12 @@
 //! censor), and the paired time differences over starts all three completed,
 //! with 95 % recording-bootstrap intervals.
 
-use simulator::episode::{limit_ticks, run, Scene};
-use simulator::speed_expert::{drive_with, limit_for, SpeedExpert};
-use simulator::start::{spread, valid_starts};
-use simulator::traffic::{generate, TrafficPreset};
-use trainer::stats::{cluster_bootstrap, restricted_mean};
+use mdn_train::stats::{cluster_bootstrap, restricted_mean};
 use ualfd_controller::{Controller, Gate};
+use ualfd_simulator::episode::{limit_ticks, run, Scene};
+use ualfd_simulator::speed_expert::{drive_with, limit_for, SpeedExpert};
+use ualfd_simulator::start::{spread, valid_starts};
+use ualfd_simulator::traffic::{generate, TrafficPreset};
 
 /// One start's outcome: time to the goal (if reached), the time it ended, a collision.
 type Outcome = (Option<f32>, f32, bool);

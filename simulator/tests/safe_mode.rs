@@ -5,12 +5,12 @@
 //! not asserted here: Safe Mode's blame is a measured figure of the study,
 //! and the judge's rules are pinned by `tests/blame_scenarios.rs`.
 
-use simulator::episode::{limit_ticks, run, time_limit_s, Scene};
-use simulator::ngsim::{write_csv, Recording};
-use simulator::start::{spread, valid_starts};
-use simulator::traffic::{generate, TrafficPreset};
-use simulator::traffic_stats::measure;
 use ualfd_controller::{Controller, Gate};
+use ualfd_simulator::episode::{limit_ticks, run, time_limit_s, Scene};
+use ualfd_simulator::ngsim::{write_csv, Recording};
+use ualfd_simulator::start::{spread, valid_starts};
+use ualfd_simulator::traffic::{generate, TrafficPreset};
+use ualfd_simulator::traffic_stats::measure;
 
 type Net = mdn_core::Network<7, 4, 4, 1, 2>;
 

@@ -1,15 +1,15 @@
-//! The simulator's own speed (`cargo bench -p studies --bench sim`):
+//! The simulator's own speed (`cargo bench -p ualfd-studies --bench sim`):
 //! one generated recording per traffic preset (its warm-up plus 1 500
 //! frames), and the snapshots and animated GIF of a 60 s episode.
 // criterion_group! defines an undocumented `pub fn benches`.
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use simulator::episode::{limit_ticks, run, Scene};
-use simulator::start::valid_starts;
-use simulator::traffic::{generate, TrafficPreset};
-use studies::plot::{episode_gif, episode_snapshots};
 use ualfd_controller::{Controller, Gate};
+use ualfd_simulator::episode::{limit_ticks, run, Scene};
+use ualfd_simulator::start::valid_starts;
+use ualfd_simulator::traffic::{generate, TrafficPreset};
+use ualfd_studies::plot::{episode_gif, episode_snapshots};
 
 fn traffic(c: &mut Criterion) {
     let mut g = c.benchmark_group("generate 1500 frames");

@@ -7,13 +7,13 @@ use crate::eval::{EvalConfig, NamedRecording, Traffic};
 use crate::pipeline::{demonstrations, evaluate_and_report, train_models, write_demos, Family, PipelineConfig, Run};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use simulator::expert::DemoStats;
-use simulator::ngsim::Recording;
-use simulator::traffic::TrafficPreset;
+use mdn_train::cli::say;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use trainer::cli::say;
+use ualfd_simulator::expert::DemoStats;
+use ualfd_simulator::ngsim::Recording;
+use ualfd_simulator::traffic::TrafficPreset;
 
 /// The committed default weights, relative to the repository root.
 const SHIPPED_MODELS: &str = "models";
@@ -186,7 +186,7 @@ enum Command {
     /// The evidence-grade driving study: for each training seed the pipeline trains its own models;
     /// UALfD, UALfD2 (at -2 and at its own validation p99), MDN (K=10), MDN (K=1), RegNet, Safe Mode
     /// and two ablations (MDN K=10 at UALfD's 1.5 m gap, UALfD at the others' 2.5 m) drive the same
-    /// starts at 100 % density, judged by the simulator's own judge (simulator::judge). Writes study.md
+    /// starts at 100 % density, judged by the simulator's own judge (ualfd_simulator::judge). Writes study.md
     /// (rates with 95 % intervals and seed ranges, paired McNemar tests, paired and censored time
     /// differences, warning AUROCs, the judge's sensitivity), study.json and every episode in
     /// episodes.jsonl.gz (scripts/driving_study.py recomputes the tables from it). The default seeds
@@ -558,5 +558,5 @@ pub fn main() -> ExitCode {
             report(&shipped(models, SHIPPED_MODELS, "--models DIR")?, out, &runs, &cfg)
         })(),
     };
-    trainer::cli::exit_code(result)
+    mdn_train::cli::exit_code(result)
 }

@@ -1,6 +1,6 @@
 //! The paper's driving evaluation: every policy on the same episodes, at
 //! 100 % and 80 % density, and the metrics of Tables 3–4, with the validity
-//! counts of the starts ([`simulator::start`]).
+//! counts of the starts ([`ualfd_simulator::start`]).
 //!
 //! Built-in traffic: one generated recording per [`STARTS_PER_RECORDING`]
 //! episodes; their starts are spread over the recording's valid ones. A
@@ -10,16 +10,16 @@
 //! all of them run and the report says so.
 
 use mdn_core::Network;
+use mdn_train::stats::{auroc, cluster_resamples, median_range, RankedScores};
 use rayon::prelude::*;
-use simulator::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, SafeReasons, Scene};
-use simulator::judge::{Blame, Contact};
-use simulator::ngsim::Recording;
-use simulator::start::{spread, valid_starts, Start, StartReport};
-use simulator::traffic::{generate, TrafficConfig};
-use simulator::traffic_stats::{measure, TrafficStats};
 use std::collections::BTreeMap;
-use trainer::stats::{auroc, cluster_resamples, median_range, RankedScores};
 use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet};
+use ualfd_simulator::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, SafeReasons, Scene};
+use ualfd_simulator::judge::{Blame, Contact};
+use ualfd_simulator::ngsim::Recording;
+use ualfd_simulator::start::{spread, valid_starts, Start, StartReport};
+use ualfd_simulator::traffic::{generate, TrafficConfig};
+use ualfd_simulator::traffic_stats::{measure, TrafficStats};
 
 /// Episodes drawn from one generated recording.
 pub const STARTS_PER_RECORDING: usize = 5;
@@ -276,7 +276,7 @@ pub struct Row {
     /// Mean replayed cars switched to IDM per episode (reactive mode).
     pub switched_cars: f64,
     /// Share of episodes with a collision the ego caused [%] (the rest were
-    /// replayed cars driving into it; see [`simulator::judge`]).
+    /// replayed cars driving into it; see [`ualfd_simulator::judge`]).
     pub ego_caused_pct: f64,
     /// Mean of the per-episode minimum distance to cars \[m\].
     pub min_distance_m: f64,
@@ -303,7 +303,7 @@ impl Row {
     /// The row of several training seeds' runs of one policy on the same
     /// starts, for the pictures: collisions, ego-caused collisions, safe
     /// share, time to goal and completion are the seeds' medians
-    /// ([`trainer::stats::median_range`]); everything else is the first
+    /// ([`mdn_train::stats::median_range`]); everything else is the first
     /// row's. `None` if `rows` is empty.
     pub fn seeds_median(rows: &[&Row]) -> Option<Row> {
         let first = rows.first()?;
@@ -587,7 +587,7 @@ pub struct EvalConfig {
     pub densities: Vec<f64>,
     /// Seed of the traffic and the thinning.
     pub seed: u64,
-    /// Reactive replay ([`simulator::reactive`]).
+    /// Reactive replay ([`ualfd_simulator::reactive`]).
     pub reactive: bool,
     /// The policies, in table order ([`STANDARD`] for the paper's six).
     pub policies: Vec<Policy>,
@@ -889,9 +889,9 @@ fn run_recorded<const IN: usize, const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use simulator::episode::Step;
-    use simulator::world::Ego;
     use ualfd_controller::{Command, Mode, Reason, Telemetry};
+    use ualfd_simulator::episode::Step;
+    use ualfd_simulator::world::Ego;
 
     /// An episode of `n` ticks whose explained variance is `v(i)` at tick `i`.
     fn episode(n: usize, collided: bool, v: impl Fn(usize) -> f32) -> EpisodeResult {

@@ -9,13 +9,13 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
-use simulator::episode::{limit_ticks, run_with_sensors, time_limit_s, EpisodeResult, Firmware, Scene};
-use simulator::judge::Blame;
-use simulator::start::valid_starts;
-use simulator::traffic::{generate, TrafficConfig};
-use simulator::traffic_stats::measure;
 use std::collections::BTreeMap;
 use ualfd_controller::{Controller, Gate, SensorFrame, SENSING_RANGE_M};
+use ualfd_simulator::episode::{limit_ticks, run_with_sensors, time_limit_s, EpisodeResult, Firmware, Scene};
+use ualfd_simulator::judge::Blame;
+use ualfd_simulator::start::valid_starts;
+use ualfd_simulator::traffic::{generate, TrafficConfig};
+use ualfd_simulator::traffic_stats::measure;
 
 /// One kind of fault.
 #[derive(Clone, Copy, Debug, PartialEq)]

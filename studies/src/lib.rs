@@ -1,6 +1,6 @@
-//! # studies
+//! # ualfd-studies
 //!
-//! The driving studies on the [`simulator`], and the `driving-study`
+//! The driving studies on the [simulator](ualfd_simulator), and the `driving-study`
 //! binary that runs them: the six-policy evaluation ([`eval`]), fault
 //! injection ([`faults`]), the pipeline from demonstrations to blobs and
 //! report ([`pipeline`]), the speed-aware family's demonstrations

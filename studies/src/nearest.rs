@@ -9,7 +9,7 @@
 //! side only when the splitting plane is closer than the best point so far.
 //!
 //! ```
-//! use studies::nearest::KdTree;
+//! use ualfd_studies::nearest::KdTree;
 //! let tree = KdTree::new(vec![[0.0, 0.0], [3.0, 4.0], [10.0, 0.0]]);
 //! assert_eq!(tree.nearest_distance(&[3.0, 3.0]), Some(1.0));
 //! assert_eq!(KdTree::<2>::new(Vec::new()).nearest_distance(&[0.0, 0.0]), None);

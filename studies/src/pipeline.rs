@@ -7,21 +7,21 @@ use crate::eval::{
 use anyhow::{anyhow, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use mdn_core::blob::ModelKind;
+use mdn_train::calibrate::calibrated_blob;
+use mdn_train::data::Dataset;
+use mdn_train::export::to_blob;
+use mdn_train::model::{Arch, Head};
+use mdn_train::train::{train, TrainConfig};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde_json::json;
-use simulator::episode::{run, Scene};
-use simulator::expert::{collect, Demo, DemoStats};
-use simulator::judge::{Blame, Contact};
-use simulator::traffic::{generate, TrafficConfig};
 use std::io::Write;
 use std::path::Path;
-use trainer::calibrate::calibrated_blob;
-use trainer::data::Dataset;
-use trainer::export::to_blob;
-use trainer::model::{Arch, Head};
-use trainer::train::{train, TrainConfig};
 use ualfd_controller::{PolicyNet, FEATURES, SPEED_FEATURES};
+use ualfd_simulator::episode::{run, Scene};
+use ualfd_simulator::expert::{collect, Demo, DemoStats};
+use ualfd_simulator::judge::{Blame, Contact};
+use ualfd_simulator::traffic::{generate, TrafficConfig};
 
 /// Sizes of a pipeline run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -458,9 +458,9 @@ pub fn markdown(e: &Evaluation) -> String {
     s += &format!(
         "- Time limit {:.1} s: three times the {:.0} m segment at the traffic's space-mean speed of {:.2} m/s, at least {:.0} s.\n",
         e.limit_s,
-        simulator::world::GOAL_X_M - simulator::world::START_X_M,
+        ualfd_simulator::world::GOAL_X_M - ualfd_simulator::world::START_X_M,
         e.traffic_stats.space_mean_speed_m_s,
-        simulator::episode::MIN_TIME_LIMIT_S
+        ualfd_simulator::episode::MIN_TIME_LIMIT_S
     );
     for (i, r) in e.densities.iter().enumerate() {
         let paper = PAPER.get(i);
@@ -529,7 +529,7 @@ pub fn markdown(e: &Evaluation) -> String {
 
 /// The 95 % Wilson interval \[%\] of a rate of `pct` % over `n` episodes.
 pub fn wilson_pct(pct: f64, n: usize) -> [f64; 2] {
-    let (lo, hi) = trainer::stats::wilson((pct / 100.0 * n as f64).round() as usize, n);
+    let (lo, hi) = mdn_train::stats::wilson((pct / 100.0 * n as f64).round() as usize, n);
     [100.0 * lo, 100.0 * hi]
 }
 
@@ -546,7 +546,7 @@ fn contacts_table(r: &DensityResult) -> String {
     let names = |ks: &[Contact], separator: &str| ks.iter().map(|k| k.label()).collect::<Vec<_>>().join(separator);
     let kinds: Vec<Contact> = ego.iter().chain(&traffic).copied().collect();
     let mut s = format!(
-        "\nCollisions by kind (the judge's default constants, `simulator::judge`; the ego's fault: {}; the traffic's: {}):\n\n| policy | {} |\n|---|{}\n",
+        "\nCollisions by kind (the judge's default constants, `ualfd_simulator::judge`; the ego's fault: {}; the traffic's: {}):\n\n| policy | {} |\n|---|{}\n",
         names(&ego, ", "),
         names(&traffic, ", "),
         names(&kinds, " | "),

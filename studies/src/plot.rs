@@ -6,10 +6,10 @@
 use anyhow::{anyhow, bail, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use simulator::episode::{EpisodeResult, Step};
-use simulator::world::{lane_of, Vehicle, GOAL_X_M, LANES, LANE_WIDTH_M, ROAD_LENGTH_M, START_X_M};
 use std::path::Path;
 use ualfd_controller::{Mode, TICK_S};
+use ualfd_simulator::episode::{EpisodeResult, Step};
+use ualfd_simulator::world::{lane_of, Vehicle, GOAL_X_M, LANES, LANE_WIDTH_M, ROAD_LENGTH_M, START_X_M};
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e}")
@@ -17,7 +17,7 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 
 /// Top view: x along the road, y across (lane 1 at the top), one path per policy.
 pub fn trajectories(path: &Path, episodes: &[EpisodeResult], names: &[&str]) -> Result<()> {
-    let root = trainer::figure::canvas(path, (1400, 420))?;
+    let root = mdn_train::figure::canvas(path, (1400, 420))?;
     root.fill(&WHITE).map_err(err)?;
     let road = f32::from(LANES) * LANE_WIDTH_M;
     let mut chart = ChartBuilder::on(&root)
@@ -61,7 +61,7 @@ pub fn trajectories(path: &Path, episodes: &[EpisodeResult], names: &[&str]) -> 
 /// one episode, with UALfD's threshold `ln_threshold` (natural log) and the
 /// safe-mode ticks shaded.
 pub fn variance_along_road(path: &Path, ep: &EpisodeResult, ln_threshold: f32) -> Result<()> {
-    let root = trainer::figure::canvas(path, (1200, 420))?;
+    let root = mdn_train::figure::canvas(path, (1200, 420))?;
     root.fill(&WHITE).map_err(err)?;
     let series: Vec<(f32, [f32; 3], Mode)> =
         ep.steps.iter().filter_map(|s| s.telemetry.variances.map(|v| (s.ego.x_m, v, s.telemetry.mode))).collect();
@@ -375,7 +375,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
     let n = steps.len();
     let panels = SNAPSHOTS.min(n);
     let (head_px, panel_px) = (40, 215);
-    let root = trainer::figure::canvas(path, (1400, head_px + panels as u32 * panel_px))?;
+    let root = mdn_train::figure::canvas(path, (1400, head_px + panels as u32 * panel_px))?;
     root.fill(&WHITE).map_err(err)?;
     let (head, body) = root.split_vertically(head_px);
     header(&head, title, "")?;
@@ -396,7 +396,7 @@ pub fn episode_snapshots(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], 
 ///
 /// A 60 s episode (201 frames of 760 x 270 pixels) is about 2.2 MB (test
 /// `sixty_second_episode_pictures_stay_small`); its writing time is in
-/// `cargo bench -p studies --bench sim`, most of it plotters fitting a
+/// `cargo bench -p ualfd-studies --bench sim`, most of it plotters fitting a
 /// palette to every frame.
 ///
 /// # Errors
@@ -446,8 +446,8 @@ pub fn episode_gif(path: &Path, steps: &[Step], traffic: &[Vec<Vehicle>], title:
 #[cfg(test)]
 mod tests {
     use super::*;
-    use simulator::world::{lane_centre_m, Ego, EGO_LENGTH_M};
     use ualfd_controller::{Command, Reason, Telemetry};
+    use ualfd_simulator::world::{lane_centre_m, Ego, EGO_LENGTH_M};
 
     /// A straight drive at `v` m/s for `ticks` ticks in lane 3, a lane change
     /// to lane 2 from 2 s to 5 s with safe mode from 3 s to 4.5 s, among ten
@@ -596,7 +596,7 @@ mod tests {
     }
 
     /// A 60 s episode's GIF stays under 3 MB (its writing time is in
-    /// `cargo bench -p studies --bench sim`).
+    /// `cargo bench -p ualfd-studies --bench sim`).
     #[test]
     fn sixty_second_episode_pictures_stay_small() {
         type Picture = fn(&Path, &[Step], &[Vec<Vehicle>], &str) -> Result<()>;

@@ -9,9 +9,9 @@ use crate::eval::{EvalConfig, Evaluation, Row, POLICIES};
 use crate::pipeline::{demonstrations, evaluate_runs, load_models, ordering, run_title, train_models};
 use crate::pipeline::{Family, PipelineConfig, Run};
 use anyhow::{Context, Result};
+use mdn_train::stats::median_range;
 use serde_json::json;
 use std::path::Path;
-use trainer::stats::median_range;
 
 fn cell(v: &[f64], digits: usize) -> String {
     let (m, lo, hi) = median_range(v);

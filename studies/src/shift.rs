@@ -46,22 +46,22 @@ use crate::pipeline::{
 use crate::sweep::{plot_curves, CurveSeries, PAPER_LN_THRESHOLD};
 use anyhow::{anyhow, Result};
 use mdn_core::blob::ModelKind;
+use mdn_train::export::to_blob;
+use mdn_train::model::Arch;
+use mdn_train::stats::{auroc, cluster_resamples, nearest_rank, spearman, RankedScores};
+use mdn_train::train::{train, TrainConfig, Trained};
 use nalgebra::DMatrix;
 use plotters::style::{RGBColor, BLACK, BLUE, GREEN, RED};
 use rayon::prelude::*;
 use serde_json::json;
-use simulator::episode::EpisodeResult;
-use simulator::expert::Demo;
-use simulator::judge::Blame;
-use simulator::start::StartReport;
-use simulator::traffic::{LaneChanging, TrafficConfig, TrafficPreset};
-use simulator::traffic_stats::TrafficStats;
 use std::path::Path;
-use trainer::export::to_blob;
-use trainer::model::Arch;
-use trainer::stats::{auroc, cluster_resamples, nearest_rank, spearman, RankedScores};
-use trainer::train::{train, TrainConfig, Trained};
 use ualfd_controller::{Ensemble, PolicyNet};
+use ualfd_simulator::episode::EpisodeResult;
+use ualfd_simulator::expert::Demo;
+use ualfd_simulator::judge::Blame;
+use ualfd_simulator::start::StartReport;
+use ualfd_simulator::traffic::{LaneChanging, TrafficConfig, TrafficPreset};
+use ualfd_simulator::traffic_stats::TrafficStats;
 
 /// Further recordings of the training regime whose demonstrations are held
 /// out as the in-distribution reference.
@@ -164,7 +164,7 @@ impl StudyModels {
             .flat_map_iter(|(c, rows)| {
                 let m = DMatrix::from_fn(rows.len(), 7, |r, k| rows[r][k]);
                 let t = &self.mc;
-                let p = trainer::mc_dropout::predict(
+                let p = mdn_train::mc_dropout::predict(
                     &t.arch,
                     &t.params,
                     &t.input_norm,

@@ -17,9 +17,9 @@ use crate::shift::{
     cost, f, markdown, plot_regime, study, to_json, Label, Regime, ShiftConfig, Signal, Study, SHIFT_BOOTSTRAP_REPS,
 };
 use anyhow::{anyhow, Result};
+use mdn_train::stats::{median_range, percentile_interval};
 use serde_json::json;
 use std::path::Path;
-use trainer::stats::{median_range, percentile_interval};
 
 /// The gated families compared with the gap gates at equal time in safe
 /// mode.

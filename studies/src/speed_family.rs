@@ -1,6 +1,6 @@
 //! The speed-aware policy family, our extension beyond the paper: the
 //! paper's policy only steers at 90 km/h and cannot drive US-101 densities,
-//! so this family's expert ([`simulator::speed_expert`]) controls its speed
+//! so this family's expert ([`ualfd_simulator::speed_expert`]) controls its speed
 //! as well as its lane, and its networks read
 //! [`ualfd_controller::SPEED_FEATURES`] features (the paper's seven, the
 //! ego's speed and the own lane's relative speeds) and output
@@ -14,9 +14,9 @@
 //! sparse preset only.
 
 use crate::pipeline::{gather, PipelineConfig};
-use simulator::expert::DemoStats;
-use simulator::speed_expert::{collect, SpeedDemo};
-use simulator::traffic::{generate, TrafficPreset};
+use ualfd_simulator::expert::DemoStats;
+use ualfd_simulator::speed_expert::{collect, SpeedDemo};
+use ualfd_simulator::traffic::{generate, TrafficPreset};
 
 /// Frames of a demonstration recording (150 s at 10 Hz).
 pub const DEMO_FRAMES: u32 = 1500;

@@ -1,6 +1,6 @@
 //! The evidence-grade driving study (`driving-study study`): every policy
 //! and its ablations over several training seeds on one frozen set of
-//! evaluation starts, judged by the simulator's judge ([`simulator::judge`]),
+//! evaluation starts, judged by the simulator's judge ([`ualfd_simulator::judge`]),
 //! with intervals, paired tests and every episode's outcome on file.
 //!
 //! For each training seed the pipeline makes its demonstrations and trains
@@ -8,7 +8,7 @@
 //! ln(unexplained variance) on that seed's validation rows. Every seed's
 //! policies drive the same starts (one evaluation traffic seed), at 100 %
 //! density, on every run (preset × replay). The statistics
-//! ([`trainer::stats`]):
+//! ([`mdn_train::stats`]):
 //! * a rate is the mean over the seeds, with a 95 % interval that is the
 //!   union of the Wilson interval at one seed's episode count and a
 //!   bootstrap over recordings (the starts of one generated recording share
@@ -36,11 +36,11 @@ use crate::pipeline::{
 use crate::shift_seeds::Pooled;
 use crate::sweep::thresholds_on;
 use anyhow::{anyhow, Context, Result};
+use mdn_train::stats::{cluster_bootstrap, mcnemar_exact, median_range, restricted_mean, wilson};
 use serde_json::json;
-use simulator::judge::{sensitivity_grid, Blame, VARIANTS};
 use std::io::Write;
 use std::path::Path;
-use trainer::stats::{cluster_bootstrap, mcnemar_exact, median_range, restricted_mean, wilson};
+use ualfd_simulator::judge::{sensitivity_grid, Blame, VARIANTS};
 
 /// The paper family's frozen test seeds: evaluation traffic and training,
 /// used by no development run (frozen at `1de0c5a`).
@@ -344,7 +344,7 @@ pub fn markdown(family: Family, traffic_seed: u64, all: &[SeedRun]) -> String {
         "Policy family: {}. Training seeds {seeds:?}, evaluation traffic seed {traffic_seed}, 100 % density; every \
          seed's policies drive the same starts. A rate is the mean over the seeds with its 95 % interval (Wilson at \
          one seed's count ∪ a bootstrap over recordings, {BOOTSTRAP_REPS} resamples), then `·` the seeds' median \
-         [range] where they differ. Collisions are judged by the simulator's judge (`simulator::judge`: hard braking above \
+         [range] where they differ. Collisions are judged by the simulator's judge (`ualfd_simulator::judge`: hard braking above \
          4 m/s², a 3 s window).\n",
         family.description()
     );

@@ -19,11 +19,11 @@ use crate::pipeline::{
     wilson_pct, write_staged, DemoRow, PipelineConfig, Run,
 };
 use anyhow::{anyhow, Context, Result};
+use mdn_train::stats::{median_range, nearest_rank};
+use mdn_train::train::validation_split;
 use plotters::prelude::*;
 use serde_json::json;
 use std::path::Path;
-use trainer::stats::{median_range, nearest_rank};
-use trainer::train::validation_split;
 use ualfd_controller::PolicyNet;
 
 /// The percentiles of the sweep (0–100).
@@ -456,7 +456,7 @@ pub fn plot_curves(
     series: &[CurveSeries<'_>],
     markers: &[(&Row, RGBColor, &str)],
 ) -> Result<()> {
-    let root = trainer::figure::canvas(path, (1400, 560))?;
+    let root = mdn_train::figure::canvas(path, (1400, 560))?;
     root.fill(&WHITE).map_err(err)?;
     let (top, body) = root.split_vertically(40);
     top.titled(title, ("sans-serif", 22)).map_err(err)?;
@@ -534,14 +534,20 @@ mod tests {
         let blob = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/mdn_k10.blob")).unwrap();
         let mut net = Box::new(Net::<10>::zeroed());
         net.load_into(&blob).unwrap();
-        let rec = simulator::traffic::generate(&simulator::traffic::TrafficPreset::Us101Early.config(5, 1500));
-        let ticks = simulator::episode::limit_ticks(60.0);
-        let (starts, _) = simulator::start::valid_starts(&rec, ticks, 3);
+        let rec =
+            ualfd_simulator::traffic::generate(&ualfd_simulator::traffic::TrafficPreset::Us101Early.config(5, 1500));
+        let ticks = ualfd_simulator::episode::limit_ticks(60.0);
+        let (starts, _) = ualfd_simulator::start::valid_starts(&rec, ticks, 3);
         let mut frames = Vec::new();
         for start in starts.into_iter().take(3) {
-            let scene =
-                simulator::episode::Scene { rec: &rec, start, limit_s: 60.0, reactive: false, keep_traffic: false };
-            let r = simulator::episode::run(&scene, &mut Controller::new(Some(&*net), Gate::FRONT_GAP));
+            let scene = ualfd_simulator::episode::Scene {
+                rec: &rec,
+                start,
+                limit_s: 60.0,
+                reactive: false,
+                keep_traffic: false,
+            };
+            let r = ualfd_simulator::episode::run(&scene, &mut Controller::new(Some(&*net), Gate::FRONT_GAP));
             frames.push(r.steps.into_iter().map(|s| s.frame).collect::<Vec<_>>());
         }
         let mut last = usize::MAX;

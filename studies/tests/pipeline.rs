@@ -1,9 +1,9 @@
 //! The driving pipeline end to end on small settings: demonstrations →
 //! training → blobs → every policy on short episodes → report.
 
-use simulator::traffic::TrafficConfig;
-use studies::eval::{EvalConfig, Traffic, POLICIES};
-use studies::pipeline::{
+use ualfd_simulator::traffic::TrafficConfig;
+use ualfd_studies::eval::{EvalConfig, Traffic, POLICIES};
+use ualfd_studies::pipeline::{
     demonstrations, evaluate_and_report, load_models, train_models, write_demos, PipelineConfig, Run,
 };
 
@@ -103,9 +103,9 @@ fn the_same_seed_gives_the_same_report_bytes_twice() {
 }
 
 /// Cars (id, front at frame 0 \[m\], length \[m\]) in lane 3 at 10 m/s, 1000 frames.
-fn lane3(cars: &[(u32, f32, f32)]) -> simulator::ngsim::Recording {
-    use simulator::ngsim::{Record, Recording};
-    use simulator::world::steady_track;
+fn lane3(cars: &[(u32, f32, f32)]) -> ualfd_simulator::ngsim::Recording {
+    use ualfd_simulator::ngsim::{Record, Recording};
+    use ualfd_simulator::world::steady_track;
     let tracks = cars.iter().flat_map(|&(id, front0, length_m)| {
         steady_track(id, 3, front0, 10.0, 1000).into_iter().map(move |r| Record { length_m, ..r })
     });
@@ -114,7 +114,7 @@ fn lane3(cars: &[(u32, f32, f32)]) -> simulator::ngsim::Recording {
 
 #[test]
 fn a_recording_that_cannot_supply_the_episodes_says_so_and_one_without_a_valid_start_is_an_error() {
-    use studies::eval::{EvalError, NamedRecording};
+    use ualfd_studies::eval::{EvalError, NamedRecording};
     let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("report");
@@ -155,8 +155,8 @@ fn tiny(seed: u64) -> PipelineConfig {
 
 #[test]
 fn the_study_and_the_sweep_train_every_seed_and_drive_the_same_starts() {
-    use studies::pipeline::Family;
-    use studies::{study, sweep};
+    use ualfd_studies::pipeline::Family;
+    use ualfd_studies::{study, sweep};
     let tmp = tempfile::tempdir().unwrap();
     let runs = [sparse(900, false)];
     let seeds = [tiny(3), tiny(4)];

@@ -1,13 +1,13 @@
 //! The distribution-shift study end to end on small settings: demonstrations
 //! → the study's eight trainings → two regimes → analyses → report files.
 
-use simulator::traffic::TrafficConfig;
-use studies::eval::{EvalConfig, EvalError, Policy, Traffic};
-use studies::pipeline::{evaluate_runs, load_models, PipelineConfig, Run};
-use studies::shift::{
+use ualfd_simulator::traffic::TrafficConfig;
+use ualfd_studies::eval::{EvalConfig, EvalError, Policy, Traffic};
+use ualfd_studies::pipeline::{evaluate_runs, load_models, PipelineConfig, Run};
+use ualfd_studies::shift::{
     built_in_regimes, Label, Regime, ShiftConfig, Signal, CURVE_PERCENTILES, GAP_GATES_M, SHIFT_BOOTSTRAP_REPS,
 };
-use studies::shift_seeds::{studies, write_seeds, GATED};
+use ualfd_studies::shift_seeds::{studies, write_seeds, GATED};
 
 fn small(seed: u64) -> ShiftConfig {
     ShiftConfig {

@@ -1,5 +1,5 @@
 //! The host C test: the C API's checks (`capi/c/ualfd_checks.c`, compiled by
-//! `build.rs` with the host's C compiler) call `libualfd`'s exported
+//! `build.rs` with the host's C compiler) call `libualfd_capi`'s exported
 //! functions through the committed header `capi/include/ualfd.h`: the golden
 //! vectors and the recorded drive bit for bit, and every error path's status
 //! and detail. The Cortex-M C firmware (`capi/firmware`) runs the same checks.
@@ -9,9 +9,9 @@ use std::ffi::{c_char, CStr};
 use std::sync::Mutex;
 
 // The Rust side of the C API, linked for the C code's calls.
-use ualfd as _;
+use ualfd_capi as _;
 // This package's library, which carries the compiled C checks (build.rs).
-use mdn_tests as _;
+use ualfd_tests as _;
 
 #[repr(C)]
 struct Blobs {
@@ -69,9 +69,9 @@ fn c_checks_pass_on_the_host() {
     // Each group ran and passed every case of its file.
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/golden/");
     let text = |f: &str| std::fs::read_to_string(format!("{root}{f}")).unwrap();
-    let f32_cases = mdn_test_vectors::golden::parse(&text("paper_f32.txt")).unwrap().len();
-    let fixed_cases = mdn_test_vectors::golden::parse_words::<7, 80>(&text("paper_fixed.txt")).unwrap().len();
-    let ticks = mdn_test_vectors::replay::parse(&text("replay.txt")).unwrap().len();
+    let f32_cases = ualfd_test_vectors::golden::parse(&text("paper_f32.txt")).unwrap().len();
+    let fixed_cases = ualfd_test_vectors::golden::parse_words::<7, 80>(&text("paper_fixed.txt")).unwrap().len();
+    let ticks = ualfd_test_vectors::replay::parse(&text("replay.txt")).unwrap().len();
     for line in [
         format!("c golden f32: {f32_cases}/{f32_cases} "),
         format!("c golden fixed: {fixed_cases}/{fixed_cases} "),

@@ -2,9 +2,9 @@
 //! Cortex-M4F firmware in `qemu-cortex-m/` checks the same file under QEMU).
 
 use mdn_core::{PaperNetwork, Scratch};
-use mdn_test_vectors::golden::{self, Case};
-use mdn_test_vectors::golden_words::prediction_words;
-use mdn_test_vectors::paper_net::{golden_inputs, golden_network};
+use ualfd_test_vectors::golden::{self, Case};
+use ualfd_test_vectors::golden_words::prediction_words;
+use ualfd_test_vectors::paper_net::{golden_inputs, golden_network};
 
 const BLOB: &[u8] = include_bytes!("../golden/paper_f32.blob");
 const TEXT: &str = include_str!("../golden/paper_f32.txt");
@@ -93,7 +93,7 @@ fn the_paper_blob_rejects_truncations_and_bit_flips() {
     let header_len = BLOB.len() - PaperNetwork::DIMS.payload_len().unwrap() * 4 - 4;
     let mut bits: Vec<usize> = (0..(header_len + 512) * 8).collect();
     bits.extend((BLOB.len() - 512) * 8..BLOB.len() * 8);
-    let mut rng = mdn_test_vectors::rng::SplitMix64(99);
+    let mut rng = ualfd_test_vectors::rng::SplitMix64(99);
     bits.extend((0..2000).map(|_| (rng.next_u64() % (BLOB.len() as u64 * 8)) as usize));
     let mut bytes = BLOB.to_vec();
     for bit in bits {
@@ -107,7 +107,7 @@ fn the_paper_blob_rejects_truncations_and_bit_flips() {
 
 /// Every one of the 2.6 million single-bit flips of the paper-sized blob
 /// (34 minutes on 2 threads of a shared machine in release; not in CI — run it with
-/// `cargo test --release -p mdn-tests --test golden_f32 -- --ignored`).
+/// `cargo test --release -p ualfd-tests --test golden_f32 -- --ignored`).
 #[test]
 #[ignore]
 fn every_bit_flip_of_the_paper_blob_is_rejected() {
@@ -159,7 +159,7 @@ fn avx2_kernels_match_scalar_on_the_shipped_blobs() {
     fn check<const IN: usize, const D: usize, const K: usize>(bytes: &[u8], name: &str) {
         let mut net = Box::new(mdn_core::Network::<IN, 256, 256, K, D>::zeroed());
         net.load_into(bytes).unwrap();
-        let mut rng = mdn_test_vectors::rng::SplitMix64(7);
+        let mut rng = ualfd_test_vectors::rng::SplitMix64(7);
         let mut inputs: Vec<[f32; IN]> = (0..500)
             .map(|_| {
                 std::array::from_fn(|i| {

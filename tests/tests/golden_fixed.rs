@@ -5,10 +5,10 @@
 use mdn_core::fixed::blob::QSection;
 use mdn_core::fixed::{q16_from_f32, q16_to_f64, q32_to_f64, QBlob, QPaperNetwork, QScratch};
 use mdn_core::{Blob, BlobError, Field, PaperNetwork, Scratch};
-use mdn_test_vectors::golden::{self, FixedCase};
-use mdn_test_vectors::golden_words::fixed_prediction_words;
-use mdn_test_vectors::paper_net::golden_inputs;
-use trainer::quantise::quantise;
+use mdn_train::quantise::quantise;
+use ualfd_test_vectors::golden::{self, FixedCase};
+use ualfd_test_vectors::golden_words::fixed_prediction_words;
+use ualfd_test_vectors::paper_net::golden_inputs;
 
 const F32_BLOB: &[u8] = include_bytes!("../golden/paper_f32.blob");
 const BLOB: &[u8] = include_bytes!("../golden/paper_fixed.blob");

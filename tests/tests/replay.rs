@@ -5,10 +5,10 @@
 
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;
-use mdn_test_vectors::replay::parse;
-use mdn_test_vectors::replay_words::{frame_of, integer_telemetry_words, integer_tick, telemetry_words};
 use ualfd_controller::fixed::QController;
 use ualfd_controller::{Controller, Gate};
+use ualfd_test_vectors::replay::parse;
+use ualfd_test_vectors::replay_words::{frame_of, integer_telemetry_words, integer_tick, telemetry_words};
 
 const BLOB: &[u8] = include_bytes!("../../models/mdn_k10.blob");
 const QBLOB: &[u8] = include_bytes!("../../models/mdn_k10_fixed.blob");
@@ -68,7 +68,7 @@ fn replay<const IN: usize, const D: usize>(blob: &[u8], qblob: &[u8], text: &str
 #[test]
 fn the_fixed_blobs_are_the_quantised_shipped_blobs() {
     for (blob, qblob) in [(BLOB, QBLOB), (SPEED_BLOB, SPEED_QBLOB)] {
-        let (q, _) = trainer::quantise::quantise(blob, None).unwrap();
+        let (q, _) = mdn_train::quantise::quantise(blob, None).unwrap();
         assert!(q == qblob, "rerun `cargo xtask replay` and commit");
     }
 }

@@ -1,4 +1,4 @@
-//! # trainer
+//! # mdn-train
 //!
 //! The host side of the project: trains the paper's models on CSV data and
 //! exports them as `mdn-core` weight blobs.

@@ -455,15 +455,15 @@ fn predict_streams_and_a_bad_row_leaves_no_half_written_file() {
     let good = std::fs::read_to_string(&out_csv).unwrap();
     assert_eq!(good.lines().count(), 5001);
     // The same rows through the library, all at once: the same text.
-    let x = trainer::data::read_csv(
+    let x = mdn_train::data::read_csv(
         &data,
-        &trainer::data::Columns::First(2),
-        &trainer::data::Columns::First(0),
-        trainer::data::HeaderRow::Present,
+        &mdn_train::data::Columns::First(2),
+        &mdn_train::data::Columns::First(0),
+        mdn_train::data::HeaderRow::Present,
     )
     .unwrap()
     .x;
-    let p = trainer::predict::predict(&std::fs::read(&blob).unwrap(), &x, Default::default()).unwrap();
+    let p = mdn_train::predict::predict(&std::fs::read(&blob).unwrap(), &x, Default::default()).unwrap();
     assert_eq!(
         good.lines().nth(4321).unwrap(),
         p.rows[4320].iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",")

@@ -2,10 +2,10 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 //! parameter block of every model.
 
+use mdn_train::model::{forward_backward, Arch, Head, Params, Workspace};
 use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use trainer::model::{forward_backward, Arch, Head, Params, Workspace};
 
 fn check(head: Head, weight_decay: f64, keep: Option<f64>) {
     let arch = Arch { input: 3, hidden: [5, 4], head };

@@ -1,6 +1,6 @@
 //! The synthetic study end to end on `--quick` settings.
 
-use trainer::study::{run, StudyConfig};
+use mdn_train::study::{run, StudyConfig};
 
 #[test]
 fn quick_study_writes_everything_and_sees_the_noisy_quadrant() {

@@ -2,14 +2,16 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
 use mdn_core::{Blob, DynNetwork, DynPrediction};
+use mdn_train::data::Dataset;
+use mdn_train::export::{from_blob, to_blob};
+use mdn_train::loss::row_mixture;
+use mdn_train::model::{forward, Arch, Head, Workspace};
+use mdn_train::train::{
+    check_converged, evaluate_loss, train, validation_split, Diverged, TrainConfig, DIVERGED_FACTOR,
+};
 use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use trainer::data::Dataset;
-use trainer::export::{from_blob, to_blob};
-use trainer::loss::row_mixture;
-use trainer::model::{forward, Arch, Head, Workspace};
-use trainer::train::{check_converged, evaluate_loss, train, validation_split, Diverged, TrainConfig, DIVERGED_FACTOR};
 
 /// y = ±g(x), g(x) = 1 + x, each branch with probability ½, x ∈ [−1, 1].
 fn bimodal(n: usize, seed: u64) -> Dataset {
@@ -42,7 +44,7 @@ fn mdn_finds_both_branches_and_beats_the_density_network() {
     let mdn = train(arch(5), &data, &config(60));
     let single = train(arch(1), &data, &config(60));
     // Test NLL on fresh data (normalised with each model's own statistics).
-    let nll = |t: &trainer::train::Trained| {
+    let nll = |t: &mdn_train::train::Trained| {
         let x =
             DMatrix::from_fn(test.x.nrows(), 1, |r, c| (test.x[(r, c)] - t.input_norm.mean[c]) / t.input_norm.std[c]);
         let rows: Vec<usize> = (0..x.nrows()).collect();

@@ -14,18 +14,18 @@
 use mdn_core::fixed::{q16_from_f32, q16_to_f64, q32_to_f64};
 use mdn_core::fixed::{QNetwork, QScratch};
 use mdn_core::{Network, Scratch};
+use mdn_train::export::to_blob;
+use mdn_train::model::{Arch, Head};
+use mdn_train::quantise::quantise;
+use mdn_train::stats::{auroc, nearest_rank};
+use mdn_train::study::scenario::{self, Scenario};
+use mdn_train::study::StudyConfig;
+use mdn_train::train::{train, TrainConfig};
 use rand::SeedableRng;
-use simulator::expert::collect;
-use simulator::traffic::{generate, TrafficConfig};
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use trainer::export::to_blob;
-use trainer::model::{Arch, Head};
-use trainer::quantise::quantise;
-use trainer::stats::{auroc, nearest_rank};
-use trainer::study::scenario::{self, Scenario};
-use trainer::study::StudyConfig;
-use trainer::train::{train, TrainConfig};
+use ualfd_simulator::expert::collect;
+use ualfd_simulator::traffic::{generate, TrafficConfig};
 
 /// The nearest-rank percentile `p` of `v` (sorted in place; NaN if empty).
 fn percentile(v: &mut [f64], p: f64) -> f64 {

@@ -8,8 +8,8 @@
 //! Usage: `cargo xtask fuzz-corpus`
 
 use mdn_core::{Network, NetworkParts};
-use mdn_test_vectors::paper_net::golden_inputs;
-use mdn_test_vectors::rng::SplitMix64;
+use ualfd_test_vectors::paper_net::golden_inputs;
+use ualfd_test_vectors::rng::SplitMix64;
 
 /// Writes the seed corpora into `fuzz/corpus/`.
 ///
@@ -39,7 +39,7 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
         std::fs::write(corpus.join(target).join(name), bytes)
     };
     write("blob_f32", "small.blob", &blob)?;
-    let (q, _) = trainer::quantise::quantise(&blob, None)?;
+    let (q, _) = mdn_train::quantise::quantise(&blob, None)?;
     write("blob_fixed", "small.blob", &q)?;
     for (i, x) in golden_inputs().iter().enumerate().step_by(6) {
         let bytes: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();

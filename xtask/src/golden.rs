@@ -5,10 +5,10 @@
 
 use mdn_core::fixed::{QPaperNetwork, QScratch};
 use mdn_core::Scratch;
-use mdn_test_vectors::golden::{format, Case, FixedCase};
-use mdn_test_vectors::golden_words::{fixed_prediction_words, prediction_words};
-use mdn_test_vectors::paper_net::{golden_inputs, golden_network};
 use std::path::PathBuf;
+use ualfd_test_vectors::golden::{format, Case, FixedCase};
+use ualfd_test_vectors::golden_words::{fixed_prediction_words, prediction_words};
+use ualfd_test_vectors::paper_net::{golden_inputs, golden_network};
 
 /// Writes the golden files into `out` (default `tests/golden/`).
 ///
@@ -38,7 +38,7 @@ pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
 
     // The fixed-point twin: the same network quantised by the trainer, the
     // same inputs in Q16.16, the exact integer outputs.
-    let (qblob, _) = trainer::quantise::quantise(&blob, None)?;
+    let (qblob, _) = mdn_train::quantise::quantise(&blob, None)?;
     std::fs::write(dir.join("paper_fixed.blob"), &qblob)?;
     let mut qnet = Box::new(QPaperNetwork::zeroed());
     qnet.load_into(&qblob)?;
@@ -54,7 +54,7 @@ pub fn run(out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let header =
-        "fixed-point golden vectors of tests/golden/paper_fixed.blob (paper_f32.blob quantised by trainer::quantise)\n\
+        "fixed-point golden vectors of tests/golden/paper_fixed.blob (paper_f32.blob quantised by mdn_train::quantise)\n\
                   regenerate: cargo xtask golden\n\
                   input: 7 Q16.16 words (i32) | output: pi[10] (Q15) mu[10][2] (Q16.16) var[10][2] (Q32 u64: low high) \
                   mean[2] explained[2] unexplained[2]";

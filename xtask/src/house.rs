@@ -208,7 +208,7 @@ pub fn draw(crates: &[Crate], floor: &BTreeMap<String, usize>, path: &Path) -> R
             at.insert(c.name.clone(), (gap + i as i32 * (box_w + gap), y));
         }
     }
-    let root = trainer::figure::canvas(path, (w as u32, h as u32))?;
+    let root = mdn_train::figure::canvas(path, (w as u32, h as u32))?;
     let err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {}: {e}", path.display());
     root.fill(&WHITE).map_err(err)?;
     root.draw(&Text::new(

@@ -13,15 +13,15 @@
 
 use mdn_core::fixed::QNetwork;
 use mdn_core::Network;
-use mdn_test_vectors::replay::{format, Tick};
-use mdn_test_vectors::replay_words::{frame_words, integer_telemetry_words, integer_tick, telemetry_words};
-use simulator::episode::{limit_ticks, run_with_sensors, Scene};
-use simulator::start::valid_starts;
-use simulator::traffic::{generate, TrafficConfig, TrafficPreset};
 use std::path::Path;
-use studies::faults::{Fault, Injector};
 use ualfd_controller::fixed::QController;
 use ualfd_controller::{Controller, Gate};
+use ualfd_simulator::episode::{limit_ticks, run_with_sensors, Scene};
+use ualfd_simulator::start::valid_starts;
+use ualfd_simulator::traffic::{generate, TrafficConfig, TrafficPreset};
+use ualfd_studies::faults::{Fault, Injector};
+use ualfd_test_vectors::replay::{format, Tick};
+use ualfd_test_vectors::replay_words::{frame_words, integer_telemetry_words, integer_tick, telemetry_words};
 
 /// Time limit of the recorded drive \[s\].
 const LIMIT_S: f32 = 60.0;
@@ -65,7 +65,7 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
 
 fn record<const IN: usize, const D: usize>(root: &Path, drive: &Drive) -> Result<(), Box<dyn std::error::Error>> {
     let blob = std::fs::read(root.join(drive.blob))?;
-    let (qblob, _) = trainer::quantise::quantise(&blob, None)?;
+    let (qblob, _) = mdn_train::quantise::quantise(&blob, None)?;
     std::fs::write(root.join(drive.fixed), &qblob)?;
     let mut f = Box::new(Network::<IN, 256, 256, 10, D>::zeroed());
     f.load_into(&blob)?;

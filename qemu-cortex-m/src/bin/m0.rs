@@ -16,9 +16,9 @@
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
-use mdn_test_vectors::golden_words::fixed_prediction_words;
 use panic_semihosting as _;
 use qemu_cortex_m::stack;
+use ualfd_test_vectors::golden_words::fixed_prediction_words;
 
 static QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_qnet.rs"));
 type FixedCase = ([u32; 7], [u32; 80]);

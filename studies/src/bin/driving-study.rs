@@ -1,5 +1,5 @@
 //! `driving-study`: the driving studies on the simulator (`driving-study --help`).
 
 fn main() -> std::process::ExitCode {
-    studies::cli::main()
+    ualfd_studies::cli::main()
 }

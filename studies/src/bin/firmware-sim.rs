@@ -2,5 +2,5 @@
 //! (docs/design.md, "Names").
 
 fn main() -> std::process::ExitCode {
-    studies::cli::main()
+    ualfd_studies::cli::main()
 }

@@ -6,17 +6,17 @@ use clap::builder::PossibleValue;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use mdn_core::blob::ModelKind;
+use mdn_train::cli::say;
+use mdn_train::data::{open_csv, read_csv, Columns, CsvRows, HeaderRow};
+use mdn_train::export::{blob_dims, check_kind, kind_name, to_blob, to_json};
+use mdn_train::model::{Arch, Head};
+use mdn_train::predict::{at_input_mean, McOptions, Predictor, RowFailure};
+use mdn_train::train::{check_converged, train, validation_split, TrainConfig};
 use nalgebra::DMatrix;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use trainer::cli::say;
-use trainer::data::{open_csv, read_csv, Columns, CsvRows, HeaderRow};
-use trainer::export::{blob_dims, check_kind, kind_name, to_blob, to_json};
-use trainer::model::{Arch, Head};
-use trainer::predict::{at_input_mean, McOptions, Predictor, RowFailure};
-use trainer::train::{check_converged, train, validation_split, TrainConfig};
 
 #[derive(Parser)]
 #[command(
@@ -122,7 +122,7 @@ enum Command {
 }
 
 /// `--kind`: a model kind the trainer can produce, named as `inspect` and
-/// the JSON export name it (`trainer::export::kind_name`, the one mapping).
+/// the JSON export name it (`mdn_train::export::kind_name`, the one mapping).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 struct KindArg(ModelKind);
 
@@ -376,7 +376,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
     };
     let (bytes, threshold) = match a.calibrate_percentile {
         Some(p) => {
-            let (bytes, threshold) = trainer::calibrate::calibrated_blob(&t, &data, &note, p)?;
+            let (bytes, threshold) = mdn_train::calibrate::calibrated_blob(&t, &data, &note, p)?;
             (bytes, Some((p, threshold)))
         }
         None => (to_blob(&t, &note, None)?, None),
@@ -392,7 +392,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
     let best = t.history[t.best_epoch];
     say(&format!(
         "{}: {} rows ({} in, {} out), {} epochs in {:.1} s, best epoch {} (train loss {:.4}, validation {:.4}); wrote {} ({} bytes)",
-        kind_name(trainer::export::kind_of(&t)),
+        kind_name(mdn_train::export::kind_of(&t)),
         data.x.nrows(),
         data.x.ncols(),
         d,
@@ -413,7 +413,7 @@ fn load(path: &Path) -> Result<Vec<u8>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     match mdn_core::fixed::QBlob::parse(&bytes) {
         Ok(q) => check_kind(q.header()),
-        Err(_) => trainer::export::parse(&bytes).map(|_| ()),
+        Err(_) => mdn_train::export::parse(&bytes).map(|_| ()),
     }
     .with_context(|| path.display().to_string())?;
     Ok(bytes)
@@ -540,7 +540,7 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
 fn cmd_quantise(path: &Path, out: &Path, data: Option<&PathBuf>, columns: &ColumnArgs) -> Result<()> {
     let bytes = load(path)?;
     let inputs =
-        trainer::export::parse(&bytes).with_context(|| path.display().to_string())?.header().dims.input as usize;
+        mdn_train::export::parse(&bytes).with_context(|| path.display().to_string())?.header().dims.input as usize;
     let calibration = match data {
         Some(d) => {
             Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]), columns.header())?.x)
@@ -548,7 +548,7 @@ fn cmd_quantise(path: &Path, out: &Path, data: Option<&PathBuf>, columns: &Colum
         None => None,
     };
     let (q, report) =
-        trainer::quantise::quantise(&bytes, calibration.as_ref()).with_context(|| path.display().to_string())?;
+        mdn_train::quantise::quantise(&bytes, calibration.as_ref()).with_context(|| path.display().to_string())?;
     std::fs::write(out, &q).with_context(|| format!("cannot write {}", out.display()))?;
     say(&format!(
         "wrote {} ({} bytes, {:.1} % of the f32 blob); weight exponents per layer (min, max): {:?}",
@@ -593,7 +593,7 @@ fn cmd_inspect(path: &Path) -> Result<()> {
         say(&format!("seed:        {}", h.meta.seed))?;
         return say(&format!("note:        {}", h.meta.note.as_str()));
     }
-    let blob = trainer::export::parse(&bytes).with_context(|| path.display().to_string())?;
+    let blob = mdn_train::export::parse(&bytes).with_context(|| path.display().to_string())?;
     let h = blob.header();
     let n = bytes.len();
     let crc = u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]]);
@@ -623,7 +623,7 @@ fn cmd_export(path: &Path, out: &Option<PathBuf>) -> Result<()> {
 }
 
 fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Result<()> {
-    let report = trainer::train::throughput(samples, epochs, batch, threads);
+    let report = mdn_train::train::throughput(samples, epochs, batch, threads);
     say(&format!(
         "training throughput, paper-sized MDN (7 -> 256 -> 256, K = 10, D = 2), Adam, batch {batch}, {samples} samples, \
          {threads} thread(s): median epoch {:.3} s = {:.0} samples/s (epochs: {})",
@@ -635,8 +635,9 @@ fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Res
 }
 
 fn cmd_study(out: &std::path::Path, seed: u64, quick: bool, quiet: bool) -> Result<()> {
-    let config = if quick { trainer::study::StudyConfig::quick(seed) } else { trainer::study::StudyConfig::full(seed) };
-    let report = trainer::study::run(&config, out, !quiet)?;
+    let config =
+        if quick { mdn_train::study::StudyConfig::quick(seed) } else { mdn_train::study::StudyConfig::full(seed) };
+    let report = mdn_train::study::run(&config, out, !quiet)?;
     say(&format!(
         "study written to {} in {:.1} s: metrics.md, metrics.json, {} figures, models/",
         out.display(),
@@ -657,5 +658,5 @@ fn main() -> ExitCode {
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
     };
-    trainer::cli::exit_code(result)
+    mdn_train::cli::exit_code(result)
 }

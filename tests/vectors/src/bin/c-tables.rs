@@ -12,7 +12,7 @@ fn main() -> ExitCode {
     };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let root = root.canonicalize().unwrap_or(root);
-    match mdn_test_vectors::c_tables::write(&mdn_test_vectors::c_tables::Sources { root: &root }, Path::new(&dir)) {
+    match ualfd_test_vectors::c_tables::write(&ualfd_test_vectors::c_tables::Sources { root: &root }, Path::new(&dir)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
