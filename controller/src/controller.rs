@@ -33,7 +33,7 @@ use crate::control::{heading_controller, reachable_speed, rear_floor, safe_contr
 use crate::frame::{Frame, FrameFault, Input};
 pub use crate::params::{IMPLAUSIBLE_DEAD_RECKON_TICKS, LANE_SPEED_TAU_S, SAFE_HOLD_TICKS};
 use crate::plausibility::{Implausible, Plausibility};
-use crate::policy::{InferenceErrorKind, PolicyNet};
+use crate::policy::{InferenceError, InferenceErrorKind, PolicyNet};
 use crate::scalar::Scalar;
 
 /// When the learned policy hands over to the safe controller.
@@ -50,6 +50,16 @@ pub enum Gate {
     /// UALfD2: the same with the unexplained variance.
     Unexplained {
         /// Threshold on the natural log of the unexplained variance.
+        ln_threshold: f32,
+        /// Gap ahead \[m\] below which to hand over regardless.
+        min_front_gap_m: f32,
+    },
+    /// Safe when `ln(novelty) > ln_threshold` ([`crate::WithNovelty`]'s
+    /// score: a distance to the training data, not a variance) or the gap
+    /// ahead is below `min_front_gap_m`. A network without a novelty score
+    /// gives [`Reason::InferenceError`] (kind `Shape`) every tick.
+    Novelty {
+        /// Threshold on the natural log of the novelty score.
         ln_threshold: f32,
         /// Gap ahead \[m\] below which to hand over regardless.
         min_front_gap_m: f32,
@@ -79,6 +89,7 @@ impl Gate {
             (Gate::Unexplained { min_front_gap_m, .. }, Some(t)) => {
                 Gate::Unexplained { ln_threshold: t, min_front_gap_m }
             }
+            (Gate::Novelty { min_front_gap_m, .. }, Some(t)) => Gate::Novelty { ln_threshold: t, min_front_gap_m },
             (g, _) => g,
         }
     }
@@ -173,9 +184,9 @@ enum Screened<'f, S> {
 /// [`Gate`] in the tick's arithmetic, converted once at construction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum TickGate<S: Scalar> {
-    /// On the explained (`unexplained: false`) or unexplained variance.
+    /// On the explained or unexplained variance, or the novelty score.
     Variance {
-        unexplained: bool,
+        signal: GateSignal,
         threshold: S::Threshold,
         min_front_gap: S,
     },
@@ -185,16 +196,29 @@ enum TickGate<S: Scalar> {
     AlwaysSafe,
 }
 
+/// What a [`TickGate::Variance`] compares with its threshold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GateSignal {
+    Explained,
+    Unexplained,
+    Novelty,
+}
+
 impl<S: Scalar> TickGate<S> {
     fn of(g: Gate) -> TickGate<S> {
         match g {
             Gate::Explained { ln_threshold, min_front_gap_m } => TickGate::Variance {
-                unexplained: false,
+                signal: GateSignal::Explained,
                 threshold: S::threshold(ln_threshold),
                 min_front_gap: S::from_f32(min_front_gap_m),
             },
             Gate::Unexplained { ln_threshold, min_front_gap_m } => TickGate::Variance {
-                unexplained: true,
+                signal: GateSignal::Unexplained,
+                threshold: S::threshold(ln_threshold),
+                min_front_gap: S::from_f32(min_front_gap_m),
+            },
+            Gate::Novelty { ln_threshold, min_front_gap_m } => TickGate::Variance {
+                signal: GateSignal::Novelty,
                 threshold: S::threshold(ln_threshold),
                 min_front_gap: S::from_f32(min_front_gap_m),
             },
@@ -403,12 +427,22 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
         let front = stopping_gap(frame, cruise);
         let reason = match self.gate {
             TickGate::Variance { min_front_gap, .. } if front < min_front_gap => Reason::FrontGap,
-            TickGate::Variance { unexplained: false, threshold, .. } if S::exceeds(explained, threshold) => {
+            TickGate::Variance { signal: GateSignal::Explained, threshold, .. } if S::exceeds(explained, threshold) => {
                 Reason::Uncertain
             }
-            TickGate::Variance { unexplained: true, threshold, .. } if S::exceeds(unexplained, threshold) => {
+            TickGate::Variance { signal: GateSignal::Unexplained, threshold, .. }
+                if S::exceeds(unexplained, threshold) =>
+            {
                 Reason::Uncertain
             }
+            TickGate::Variance { signal: GateSignal::Novelty, threshold, .. } => match inference.novelty {
+                Some(n) if S::exceeds(n, threshold) => Reason::Uncertain,
+                Some(_) => Reason::Confident,
+                None => {
+                    let kind = Some(InferenceError::NoNovelty.kind());
+                    return Telemetry { inference_error: kind, ..safe(Reason::InferenceError, variances) };
+                }
+            },
             TickGate::Variance { .. } => Reason::Confident,
             TickGate::FrontGap { min_front_gap } if front < min_front_gap => Reason::FrontGap,
             TickGate::FrontGap { .. } => Reason::Confident,
@@ -435,11 +469,14 @@ impl<N: PolicyNet<f32>> Controller<'_, N, f32> {
     /// The gate in use.
     pub fn gate(&self) -> Gate {
         match self.gate {
-            TickGate::Variance { unexplained: false, threshold, min_front_gap } => {
+            TickGate::Variance { signal: GateSignal::Explained, threshold, min_front_gap } => {
                 Gate::Explained { ln_threshold: threshold, min_front_gap_m: min_front_gap }
             }
-            TickGate::Variance { unexplained: true, threshold, min_front_gap } => {
+            TickGate::Variance { signal: GateSignal::Unexplained, threshold, min_front_gap } => {
                 Gate::Unexplained { ln_threshold: threshold, min_front_gap_m: min_front_gap }
+            }
+            TickGate::Variance { signal: GateSignal::Novelty, threshold, min_front_gap } => {
+                Gate::Novelty { ln_threshold: threshold, min_front_gap_m: min_front_gap }
             }
             TickGate::FrontGap { min_front_gap } => Gate::FrontGap { min_front_gap_m: min_front_gap },
             TickGate::AlwaysSafe => Gate::AlwaysSafe,
@@ -541,6 +578,30 @@ mod tests {
         assert_eq!(c.tick(Some(&frame())).reason, Reason::Uncertain);
         let mut c = Controller::new(Some(&noisy), Gate::UALFD);
         assert_eq!(c.tick(Some(&frame())).reason, Reason::Confident);
+    }
+
+    #[test]
+    fn the_novelty_gate_switches_on_the_distance_to_the_coreset() {
+        use crate::novelty::WithNovelty;
+        use mdn_core::novelty::{Coreset, CoresetParts};
+        let n = net(0.1, -20.0);
+        // One coreset row at the example frame's features (z-score 1:1).
+        let rows = CoresetParts { input_mean: [0.0; 7], input_std: [1.0; 7], rows_z: [frame().features()], rows: 1 };
+        let coreset = Coreset::from_parts(rows).unwrap();
+        let gated = WithNovelty { net: &n, signal: &coreset };
+        let gate = Gate::Novelty { ln_threshold: 0.0, min_front_gap_m: 1.5 };
+        let t = Controller::new(Some(&gated), gate).tick(Some(&frame()));
+        assert_eq!((t.mode, t.reason), (Mode::Learned, Reason::Confident));
+        // 2 m of lateral deviation from the row: novelty 4, ln 4 > 0.
+        let moved = SensorFrame { lane_dev_m: frame().lane_dev_m + 2.0, ..frame() };
+        let t = Controller::new(Some(&gated), gate).tick(Some(&moved));
+        assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Uncertain));
+        let t = Controller::new(Some(&gated), gate.with_threshold(Some(2.0))).tick(Some(&moved));
+        assert_eq!(t.mode, Mode::Learned, "ln 4 < 2");
+        // A network without a novelty score cannot feed the gate.
+        let t = Controller::new(Some(&n), gate).tick(Some(&frame()));
+        assert_eq!((t.reason, t.inference_error), (Reason::InferenceError, Some(InferenceErrorKind::Shape)));
+        assert_eq!(Controller::new(Some(&gated), gate).gate(), gate);
     }
 
     #[test]

@@ -44,6 +44,7 @@
 //! | [`plausibility`] | [`Plausibility`] across frames |
 //! | [`control`] | heading and safe controllers, stopping envelope, [`Command`] |
 //! | [`policy`] | [`PolicyNet`]: what the tick needs from a network; [`Ensemble`] |
+//! | [`novelty`] | [`WithNovelty`]: a network with a novelty signal, for [`Gate::Novelty`] |
 //! | [`controller`] | [`Controller`]: the tick, [`Gate`], [`Telemetry`] |
 //! | [`fixed`] | the Q16.16 names and operations ([`fixed::q16`]) |
 //! | [`unicycle`] | the car's kinematics, the simulator's ego car |
@@ -70,6 +71,7 @@ pub mod control;
 pub mod controller;
 pub mod fixed;
 pub mod frame;
+pub mod novelty;
 pub mod params;
 pub mod plausibility;
 pub mod policy;
@@ -79,6 +81,7 @@ pub mod unicycle;
 pub use control::{heading_controller, max_following_speed, reachable_speed, safe_controller, Command};
 pub use controller::{Controller, Gate, Mode, Reason, Telemetry};
 pub use frame::{Frame, SensorFrame, FEATURES, SPEED_FEATURES};
+pub use novelty::{NoveltySignal, WithNovelty};
 pub use params::{
     ACCEL_MAX_M_S2, CRUISE_SPEED_M_S, DECEL_COMFORT_M_S2, DECEL_MAX_M_S2, LANE_WIDTH_M, SENSING_RANGE_M, TICK_S,
     W_MAX_DEG_S,

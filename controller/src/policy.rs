@@ -27,6 +27,10 @@ pub struct Inference<S: Scalar = f32> {
     pub mean: [S; 3],
     /// Explained, unexplained and total variance, summed over the outputs.
     pub variances: [S::Variance; 3],
+    /// The novelty score (≥ 0; larger: farther from the training data) of a
+    /// network that carries a novelty signal ([`crate::WithNovelty`]), for
+    /// [`crate::Gate::Novelty`]; `None` for a plain network.
+    pub novelty: Option<S::Variance>,
 }
 
 /// Why a policy network gave no inference this tick; the tick reports it
@@ -47,6 +51,9 @@ pub enum InferenceError {
     },
     /// An ensemble without members.
     NoMember,
+    /// The gate is [`crate::Gate::Novelty`] but the network gives no
+    /// novelty score (it is not a [`crate::WithNovelty`]).
+    NoNovelty,
 }
 
 /// The kind of an [`InferenceError`], one byte: what the telemetry of a
@@ -60,7 +67,8 @@ pub enum InferenceErrorKind {
     NonFiniteInput = 1,
     /// The network's output is not finite (`Error::NonFiniteOutput`).
     NonFiniteOutput = 2,
-    /// The network and its input do not fit: too few features, no member.
+    /// The network and its input or gate do not fit: too few features, no
+    /// member, no novelty score for a novelty gate.
     Shape = 3,
     /// Another evaluator error.
     Other = 4,
@@ -73,7 +81,9 @@ impl InferenceError {
             InferenceError::Evaluator(mdn_core::Error::NonFiniteInput { .. }) => InferenceErrorKind::NonFiniteInput,
             InferenceError::Evaluator(mdn_core::Error::NonFiniteOutput) => InferenceErrorKind::NonFiniteOutput,
             InferenceError::Evaluator(_) => InferenceErrorKind::Other,
-            InferenceError::TooFewFeatures { .. } | InferenceError::NoMember => InferenceErrorKind::Shape,
+            InferenceError::TooFewFeatures { .. } | InferenceError::NoMember | InferenceError::NoNovelty => {
+                InferenceErrorKind::Shape
+            }
         }
     }
 }
@@ -92,6 +102,7 @@ impl core::fmt::Display for InferenceError {
                 write!(f, "{given} features given, the network has {needed} inputs")
             }
             InferenceError::NoMember => write!(f, "the ensemble has no member"),
+            InferenceError::NoNovelty => write!(f, "the gate needs a novelty score the network does not give"),
         }
     }
 }
@@ -163,6 +174,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mixture.mean()),
             variances: [u.explained_sum(), u.unexplained_sum(), u.total_sum()],
+            novelty: None,
         })
     }
 }
@@ -188,6 +200,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean.map(q16_to_f32)),
             variances: [q32_to_f32(p.explained_sum()), q32_to_f32(p.unexplained_sum()), q32_to_f32(p.total_sum())],
+            novelty: None,
         })
     }
 }
@@ -213,6 +226,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
             accel_m_s2: map.get(2).copied(),
             mean: first3(&p.mean),
             variances: [p.explained_sum(), p.unexplained_sum(), p.total_sum()],
+            novelty: None,
         })
     }
 }
@@ -291,6 +305,7 @@ where
             accel_m_s2: first.accel_m_s2,
             mean,
             variances: [epistemic, aleatoric, epistemic + aleatoric],
+            novelty: first.novelty,
         })
     }
 }

@@ -164,6 +164,22 @@ pub enum Field {
         /// Value found (widened to `i32`).
         value: i32,
     },
+    /// A novelty signal's precision (inverse variance) or offset is below
+    /// 0 (both must be ≥ 0, so that its score is).
+    Negative {
+        /// Position in the signal's values, counted in f32 values in the
+        /// order of its parts' fields.
+        index: usize,
+        /// Value found.
+        value: f32,
+    },
+    /// A coreset's row count is 0 or above its capacity.
+    CoresetRows {
+        /// Rows given.
+        rows: usize,
+        /// Rows the type holds.
+        capacity: usize,
+    },
     /// Output `output` of a fixed-point layer could overflow the `i32`
     /// accumulator: `Σ_j |w_j| · 2^15 + |b| > 2^31 − 1`.
     Overflow {
@@ -193,6 +209,12 @@ impl fmt::Display for Field {
             }
             Field::FixedPoint { section, index, value } => {
                 write!(f, "fixed-point {section}[{index}] = {value} (out of the section's range)")
+            }
+            Field::Negative { index, value } => {
+                write!(f, "novelty value {index} = {value} (a precision or offset must be >= 0)")
+            }
+            Field::CoresetRows { rows, capacity } => {
+                write!(f, "coreset rows {rows} (must be 1 to the capacity, {capacity})")
             }
             Field::Overflow { section, output } => write!(
                 f,

@@ -60,6 +60,7 @@ pub mod layout;
 mod mixture;
 mod network;
 mod normalise;
+pub mod novelty;
 mod parts;
 mod test_rng;
 

@@ -127,6 +127,15 @@ impl<const H1: usize, const H2: usize> Scratch<H1, H2> {
     pub const fn new() -> Self {
         Scratch { h1: [0.0; H1], h2: [0.0; H2] }
     }
+
+    /// The last hidden layer's activations (`tanh`, each in `[−1, 1]`) of
+    /// the last evaluation that used this scratch: the features a
+    /// [`FeatureDensity`](crate::novelty::FeatureDensity) scores, with no
+    /// second pass. Zero before the first; after an evaluation that
+    /// returned an error they may be partial.
+    pub const fn features(&self) -> &[f32; H2] {
+        &self.h2
+    }
 }
 
 impl<const H1: usize, const H2: usize> Default for Scratch<H1, H2> {

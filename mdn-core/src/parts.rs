@@ -142,7 +142,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
 }
 
 /// The position of the first NaN or ±∞ in `v`.
-const fn first_non_finite(mut v: &[f32]) -> Option<usize> {
+pub(crate) const fn first_non_finite(mut v: &[f32]) -> Option<usize> {
     let mut i = 0usize;
     while let [x, rest @ ..] = v {
         if !x.is_finite() {
@@ -155,7 +155,7 @@ const fn first_non_finite(mut v: &[f32]) -> Option<usize> {
 }
 
 /// The first value of `v` that is not > 0, with its position.
-const fn first_non_positive(mut v: &[f32]) -> Option<(usize, f32)> {
+pub(crate) const fn first_non_positive(mut v: &[f32]) -> Option<(usize, f32)> {
     let mut i = 0usize;
     while let [x, rest @ ..] = v {
         if *x <= 0.0 || x.is_nan() {

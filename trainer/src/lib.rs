@@ -14,6 +14,7 @@
 //! | [`loss`] | mixture NLL (log-sum-exp, optional `+ε` form) and squared loss, with gradients |
 //! | [`train`] | Adam, minibatches, weight decay, validation, early stopping |
 //! | [`mc_dropout`] | Kendall & Gal's MC-dropout prediction |
+//! | [`novelty`] | fits mdn-core's novelty signals: a k-center coreset of the inputs, a feature-space density |
 //! | [`kind`] | the blob's model kind of a trained network, and its name |
 //! | [`export`] | blob and JSON export, blob → model import |
 //! | [`quantise`] | post-training quantisation into the fixed-point blob (format v2) |
@@ -32,6 +33,7 @@ pub mod kind;
 pub mod loss;
 pub mod mc_dropout;
 pub mod model;
+pub mod novelty;
 pub mod predict;
 pub mod quantise;
 pub mod scalar;

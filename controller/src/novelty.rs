@@ -1,0 +1,136 @@
+//! A policy network with a novelty signal beside it ([`WithNovelty`]): the
+//! score [`crate::Gate::Novelty`] gates on, from mdn-core's
+//! [`mdn_core::novelty`] signals.
+
+use crate::policy::{Inference, InferenceError, PolicyNet};
+use mdn_core::novelty::{Coreset, FeatureDensity};
+use mdn_core::Scratch;
+
+/// A novelty score computed after the network's forward pass, from the
+/// features and the scratch the pass left (`Sc`, the network's scratch).
+pub trait NoveltySignal<Sc> {
+    /// The score, ≥ 0; larger: farther from the training data.
+    ///
+    /// # Errors
+    /// [`InferenceError`]: too few features, or the signal's evaluator
+    /// refused (a non-finite value).
+    fn novelty(&self, features: &[f32], scratch: &Sc) -> Result<f32, InferenceError>;
+}
+
+/// The squared z-distance to the nearest coreset row; reads no scratch.
+impl<const IN: usize, const M: usize, Sc> NoveltySignal<Sc> for Coreset<IN, M> {
+    fn novelty(&self, features: &[f32], _: &Sc) -> Result<f32, InferenceError> {
+        let x: &[f32; IN] = features
+            .get(..IN)
+            .and_then(|x| x.try_into().ok())
+            .ok_or(InferenceError::TooFewFeatures { needed: IN, given: features.len() })?;
+        Ok(self.distance_sq(x)?)
+    }
+}
+
+/// The feature density's score on the last hidden layer the pass left in
+/// the scratch: no second pass, and a density whose width is not the
+/// network's does not compile.
+impl<const H1: usize, const H2: usize, const R: usize, const C: usize> NoveltySignal<Scratch<H1, H2>>
+    for FeatureDensity<H2, R, C>
+{
+    fn novelty(&self, _: &[f32], scratch: &Scratch<H1, H2>) -> Result<f32, InferenceError> {
+        Ok(self.score(scratch.features())?)
+    }
+}
+
+/// A policy network and a novelty signal as one [`PolicyNet`]: the
+/// network's inference with [`Inference::novelty`] set. Both are anything
+/// that dereferences to them (`&T` in firmware, `Box<T>` on the host).
+///
+/// ```
+/// use mdn_core::novelty::{Coreset, CoresetParts};
+/// use mdn_core::{Network, NetworkParts};
+/// use ualfd_controller::{PolicyNet, WithNovelty};
+/// type Tiny = Network<7, 4, 4, 1, 2>;
+/// let net = Tiny::from_parts(NetworkParts { mean_b: [[1.0, 0.0]], ..NetworkParts::zeroed() })?;
+/// let rows = CoresetParts { input_mean: [0.0; 7], input_std: [1.0; 7], rows_z: [[0.0; 7]], rows: 1 };
+/// let coreset = Coreset::from_parts(rows)?;
+/// let gated = WithNovelty { net: &net, signal: &coreset };
+/// let mut scratch = <WithNovelty<&Tiny, &Coreset<7, 1>> as PolicyNet>::scratch();
+/// let out = gated.infer(&[3.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0], &mut scratch).unwrap();
+/// assert_eq!(out.novelty, Some(25.0)); // 3² + 4² from the one row at 0
+/// # Ok::<(), mdn_core::BlobError>(())
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct WithNovelty<B, G> {
+    /// The policy network.
+    pub net: B,
+    /// Its novelty signal.
+    pub signal: G,
+}
+
+impl<B, G> PolicyNet<f32> for WithNovelty<B, G>
+where
+    B: core::ops::Deref,
+    B::Target: PolicyNet<f32>,
+    G: core::ops::Deref,
+    G::Target: NoveltySignal<<B::Target as PolicyNet<f32>>::Scratch>,
+{
+    type Scratch = <B::Target as PolicyNet<f32>>::Scratch;
+
+    fn scratch() -> Self::Scratch {
+        <B::Target as PolicyNet<f32>>::scratch()
+    }
+
+    /// The network's error first, then the signal's.
+    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
+        let inference = self.net.infer(features, scratch)?;
+        let novelty = self.signal.novelty(features, scratch)?;
+        Ok(Inference { novelty: Some(novelty), ..inference })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mdn_core::novelty::{CoresetParts, FeatureDensityParts};
+    use mdn_core::{Network, NetworkParts};
+
+    type Tiny = Network<7, 4, 3, 1, 2>;
+
+    #[test]
+    fn the_feature_density_reads_the_pass_it_follows() {
+        let parts = NetworkParts { b2: [0.5, -0.25, 0.0], mean_b: [[1.0, 0.0]], ..NetworkParts::zeroed() };
+        let net = Tiny::from_parts(parts).unwrap();
+        // One direction along the first feature; the residual weighs 1.
+        let density = FeatureDensity::from_parts(FeatureDensityParts {
+            mean: [0.0; 3],
+            basis: [[1.0, 0.0, 0.0]],
+            centres: [[0.0]],
+            precisions: [[2.0]],
+            offsets: [0.0],
+            residual_precision: 1.0,
+        })
+        .unwrap();
+        let gated = WithNovelty { net: &net, signal: &density };
+        let mut scratch = Scratch::new();
+        let out = gated.infer(&[0.0; 7], &mut scratch).unwrap();
+        let h = [0.5f32.tanh(), (-0.25f32).tanh(), 0.0];
+        let want = 2.0 * h[0] * h[0] + h[1] * h[1];
+        assert!((out.novelty.unwrap() - want).abs() < 1e-6, "{out:?}");
+        // The network's own answer is unchanged.
+        assert_eq!(Inference { novelty: None, ..out }, net.infer(&[0.0; 7], &mut scratch).unwrap());
+    }
+
+    #[test]
+    fn errors_come_through() {
+        let net = Tiny::from_parts(NetworkParts::zeroed()).unwrap();
+        let rows = CoresetParts { input_mean: [0.0; 7], input_std: [1.0; 7], rows_z: [[0.0; 7]], rows: 1 };
+        let coreset = Coreset::from_parts(rows).unwrap();
+        let gated = WithNovelty { net: &net, signal: &coreset };
+        let mut scratch = Scratch::new();
+        let e = gated.infer(&[0.0; 6], &mut scratch).unwrap_err();
+        assert_eq!(e, InferenceError::TooFewFeatures { needed: 7, given: 6 });
+        let nan = [f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(
+            gated.infer(&nan, &mut scratch).unwrap_err(),
+            InferenceError::Evaluator(mdn_core::Error::NonFiniteInput { index: 0 })
+        );
+    }
+}
