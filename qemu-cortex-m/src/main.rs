@@ -13,6 +13,7 @@ use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::__kernels as kernel;
 use mdn_core::blob::Section;
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
+use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts};
 use mdn_core::{PaperNetwork, Scratch};
 use panic_semihosting as _;
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
@@ -40,6 +41,70 @@ type QSpeedNetwork = mdn_core::fixed::QNetwork<10, 256, 256, 10, 3>;
 static SPEED_NET: SpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_net.rs"));
 static SPEED_QNET: QSpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_qnet.rs"));
 static SPEED_REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/speed_replay_ticks.rs"));
+
+/// The novelty signals at the distribution-shift study's sizes
+/// (`ualfd_studies::eval::{CORESET_ROWS, DENSITY_RANK, DENSITY_COMPONENTS}`),
+/// in flash. Their cost does not depend on their values but for one store
+/// per new nearest row or component: the coreset's rows come nearer to the
+/// origin one by one, so that every row is a new nearest for an input there.
+const CORESET_ROWS: usize = 2048;
+const DENSITY_RANK: usize = 16;
+const DENSITY_COMPONENTS: usize = 8;
+static CORESET: Coreset<7, CORESET_ROWS> = match Coreset::from_parts(CoresetParts {
+    input_mean: [0.0; 7],
+    input_std: [1.0; 7],
+    rows_z: approaching_rows(),
+    rows: CORESET_ROWS,
+}) {
+    Ok(c) => c,
+    Err(_) => panic!("the coreset's parts are valid"),
+};
+static DENSITY: FeatureDensity<256, DENSITY_RANK, DENSITY_COMPONENTS> =
+    match FeatureDensity::from_parts(FeatureDensityParts {
+        mean: [0.0; 256],
+        basis: unit_rows(),
+        centres: [[0.0; DENSITY_RANK]; DENSITY_COMPONENTS],
+        precisions: [[1.0; DENSITY_RANK]; DENSITY_COMPONENTS],
+        offsets: [0.0; DENSITY_COMPONENTS],
+        residual_precision: 1.0,
+    }) {
+        Ok(d) => d,
+        Err(_) => panic!("the density's parts are valid"),
+    };
+
+/// Row `i` at `(N − i) · 10⁻³` in every coordinate.
+const fn approaching_rows() -> [[f32; 7]; CORESET_ROWS] {
+    let mut rows = [[0.0; 7]; CORESET_ROWS];
+    let mut i = 0;
+    while i < CORESET_ROWS {
+        rows[i] = [(CORESET_ROWS - i) as f32 * 1e-3; 7];
+        i += 1;
+    }
+    rows
+}
+
+/// The first `DENSITY_RANK` unit vectors of the 256 features.
+const fn unit_rows() -> [[f32; 256]; DENSITY_RANK] {
+    let mut rows = [[0.0; 256]; DENSITY_RANK];
+    let mut i = 0;
+    while i < DENSITY_RANK {
+        rows[i][i] = 1.0;
+        i += 1;
+    }
+    rows
+}
+
+#[inline(never)]
+#[no_mangle]
+pub fn coreset_distance(x: &[f32; 7]) -> Result<f32, mdn_core::Error> {
+    CORESET.distance_sq(x)
+}
+
+#[inline(never)]
+#[no_mangle]
+pub fn density_score(h: &[f32; 256]) -> Result<f32, mdn_core::Error> {
+    DENSITY.score(h)
+}
 
 /// Replays `ticks` through the controller with the f32 network `f` and the
 /// fixed-point network `q`, and through the integer controller tick with
@@ -437,6 +502,31 @@ fn main() -> ! {
         kf.layers,
         kf.extreme
     );
+
+    // 3b. The novelty signals beside one inference: the coreset distance on
+    // the golden inputs, the feature density on the features each leaves.
+    let (coreset, _, _) = over_finite_cases(syst, |x| {
+        let _ = coreset_distance(x);
+    });
+    let mut features = Scratch::<256, 256>::new();
+    let mut counts = [0u32; 64];
+    let mut n = 0;
+    for (input, want) in CASES.iter() {
+        if want.is_some() && n < counts.len() {
+            let _ = NET.evaluate(&input.map(f32::from_bits), &mut features);
+            let h = *features.features();
+            let (_, ticks) = instructions(syst, || density_score(core::hint::black_box(&h)));
+            counts[n] = ticks * INSTRUCTIONS_PER_TICK;
+            n += 1;
+        }
+    }
+    let (density, _, _) = spread(&mut counts[..n]);
+    for (name, n) in
+        [("coreset distance (2048 rows x 7)", coreset), ("feature density (16 x 256, 8 components)", density)]
+    {
+        let r = hundredths(median + n, median);
+        hprintln!("novelty {}: {} instructions; inference + it = {}.{:02} x the inference", name, n, r / 100, r % 100);
+    }
 
     // 4. Stack used by one inference, scratch included (stack painting).
     let x = CASES[0].0.map(f32::from_bits);

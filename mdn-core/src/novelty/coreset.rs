@@ -37,25 +37,41 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
     /// Bytes of flash the coreset's rows take (`N · IN · 4`).
     pub const ROWS_BYTES: usize = N * IN * 4;
 
-    /// The coreset of `parts`, checked.
+    /// The coreset of `parts`, checked (a `const fn`: a coreset can be a
+    /// flash `static`).
     ///
     /// # Errors
     /// [`BlobError::NonFiniteWeight`] for a NaN or ±∞ (positions counted
     /// over mean, std, then the rows in use); [`Field::NormStd`] for a
     /// standard deviation not > 0; [`Field::CoresetRows`] for 0 rows or more
     /// than `N`.
-    pub fn from_parts(parts: CoresetParts<IN, N>) -> Result<Self, BlobError> {
+    pub const fn from_parts(parts: CoresetParts<IN, N>) -> Result<Self, BlobError> {
         if parts.rows == 0 || parts.rows > N {
             return Err(BlobError::InvalidField(Field::CoresetRows { rows: parts.rows, capacity: N }));
         }
-        let used = parts.rows_z.get(..parts.rows).unwrap_or(&[]);
-        let sections: [&[f32]; 3] = [&parts.input_mean, &parts.input_std, used.as_flattened()];
+        let stats: [&[f32]; 2] = [&parts.input_mean, &parts.input_std];
         let mut base = 0usize;
-        for s in sections {
+        let mut rest: &[&[f32]] = &stats;
+        while let [s, tail @ ..] = rest {
             if let Some(i) = first_non_finite(s) {
                 return Err(BlobError::NonFiniteWeight { index: base.saturating_add(i) });
             }
             base = base.saturating_add(s.len());
+            rest = tail;
+        }
+        // The rows in use only.
+        let mut rows: &[[f32; IN]] = &parts.rows_z;
+        let mut k = 0usize;
+        while let [row, tail @ ..] = rows {
+            if k == parts.rows {
+                break;
+            }
+            if let Some(i) = first_non_finite(row) {
+                return Err(BlobError::NonFiniteWeight { index: base.saturating_add(i) });
+            }
+            base = base.saturating_add(IN);
+            k = k.saturating_add(1);
+            rows = tail;
         }
         if let Some((index, value)) = first_non_positive(&parts.input_std) {
             let section = crate::blob::Section::InputStd;

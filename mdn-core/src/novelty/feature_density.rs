@@ -65,13 +65,14 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     /// Bytes of flash its values take.
     pub const BYTES: usize = (H + R * H + 2 * R * C + C + 1) * 4;
 
-    /// The density of `parts`, checked.
+    /// The density of `parts`, checked (a `const fn`: a density can be a
+    /// flash `static`).
     ///
     /// # Errors
     /// [`BlobError::NonFiniteWeight`] for a NaN or ±∞ (positions counted
     /// over the fields in declaration order); [`Field::Negative`] for a
     /// precision or offset below 0 (same positions).
-    pub fn from_parts(parts: FeatureDensityParts<H, R, C>) -> Result<Self, BlobError> {
+    pub const fn from_parts(parts: FeatureDensityParts<H, R, C>) -> Result<Self, BlobError> {
         let residual = [parts.residual_precision];
         let sections: [&[f32]; 6] = [
             &parts.mean,
@@ -82,19 +83,21 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
             &residual,
         ];
         let mut base = 0usize;
-        for s in sections {
-            if let Some(i) = first_non_finite(s) {
-                return Err(BlobError::NonFiniteWeight { index: base.saturating_add(i) });
+        let mut i = 0usize;
+        let mut rest: &[&[f32]] = &sections;
+        while let [s, tail @ ..] = rest {
+            if let Some(j) = first_non_finite(s) {
+                return Err(BlobError::NonFiniteWeight { index: base.saturating_add(j) });
+            }
+            // Precisions, offsets and the residual's precision: the last three.
+            if i >= 3 {
+                if let Some((j, value)) = first_negative(s) {
+                    return Err(BlobError::InvalidField(Field::Negative { index: base.saturating_add(j), value }));
+                }
             }
             base = base.saturating_add(s.len());
-        }
-        // Precisions, offsets and the residual's precision: the last three.
-        let mut base = H.saturating_add(R.saturating_mul(H)).saturating_add(R.saturating_mul(C));
-        for s in sections.iter().skip(3) {
-            if let Some((i, &value)) = s.iter().enumerate().find(|(_, &v)| v < 0.0) {
-                return Err(BlobError::InvalidField(Field::Negative { index: base.saturating_add(i), value }));
-            }
-            base = base.saturating_add(s.len());
+            i = i.saturating_add(1);
+            rest = tail;
         }
         Ok(FeatureDensity { parts })
     }
@@ -142,6 +145,19 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
         let residual = norm - projected;
         Ok(best + p.residual_precision * if residual > 0.0 { residual } else { 0.0 })
     }
+}
+
+/// The first value of `v` below 0, with its position.
+const fn first_negative(mut v: &[f32]) -> Option<(usize, f32)> {
+    let mut i = 0usize;
+    while let [x, rest @ ..] = v {
+        if *x < 0.0 {
+            return Some((i, *x));
+        }
+        i = i.saturating_add(1);
+        v = rest;
+    }
+    None
 }
 
 #[cfg(test)]
