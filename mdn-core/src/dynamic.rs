@@ -106,6 +106,16 @@ impl<'a> DynNetwork<'a> {
         k.saturating_add(kd.saturating_mul(2)).saturating_add(d.saturating_mul(3))
     }
 
+    /// The last hidden layer's activations the last [`Self::evaluate`] left
+    /// in `scratch` (its last `hidden2` values; the features a
+    /// [`FeatureDensity`](crate::novelty::FeatureDensity) scores); empty if
+    /// `scratch` is shorter than [`Self::scratch_len`].
+    pub fn features<'s>(&self, scratch: &'s [f32]) -> &'s [f32] {
+        let d = self.header.dims;
+        let start = (d.input as usize).saturating_add(d.hidden1 as usize);
+        scratch.get(start..self.scratch_len()).unwrap_or(&[])
+    }
+
     /// One forward pass and decomposition into `out`.
     ///
     /// # Errors

@@ -3,7 +3,8 @@
 //! This binary calls every public loading and evaluation function of
 //! `mdn-core` — f32 and fixed point, typed and run-time sized — and
 //! `Controller::tick` of the `no_std` controller (`ualfd-controller`) with an f32 and a
-//! fixed-point policy, and its integer tick `QController::tick_input`, every gate, and
+//! fixed-point policy and with each novelty signal (`WithNovelty`), and its integer
+//! tick `QController::tick_input`, every gate, and
 //! a frame, a faulty one or none, and every function the C API (`ualfd-capi`)
 //! exports, with pointers to storage and outputs, on data the optimiser
 //! cannot see through (`core::hint::black_box`). The panic handler
@@ -23,10 +24,11 @@ use core::panic::PanicInfo;
 use cortex_m_rt::entry;
 use mdn_core::fixed::blob::QSection;
 use mdn_core::fixed::{QBlob, QPaperNetwork, QScratch};
+use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts};
 use mdn_core::{Blob, DynNetwork, DynPrediction, PaperNetwork, Scratch};
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::frame::FrameFault;
-use ualfd_controller::{Controller, Gate, SensorFrame};
+use ualfd_controller::{Controller, Gate, SensorFrame, WithNovelty};
 
 extern "C" {
     /// Defined nowhere: referencing it fails the link.
@@ -85,6 +87,16 @@ fn c_api(bytes: &[u8]) {
 static mut NET: PaperNetwork = PaperNetwork::zeroed();
 static mut QNET: QPaperNetwork = QPaperNetwork::zeroed();
 static BYTES: [u8; 4096] = [0; 4096];
+static CORESET_PARTS: CoresetParts<7, 64> =
+    CoresetParts { input_mean: [0.0; 7], input_std: [1.0; 7], rows_z: [[0.0; 7]; 64], rows: 64 };
+static DENSITY_PARTS: FeatureDensityParts<256, 4, 2> = FeatureDensityParts {
+    mean: [0.0; 256],
+    basis: [[0.0; 256]; 4],
+    centres: [[0.0; 4]; 2],
+    precisions: [[1.0; 4]; 2],
+    offsets: [0.0; 2],
+    residual_precision: 1.0,
+};
 
 #[entry]
 fn main() -> ! {
@@ -106,6 +118,14 @@ fn main() -> ! {
     let _ = black_box(qnet.load_into(bytes));
     let mut qscratch = QScratch::new();
     let _ = black_box(qnet.evaluate(&xq, &mut qscratch));
+
+    // The novelty signals, built from parts the optimiser cannot see.
+    let coreset = Coreset::from_parts(black_box(CORESET_PARTS.clone()));
+    let density = FeatureDensity::from_parts(black_box(DENSITY_PARTS.clone()));
+    if let (Ok(c), Ok(d)) = (&coreset, &density) {
+        let _ = black_box(c.distance_sq(&x));
+        let _ = black_box(d.score(scratch.features()));
+    }
 
     let values: [f32; 64] = black_box([0.0; 64]);
     if let Ok(blob) = Blob::parse(bytes) {
@@ -135,12 +155,19 @@ fn main() -> ! {
         Gate::Explained { ln_threshold: v[11], min_front_gap_m: v[12] },
         Gate::Unexplained { ln_threshold: v[11], min_front_gap_m: v[12] },
         Gate::FrontGap { min_front_gap_m: v[12] },
+        Gate::Novelty { ln_threshold: v[11], min_front_gap_m: v[12] },
         Gate::AlwaysSafe,
     ];
     let gate = black_box(gates.get(black_box(0)).copied().unwrap_or(Gate::AlwaysSafe));
     let mut controller = Controller::new(black_box(Some(&*net)), gate);
     let _ = black_box(controller.tick(frame));
     let _ = black_box(controller.tick(black_box(None)));
+    if let (Ok(c), Ok(d)) = (&coreset, &density) {
+        let by_coreset = WithNovelty { net: &*net, signal: c };
+        let _ = black_box(Controller::new(black_box(Some(&by_coreset)), gate).tick(frame));
+        let by_density = WithNovelty { net: &*net, signal: d };
+        let _ = black_box(Controller::new(black_box(Some(&by_density)), gate).tick(frame));
+    }
     let mut qcontroller = Controller::new(black_box(Some(&*qnet)), gate);
     let _ = black_box(qcontroller.tick(frame));
     let _ = black_box(qcontroller.tick(black_box(None)));

@@ -66,9 +66,12 @@ fn run_time_sized_network_matches_the_typed_one_bit_for_bit() {
             assert_eq!(bits(out.explained), bits(&p.uncertainty.explained));
             assert_eq!(bits(out.unexplained), bits(&p.uncertainty.unexplained));
             assert_eq!(bits(out.mean), bits(&p.uncertainty.mean));
+            // The features either pass leaves are the same too.
+            assert_eq!(bits(dynet.features(&dyn_scratch)), bits(scratch.features()));
         }
     }
     let mut short = vec![0.0; 3];
+    assert!(dynet.features(&short).is_empty());
     let mut out = DynPrediction::new(&dynet, &mut outputs).unwrap();
     let e = dynet.evaluate(&[0.0; 7], &mut short, &mut out).unwrap_err();
     assert_eq!(e, mdn_core::Error::BufferLength { buffer: Buffer::Scratch, expected: 519, found: 3 });
