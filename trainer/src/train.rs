@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 
 /// Everything that controls a training run. The defaults are the CLI's.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,6 +43,13 @@ pub struct TrainConfig {
     /// Threads each minibatch is split across (results depend on this
     /// number, never on timing).
     pub threads: usize,
+    /// Spectral normalisation (Miyato et al. 2018): the largest spectral
+    /// norm (> 0) each hidden layer's weight matrix may keep. After every
+    /// step a matrix whose power-iteration estimate exceeds it is scaled down
+    /// to it, and the kept epoch's matrices are scaled exactly (by their
+    /// largest singular value), so the bound holds for the exported network.
+    /// `None`: no normalisation (and no change to any other draw).
+    pub spectral_norm: Option<f64>,
 }
 
 impl Default for TrainConfig {
@@ -62,6 +69,7 @@ impl Default for TrainConfig {
             dropout_keep: None,
             progress: false,
             threads: 1,
+            spectral_norm: None,
         }
     }
 }
@@ -321,6 +329,8 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
         Head::Linear { .. } => kind.to_string(),
     });
 
+    // Its own stream, so that the other draws stay those of a run without it.
+    let mut spectral = config.spectral_norm.map(|c| SpectralNorm::new(&params, c, config.seed));
     let reference_rows = if val_rows.is_empty() { &train_rows[..] } else { val_rows };
     let untrained_val = evaluate_loss(&arch, &params, &x, &y, reference_rows);
     let mut history = Vec::new();
@@ -331,6 +341,9 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
         for rows in train_rows.chunks(batch) {
             sum += parallel_step(&arch, &params, config, &x, &y, rows, &mut shards, &mut grad) * rows.len() as f64;
             adam.step(&mut params, &grad, config);
+            if let Some(sn) = spectral.as_mut() {
+                sn.step(&mut params);
+            }
         }
         let train_loss = sum / train_rows.len().max(1) as f64;
         let val = if val_rows.is_empty() { train_loss } else { evaluate_loss(&arch, &params, &x, &y, val_rows) };
@@ -344,7 +357,12 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
         }
     }
     bar.finish_and_clear();
-    let (_, best_epoch, params) = best;
+    let (_, best_epoch, mut params) = best;
+    if let Some(c) = config.spectral_norm {
+        for block in SpectralNorm::BLOCKS {
+            scale_to_norm(&mut params.blocks[block], c as f32);
+        }
+    }
     Trained {
         arch,
         params,
@@ -355,6 +373,52 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
         untrained_val,
         config: config.clone(),
         data_hash: data.hash,
+    }
+}
+
+/// Spectral normalisation's power-iteration state: one left singular vector
+/// estimate per hidden weight matrix, one iteration per step.
+struct SpectralNorm {
+    bound: f32,
+    u: [nalgebra::DVector<f32>; 2],
+}
+
+impl SpectralNorm {
+    /// The normalised blocks: `w1` and `w2`.
+    const BLOCKS: [usize; 2] = [0, 2];
+
+    fn new(p: &Params<f32>, bound: f64, seed: u64) -> SpectralNorm {
+        let mut rng = StdRng::seed_from_u64(seed ^ 0x5EC7_0000_0000_0001);
+        let u = Self::BLOCKS.map(|b| {
+            let v = nalgebra::DVector::<f32>::from_fn(p.blocks[b].nrows(), |_, _| rng.random_range(-1.0..1.0));
+            let n = v.norm().max(f32::MIN_POSITIVE);
+            v / n
+        });
+        SpectralNorm { bound: bound as f32, u }
+    }
+
+    /// One power iteration per matrix; scales a matrix above the bound down.
+    fn step(&mut self, p: &mut Params<f32>) {
+        for (u, b) in self.u.iter_mut().zip(Self::BLOCKS) {
+            let w = &mut p.blocks[b];
+            let v = w.tr_mul(u);
+            let v = &v / v.norm().max(f32::MIN_POSITIVE);
+            let wv = &*w * &v;
+            let sigma = wv.norm();
+            *u = &wv / sigma.max(f32::MIN_POSITIVE);
+            if sigma > self.bound {
+                *w *= self.bound / sigma;
+            }
+        }
+    }
+}
+
+/// Scales `w` down to spectral norm `bound` if its largest singular value
+/// is above it.
+fn scale_to_norm(w: &mut DMatrix<f32>, bound: f32) {
+    let sigma = w.clone().singular_values().max();
+    if sigma > bound {
+        *w *= bound / sigma;
     }
 }
 

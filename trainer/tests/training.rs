@@ -245,3 +245,23 @@ fn the_validation_split_keeps_groups_whole() {
     data.groups.clear();
     assert_eq!(validation_split(&data, &cfg).0.len(), wanted);
 }
+
+#[test]
+fn spectral_normalisation_bounds_the_hidden_layers_and_draws_from_its_own_stream() {
+    let data = bimodal(1000, 4);
+    let arch = Arch { input: 1, hidden: [32, 32], head: mixture(3, 1) };
+    let plain = train(arch, &data, &config(20));
+    // A bound no layer reaches scales nothing, and its power iteration draws
+    // from its own stream: the run is the plain one.
+    let loose = train(arch, &data, &TrainConfig { spectral_norm: Some(1e9), ..config(20) });
+    assert_eq!(plain.params.blocks, loose.params.blocks);
+    let norm = |m: &DMatrix<f32>| m.clone().singular_values().max();
+    let bound = 0.5;
+    assert!(norm(&plain.params.blocks[2]) > bound, "the test needs a layer the bound changes");
+    let sn = train(arch, &data, &TrainConfig { spectral_norm: Some(bound as f64), ..config(20) });
+    for b in [0, 2] {
+        let s = norm(&sn.params.blocks[b]);
+        assert!(s <= bound * (1.0 + 1e-4), "block {b}: spectral norm {s} above {bound}");
+    }
+    assert!(sn.history.iter().all(|e| e.val.is_finite()));
+}

@@ -222,6 +222,10 @@ struct TrainArgs {
     /// L2 weight decay λ (loss += λ·Σw² over weight matrices); the paper compares 1e-8, 1e-6, 1e-2.
     #[arg(long, default_value_t = 1e-6)]
     weight_decay: f64,
+    /// Spectral normalisation: the largest spectral norm each hidden weight matrix may keep
+    /// (> 0; e.g. 1). Off by default. DDU-style feature densities train with it.
+    #[arg(long)]
+    spectral_norm: Option<f64>,
     /// Share of rows held out for validation and early stopping (0 disables both; the divergence
     /// check then uses the training loss).
     #[arg(long, default_value_t = 0.1)]
@@ -294,7 +298,7 @@ fn input_columns(c: &ColumnArgs, default: Option<usize>) -> Result<Columns> {
 
 /// Rejects option values the trainer cannot use, with the option's name.
 fn check_train_args(a: &TrainArgs) -> Result<()> {
-    let checks: [(bool, &str); 12] = [
+    let checks: [(bool, &str); 13] = [
         (a.epochs >= 1, "--epochs must be at least 1"),
         (a.batch >= 1, "--batch must be at least 1"),
         (a.mixtures >= 1, "--mixtures must be at least 1"),
@@ -304,6 +308,7 @@ fn check_train_args(a: &TrainArgs) -> Result<()> {
         ((0.0..1.0).contains(&a.val_fraction), "--val-fraction must be in [0, 1)"),
         (a.lr > 0.0 && a.weight_decay >= 0.0, "--lr must be > 0 and --weight-decay >= 0"),
         (a.threads >= 1, "--threads must be at least 1"),
+        (a.spectral_norm.is_none_or(|c| c > 0.0 && c.is_finite()), "--spectral-norm must be a positive number"),
         (
             a.calibrate_percentile.is_none_or(|p| (0.0..=100.0).contains(&p)),
             "--calibrate-percentile must be in [0, 100]",
@@ -358,6 +363,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
         dropout_keep: (a.kind.0 == ModelKind::McDropout).then_some(a.keep),
         progress: !a.quiet,
         threads: a.threads,
+        spectral_norm: a.spectral_norm,
     };
     let validation_rows = validation_split(&data, &config).0.len();
     if a.calibrate_percentile.is_some() && validation_rows == 0 {
