@@ -602,6 +602,19 @@ mod tests {
         let t = Controller::new(Some(&n), gate).tick(Some(&frame()));
         assert_eq!((t.reason, t.inference_error), (Reason::InferenceError, Some(InferenceErrorKind::Shape)));
         assert_eq!(Controller::new(Some(&gated), gate).gate(), gate);
+        // The integer tick, on the integer network and coreset: the same decisions.
+        use mdn_core::fixed::{QNetwork, QNetworkParts};
+        use mdn_core::novelty::QCoreset;
+        let qnet = QNetwork::<7, 4, 4, 2, 2>::from_parts(QNetworkParts::zeroed()).unwrap();
+        // Identity normalisation: Q16.16 to the Q12 z-scores is a shift by 4.
+        let qrows = QCoreset::quantise(&coreset.to_parts(), [0; 7], [1; 7], [4; 7]);
+        let qcoreset = QCoreset::from_parts(qrows).unwrap();
+        let qgated = WithNovelty { net: &qnet, signal: &qcoreset };
+        for (f, want) in [(frame(), Reason::Confident), (moved, Reason::Uncertain)] {
+            let q = crate::fixed::QSensorFrame::from_frame(&f).unwrap();
+            let t = crate::fixed::QController::new(Some(&qgated), gate).tick(Some(&q));
+            assert_eq!(t.reason, want, "integer tick");
+        }
     }
 
     #[test]

@@ -1,41 +1,67 @@
 //! A policy network with a novelty signal beside it ([`WithNovelty`]): the
 //! score [`crate::Gate::Novelty`] gates on, from mdn-core's
-//! [`mdn_core::novelty`] signals.
+//! [`mdn_core::novelty`] signals, f32 or integer (then in the integer
+//! tick, Q32 like its variances).
 
 use crate::policy::{Inference, InferenceError, PolicyNet};
-use mdn_core::novelty::{Coreset, FeatureDensity};
+use crate::scalar::Scalar;
+use mdn_core::fixed::QScratch;
+use mdn_core::novelty::{Coreset, FeatureDensity, QCoreset, QFeatureDensity};
 use mdn_core::Scratch;
 
-/// A novelty score computed after the network's forward pass, from the
-/// features and the scratch the pass left (`Sc`, the network's scratch).
-pub trait NoveltySignal<Sc> {
+/// A novelty score in arithmetic `S`, computed after the network's forward
+/// pass from the features and the scratch the pass left (`Sc`, the
+/// network's scratch): f32 for the f32 signals, Q32 (`u64`, the integer
+/// tick's variance format) for the integer ones.
+pub trait NoveltySignal<S: Scalar, Sc> {
     /// The score, ≥ 0; larger: farther from the training data.
     ///
     /// # Errors
     /// [`InferenceError`]: too few features, or the signal's evaluator
     /// refused (a non-finite value).
-    fn novelty(&self, features: &[f32], scratch: &Sc) -> Result<f32, InferenceError>;
+    fn novelty(&self, features: &[S], scratch: &Sc) -> Result<S::Variance, InferenceError>;
+}
+
+/// The first `IN` of `features`.
+fn first<S: Copy, const IN: usize>(features: &[S]) -> Result<&[S; IN], InferenceError> {
+    features
+        .get(..IN)
+        .and_then(|x| x.try_into().ok())
+        .ok_or(InferenceError::TooFewFeatures { needed: IN, given: features.len() })
 }
 
 /// The squared z-distance to the nearest coreset row; reads no scratch.
-impl<const IN: usize, const M: usize, Sc> NoveltySignal<Sc> for Coreset<IN, M> {
+impl<const IN: usize, const M: usize, Sc> NoveltySignal<f32, Sc> for Coreset<IN, M> {
     fn novelty(&self, features: &[f32], _: &Sc) -> Result<f32, InferenceError> {
-        let x: &[f32; IN] = features
-            .get(..IN)
-            .and_then(|x| x.try_into().ok())
-            .ok_or(InferenceError::TooFewFeatures { needed: IN, given: features.len() })?;
-        Ok(self.distance_sq(x)?)
+        Ok(self.distance_sq(first(features)?)?)
+    }
+}
+
+/// The integer coreset's squared distance, Q32.
+impl<const IN: usize, const M: usize, Sc> NoveltySignal<i32, Sc> for QCoreset<IN, M> {
+    fn novelty(&self, features: &[i32], _: &Sc) -> Result<u64, InferenceError> {
+        Ok(self.distance_sq_q32(first(features)?))
     }
 }
 
 /// The feature density's score on the last hidden layer the pass left in
 /// the scratch: no second pass, and a density whose width is not the
 /// network's does not compile.
-impl<const H1: usize, const H2: usize, const R: usize, const C: usize> NoveltySignal<Scratch<H1, H2>>
+impl<const H1: usize, const H2: usize, const R: usize, const C: usize> NoveltySignal<f32, Scratch<H1, H2>>
     for FeatureDensity<H2, R, C>
 {
     fn novelty(&self, _: &[f32], scratch: &Scratch<H1, H2>) -> Result<f32, InferenceError> {
         Ok(self.score(scratch.features())?)
+    }
+}
+
+/// The integer feature density's score, Q32, on the integer network's
+/// features.
+impl<const H1: usize, const H2: usize, const R: usize, const C: usize> NoveltySignal<i32, QScratch<H1, H2>>
+    for QFeatureDensity<H2, R, C>
+{
+    fn novelty(&self, _: &[i32], scratch: &QScratch<H1, H2>) -> Result<u64, InferenceError> {
+        Ok(self.score_q32(scratch.features()))
     }
 }
 
@@ -65,21 +91,22 @@ pub struct WithNovelty<B, G> {
     pub signal: G,
 }
 
-impl<B, G> PolicyNet<f32> for WithNovelty<B, G>
+impl<S, B, G> PolicyNet<S> for WithNovelty<B, G>
 where
+    S: Scalar,
     B: core::ops::Deref,
-    B::Target: PolicyNet<f32>,
+    B::Target: PolicyNet<S>,
     G: core::ops::Deref,
-    G::Target: NoveltySignal<<B::Target as PolicyNet<f32>>::Scratch>,
+    G::Target: NoveltySignal<S, <B::Target as PolicyNet<S>>::Scratch>,
 {
-    type Scratch = <B::Target as PolicyNet<f32>>::Scratch;
+    type Scratch = <B::Target as PolicyNet<S>>::Scratch;
 
     fn scratch() -> Self::Scratch {
-        <B::Target as PolicyNet<f32>>::scratch()
+        <B::Target as PolicyNet<S>>::scratch()
     }
 
     /// The network's error first, then the signal's.
-    fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
+    fn infer(&self, features: &[S], scratch: &mut Self::Scratch) -> Result<Inference<S>, InferenceError> {
         let inference = self.net.infer(features, scratch)?;
         let novelty = self.signal.novelty(features, scratch)?;
         Ok(Inference { novelty: Some(novelty), ..inference })

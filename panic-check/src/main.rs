@@ -24,7 +24,10 @@ use core::panic::PanicInfo;
 use cortex_m_rt::entry;
 use mdn_core::fixed::blob::QSection;
 use mdn_core::fixed::{QBlob, QPaperNetwork, QScratch};
-use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts};
+use mdn_core::novelty::{
+    Coreset, CoresetParts, FeatureDensity, FeatureDensityParts, QCoreset, QCoresetParts, QFeatureDensity,
+    QFeatureDensityParts,
+};
 use mdn_core::{Blob, DynNetwork, DynPrediction, PaperNetwork, Scratch};
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::frame::FrameFault;
@@ -126,6 +129,21 @@ fn main() -> ! {
         let _ = black_box(c.distance_sq(&x));
         let _ = black_box(d.score(scratch.features()));
     }
+    let qcoreset = QCoreset::from_parts(black_box(QCoresetParts {
+        input_offset: [0; 7],
+        input_scale: [1; 7],
+        input_shift: [4; 7],
+        rows_z: [[0; 7]; 64],
+        rows: 64,
+    }));
+    let qdensity = QFeatureDensity::from_parts(black_box(QFeatureDensityParts {
+        mean: [0; 256],
+        basis: [[0; 256]; 4],
+        centres: [[0; 4]; 2],
+        precisions: [[1; 4]; 2],
+        offsets: [0; 2],
+        residual_precision: 1,
+    }));
 
     let values: [f32; 64] = black_box([0.0; 64]);
     if let Ok(blob) = Blob::parse(bytes) {
@@ -177,6 +195,18 @@ fn main() -> ! {
     }
     let _ = black_box(icontroller.tick_input(black_box(QInput::Faulty(FrameFault::NonFinite))));
     let _ = black_box(icontroller.tick_input(black_box(QInput::Lost)));
+    if let Ok(c) = &qcoreset {
+        let _ = black_box(c.distance_sq_q32(&xq));
+        let by_coreset = WithNovelty { net: &*qnet, signal: c };
+        if let Some(Ok(q)) = frame.map(QSensorFrame::from_frame) {
+            let _ = black_box(QController::new(black_box(Some(&by_coreset)), gate).tick(Some(&q)));
+        }
+    }
+    let _ = black_box(qdensity.score_q32(qscratch.features()));
+    let by_density = WithNovelty { net: &*qnet, signal: &qdensity };
+    if let Some(Ok(q)) = frame.map(QSensorFrame::from_frame) {
+        let _ = black_box(QController::new(black_box(Some(&by_density)), gate).tick(Some(&q)));
+    }
 
     c_api(bytes);
 

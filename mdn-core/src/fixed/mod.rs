@@ -70,8 +70,8 @@
 pub(crate) mod activation;
 pub mod blob;
 pub(crate) mod kernel;
-mod network;
-mod parts;
+pub(crate) mod network;
+pub(crate) mod parts;
 
 pub use blob::QBlob;
 pub use network::{QLayer, QNetwork, QPrediction, QScratch, Q_HIDDEN, Q_RAW, Q_VAR, Q_WEIGHT, Q_Z};

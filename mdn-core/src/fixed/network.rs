@@ -116,6 +116,14 @@ impl<const H1: usize, const H2: usize> QScratch<H1, H2> {
     pub const fn new() -> Self {
         QScratch { acc1: [0; H1], h1: [0; H1], acc2: [0; H2], h2: [0; H2] }
     }
+
+    /// The last hidden layer's activations (Q15, tanh) of the last
+    /// evaluation that used this scratch: the features a
+    /// [`QFeatureDensity`](crate::novelty::QFeatureDensity) scores, with no
+    /// second pass. Zero before the first.
+    pub const fn features(&self) -> &[i16; H2] {
+        &self.h2
+    }
 }
 
 impl<const H1: usize, const H2: usize> Default for QScratch<H1, H2> {
@@ -191,6 +199,15 @@ fn widen(s: &[i16]) -> impl Iterator<Item = i32> + '_ {
 }
 
 /// `tanh` of each accumulator, Q(e + q_in) → Q12 → Q15. The same as
+/// The z-score in Q12 of the raw Q16.16 feature `x`: `(x − offset) · scale /
+/// 2^shift`, rounded half up and saturated to `i16` (±8). Every integer
+/// input of a network or a novelty signal is normalised by this.
+#[inline(always)]
+pub(crate) fn z_q12(x: i32, offset: i32, scale: i32, shift: i32) -> i16 {
+    let centred = i64::from(x).wrapping_sub(i64::from(offset)); // |·| < 2^32
+    saturate_i16(round_shift(centred.saturating_mul(i64::from(scale)), shift as u32))
+}
+
 /// `requantise(a, e + q_in, Q_IN)` (saturating) for every exponent: with
 /// `q_in ≥ Q_IN` the shift is `e + q_in − Q_IN`, and any exponent above 62
 /// (or negative, read as `u32`) shifts by ≥ 62, which gives 0 either way.
@@ -519,8 +536,7 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         for ((((zj, &xj), &o), &s), &sh) in
             z.0.iter_mut().zip(x).zip(&self.input_offset).zip(&self.input_scale).zip(&self.input_shift)
         {
-            let centred = i64::from(xj).wrapping_sub(i64::from(o)); // |·| < 2^32
-            *zj = saturate_i16(round_shift(centred.saturating_mul(i64::from(s)), sh as u32));
+            *zj = z_q12(xj, o, s, sh);
         }
         dense_q(self.w1.as_flattened(), &self.b1, &z.0, &mut scratch.acc1);
         hidden(&scratch.acc1, &self.e1, Q_Z, &mut scratch.h1);

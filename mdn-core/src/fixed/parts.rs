@@ -181,7 +181,7 @@ const fn fixed_point(section: QSection, index: usize, value: i32) -> BlobError {
 }
 
 /// `Err` for the first value of `v` outside `lo..=hi`.
-const fn all_within(mut v: &[i32], lo: i32, hi: i32, section: QSection) -> Result<(), BlobError> {
+pub(crate) const fn all_within(mut v: &[i32], lo: i32, hi: i32, section: QSection) -> Result<(), BlobError> {
     let mut index = 0usize;
     while let [x, rest @ ..] = v {
         if *x < lo || *x > hi {
