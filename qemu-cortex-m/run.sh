@@ -28,6 +28,9 @@ sizes target/thumbv6m-none-eabi/release/m0
 ./check-no-float.sh target/thumbv7em-none-eabi/release/m4 infer_fixed
 # The whole integer controller tick, network included.
 ./check-no-float.sh target/thumbv7em-none-eabi/release/m4 integer_tick
+# The integer novelty signals.
+./check-no-float.sh target/thumbv7em-none-eabi/release/m4 qcoreset_distance
+./check-no-float.sh target/thumbv7em-none-eabi/release/m4 qdensity_score
 # The check must be able to fail: the f32 inference does call soft-float routines.
 if ./check-no-float.sh target/thumbv7em-none-eabi/release/m4 infer >/dev/null 2>&1; then
   echo "check-no-float found no float routine in the f32 inference: the check is broken" >&2

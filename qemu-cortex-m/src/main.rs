@@ -13,11 +13,14 @@ use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::__kernels as kernel;
 use mdn_core::blob::Section;
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
-use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts};
+use mdn_core::novelty::{
+    Coreset, CoresetParts, FeatureDensity, FeatureDensityParts, QCoreset, QCoresetParts, QFeatureDensity,
+    QFeatureDensityParts,
+};
 use mdn_core::{PaperNetwork, Scratch};
 use panic_semihosting as _;
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
-use ualfd_controller::{heading_controller, Controller, Gate, PolicyNet, SensorFrame};
+use ualfd_controller::{heading_controller, Controller, Ensemble, Gate, PolicyNet, SensorFrame};
 
 use qemu_cortex_m::stack;
 use ualfd_test_vectors::rng::SplitMix64;
@@ -41,6 +44,25 @@ type QSpeedNetwork = mdn_core::fixed::QNetwork<10, 256, 256, 10, 3>;
 static SPEED_NET: SpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_net.rs"));
 static SPEED_QNET: QSpeedNetwork = include!(concat!(env!("OUT_DIR"), "/speed_qnet.rs"));
 static SPEED_REPLAY: &[ReplayTick] = include!(concat!(env!("OUT_DIR"), "/speed_replay_ticks.rs"));
+
+/// A deep ensemble of M = 5 paper networks in flash, as the
+/// distribution-shift study runs it (`ualfd_controller::Ensemble`): the
+/// golden network five times, as five statics, so that the flash figure is
+/// five networks'. The cost of an inference does not depend on the weights.
+const ENSEMBLE_M: usize = 5;
+static MEMBER_1: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
+static MEMBER_2: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
+static MEMBER_3: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
+static MEMBER_4: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs"));
+static ENSEMBLE: Ensemble<&PaperNetwork, ENSEMBLE_M> =
+    Ensemble { members: [&NET, &MEMBER_1, &MEMBER_2, &MEMBER_3, &MEMBER_4] };
+
+#[inline(never)]
+#[no_mangle]
+pub fn ensemble_infer(x: &[f32; 7]) -> Result<ualfd_controller::Inference, ualfd_controller::InferenceError> {
+    let mut scratch = Scratch::new();
+    ENSEMBLE.infer(x, &mut scratch)
+}
 
 /// The novelty signals at the distribution-shift study's sizes
 /// (`ualfd_studies::eval::{CORESET_ROWS, DENSITY_RANK, DENSITY_COMPONENTS}`),
@@ -92,6 +114,61 @@ const fn unit_rows() -> [[f32; 256]; DENSITY_RANK] {
         i += 1;
     }
     rows
+}
+
+/// The integer twins at the same sizes: rows in Q10, the features in Q15.
+static QCORESET: QCoreset<7, CORESET_ROWS> = match QCoreset::from_parts(QCoresetParts {
+    input_offset: [0; 7],
+    input_scale: [1; 7],
+    input_shift: [4; 7],
+    rows_z: approaching_rows_q10(),
+    rows: CORESET_ROWS,
+}) {
+    Ok(c) => c,
+    Err(_) => panic!("the integer coreset's parts are valid"),
+};
+static QDENSITY: QFeatureDensity<256, DENSITY_RANK, DENSITY_COMPONENTS> =
+    QFeatureDensity::from_parts(QFeatureDensityParts {
+        mean: [0; 256],
+        basis: unit_rows_q15(),
+        centres: [[0; DENSITY_RANK]; DENSITY_COMPONENTS],
+        precisions: [[1 << 12; DENSITY_RANK]; DENSITY_COMPONENTS],
+        offsets: [0; DENSITY_COMPONENTS],
+        residual_precision: 1 << 12,
+    });
+
+/// [`approaching_rows`] in Q10.
+const fn approaching_rows_q10() -> [[i16; 7]; CORESET_ROWS] {
+    let mut rows = [[0; 7]; CORESET_ROWS];
+    let mut i = 0;
+    while i < CORESET_ROWS {
+        rows[i] = [(CORESET_ROWS - i) as i16; 7];
+        i += 1;
+    }
+    rows
+}
+
+/// [`unit_rows`] in Q15.
+const fn unit_rows_q15() -> [[i16; 256]; DENSITY_RANK] {
+    let mut rows = [[0; 256]; DENSITY_RANK];
+    let mut i = 0;
+    while i < DENSITY_RANK {
+        rows[i][i] = i16::MAX;
+        i += 1;
+    }
+    rows
+}
+
+#[inline(never)]
+#[no_mangle]
+pub fn qcoreset_distance(x: &[i32; 7]) -> u64 {
+    QCORESET.distance_sq_q32(x)
+}
+
+#[inline(never)]
+#[no_mangle]
+pub fn qdensity_score(h: &[i16; 256]) -> u64 {
+    QDENSITY.score_q32(h)
 }
 
 #[inline(never)]
@@ -528,6 +605,25 @@ fn main() -> ! {
         hprintln!("novelty {}: {} instructions; inference + it = {}.{:02} x the inference", name, n, r / 100, r % 100);
     }
 
+    // 3c. The deep ensemble (M = 5) as one PolicyNet.
+    let (ens, _, _) = over_finite_cases(syst, |x| {
+        let _ = ensemble_infer(x);
+    });
+    let x0 = CASES[0].0.map(f32::from_bits);
+    let ens_stack = stack::measure(PAINT_BYTES, || {
+        let _ = core::hint::black_box(ensemble_infer(&x0));
+    });
+    let r = hundredths(ens, median);
+    hprintln!(
+        "ensemble (M = {}): median {} instructions = {}.{:02} x one inference; stack {} bytes; weights {} bytes of flash",
+        ENSEMBLE_M,
+        ens,
+        r / 100,
+        r % 100,
+        ens_stack,
+        ENSEMBLE_M * core::mem::size_of::<PaperNetwork>()
+    );
+
     // 4. Stack used by one inference, scratch included (stack painting).
     let x = CASES[0].0.map(f32::from_bits);
     let used = stack::measure(PAINT_BYTES, || {
@@ -561,6 +657,31 @@ fn main() -> ! {
         hundredths(qmedian, macs) / 100,
         hundredths(qmedian, macs) % 100
     );
+    // 6b. The integer novelty signals beside one integer inference.
+    let (qcoreset, _, _) = over_fixed_cases(syst, |x| {
+        let _ = qcoreset_distance(x);
+    });
+    let mut qcounts = [0u32; 64];
+    let n = QCASES.len().min(qcounts.len());
+    for (c, (input, _)) in qcounts.iter_mut().zip(QCASES.iter()) {
+        infer_fixed(&input.map(|w| w as i32), &mut qscratch);
+        let h = *qscratch.features();
+        let (_, ticks) = instructions(syst, || qdensity_score(core::hint::black_box(&h)));
+        *c = ticks * INSTRUCTIONS_PER_TICK;
+    }
+    let (qdensity, _, _) = spread(&mut qcounts[..n]);
+    for (name, n) in
+        [("coreset distance (2048 rows x 7)", qcoreset), ("feature density (16 x 256, 8 components)", qdensity)]
+    {
+        let r = hundredths(qmedian + n, qmedian);
+        hprintln!(
+            "integer novelty {}: {} instructions; integer inference + it = {}.{:02} x the integer inference",
+            name,
+            n,
+            r / 100,
+            r % 100
+        );
+    }
     let zq = [1000i16; 7];
     let mut acc = [0i32; 256];
     let hq = [1000i16; 256];

@@ -31,5 +31,5 @@ mod q_feature_density;
 
 pub use coreset::{Coreset, CoresetParts};
 pub use feature_density::{FeatureDensity, FeatureDensityParts};
-pub use q_coreset::{QCoreset, QCoresetParts, Q_DISTANCE};
+pub use q_coreset::{QCoreset, QCoresetParts, Q_CORESET_Z, Q_DISTANCE};
 pub use q_feature_density::{QFeatureDensity, QFeatureDensityParts, Q_PRECISION, Q_SCORE};
