@@ -99,6 +99,13 @@ pub enum Dim {
     Mixtures,
     /// Output dimension D.
     Outputs,
+    /// A novelty signal's features (input features, or the last hidden
+    /// layer's width).
+    NoveltyFeatures,
+    /// A feature density's principal directions R.
+    NoveltyRank,
+    /// A feature density's components C.
+    NoveltyComponents,
 }
 
 impl fmt::Display for Dim {
@@ -109,6 +116,9 @@ impl fmt::Display for Dim {
             Dim::Hidden2 => "hidden layer 2 width",
             Dim::Mixtures => "mixture count K",
             Dim::Outputs => "output dimension D",
+            Dim::NoveltyFeatures => "novelty signal features",
+            Dim::NoveltyRank => "feature density rank R",
+            Dim::NoveltyComponents => "feature density components C",
         })
     }
 }
@@ -173,6 +183,26 @@ pub enum Field {
         /// Value found.
         value: f32,
     },
+    /// A novelty blob's signal kind code is not one this version knows.
+    SignalKind {
+        /// Code found.
+        code: u8,
+    },
+    /// A novelty blob's sizes are above
+    /// [`MAX_NOVELTY_SIZE`](crate::novelty::blob::MAX_NOVELTY_SIZE), or its
+    /// payload does not fit the address space.
+    NoveltySizes {
+        /// Sizes found.
+        sizes: [u32; 3],
+    },
+    /// A novelty blob's integer value is outside its field's type (an `i16`
+    /// stored sign-extended in a word, a count above the capacity).
+    NoveltyWord {
+        /// Position in the payload, in words.
+        index: usize,
+        /// The word.
+        word: u32,
+    },
     /// A coreset's row count is 0 or above its capacity.
     CoresetRows {
         /// Rows given.
@@ -212,6 +242,13 @@ impl fmt::Display for Field {
             }
             Field::Negative { index, value } => {
                 write!(f, "novelty value {index} = {value} (a precision or offset must be >= 0)")
+            }
+            Field::SignalKind { code } => write!(f, "novelty signal kind code {code} (1 to 4 are known)"),
+            Field::NoveltySizes { sizes } => {
+                write!(f, "novelty sizes {sizes:?} (each at most {})", crate::novelty::blob::MAX_NOVELTY_SIZE)
+            }
+            Field::NoveltyWord { index, word } => {
+                write!(f, "novelty payload word {index} = {word:#010x} (outside its field's type)")
             }
             Field::CoresetRows { rows, capacity } => {
                 write!(f, "coreset rows {rows} (must be 1 to the capacity, {capacity})")

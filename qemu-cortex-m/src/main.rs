@@ -605,10 +605,16 @@ fn main() -> ! {
         hprintln!("novelty {}: {} instructions; inference + it = {}.{:02} x the inference", name, n, r / 100, r % 100);
     }
 
-    // 3c. The deep ensemble (M = 5) as one PolicyNet.
-    let (ens, _, _) = over_finite_cases(syst, |x| {
-        let _ = ensemble_infer(x);
-    });
+    // 3c. The deep ensemble (M = 5) as one PolicyNet, on the first 5 finite
+    // golden inputs (the soft-float build needs 58 million instructions each).
+    let mut counts = [0u32; 5];
+    let finite = CASES.iter().filter(|c| c.1.is_some()).take(counts.len());
+    for (c, (input, _)) in counts.iter_mut().zip(finite) {
+        let x = input.map(f32::from_bits);
+        let (_, ticks) = instructions(syst, || ensemble_infer(core::hint::black_box(&x)));
+        *c = ticks * INSTRUCTIONS_PER_TICK;
+    }
+    let (ens, _, _) = spread(&mut counts);
     let x0 = CASES[0].0.map(f32::from_bits);
     let ens_stack = stack::measure(PAINT_BYTES, || {
         let _ = core::hint::black_box(ensemble_infer(&x0));

@@ -1,7 +1,8 @@
 //! Writes the seed corpora of the fuzz targets to `fuzz/corpus/<target>/`:
 //! small valid blobs (f32 and fixed point, the 2 → 4 → 4, K = 2, D = 1 shape
 //! the loader targets use), golden inputs as evaluator bytes, the committed
-//! NGSIM samples, a small CSV, and frame sequences for the controller target
+//! NGSIM samples, a small CSV, one novelty blob of each signal, and frame
+//! sequences for the controller target
 //! (plausible driving; then a cut-in, a lost frame and a NaN). Files named
 //! `regression-*` beside them are inputs the fuzzer found, kept as found.
 //!
@@ -55,8 +56,46 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
         write("ngsim", f, &head)?;
     }
     write("csv", "small.csv", b"a,b,y\n1,2,3\n-0.5,1e3,0.25\n4,5,6\n")?;
+    for (name, bytes) in novelty_seeds(&mut rng)? {
+        write("novelty", name, &bytes)?;
+    }
     println!("wrote the seed corpora to {}", corpus.display());
     Ok(())
+}
+
+/// One novelty blob of each signal, at the novelty target's sizes (a
+/// coreset of 2 features with 5 of 8 rows in use; a density over 4
+/// features, rank 2, 2 components), f32 and integer.
+fn novelty_seeds(rng: &mut SplitMix64) -> Result<Vec<(&'static str, Vec<u8>)>, Box<dyn std::error::Error>> {
+    use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts, QCoreset, QFeatureDensity};
+    let mut rows_z = [[0.0f32; 2]; 8];
+    for r in rows_z.iter_mut().take(5) {
+        *r = [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
+    }
+    let c = Coreset::from_parts(CoresetParts { input_mean: [0.0, 1.0], input_std: [1.0, 2.0], rows_z, rows: 5 })?;
+    let mut basis = [[0.0f32; 4]; 2];
+    basis[0][0] = 1.0;
+    basis[1][1] = 1.0;
+    let d = FeatureDensity::from_parts(FeatureDensityParts {
+        mean: [0.1, -0.1, 0.0, 0.2],
+        basis,
+        centres: [[0.0, 0.5], [-0.5, 0.0]],
+        precisions: [[2.0, 1.0], [1.0, 4.0]],
+        offsets: [0.0, 0.7],
+        residual_precision: 10.0,
+    })?;
+    let qc = QCoreset::from_parts(QCoreset::quantise(&c.to_parts(), [0; 2], [1; 2], [4; 2]))?;
+    let qd = QFeatureDensity::from_parts(QFeatureDensity::quantise(&d.to_parts())?);
+    let blob = |len: usize, write: &dyn Fn(&mut [u8]) -> Result<usize, mdn_core::BlobError>| {
+        let mut b = vec![0u8; len];
+        write(&mut b).map(|_| b)
+    };
+    Ok(vec![
+        ("coreset.blob", blob(c.blob_len()?, &|o| c.write_blob(1, "seed", o))?),
+        ("feature_density.blob", blob(d.blob_len()?, &|o| d.write_blob(1, "seed", o))?),
+        ("qcoreset.blob", blob(qc.blob_len()?, &|o| qc.write_blob(1, "seed", o))?),
+        ("qfeature_density.blob", blob(qd.blob_len()?, &|o| qd.write_blob(1, "seed", o))?),
+    ])
 }
 
 /// 50 ticks of plausible driving in the controller target's record layout

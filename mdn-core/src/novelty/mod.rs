@@ -24,10 +24,12 @@
 //! Both are built from checked parts ([`CoresetParts`], [`FeatureDensityParts`]):
 //! every value finite, every precision ≥ 0, the row count within capacity.
 
+pub mod blob;
 mod coreset;
 mod feature_density;
 mod q_coreset;
 mod q_feature_density;
+mod stored;
 
 pub use coreset::{Coreset, CoresetParts};
 pub use feature_density::{FeatureDensity, FeatureDensityParts};
