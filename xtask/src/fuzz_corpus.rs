@@ -63,10 +63,13 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// A seed file: its name and bytes.
+type Seed = (&'static str, Vec<u8>);
+
 /// One novelty blob of each signal, at the novelty target's sizes (a
 /// coreset of 2 features with 5 of 8 rows in use; a density over 4
 /// features, rank 2, 2 components), f32 and integer.
-fn novelty_seeds(rng: &mut SplitMix64) -> Result<Vec<(&'static str, Vec<u8>)>, Box<dyn std::error::Error>> {
+fn novelty_seeds(rng: &mut SplitMix64) -> Result<Vec<Seed>, Box<dyn std::error::Error>> {
     use mdn_core::novelty::{Coreset, CoresetParts, FeatureDensity, FeatureDensityParts, QCoreset, QFeatureDensity};
     let mut rows_z = [[0.0f32; 2]; 8];
     for r in rows_z.iter_mut().take(5) {
