@@ -24,6 +24,9 @@ PAIRS = [
     ("absence", ("MDN K=10", "explained"), ("MDN K=1", "unexplained")),
     ("absence", ("MDN K=10", "explained"), ("MC dropout", "aleatoric")),
     ("absence", ("MDN K=10", "explained"), ("MC dropout", "epistemic")),
+    ("absence", ("MDN K=10", "explained"), ("ensemble (M=5)", "epistemic")),
+    ("absence", ("MDN K=10 novelty", "feature density"), ("ensemble (M=5)", "epistemic")),
+    ("absence", ("MDN K=10 novelty", "coreset distance"), ("ensemble (M=5)", "epistemic")),
 ]
 
 

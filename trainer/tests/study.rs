@@ -42,6 +42,14 @@ fn quick_study_writes_everything_and_sees_the_noisy_quadrant() {
     // The robust claim: the MDN's unexplained variance is higher in the noisy quadrant.
     let noisy = find("heavy_noise", "MDN K=10", "unexplained");
     assert!(noisy["inside"].as_f64().unwrap() > noisy["outside"].as_f64().unwrap(), "{noisy}");
+    // An input distance finds the quadrant without data by construction; the
+    // ensemble and the feature density are scored in every scenario.
+    let empty = find("absence", "MDN K=10 novelty", "coreset distance");
+    assert!(empty["auroc"].as_f64().unwrap() > 0.8, "{empty}");
+    for scenario in ["absence", "heavy_noise", "composition"] {
+        find(scenario, "MDN K=10 novelty", "feature density");
+        find(scenario, "ensemble (M=5)", "epistemic");
+    }
 
     let c = &report["composition"];
     assert!(c["test_nll_mdn_k10"].as_f64().unwrap().is_finite() && c["test_nll_mdn_k1"].as_f64().unwrap().is_finite());

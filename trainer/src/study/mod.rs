@@ -7,6 +7,14 @@
 //! absence-of-data MDN also at weight decay 1e-8 and 1e-2 (Fig. 4a–c). The
 //! MDNs are evaluated with `mdn-core`, MC dropout with the trainer's batched
 //! forward pass (`mdn-core` has no dropout).
+//!
+//! Beside the paper's measures, every scenario scores the signals of the
+//! distribution-shift study: a deep ensemble of [`ENSEMBLE_M`] MDNs (the
+//! first is the MDN itself; its epistemic variance is the variance of the
+//! members' mixture means), and the MDN's two novelty signals
+//! ([`mdn_core::novelty`], fitted by [`crate::novelty`] on the scenario's
+//! training inputs): the feature density of its last hidden layer and the
+//! squared z-distance to a coreset of [`CORESET_ROWS`] training inputs.
 
 pub mod plot;
 pub mod scenario;
@@ -26,6 +34,16 @@ use serde::Serialize;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Members of the deep ensemble (the distribution-shift study's).
+pub const ENSEMBLE_M: usize = 5;
+/// Coreset rows (the distribution-shift study's).
+pub const CORESET_ROWS: usize = 2048;
+/// Principal directions and components of the feature density (the
+/// distribution-shift study's).
+pub const DENSITY_RANK: usize = 16;
+/// As above.
+pub const DENSITY_COMPONENTS: usize = 8;
 
 /// Sizes of a study run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -150,6 +168,64 @@ fn mdn_core_eval(blob: &[u8], x: &DMatrix<f32>, with_components: bool) -> Result
     Ok(MdnGrid { explained, unexplained, components: comps })
 }
 
+/// The mixture mean `Σ π μ` of each grid point's components.
+fn mixture_means(comps: &[Vec<(f64, f64)>]) -> Vec<f64> {
+    comps.iter().map(|c| c.iter().map(|(w, m)| w * m).sum()).collect()
+}
+
+/// The ensemble's epistemic variance per grid point: the variance of the
+/// members' mixture means (member 0's components are `first`).
+fn ensemble_epistemic(first: &[Vec<(f64, f64)>], members: &[Vec<u8>], x: &DMatrix<f32>) -> Result<Vec<f64>> {
+    let mut means = vec![mixture_means(first)];
+    for b in members {
+        means.push(mixture_means(&mdn_core_eval(b, x, true)?.components));
+    }
+    let n = means.len() as f64;
+    Ok((0..x.nrows())
+        .map(|r| {
+            let mean = means.iter().map(|m| m[r]).sum::<f64>() / n;
+            means.iter().map(|m| (m[r] - mean).powi(2)).sum::<f64>() / n
+        })
+        .collect())
+}
+
+/// The last hidden layer's features of the blob's network on each row of `x`.
+fn mdn_features<const H: usize>(blob: &[u8], x: &DMatrix<f32>) -> Result<Vec<[f32; H]>> {
+    let blob = Blob::parse(blob).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let values: Vec<f32> = blob.values().collect();
+    let net = DynNetwork::new(blob.header(), &values).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut scratch = vec![0.0; net.scratch_len()];
+    let mut outputs = vec![0.0; net.output_len()];
+    (0..x.nrows())
+        .map(|r| {
+            let mut out = DynPrediction::new(&net, &mut outputs).map_err(|e| anyhow::anyhow!("{e}"))?;
+            net.evaluate(&[x[(r, 0)], x[(r, 1)]], &mut scratch, &mut out)
+                .map_err(|e| anyhow::anyhow!("row {r}: {e}"))?;
+            net.features(&scratch).try_into().map_err(|_| anyhow::anyhow!("the network's last hidden layer is not {H}"))
+        })
+        .collect()
+}
+
+/// The MDN's novelty signals on the grid `x`: the feature density and the
+/// coreset distance, fitted on the scenario's training inputs.
+fn novelty_scores<const H: usize>(m: &ScenarioModels, x: &DMatrix<f32>) -> Result<(Vec<f64>, Vec<f64>)> {
+    let train_features = mdn_features::<H>(&m.mdn_blob, &m.data.x)?;
+    let density = crate::novelty::feature_density::<H, DENSITY_RANK, DENSITY_COMPONENTS>(&train_features, m.seed)?;
+    let norm = &m.mdn.input_norm;
+    let (mean, std) = ([norm.mean[0], norm.mean[1]], [norm.std[0], norm.std[1]]);
+    let rows: Vec<[f32; 2]> = (0..m.data.x.nrows()).map(|r| [m.data.x[(r, 0)], m.data.x[(r, 1)]]).collect();
+    let coreset = crate::novelty::coreset::<2, CORESET_ROWS>(&mean, &std, &rows)?;
+    let grid_features = mdn_features::<H>(&m.mdn_blob, x)?;
+    let density = grid_features
+        .iter()
+        .map(|h| density.score(h).map(f64::from).map_err(|e| anyhow::anyhow!("feature density: {e}")))
+        .collect::<Result<Vec<_>>>()?;
+    let coreset = (0..x.nrows())
+        .map(|r| coreset.distance_sq(&[x[(r, 0)], x[(r, 1)]]).map(f64::from).map_err(|e| anyhow::anyhow!("{e}")))
+        .collect::<Result<Vec<_>>>()?;
+    Ok((density, coreset))
+}
+
 fn summarise(scenario: Scenario, eval: &GridEval, x: &DMatrix<f32>) -> Vec<MeasureRow> {
     let inside: Vec<bool> = (0..x.nrows()).map(|r| in_quadrant(x[(r, 0)] as f64, x[(r, 1)] as f64)).collect();
     eval.measures
@@ -200,6 +276,8 @@ struct ScenarioModels {
     mc: Trained,
     mdn_blob: Vec<u8>,
     single_blob: Vec<u8>,
+    /// Ensemble members 1.. (member 0 is `mdn_blob`).
+    members: Vec<Vec<u8>>,
 }
 
 /// Every variance of one scenario's models over the grid.
@@ -214,6 +292,11 @@ struct ScenarioGrid {
     /// MC dropout: epistemic and aleatoric.
     ep: Vec<f64>,
     al: Vec<f64>,
+    /// The ensemble's epistemic variance.
+    ens: Vec<f64>,
+    /// The MDN's novelty signals: feature density, coreset distance.
+    density: Vec<f64>,
+    coreset: Vec<f64>,
 }
 
 /// Element-wise sum of two variances.
@@ -232,8 +315,9 @@ struct Study<'a> {
 }
 
 impl Study<'_> {
-    /// Number of trainings in a run: three per scenario, two more weight decays.
-    const RUNS: usize = 3 * 3 + 2;
+    /// Number of trainings in a run: three per scenario and the ensemble's
+    /// other members, two more weight decays.
+    const RUNS: usize = 3 * (3 + ENSEMBLE_M - 1) + 2;
 
     fn step(&mut self, what: &str) {
         self.run_no += 1;
@@ -281,7 +365,14 @@ impl Study<'_> {
         let mdn_blob = self.save(&mdn, scenario, &format!("{name}_mdn_k{}.blob", c.mixtures))?;
         let single_blob = self.save(&single, scenario, &format!("{name}_mdn_k1.blob"))?;
         self.save(&mc, scenario, &format!("{name}_mc_dropout.blob"))?;
-        Ok(ScenarioModels { data, seed, mdn, single, mc, mdn_blob, single_blob })
+        let mut members = Vec::new();
+        for m in 1..ENSEMBLE_M {
+            self.step(&format!("{name}: ensemble member {m}"));
+            let member_seed = seed.wrapping_add(1_000_000 * m as u64);
+            let t = train(self.arch(c.mixtures), &data, &self.train_config(member_seed, c.weight_decay, None));
+            members.push(to_blob(&t, &format!("study {name} ensemble member {m}"), None)?);
+        }
+        Ok(ScenarioModels { data, seed, mdn, single, mc, mdn_blob, single_blob, members })
     }
 
     /// The three models' variances over the grid.
@@ -301,11 +392,17 @@ impl Study<'_> {
         );
         let ep: Vec<f64> = mcp.epistemic.iter().copied().collect();
         let al: Vec<f64> = mcp.aleatoric.iter().copied().collect();
-        Ok(ScenarioGrid { ex, un, comps, un1, comps1, ep, al })
+        let ens = ensemble_epistemic(&comps, &m.members, &self.x_grid)?;
+        let (density, coreset) = match self.config.hidden[1] {
+            256 => novelty_scores::<256>(m, &self.x_grid)?,
+            64 => novelty_scores::<64>(m, &self.x_grid)?,
+            h => anyhow::bail!("the feature density is built for a last hidden layer of 64 or 256, not {h}"),
+        };
+        Ok(ScenarioGrid { ex, un, comps, un1, comps1, ep, al, ens, density, coreset })
     }
 
     /// Each model's measures, as Table 1 compares them.
-    fn grid_evals(&self, v: &ScenarioGrid) -> [GridEval; 3] {
+    fn grid_evals(&self, v: &ScenarioGrid) -> [GridEval; 5] {
         [
             GridEval {
                 model: format!("MDN K={}", self.config.mixtures),
@@ -315,6 +412,11 @@ impl Study<'_> {
                     ("total", total(&v.ex, &v.un)),
                 ],
             },
+            GridEval {
+                model: format!("MDN K={} novelty", self.config.mixtures),
+                measures: vec![("feature density", v.density.clone()), ("coreset distance", v.coreset.clone())],
+            },
+            GridEval { model: format!("ensemble (M={ENSEMBLE_M})"), measures: vec![("epistemic", v.ens.clone())] },
             GridEval {
                 model: "MDN K=1".into(),
                 measures: vec![("unexplained", v.un1.clone()), ("total", v.un1.clone())],
@@ -336,7 +438,7 @@ impl Study<'_> {
         plot::heatmaps(
             &path,
             &format!(
-                "{}: MDN (K = {}) and MC dropout (T = {}) variances",
+                "{}: MDN (K = {}), MC dropout (T = {}), ensemble and novelty signals",
                 scenario.title(),
                 self.config.mixtures,
                 self.config.mc_passes
@@ -349,6 +451,9 @@ impl Study<'_> {
                 plot::Panel { title: "MC dropout epistemic".into(), values: &v.ep },
                 plot::Panel { title: "MC dropout aleatoric".into(), values: &v.al },
                 plot::Panel { title: "MDN K = 1 variance".into(), values: &v.un1 },
+                plot::Panel { title: format!("ensemble (M = {ENSEMBLE_M}) epistemic"), values: &v.ens },
+                plot::Panel { title: "MDN feature density (-2 ln p)".into(), values: &v.density },
+                plot::Panel { title: "coreset distance (z^2)".into(), values: &v.coreset },
             ],
             3,
             scenario != Scenario::Composition,
