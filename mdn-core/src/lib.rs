@@ -14,6 +14,8 @@
 //!   [`Dim`] and [`Buffer`] naming what was wrong.
 //! * [`fixed`]: the integer path ([`fixed::QNetwork`], [`fixed::QBlob`],
 //!   Q-format conversions) and its blob format ([`fixed::blob`]).
+//! * [`novelty`]: distance-aware signals beside the forward pass (a feature
+//!   density, a coreset distance; f32 and integer) and their blob format.
 //! * [`codegen`]: networks as Rust expressions for flash `static`s.
 //! * [`layout`]: where each weight is stored, for exporters.
 //! * [`activation`]: the scalar tanh and sigmoid the evaluator uses, and their
