@@ -310,6 +310,62 @@ where
     }
 }
 
+/// The ensemble in the integer tick: Q16.16 features in, the members' mean
+/// and disagreement in Q16.16 and Q32, no floating-point operation. The mean
+/// is the members' mean rounded half away from zero (`i64` sums, exact);
+/// the disagreement `(1/M) Σ_m |μ_m − μ̄|²` with each square in `u64` and the
+/// sums saturating; the aleatoric part the members' mean total variance.
+impl<B, const M: usize> PolicyNet<i32> for Ensemble<B, M>
+where
+    B: core::ops::Deref,
+    B::Target: PolicyNet<i32>,
+{
+    type Scratch = <B::Target as PolicyNet<i32>>::Scratch;
+
+    fn scratch() -> Self::Scratch {
+        <B::Target as PolicyNet<i32>>::scratch()
+    }
+
+    /// The error of the first member that fails; [`InferenceError::NoMember`] without members.
+    fn infer(&self, features: &[i32], scratch: &mut Self::Scratch) -> Result<Inference<i32>, InferenceError> {
+        let mut first = None;
+        let mut means = [[0i32; 3]; M];
+        let mut total = 0u64;
+        for (slot, member) in means.iter_mut().zip(&self.members) {
+            let m = member.infer(features, scratch)?;
+            *slot = m.mean;
+            total = total.saturating_add(m.variances[2]);
+            first.get_or_insert(m);
+        }
+        let first = first.ok_or(InferenceError::NoMember)?;
+        let n = M as i64;
+        let mean: [i32; 3] = core::array::from_fn(|d| {
+            let sum: i64 = means.iter().map(|m| i64::from(m.get(d).copied().unwrap_or(0))).sum();
+            let half = (M / 2) as i64;
+            let half = if sum < 0 { half.wrapping_neg() } else { half };
+            // |sum| < M · 2^31: the quotient is within i32.
+            sum.saturating_add(half).checked_div(n).unwrap_or(0) as i32
+        });
+        let mut m2 = 0u64; // Q32
+        for m in &means {
+            for (&x, &mu) in m.iter().zip(&mean) {
+                let d = i64::from(x).wrapping_sub(i64::from(mu)).unsigned_abs(); // < 2^32
+                m2 = m2.saturating_add(d.saturating_mul(d));
+            }
+        }
+        let count = M as u64;
+        let epistemic = m2.checked_div(count).unwrap_or(0);
+        let aleatoric = total.checked_div(count).unwrap_or(0);
+        Ok(Inference {
+            heading: first.heading,
+            accel_m_s2: first.accel_m_s2,
+            mean,
+            variances: [epistemic, aleatoric, epistemic.saturating_add(aleatoric)],
+            novelty: first.novelty,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -351,5 +407,31 @@ mod tests {
         assert_eq!(empty.infer(&[0.0; 7], &mut Tiny::scratch()), Err(InferenceError::NoMember));
         let short = a.infer(&[0.0; 6], &mut Tiny::scratch());
         assert_eq!(short, Err(InferenceError::TooFewFeatures { needed: 7, given: 6 }));
+    }
+
+    #[test]
+    fn the_integer_ensemble_is_the_variance_of_the_members_means_in_q32() {
+        use mdn_core::fixed::{QNetwork, QNetworkParts};
+        type QTiny = QNetwork<7, 4, 4, 1, 2>;
+        // One component each, its sin mean s (Q15 bias, e = 0: s · 2^15).
+        let q = |s: i32| QTiny::from_parts(QNetworkParts { mean_b: [[32768, s]], ..QNetworkParts::zeroed() }).unwrap();
+        let (a, b, c) = (q(0), q(9830), q(19661)); // 0, 0.3, 0.6
+        let scratch = &mut <QTiny as PolicyNet<i32>>::scratch();
+        let means: Vec<f64> = [&a, &b, &c]
+            .iter()
+            .map(|m| f64::from(PolicyNet::<i32>::infer(*m, &[0; 7], scratch).unwrap().mean[1]) / 65536.0)
+            .collect();
+        let mu = means.iter().sum::<f64>() / 3.0;
+        let want = means.iter().map(|m| (m - mu).powi(2)).sum::<f64>() / 3.0;
+        let out = PolicyNet::<i32>::infer(&Ensemble { members: [&a, &b, &c] }, &[0; 7], scratch).unwrap();
+        let got = out.variances[0] as f64 / 4_294_967_296.0;
+        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+        assert!((want - 0.06).abs() < 1e-3);
+        assert_eq!(out.variances[2], out.variances[0] + out.variances[1]);
+        assert_eq!(f64::from(out.mean[1]) / 65536.0, (mu * 65536.0).round() / 65536.0);
+        let same = PolicyNet::<i32>::infer(&Ensemble { members: [&a, &a] }, &[0; 7], scratch).unwrap();
+        assert_eq!(same.variances[0], 0);
+        let empty = Ensemble::<&QTiny, 0> { members: [] };
+        assert_eq!(PolicyNet::<i32>::infer(&empty, &[0; 7], scratch), Err(InferenceError::NoMember));
     }
 }

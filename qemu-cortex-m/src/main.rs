@@ -57,6 +57,21 @@ static MEMBER_4: PaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_net.rs
 static ENSEMBLE: Ensemble<&PaperNetwork, ENSEMBLE_M> =
     Ensemble { members: [&NET, &MEMBER_1, &MEMBER_2, &MEMBER_3, &MEMBER_4] };
 
+/// The integer ensemble (M = 5) in the integer tick's arithmetic: the
+/// fixed-point golden network five times by reference (the instructions are
+/// five networks' whichever weights they hold; its flash is stated as five
+/// networks', not linked, to stay within QEMU's 4 MiB).
+static QENSEMBLE: Ensemble<&QPaperNetwork, ENSEMBLE_M> = Ensemble { members: [&QNET; ENSEMBLE_M] };
+
+#[inline(never)]
+#[no_mangle]
+pub fn qensemble_infer(
+    x: &[i32; 7],
+    scratch: &mut QScratch<256, 256>,
+) -> Result<ualfd_controller::Inference<i32>, ualfd_controller::InferenceError> {
+    PolicyNet::<i32>::infer(&QENSEMBLE, x, scratch)
+}
+
 #[inline(never)]
 #[no_mangle]
 pub fn ensemble_infer(x: &[f32; 7]) -> Result<ualfd_controller::Inference, ualfd_controller::InferenceError> {
@@ -266,6 +281,13 @@ pub fn infer_fixed(x: &[i32; 7], scratch: &mut QScratch<256, 256>) -> QPredictio
 #[no_mangle]
 pub fn integer_tick(c: &mut QController<'_, QPaperNetwork>, input: QInput<'_>) -> ualfd_controller::fixed::QTelemetry {
     c.tick_input(input)
+}
+
+/// [`qensemble_infer`] with its scratch on the stack (for the stack figure).
+#[inline(never)]
+fn qensemble_own_scratch(x: &[i32; 7]) -> Result<ualfd_controller::Inference<i32>, ualfd_controller::InferenceError> {
+    let mut scratch = QScratch::new();
+    qensemble_infer(x, core::hint::black_box(&mut scratch))
 }
 
 /// [`infer_fixed`] with its scratch on the stack (for the stack figure).
@@ -688,6 +710,23 @@ fn main() -> ! {
             r % 100
         );
     }
+    let (qens, _, _) = over_fixed_cases(syst, |x| {
+        let _ = qensemble_infer(x, &mut qscratch);
+    });
+    let xq = QCASES[0].0.map(|w| w as i32);
+    let qens_stack = stack::measure(PAINT_BYTES, || {
+        let _ = core::hint::black_box(qensemble_own_scratch(&xq));
+    });
+    let r = hundredths(qens, qmedian);
+    hprintln!(
+        "integer ensemble (M = {}): median {} instructions = {}.{:02} x one integer inference; stack {} bytes (scratch inside); weights {} bytes of flash for five networks",
+        ENSEMBLE_M,
+        qens,
+        r / 100,
+        r % 100,
+        qens_stack,
+        ENSEMBLE_M * core::mem::size_of::<QPaperNetwork>()
+    );
     let zq = [1000i16; 7];
     let mut acc = [0i32; 256];
     let hq = [1000i16; 256];
