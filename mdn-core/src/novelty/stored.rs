@@ -14,6 +14,21 @@ fn size(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
+/// The sizes a density's blob must have.
+fn density_sizes(h: usize, r: usize, c: usize) -> [(Dim, Option<u32>); 3] {
+    [(Dim::NoveltyFeatures, Some(size(h))), (Dim::NoveltyRank, Some(size(r))), (Dim::NoveltyComponents, Some(size(c)))]
+}
+
+/// The sizes a coreset's blob must have: its features (any row count).
+fn coreset_sizes(features: usize) -> [(Dim, Option<u32>); 3] {
+    [(Dim::NoveltyFeatures, Some(size(features))), (Dim::NoveltyFeatures, None), (Dim::NoveltyFeatures, None)]
+}
+
+/// A novelty header.
+fn header(kind: SignalKind, sizes: [usize; 3], data_hash: u64, note: &str) -> NoveltyHeader {
+    NoveltyHeader { kind, sizes: sizes.map(size), data_hash, note: Note::new(note) }
+}
+
 /// Fills `out` from the next words, as f32 bit patterns.
 fn fill_f32<'a>(
     out: impl IntoIterator<Item = &'a mut f32>,
@@ -50,8 +65,7 @@ macro_rules! blob_methods {
 
 impl<const IN: usize, const N: usize> Coreset<IN, N> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        let sizes = [size(IN), size(self.parts.rows), 0];
-        NoveltyHeader { kind: SignalKind::Coreset, sizes, data_hash, note: Note::new(note) }
+        header(SignalKind::Coreset, [IN, self.parts.rows, 0], data_hash, note)
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -75,8 +89,7 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
         if rows > N {
             return Err(Field::CoresetRows { rows, capacity: N }.into());
         }
-        let none = (Dim::NoveltyFeatures, None);
-        let mut w = words_of(&b, SignalKind::Coreset, [(Dim::NoveltyFeatures, Some(size(IN))), none, none])?;
+        let mut w = words_of(&b, SignalKind::Coreset, coreset_sizes(IN))?;
         let mut p = CoresetParts { input_mean: [0.0; IN], input_std: [0.0; IN], rows_z: [[0.0; IN]; N], rows };
         let mut i = 0usize;
         fill_f32(p.input_mean.iter_mut().chain(p.input_std.iter_mut()), &mut w, &mut i)?;
@@ -87,8 +100,7 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
 
 impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        let sizes = [size(H), size(R), size(C)];
-        NoveltyHeader { kind: SignalKind::FeatureDensity, sizes, data_hash, note: Note::new(note) }
+        header(SignalKind::FeatureDensity, [H, R, C], data_hash, note)
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -113,11 +125,7 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     /// [`FeatureDensity::from_parts`].
     pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
         let b = NoveltyBlob::parse(bytes)?;
-        let sizes = [
-            (Dim::NoveltyFeatures, Some(size(H))),
-            (Dim::NoveltyRank, Some(size(R))),
-            (Dim::NoveltyComponents, Some(size(C))),
-        ];
+        let sizes = density_sizes(H, R, C);
         let mut w = words_of(&b, SignalKind::FeatureDensity, sizes)?;
         let mut p = FeatureDensityParts {
             mean: [0.0; H],
@@ -143,8 +151,7 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
 
 impl<const IN: usize, const N: usize> QCoreset<IN, N> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        let sizes = [size(IN), size(self.parts.rows), 0];
-        NoveltyHeader { kind: SignalKind::QCoreset, sizes, data_hash, note: Note::new(note) }
+        header(SignalKind::QCoreset, [IN, self.parts.rows, 0], data_hash, note)
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -166,8 +173,7 @@ impl<const IN: usize, const N: usize> QCoreset<IN, N> {
         if rows > N {
             return Err(Field::CoresetRows { rows, capacity: N }.into());
         }
-        let none = (Dim::NoveltyFeatures, None);
-        let mut w = words_of(&b, SignalKind::QCoreset, [(Dim::NoveltyFeatures, Some(size(IN))), none, none])?;
+        let mut w = words_of(&b, SignalKind::QCoreset, coreset_sizes(IN))?;
         let mut p = QCoresetParts {
             input_offset: [0; IN],
             input_scale: [0; IN],
@@ -188,8 +194,7 @@ impl<const IN: usize, const N: usize> QCoreset<IN, N> {
 
 impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        let sizes = [size(H), size(R), size(C)];
-        NoveltyHeader { kind: SignalKind::QFeatureDensity, sizes, data_hash, note: Note::new(note) }
+        header(SignalKind::QFeatureDensity, [H, R, C], data_hash, note)
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -214,11 +219,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     /// mean or basis value outside `i16`.
     pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
         let b = NoveltyBlob::parse(bytes)?;
-        let sizes = [
-            (Dim::NoveltyFeatures, Some(size(H))),
-            (Dim::NoveltyRank, Some(size(R))),
-            (Dim::NoveltyComponents, Some(size(C))),
-        ];
+        let sizes = density_sizes(H, R, C);
         let mut w = words_of(&b, SignalKind::QFeatureDensity, sizes)?;
         let mut p = QFeatureDensityParts {
             mean: [0; H],
