@@ -188,12 +188,13 @@ pub enum Field {
         /// Code found.
         code: u8,
     },
-    /// A novelty blob's sizes are above
-    /// [`MAX_NOVELTY_SIZE`](crate::novelty::blob::MAX_NOVELTY_SIZE), or its
-    /// payload does not fit the address space.
+    /// A novelty blob's sizes are above the format's limit, or its payload
+    /// does not fit the address space.
     NoveltySizes {
         /// Sizes found.
         sizes: [u32; 3],
+        /// The largest size the format accepts.
+        max: u32,
     },
     /// A novelty blob's integer value is outside its field's type (an `i16`
     /// stored sign-extended in a word, a count above the capacity).
@@ -244,8 +245,8 @@ impl fmt::Display for Field {
                 write!(f, "novelty value {index} = {value} (a precision or offset must be >= 0)")
             }
             Field::SignalKind { code } => write!(f, "novelty signal kind code {code} (1 to 4 are known)"),
-            Field::NoveltySizes { sizes } => {
-                write!(f, "novelty sizes {sizes:?} (each at most {})", crate::novelty::blob::MAX_NOVELTY_SIZE)
+            Field::NoveltySizes { sizes, max } => {
+                write!(f, "novelty sizes {sizes:?} (each at most {max})")
             }
             Field::NoveltyWord { index, word } => {
                 write!(f, "novelty payload word {index} = {word:#010x} (outside its field's type)")

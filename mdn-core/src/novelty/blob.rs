@@ -116,7 +116,7 @@ impl NoveltyHeader {
         if usize::from(self.note.len) > NOTE_CAPACITY {
             return Err(Field::Note { len: self.note.len }.into());
         }
-        self.payload_words().map(|_| ()).ok_or(Field::NoveltySizes { sizes: self.sizes }.into())
+        self.payload_words().map(|_| ()).ok_or(Field::NoveltySizes { sizes: self.sizes, max: MAX_NOVELTY_SIZE }.into())
     }
 
     fn wire(&self) -> Wire {
@@ -172,7 +172,7 @@ impl<'a> NoveltyBlob<'a> {
             note: Note { len: wire.note_len, bytes: wire.note },
         };
         header.check()?;
-        let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes })?;
+        let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
         let header_len = bytes.len().saturating_sub(rest.len());
         let needed = header_len.saturating_add(words.saturating_mul(4)).saturating_add(CRC_LEN);
         if bytes.len() < needed {
@@ -208,7 +208,7 @@ impl<'a> NoveltyBlob<'a> {
 /// [`Field::NoveltySizes`] or [`Field::Note`] for a header out of range.
 pub fn encoded_len(header: &NoveltyHeader) -> Result<usize, BlobError> {
     header.check()?;
-    let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes })?;
+    let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
     let mut buf = [0u8; MAX_HEADER_LEN];
     let head = postcard::to_slice(&header.wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
     Ok(head.len().saturating_add(words.saturating_mul(4)).saturating_add(CRC_LEN))
