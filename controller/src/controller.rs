@@ -110,7 +110,8 @@ pub enum Mode {
 pub enum Reason {
     /// Learned mode: the gate did not fire.
     Confident = 0,
-    /// The variance gate fired.
+    /// The uncertainty gate fired: a variance, or the novelty score, above
+    /// its threshold.
     Uncertain = 1,
     /// The gap ahead is below the gate's minimum.
     FrontGap = 2,
