@@ -15,6 +15,16 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
+/// Coreset rows of the studies (the distribution-shift study, the synthetic
+/// one): 2 048 rows of 7 features are 57 KiB of f32.
+pub const CORESET_ROWS: usize = 2048;
+/// Principal directions of the studies' feature densities.
+pub const DENSITY_RANK: usize = 16;
+/// Components of the studies' feature densities.
+pub const DENSITY_COMPONENTS: usize = 8;
+/// Members of the studies' deep ensembles (the MDN and 4 more seeds).
+pub const ENSEMBLE_M: usize = 5;
+
 /// Expectation-maximisation rounds of the feature mixture (at most).
 pub const EM_ROUNDS: usize = 200;
 /// EM stops when the mean log-likelihood per row improves by less.

@@ -35,15 +35,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Members of the deep ensemble (the distribution-shift study's).
-pub const ENSEMBLE_M: usize = 5;
-/// Coreset rows (the distribution-shift study's).
-pub const CORESET_ROWS: usize = 2048;
-/// Principal directions and components of the feature density (the
-/// distribution-shift study's).
-pub const DENSITY_RANK: usize = 16;
-/// As above.
-pub const DENSITY_COMPONENTS: usize = 8;
+pub use crate::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M};
 
 /// Sizes of a study run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
