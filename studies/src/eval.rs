@@ -9,11 +9,12 @@
 //! all files, spread evenly; when they cannot supply the requested count,
 //! all of them run and the report says so.
 
+use mdn_core::novelty::{Coreset, FeatureDensity};
 use mdn_core::Network;
 use mdn_train::stats::{auroc, cluster_resamples, median_range, RankedScores};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet};
+use ualfd_controller::{Controller, Ensemble, Gate, PolicyNet, WithNovelty};
 use ualfd_simulator::episode::{limit_ticks, run, thin, time_limit_s, EpisodeResult, Firmware, SafeReasons, Scene};
 use ualfd_simulator::judge::{Blame, Contact};
 use ualfd_simulator::ngsim::Recording;
@@ -70,10 +71,51 @@ pub enum Policy {
     /// paper) behind the explained-variance gate on its members'
     /// disagreement, at this ln threshold (UALfD's gap gate of 1.5 m).
     Ensemble(f32),
+    /// MDN (K = 10) behind a novelty gate ([`Gate::Novelty`]) on one of
+    /// its novelty signals ([`Models::novelty`]) at this ln threshold
+    /// (UALfD's gap gate of 1.5 m).
+    Novelty(NoveltyKind, f32),
     /// A gated learned policy with its controller's plausibility checks
     /// ignored ([`Controller::without_plausibility_checks`]): the ablation
     /// that measures what the checks, not the gate, contribute.
     Unchecked(Gated),
+}
+
+/// Which novelty signal a [`Policy::Novelty`] gates on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoveltyKind {
+    /// The squared z-distance to the nearest of [`CORESET_ROWS`] k-center
+    /// rows of the demonstrations.
+    Coreset,
+    /// The low-rank mixture density of MDN (K = 10)'s last hidden layer.
+    FeatureDensity,
+}
+
+impl NoveltyKind {
+    /// Its name in the tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            NoveltyKind::Coreset => "coreset distance",
+            NoveltyKind::FeatureDensity => "feature density",
+        }
+    }
+}
+
+pub use mdn_train::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M};
+/// The coreset of a family of `IN` features.
+pub type StudyCoreset<const IN: usize> = Coreset<IN, CORESET_ROWS>;
+/// The feature density over the family's 256 features.
+pub type StudyDensity = FeatureDensity<256, DENSITY_RANK, DENSITY_COMPONENTS>;
+/// MDN (K = 10) with novelty signal `G`.
+pub type NoveltyNet<const IN: usize, const D: usize, G> = WithNovelty<Box<FamilyNet<IN, 10, D>>, Box<G>>;
+
+/// MDN (K = 10) with each of its novelty signals, fitted on its training
+/// rows (the distribution-shift study builds them).
+pub struct NoveltyModels<const IN: usize = 7, const D: usize = 2> {
+    /// With the coreset distance.
+    pub coreset: NoveltyNet<IN, D, StudyCoreset<IN>>,
+    /// With the feature density.
+    pub density: NoveltyNet<IN, D, StudyDensity>,
 }
 
 /// The gated learned policies, for [`Policy::Unchecked`].
@@ -118,6 +160,7 @@ impl Policy {
             Policy::GapGate(m) => format!("{}, gap < {m:.1} m", POLICIES[2]),
             Policy::UalfdGap(m) => format!("{}, gap < {m:.1} m", POLICIES[0]),
             Policy::Ensemble(t) => format!("Ensemble (M={ENSEMBLE_M}), ln V > {t:.2}"),
+            Policy::Novelty(k, t) => format!("{} + {}, ln > {t:.2}", POLICIES[2], k.name()),
             Policy::Unchecked(g) => format!("{}, no plausibility checks", g.checked().name()),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
         }
@@ -136,13 +179,13 @@ pub struct Models<const IN: usize = 7, const D: usize = 2> {
     /// A deep ensemble of MDNs (K = 10) trained with different seeds, if
     /// loaded (the distribution-shift study trains one).
     pub ensemble: Option<Ensemble<Box<FamilyNet<IN, 10, D>>, ENSEMBLE_M>>,
+    /// MDN (K = 10) with novelty signals, if fitted (the
+    /// distribution-shift study fits them).
+    pub novelty: Option<NoveltyModels<IN, D>>,
 }
 
 /// The speed-aware family's models.
 pub type SpeedModels = Models<10, 3>;
-
-/// Members of the deep ensemble.
-pub const ENSEMBLE_M: usize = 5;
 
 impl<const IN: usize, const D: usize> Models<IN, D> {
     /// The firmware for policy `i` of [`POLICIES`] ([`STANDARD`]).
@@ -179,6 +222,15 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
             Policy::Ensemble(t) => {
                 let gate = Gate::Explained { ln_threshold: t, min_front_gap_m: 1.5 };
                 boxed(Controller::new(self.ensemble.as_ref(), gate), checks)
+            }
+            // `evaluate` refuses a novelty policy without novelty signals.
+            Policy::Novelty(kind, t) => {
+                let gate = Gate::Novelty { ln_threshold: t, min_front_gap_m: 1.5 };
+                let n = self.novelty.as_ref();
+                match kind {
+                    NoveltyKind::Coreset => boxed(Controller::new(n.map(|n| &n.coreset), gate), checks),
+                    NoveltyKind::FeatureDensity => boxed(Controller::new(n.map(|n| &n.density), gate), checks),
+                }
             }
             Policy::Unchecked(g) => self.firmware_checked(g.checked(), false),
         }
@@ -236,6 +288,9 @@ pub enum EvalError {
     /// An ensemble policy, but no ensemble among the models.
     #[error("policy {0} needs an ensemble of MDNs, and none is loaded")]
     NoEnsemble(String),
+    /// A novelty policy, but no novelty signals among the models.
+    #[error("policy {0} needs novelty signals, and none are fitted")]
+    NoNovelty(String),
     /// A recording too short for one episode of the time limit.
     #[error("{name}: {frames} frames cannot hold one episode of {limit_s:.0} s ({ticks} ticks)")]
     TooShort {
@@ -696,6 +751,10 @@ pub fn evaluate<const IN: usize, const D: usize>(
         cfg.policies.iter().find(|p| matches!(p, Policy::Ensemble(_))).filter(|_| models.ensemble.is_none())
     {
         return Err(EvalError::NoEnsemble(p.name()));
+    }
+    if let Some(p) = cfg.policies.iter().find(|p| matches!(p, Policy::Novelty(..))).filter(|_| models.novelty.is_none())
+    {
+        return Err(EvalError::NoNovelty(p.name()));
     }
     let (results, starts, limit_s, speed, name, sample, keys) = match traffic {
         Traffic::Generated { name, cfg: tc } => {

@@ -394,6 +394,7 @@ pub fn load_models<const IN: usize, const D: usize>(dir: &Path) -> Result<Models
         mdn1: load_model(&dir.join(KINDS[1].0), KINDS[1].1)?,
         regnet: load_model(&dir.join(KINDS[2].0), KINDS[2].1)?,
         ensemble: None,
+        novelty: None,
     })
 }
 

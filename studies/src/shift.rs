@@ -36,7 +36,8 @@
 //! variance gate has to beat.
 
 use crate::eval::{
-    recording_clusters, warning_label, EvalConfig, Models, Net, Outcome, Policy, Row, StartKey, Traffic, ENSEMBLE_M,
+    recording_clusters, warning_label, EvalConfig, Models, Net, NoveltyKind, NoveltyModels, Outcome, Policy, Row,
+    StartKey, StudyCoreset, StudyDensity, Traffic, CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M,
 };
 use crate::nearest::KdTree;
 use crate::pipeline::{
@@ -55,7 +56,7 @@ use plotters::style::{RGBColor, BLACK, BLUE, GREEN, RED};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
-use ualfd_controller::{Ensemble, PolicyNet};
+use ualfd_controller::{Ensemble, PolicyNet, WithNovelty};
 use ualfd_simulator::episode::EpisodeResult;
 use ualfd_simulator::expert::Demo;
 use ualfd_simulator::judge::Blame;
@@ -103,11 +104,36 @@ pub enum Signal {
     Ensemble,
     /// MC dropout's epistemic variance (variance of the sampled means).
     McDropout,
+    /// The low-rank mixture density of MDN (K = 10)'s last hidden layer
+    /// (`−2 ln p`, [`StudyDensity`]): single pass.
+    FeatureDensity,
+    /// The squared z-distance to the nearest of [`CORESET_ROWS`] k-center
+    /// rows of the demonstrations ([`StudyCoreset`]): single pass.
+    Coreset,
 }
+
+/// The number of signals.
+pub const SIGNALS: usize = 6;
 
 impl Signal {
     /// All four, in table order.
-    pub const ALL: [Signal; 4] = [Signal::Explained, Signal::Unexplained, Signal::Ensemble, Signal::McDropout];
+    pub const ALL: [Signal; SIGNALS] = [
+        Signal::Explained,
+        Signal::Unexplained,
+        Signal::Ensemble,
+        Signal::McDropout,
+        Signal::FeatureDensity,
+        Signal::Coreset,
+    ];
+
+    /// The single-pass signals compared with the ensemble.
+    pub const SINGLE_PASS: [Signal; 4] =
+        [Signal::Explained, Signal::Unexplained, Signal::FeatureDensity, Signal::Coreset];
+
+    /// Its position in [`Signal::ALL`].
+    pub fn index(self) -> usize {
+        Signal::ALL.iter().position(|&s| s == self).unwrap_or(0)
+    }
 
     /// Its name in the report.
     pub fn name(self) -> &'static str {
@@ -116,6 +142,8 @@ impl Signal {
             Signal::Unexplained => "unexplained E[V]",
             Signal::Ensemble => "ensemble",
             Signal::McDropout => "MC dropout",
+            Signal::FeatureDensity => "feature density",
+            Signal::Coreset => "coreset distance",
         }
     }
 
@@ -126,12 +154,14 @@ impl Signal {
             Signal::Unexplained => "unexplained",
             Signal::Ensemble => "ensemble",
             Signal::McDropout => "mc_dropout",
+            Signal::FeatureDensity => "feature_density",
+            Signal::Coreset => "coreset",
         }
     }
 }
 
-/// The four signals at one tick, ln, [`Signal::ALL`] order.
-pub type Scores = [f64; 4];
+/// The signals at one tick, ln, [`Signal::ALL`] order.
+pub type Scores = [f64; SIGNALS];
 
 /// Everything the study trains, and its reference set.
 pub struct StudyModels {
@@ -143,18 +173,37 @@ pub struct StudyModels {
     pub seed: u64,
 }
 
+/// MDN (K = 10)'s novelty signals fitted on the demonstration rows `x`: the
+/// coreset of their z-scores and the density of the network's features
+/// (mixture start from `seed`).
+///
+/// # Errors
+/// A fit that fails (no finite row, too few rows).
+pub fn fit_novelty(mdn10: &Net<10>, x: &[[f32; 7]], seed: u64) -> Result<(Box<StudyCoreset<7>>, Box<StudyDensity>)> {
+    let coreset = mdn_train::novelty::coreset(mdn10.input_mean(), mdn10.input_std(), x)?;
+    let features = mdn_train::novelty::features(mdn10, x);
+    let density = mdn_train::novelty::feature_density::<256, DENSITY_RANK, DENSITY_COMPONENTS>(&features, seed)?;
+    Ok((coreset, density))
+}
+
 impl StudyModels {
-    /// The four signals for each feature row ([`Scores`]); a row whose
-    /// signals are not all finite numbers gives `None`. Deterministic: the
+    /// The signals for each feature row ([`Scores`]); a row whose signals
+    /// are not all numbers below +∞ gives `None` (ln 0 = −∞ is kept: a
+    /// state on a coreset row). Deterministic: the
     /// MC-dropout masks of chunk `c` come from seed `seed + c`.
     pub fn scores(&self, x: &[[f32; 7]]) -> Vec<Option<Scores>> {
-        let Some(ensemble) = self.models.ensemble.as_ref() else { return vec![None; x.len()] };
-        let nets: Vec<Option<[f64; 3]>> = x
+        let (Some(ensemble), Some(novelty)) = (self.models.ensemble.as_ref(), self.models.novelty.as_ref()) else {
+            return vec![None; x.len()];
+        };
+        let nets: Vec<Option<[f64; 5]>> = x
             .par_iter()
             .map_init(<Net<10> as PolicyNet>::scratch, |s, f| {
                 let m = self.models.mdn10.infer(f, s).ok()?;
+                // The features MDN (K = 10)'s pass left, before the ensemble's overwrite them.
+                let density = novelty.density.signal.score(s.features()).ok()?;
+                let coreset = novelty.coreset.signal.distance_sq(f).ok()?;
                 let e = ensemble.infer(f, s).ok()?;
-                Some([m.variances[0], m.variances[1], e.variances[0]].map(|v| f64::from(v).ln()))
+                Some([m.variances[0], m.variances[1], e.variances[0], density, coreset].map(|v| f64::from(v).ln()))
             })
             .collect();
         const CHUNK: usize = 8192;
@@ -180,8 +229,8 @@ impl StudyModels {
         nets.into_iter()
             .zip(mc)
             .map(|(n, mc)| {
-                let [e, u, ens] = n?;
-                let s = [e, u, ens, mc];
+                let [e, u, ens, density, coreset] = n?;
+                let s = [e, u, ens, mc, density, coreset];
                 s.iter().all(|v| !v.is_nan() && *v < f64::INFINITY).then_some(s)
             })
             .collect()
@@ -197,7 +246,7 @@ pub struct Reference {
     pub mean: [f32; 7],
     /// As above.
     pub std: [f32; 7],
-    /// Held-out rows used (those with all four signals finite).
+    /// Held-out rows used (those with every signal defined).
     pub held_out: usize,
     /// Held-out rows skipped for a non-finite signal.
     pub held_out_skipped: usize,
@@ -205,7 +254,7 @@ pub struct Reference {
     pub far_distance: f64,
     /// Each signal's percentiles on the held-out rows: `(p, ln value)`,
     /// [`Signal::ALL`] order, percentiles ascending.
-    pub thresholds: [Vec<(f64, f64)>; 4],
+    pub thresholds: [Vec<(f64, f64)>; SIGNALS],
 }
 
 impl Reference {
@@ -243,7 +292,7 @@ pub fn reference(study: &StudyModels, demos: &[Demo], held_out: &[Demo]) -> Resu
     let tree = KdTree::new(demos.iter().map(|d| z_scored(&d.0, &mean, &std)).collect());
     let x: Vec<[f32; 7]> = held_out.iter().map(|d| d.0).collect();
     let scores = study.scores(&x);
-    let mut columns: [Vec<f64>; 4] = Default::default();
+    let mut columns: [Vec<f64>; SIGNALS] = Default::default();
     let mut used = 0;
     for s in scores.iter().flatten() {
         used += 1;
@@ -252,7 +301,7 @@ pub fn reference(study: &StudyModels, demos: &[Demo], held_out: &[Demo]) -> Resu
         }
     }
     if used == 0 {
-        return Err(anyhow!("no held-out demonstration row has four finite signals"));
+        return Err(anyhow!("no held-out demonstration row has every signal defined"));
     }
     let mut distances: Vec<f64> =
         x.par_iter().filter_map(|r| tree.nearest_distance(&z_scored(r, &mean, &std)).map(f64::from)).collect();
@@ -286,8 +335,8 @@ pub struct Planned {
 }
 
 /// The table's policies: the paper's six (UALfD and UALfD2 at the held-out
-/// p99 of their variance) and the ensemble at its p99. Every tick is kept
-/// and analysed.
+/// p99 of their variance), the ensemble and MDN (K = 10) behind each
+/// novelty signal at its p99. Every tick is kept and analysed.
 pub fn table_policies(r: &Reference) -> Vec<Planned> {
     let t = |s| r.threshold(s, TABLE_PERCENTILE).unwrap_or(f64::from(PAPER_LN_THRESHOLD)) as f32;
     let label = format!("p{TABLE_PERCENTILE}");
@@ -298,7 +347,13 @@ pub fn table_policies(r: &Reference) -> Vec<Planned> {
         Planned { policy: Policy::Mdn1, family: "MDN (K=1)", label: String::new() },
         Planned { policy: Policy::RegNet, family: "RegNet", label: String::new() },
         Planned { policy: Policy::SafeMode, family: "Safe Mode", label: String::new() },
-        Planned { policy: Policy::Ensemble(t(Signal::Ensemble)), family: "ensemble", label },
+        Planned { policy: Policy::Ensemble(t(Signal::Ensemble)), family: "ensemble", label: label.clone() },
+        Planned {
+            policy: Policy::Novelty(NoveltyKind::FeatureDensity, t(Signal::FeatureDensity)),
+            family: "feature density",
+            label: label.clone(),
+        },
+        Planned { policy: Policy::Novelty(NoveltyKind::Coreset, t(Signal::Coreset)), family: "coreset", label },
     ]
 }
 
@@ -345,6 +400,10 @@ pub struct SignalStats {
     /// second of ego-caused collisions against episodes without one; other
     /// collisions left out). NaN without an ego-caused collision.
     pub auroc_ego_collision: f64,
+    /// AUROC of this regime's ticks against the training regime's (MDN
+    /// (K = 10)'s ticks in both): a label no input distance decides. NaN
+    /// in the training regime and for the other policies.
+    pub auroc_shifted: f64,
     /// Spearman correlation with the nearest-demonstration distance.
     pub spearman_distance: f64,
     /// Median, 90th and 99th percentile of the ln signal.
@@ -356,7 +415,7 @@ pub struct SignalStats {
 /// The signals on one policy's ticks in one regime.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Analysis {
-    /// Ticks analysed (a valid frame and four finite signals).
+    /// Ticks analysed (a valid frame and every signal defined).
     pub ticks: usize,
     /// Ticks skipped: no frame, an invalid frame, or a non-finite signal.
     pub skipped: usize,
@@ -373,15 +432,18 @@ pub struct Analysis {
     /// Ego-caused collisions among the episodes.
     pub ego_collisions: usize,
     /// Per signal, [`Signal::ALL`] order.
-    pub signals: [SignalStats; 4],
-    /// If resamples were given: per signal the AUROCs for far, for a
-    /// collision within 1 s and for an ego-caused one ([`Label::ALL`]
-    /// order), one per resample of the recordings (NaN where a resample
-    /// holds no positive or no negative).
-    pub replicates: Option<[[Vec<f64>; 3]; 4]>,
+    pub signals: [SignalStats; SIGNALS],
+    /// If resamples were given: per signal the AUROCs of each label
+    /// ([`Label::ALL`] order), one per resample of the recordings (NaN
+    /// where a resample holds no positive or no negative; the shifted
+    /// label's are filled in by [`study`], empty in the training regime).
+    pub replicates: Option<[[Vec<f64>; 4]; SIGNALS]>,
+    /// If resamples were given: every analysed tick's signals and
+    /// recording, for the shifted-regime label.
+    pub points: Vec<(Scores, u32)>,
 }
 
-/// The three labels a signal is scored against.
+/// The labels a signal is scored against.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Label {
     /// Far from the demonstrations.
@@ -390,11 +452,13 @@ pub enum Label {
     Collision,
     /// An ego-caused collision follows within 1 s.
     EgoCollision,
+    /// A tick of a shifted regime (against the training regime's).
+    Shifted,
 }
 
 impl Label {
-    /// All three, in [`Analysis::replicates`] order.
-    pub const ALL: [Label; 3] = [Label::Far, Label::Collision, Label::EgoCollision];
+    /// All, in [`Analysis::replicates`] order.
+    pub const ALL: [Label; 4] = [Label::Far, Label::Collision, Label::EgoCollision, Label::Shifted];
 
     /// Its name in the report.
     pub fn name(self) -> &'static str {
@@ -402,6 +466,7 @@ impl Label {
             Label::Far => "far from the demonstrations",
             Label::Collision => "a collision within 1 s",
             Label::EgoCollision => "an ego-caused collision within 1 s",
+            Label::Shifted => "a shifted regime's ticks against the training regime's",
         }
     }
 
@@ -411,6 +476,7 @@ impl Label {
             Label::Far => "far",
             Label::Collision => "collision_within_1s",
             Label::EgoCollision => "ego_collision_within_1s",
+            Label::Shifted => "shifted",
         }
     }
 
@@ -420,6 +486,7 @@ impl Label {
             Label::Far => s.auroc_far,
             Label::Collision => s.auroc_collision,
             Label::EgoCollision => s.auroc_ego_collision,
+            Label::Shifted => s.auroc_shifted,
         }
     }
 }
@@ -510,10 +577,11 @@ pub fn analyse(
                     ego_labelled.iter().map(|l| all_clusters[l.0]).collect(),
                 ),
             ];
-            sets.map(|(score, positive, cluster)| {
+            let [far, warning, ego] = sets.map(|(score, positive, cluster)| {
                 let ranked = RankedScores::new(&score, &positive, &cluster);
                 rs.par_iter().map(|w| ranked.auroc(Some(w))).collect()
-            })
+            });
+            [far, warning, ego, Vec::new()]
         })
     });
     let signals = std::array::from_fn(|k| {
@@ -528,6 +596,7 @@ pub fn analyse(
             auroc_far: defined(auroc(&v, &far), &far),
             auroc_collision: defined(auroc(&lv, &warning_positive), &warning_positive),
             auroc_ego_collision: defined(auroc(&ev, &ego_positive), &ego_positive),
+            auroc_shifted: f64::NAN,
             spearman_distance: spearman(&v, &distance),
             percentiles: [pct(50.0), pct(90.0), pct(99.0)],
             over_p99: share(v.iter().map(|&s| s > p99)),
@@ -546,7 +615,44 @@ pub fn analyse(
         collisions: episodes.iter().filter(|r| r.collided).count(),
         ego_collisions,
         signals,
+        points: match replicates {
+            Some(_) => points.iter().map(|p| (p.scores, p.cluster)).collect(),
+            None => Vec::new(),
+        },
         replicates,
+    }
+}
+
+/// Fills in the shifted-regime AUROC of every regime but the training one
+/// (`train`): MDN (K = 10)'s ticks there (positives) against its ticks in
+/// the training regime (negatives), per signal, and on every resample with
+/// both regimes' recordings resampled (each by its own resamples, the
+/// training regime's recordings numbered first).
+fn fill_shifted(regimes: &mut [RegimeResult], train: usize) {
+    let Some(base) = regimes.get(train) else { return };
+    let Some(a) = base.mdn_analysis() else { return };
+    let negatives = a.points.clone();
+    let base_recordings = base.resamples.first().map_or(0, Vec::len) as u32;
+    let base_resamples = base.resamples.clone();
+    for (r, g) in regimes.iter_mut().enumerate() {
+        let Some(i) = g.plan.iter().position(|p| p.policy == Policy::Mdn10) else { continue };
+        if r == train {
+            continue;
+        }
+        let weights: Vec<Vec<u32>> =
+            base_resamples.iter().zip(&g.resamples).map(|(a, b)| a.iter().chain(b).copied().collect()).collect();
+        let Some(a) = g.analyses.get_mut(i) else { continue };
+        let positive: Vec<bool> = negatives.iter().map(|_| false).chain(a.points.iter().map(|_| true)).collect();
+        let cluster: Vec<u32> =
+            negatives.iter().map(|p| p.1).chain(a.points.iter().map(|p| base_recordings + p.1)).collect();
+        for k in 0..SIGNALS {
+            let score: Vec<f64> = negatives.iter().chain(&a.points).map(|p| p.0[k]).collect();
+            let ranked = RankedScores::new(&score, &positive, &cluster);
+            a.signals[k].auroc_shifted = ranked.auroc(None);
+            if let Some(reps) = a.replicates.as_mut() {
+                reps[k][3] = weights.par_iter().map(|w| ranked.auroc(Some(w))).collect();
+            }
+        }
     }
 }
 
@@ -589,6 +695,9 @@ pub struct Regime<'a> {
     pub traffic: Traffic<'a>,
 }
 
+/// The name of the training regime: the shifted-regime label's negatives.
+pub const TRAIN_REGIME: &str = "train";
+
 /// The built-in regimes: the training regime itself (fresh recordings),
 /// then denser, slower, more cut-ins, and the two US-101 presets.
 pub fn built_in_regimes() -> Vec<Regime<'static>> {
@@ -599,7 +708,7 @@ pub fn built_in_regimes() -> Vec<Regime<'static>> {
         traffic: Traffic::Generated { name: name.into(), cfg },
     };
     vec![
-        generated("train", "the training regime (sparse preset), recordings no model saw", base),
+        generated(TRAIN_REGIME, "the training regime (sparse preset), recordings no model saw", base),
         generated(
             "denser",
             "sparse drivers at twice the density (30 vehicles/km/lane at the start and inflow)",
@@ -739,29 +848,49 @@ impl RegimeResult {
     }
 }
 
-/// Host cost of one tick's network: median time \[ns\] of one MDN inference
-/// and of one ensemble inference, over `reps` interleaved rounds of the
-/// rows `x`.
-pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 2]> {
+/// Host cost of one tick's network: median time \[ns\] of one MDN
+/// inference, one ensemble inference, and one MDN inference with the feature
+/// density and with the coreset distance ([`HOST_COSTS`]), over `reps`
+/// interleaved rounds of the rows `x`.
+pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 4]> {
     let ensemble = models.ensemble.as_ref()?;
+    let novelty = models.novelty.as_ref()?;
     let mut scratch = <Net<10> as PolicyNet>::scratch();
-    let (mut single, mut many) = (Vec::new(), Vec::new());
+    type Infer<'a> = Box<dyn Fn(&[f32; 7], &mut mdn_core::Scratch<256, 256>) + 'a>;
+    let nets: [Infer<'_>; 4] = [
+        Box::new(|f, s| {
+            let _ = std::hint::black_box(models.mdn10.infer(f, s));
+        }),
+        Box::new(|f, s| {
+            let _ = std::hint::black_box(ensemble.infer(f, s));
+        }),
+        Box::new(|f, s| {
+            let _ = std::hint::black_box(novelty.density.infer(f, s));
+        }),
+        Box::new(|f, s| {
+            let _ = std::hint::black_box(novelty.coreset.infer(f, s));
+        }),
+    ];
+    let mut times: [Vec<f64>; 4] = Default::default();
     for _ in 0..reps {
-        let t = std::time::Instant::now();
-        for f in x {
-            let _ = std::hint::black_box(models.mdn10.infer(std::hint::black_box(f), &mut scratch));
+        for (net, t) in nets.iter().zip(times.iter_mut()) {
+            let start = std::time::Instant::now();
+            for f in x {
+                net(std::hint::black_box(f), &mut scratch);
+            }
+            t.push(start.elapsed().as_nanos() as f64 / x.len() as f64);
         }
-        single.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
-        let t = std::time::Instant::now();
-        for f in x {
-            let _ = std::hint::black_box(ensemble.infer(std::hint::black_box(f), &mut scratch));
-        }
-        many.push(t.elapsed().as_nanos() as f64 / x.len() as f64);
     }
-    single.sort_by(f64::total_cmp);
-    many.sort_by(f64::total_cmp);
-    Some([nearest_rank(&single, 50.0)?, nearest_rank(&many, 50.0)?])
+    let mut out = [0.0; 4];
+    for (o, mut t) in out.iter_mut().zip(times) {
+        t.sort_by(f64::total_cmp);
+        *o = nearest_rank(&t, 50.0)?;
+    }
+    Some(out)
 }
+
+/// What [`host_cost`] times, in its order.
+pub const HOST_COSTS: [&str; 4] = ["MDN", "ensemble", "MDN + feature density", "MDN + coreset distance"];
 
 /// Trains the study's models from the demonstrations `demos`.
 ///
@@ -806,11 +935,19 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
     let mc = trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?;
     let members: [Box<Net<10>>; ENSEMBLE_M] =
         members.try_into().map_err(|_| anyhow!("the ensemble needs {ENSEMBLE_M} members"))?;
+    let rows: Vec<[f32; 7]> = demos.iter().map(|d| d.0).collect();
+    let (coreset, density) = fit_novelty(&mdn10, &rows, cfg.seed)?;
+    let copy = || model_from_bytes::<7, 10, 2>(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1);
+    let novelty = NoveltyModels {
+        coreset: WithNovelty { net: copy()?, signal: coreset },
+        density: WithNovelty { net: copy()?, signal: density },
+    };
     let models = Models {
         mdn10,
         mdn1: model_from_bytes(blob(KINDS[1].0)?, KINDS[1].0, KINDS[1].1)?,
         regnet: model_from_bytes(blob(KINDS[2].0)?, KINDS[2].0, KINDS[2].1)?,
         ensemble: Some(Ensemble { members }),
+        novelty: Some(novelty),
     };
     Ok(StudyModels { models, mc, seed: cfg.seed })
 }
@@ -825,8 +962,8 @@ pub struct Study {
     pub reference: Reference,
     /// Per regime.
     pub regimes: Vec<RegimeResult>,
-    /// Host time of one MDN and one ensemble inference \[ns\] (median).
-    pub host_ns: Option<[f64; 2]>,
+    /// Host time \[ns\] (median) of each of [`HOST_COSTS`].
+    pub host_ns: Option<[f64; 4]>,
 }
 
 /// Runs the study on `regimes` (progress bars if `progress`).
@@ -902,6 +1039,9 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
             resamples,
         });
     }
+    if let Some(train) = results.iter().position(|g| g.name == TRAIN_REGIME) {
+        fill_shifted(&mut results, train);
+    }
     let probe: Vec<[f32; 7]> = held_out.iter().take(2000).map(|d| d.0).collect();
     Ok(Study {
         cfg: *cfg,
@@ -970,21 +1110,28 @@ pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
     md
 }
 
-/// The answers: per regime, the variance gates against the gap-gate curve
-/// at equal time in safe mode, and the far-from-data AUROCs.
+/// The gated families compared with the gap gates at equal time in safe
+/// mode, each at its held-out p99 ([`table_policies`]).
+pub const GATED: [&str; 5] = ["UALfD", "UALfD2", "ensemble", "feature density", "coreset"];
+
+/// The answers: per regime, the gates against the gap-gate curve at equal
+/// time in safe mode, and the far-from-data AUROCs.
 fn summary(s: &Study) -> String {
     let mut md = String::from(
-        "\n## Answers\n\n**At equal time in safe mode, do the variance gates cause fewer collisions than MDN (K=10) \
-         behind a gap gate alone?** Ego-caused collisions [%] of each gated policy at its held-out p99, and of the \
-         gap-gate curve (MDN K=10 at gap gates of 0–40 m, Safe Mode at 100 %) interpolated at the same time in safe mode.\n\n\
-         | regime | UALfD: safe % / ego % | gap gates at that safe % | UALfD2 | gap gates | ensemble | gap gates |\n\
-         |---|---|---|---|---|---|---|\n",
+        "\n## Answers\n\n**At equal time in safe mode, do the uncertainty gates cause fewer collisions than MDN \
+         (K=10) behind a gap gate alone?** Ego-caused collisions [%] of each gated policy at its held-out p99 (safe % \
+         / ego %), and of the gap-gate curve (MDN K=10 at gap gates of 0–40 m, Safe Mode at 100 %) interpolated at \
+         the same time in safe mode.\n\n| regime |",
     );
+    for family in GATED {
+        md += &format!(" {family} | gap gates |");
+    }
+    md += &format!("\n|---|{}\n", "---|---|".repeat(GATED.len()));
     let (mut better, mut compared) = (0, 0);
     for g in &s.regimes {
         let curve = g.gap_curve();
         md += &format!("| {} |", g.name);
-        for family in ["UALfD", "UALfD2", "ensemble"] {
+        for family in GATED {
             let Some(row) = g.table_row(family) else {
                 md += " – | – |";
                 continue;
@@ -1010,76 +1157,68 @@ fn summary(s: &Study) -> String {
          {compared}** regimes where the gap-gate curve reaches that time.\n\n"
     );
     md += "**Which signal separates far-from-data states best?** AUROC for *far* on the ticks of MDN (K=10) (its gate \
-           ignores every variance, so the states are the learned policy's own), and the share of its ticks that are far.\n\n\
-           | regime | far ticks | explained V(E) | unexplained E[V] | ensemble | MC dropout | best |\n|---|---|---|---|---|---|---|\n";
-    let mut wins = [0usize; 4];
+           ignores every signal, so the states are the learned policy's own), and the share of its ticks that are far.\n\n\
+           | regime | far ticks |";
+    for sig in Signal::ALL {
+        md += &format!(" {} |", sig.name());
+    }
+    md += &format!(" best |\n|---|---|{}---|\n", "---|".repeat(SIGNALS));
+    let mut wins = [0usize; SIGNALS];
     for g in &s.regimes {
         let Some(a) = g.mdn_analysis() else {
             continue;
         };
         let au: Vec<f64> = a.signals.iter().map(|x| x.auroc_far).collect();
-        let best = (0..4).max_by(|&i, &j| au[i].total_cmp(&au[j])).unwrap_or(0);
+        let best = (0..SIGNALS).max_by(|&i, &j| au[i].total_cmp(&au[j])).unwrap_or(0);
         wins[best] += 1;
-        md += &format!(
-            "| {} | {} % | {} | {} | {} | {} | {} |\n",
-            g.name,
-            f(100.0 * a.far_share, 1),
-            f(au[0], 3),
-            f(au[1], 3),
-            f(au[2], 3),
-            f(au[3], 3),
-            Signal::ALL[best].name()
-        );
+        md += &format!("| {} | {} % |", g.name, f(100.0 * a.far_share, 1));
+        for v in &au {
+            md += &format!(" {} |", f(*v, 3));
+        }
+        md += &format!(" {} |\n", Signal::ALL[best].name());
     }
-    md += &format!(
-        "\nBest far-from-data AUROC: explained {}, unexplained {}, ensemble {}, MC dropout {} of {} regimes.\n",
-        wins[0],
-        wins[1],
-        wins[2],
-        wins[3],
-        s.regimes.len()
-    );
+    let counts: Vec<String> = Signal::ALL.iter().zip(wins).map(|(s, w)| format!("{} {w}", s.name())).collect();
+    md += &format!("\nBest far-from-data AUROC: {} of {} regimes.\n", counts.join(", "), s.regimes.len());
     md += &versus_ensemble(s);
     md
 }
 
-/// The single-pass explained variance against the ensemble it is meant to
-/// replace: AUROC differences per regime, on the MDN (K = 10) policy's ticks.
+/// Each single-pass signal against the ensemble it is meant to replace:
+/// AUROC differences per regime for *far* and *shifted*, on the MDN
+/// (K = 10) policy's ticks.
 fn versus_ensemble(s: &Study) -> String {
     let mut md = String::from(
-        "\n**The explained variance against the deep ensemble** (AUROC of the explained variance minus the \
-         ensemble's, on MDN (K=10)'s ticks; positive: the single pass is better):\n\n\
-         | regime | far | collision within 1 s |\n|---|---|---|\n",
+        "\n**The single-pass signals against the deep ensemble** (AUROC minus the ensemble's, on MDN (K=10)'s ticks, \
+         far / shifted; positive: the single pass is better):\n\n| regime |",
     );
-    let (mut far, mut warn) = (Vec::new(), Vec::new());
+    for sig in Signal::SINGLE_PASS {
+        md += &format!(" {} |", sig.name());
+    }
+    md += &format!("\n|---|{}\n", "---|".repeat(Signal::SINGLE_PASS.len()));
+    let e = Signal::Ensemble.index();
     for g in &s.regimes {
         let Some(a) = g.mdn_analysis() else {
             continue;
         };
-        let d_far = a.signals[0].auroc_far - a.signals[2].auroc_far;
-        let d_warn = a.signals[0].auroc_collision - a.signals[2].auroc_collision;
-        far.push((g.name.as_str(), d_far));
-        warn.push((g.name.as_str(), d_warn));
-        md += &format!("| {} | {:+.3} | {:+.3} |\n", g.name, d_far, d_warn);
-    }
-    let wins = |v: &[(&str, f64)]| -> String {
-        let w: Vec<&str> = v.iter().filter(|x| x.1 > 0.0).map(|x| x.0).collect();
-        if w.is_empty() {
-            "in no regime".into()
-        } else {
-            format!("in {}", w.join(", "))
+        md += &format!("| {} |", g.name);
+        for sig in Signal::SINGLE_PASS {
+            let k = sig.index();
+            let far = a.signals[k].auroc_far - a.signals[e].auroc_far;
+            let shifted = a.signals[k].auroc_shifted - a.signals[e].auroc_shifted;
+            md += &format!(" {} / {} |", signed(far), signed(shifted));
         }
-    };
-    let mut d: Vec<f64> = far.iter().map(|x| x.1).collect();
-    d.sort_by(f64::total_cmp);
-    md += &format!(
-        "\nFar from the demonstrations, the explained variance beats the ensemble {} (median difference {}); \
-         before collisions {}.\n",
-        wins(&far),
-        nearest_rank(&d, 50.0).map_or("–".into(), |m| format!("{m:+.3}")),
-        wins(&warn)
-    );
+        md += "\n";
+    }
     md
+}
+
+/// `v` with a sign and three decimals, or – if it is not finite.
+fn signed(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:+.3}")
+    } else {
+        "–".into()
+    }
 }
 
 fn regime_markdown(g: &RegimeResult, pictures: bool) -> String {
@@ -1119,27 +1258,31 @@ fn regime_markdown(g: &RegimeResult, pictures: bool) -> String {
         false => "\n".into(),
     };
     md += "Signals on each table policy's ticks: AUROC for far / for a collision within 1 s, per signal; far share; \
-           ticks (last-second / clear).\n\n\
-           | policy | ticks | far | explained | unexplained | ensemble | MC dropout | ρ(explained, distance) |\n\
-           |---|---|---|---|---|---|---|---|\n";
+           ticks (last-second / clear).\n\n| policy | ticks | far |";
+    for sig in Signal::ALL {
+        md += &format!(" {} |", sig.name());
+    }
+    md += &format!(" ρ(explained, distance) |\n|---|---|---|{}---|\n", "---|".repeat(SIGNALS));
     for (a, r) in g.analyses.iter().zip(&g.rows) {
-        let s = &a.signals;
         md += &format!(
-            "| {} | {} ({} / {}) | {} % | {} | {} | {} | {} | {} |\n",
+            "| {} | {} ({} / {}) | {} % |",
             r.policy,
             a.ticks,
             a.warning_ticks,
             a.clear_ticks,
-            f(100.0 * a.far_share, 1),
-            pair(&s[0]),
-            pair(&s[1]),
-            pair(&s[2]),
-            pair(&s[3]),
-            f(s[0].spearman_distance, 2)
+            f(100.0 * a.far_share, 1)
         );
+        for x in &a.signals {
+            md += &format!(" {} |", pair(x));
+        }
+        md += &format!(" {} |\n", f(a.signals[0].spearman_distance, 2));
     }
     md += "\nPercentiles p50 / p90 / p99 of each ln signal, and the share of ticks over its held-out p99 (1 % in \
-           distribution):\n\n| policy | explained | unexplained | ensemble | MC dropout |\n|---|---|---|---|---|\n";
+           distribution):\n\n| policy |";
+    for sig in Signal::ALL {
+        md += &format!(" {} |", sig.name());
+    }
+    md += &format!("\n|---|{}\n", "---|".repeat(SIGNALS));
     for (a, r) in g.analyses.iter().zip(&g.rows) {
         md += &format!("| {} |", r.policy);
         for s in &a.signals {
@@ -1155,23 +1298,27 @@ fn pair(s: &SignalStats) -> String {
     format!("{} / {}", f(s.auroc_far, 2), f(s.auroc_collision, 2))
 }
 
-/// The ensemble's cost section of the report.
+/// The signals' cost section of the report.
 pub(crate) fn cost(s: &Study) -> String {
     let m4 = M4F_INFERENCE_INSTRUCTIONS;
     let mut md = format!(
-        "\n## Cost of the ensemble\n\nPer tick the ensemble runs {ENSEMBLE_M} inferences where the explained variance \
+        "\n## Cost of the signals\n\nPer tick the ensemble runs {ENSEMBLE_M} inferences where the explained variance \
          needs one: on Cortex-M4F {ENSEMBLE_M} × {m4} = {} instructions (the f32 inference measured under QEMU, \
-         README), plus a few dozen for the disagreement.",
-        ENSEMBLE_M as u64 * m4
+         README), plus a few dozen for the disagreement. The feature density adds {} multiply-adds to one inference \
+         (projection {DENSITY_RANK} × 256, {DENSITY_COMPONENTS} components × {DENSITY_RANK}), the coreset distance {} \
+         ({CORESET_ROWS} rows × 7 features; {} bytes of rows).",
+        ENSEMBLE_M as u64 * m4,
+        DENSITY_RANK * 256 + 256 + DENSITY_COMPONENTS * DENSITY_RANK,
+        CORESET_ROWS * 7,
+        StudyCoreset::<7>::ROWS_BYTES,
     );
-    if let Some([one, many]) = s.host_ns {
-        md += &format!(
-            " On this host (one run, median of 7 rounds over 2000 held-out rows): {:.1} µs for the MDN, {:.1} µs for \
-             the ensemble ({:.2}×).",
-            one / 1000.0,
-            many / 1000.0,
-            many / one
-        );
+    if let Some(t) = s.host_ns {
+        let parts: Vec<String> = HOST_COSTS
+            .iter()
+            .zip(t)
+            .map(|(name, ns)| format!("{name} {:.1} µs ({:.2}×)", ns / 1000.0, ns / t[0]))
+            .collect();
+        md += &format!(" On this host (one run, median of 7 rounds over 2000 held-out rows): {}.", parts.join(", "));
     }
     md + "\n"
 }
@@ -1181,7 +1328,7 @@ pub fn to_json(s: &Study) -> serde_json::Value {
     let signal_json = |x: &SignalStats| {
         json!({
             "auroc_far": x.auroc_far, "auroc_collision_within_1s": x.auroc_collision,
-            "auroc_ego_collision_within_1s": x.auroc_ego_collision,
+            "auroc_ego_collision_within_1s": x.auroc_ego_collision, "auroc_shifted": x.auroc_shifted,
             "spearman_distance": x.spearman_distance, "p50_p90_p99": x.percentiles, "share_over_p99": x.over_p99,
         })
     };
@@ -1196,7 +1343,7 @@ pub fn to_json(s: &Study) -> serde_json::Value {
         "thresholds": Signal::ALL.iter().zip(&s.reference.thresholds).map(|(sig, t)| json!({
             "signal": sig.key(), "percentiles": t.iter().map(|(p, v)| json!({"p": p, "ln": v})).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
-        "host_ns_per_inference": s.host_ns.map(|[a, b]| json!({"mdn": a, "ensemble": b})),
+        "host_ns_per_inference": s.host_ns.map(|t| json!({"mdn": t[0], "ensemble": t[1], "mdn_feature_density": t[2], "mdn_coreset": t[3]})),
         "m4f_instructions": {"mdn": M4F_INFERENCE_INSTRUCTIONS, "ensemble": ENSEMBLE_M as u64 * M4F_INFERENCE_INSTRUCTIONS},
         "regimes": s.regimes.iter().map(|g| json!({
             "name": g.name,
@@ -1233,8 +1380,14 @@ pub fn to_json(s: &Study) -> serde_json::Value {
 }
 
 /// Colours of the curve families.
-const FAMILIES: [(&str, RGBColor); 4] =
-    [("UALfD", BLUE), ("UALfD2", RED), ("ensemble", RGBColor(150, 60, 200)), ("gap gate", GREEN)];
+const FAMILIES: [(&str, RGBColor); 6] = [
+    ("UALfD", BLUE),
+    ("UALfD2", RED),
+    ("ensemble", RGBColor(150, 60, 200)),
+    ("feature density", RGBColor(230, 140, 0)),
+    ("coreset", RGBColor(0, 160, 160)),
+    ("gap gate", GREEN),
+];
 
 /// One regime's operating-curve picture of `rows` (in plan order: its own,
 /// or the seeds' medians).
@@ -1256,6 +1409,7 @@ pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
             let name = match family {
                 "gap gate" => "MDN (K=10), gap gates 0-40 m".to_string(),
                 "ensemble" => format!("deep ensemble (M={ENSEMBLE_M})"),
+                "feature density" | "coreset" => format!("MDN (K=10) + {family}"),
                 f => format!("{f} (K=10)"),
             };
             CurveSeries { name, colour, points }

@@ -13,17 +13,15 @@
 
 use crate::eval::Row;
 use crate::pipeline::{file_part, write_staged};
+pub use crate::shift::GATED;
 use crate::shift::{
     cost, f, markdown, plot_regime, study, to_json, Label, Regime, ShiftConfig, Signal, Study, SHIFT_BOOTSTRAP_REPS,
+    SIGNALS,
 };
 use anyhow::{anyhow, Result};
 use mdn_train::stats::{median_range, percentile_interval};
 use serde_json::json;
 use std::path::Path;
-
-/// The gated families compared with the gap gates at equal time in safe
-/// mode.
-pub const GATED: [&str; 3] = ["UALfD", "UALfD2", "ensemble"];
 
 /// One figure over the training seeds.
 #[derive(Clone, Debug, PartialEq)]
@@ -131,11 +129,12 @@ pub struct PooledRegime {
     pub recordings: usize,
     /// AUROC of each signal ([`Signal::ALL`]) for each label
     /// ([`Label::ALL`]) on MDN (K = 10)'s ticks.
-    pub auroc: [[Pooled; 3]; 4],
-    /// Explained minus ensemble AUROC, per label.
-    pub explained_minus_ensemble: [Pooled; 3],
+    pub auroc: [[Pooled; 4]; SIGNALS],
+    /// Each single-pass signal's ([`Signal::SINGLE_PASS`]) AUROC minus the
+    /// ensemble's, per label.
+    pub minus_ensemble: [[Pooled; 4]; 4],
     /// Each gated family's ([`GATED`]) equal-safe-time difference \[pp\].
-    pub equal_safe: [Pooled; 3],
+    pub equal_safe: [Pooled; GATED.len()],
     /// MDN (K = 10)'s far share, per seed.
     pub far_share: Pooled,
     /// MDN (K = 10)'s collisions, per seed.
@@ -164,10 +163,12 @@ pub fn pool_regime(all: &[Study], r: usize) -> PooledRegime {
             Pooled::new(&p, &reps)
         })
     });
-    let explained_minus_ensemble = std::array::from_fn(|l| {
-        let (e, er) = auroc_of(all, r, 0, l);
-        let (n, nr) = auroc_of(all, r, 2, l);
-        Pooled::difference((&e, &er), (&n, &nr))
+    let minus_ensemble = Signal::SINGLE_PASS.map(|sig| {
+        std::array::from_fn(|l| {
+            let (e, er) = auroc_of(all, r, sig.index(), l);
+            let (n, nr) = auroc_of(all, r, Signal::Ensemble.index(), l);
+            Pooled::difference((&e, &er), (&n, &nr))
+        })
     });
     let equal_safe = GATED.map(|family| {
         let points: Vec<f64> =
@@ -186,7 +187,7 @@ pub fn pool_regime(all: &[Study], r: usize) -> PooledRegime {
         name: g.name.clone(),
         recordings: g.resamples.first().map_or(0, Vec::len),
         auroc,
-        explained_minus_ensemble,
+        minus_ensemble,
         equal_safe,
         far_share: Pooled::new(&far, &[]),
         collisions: all.iter().map(|s| s.regimes[r].mdn_analysis().map_or(0, |a| a.collisions)).collect(),
@@ -342,12 +343,16 @@ fn pooled_markdown(all: &[Study], pooled: &[PooledRegime], command: &str) -> Str
 
 fn equal_safe_section(pooled: &[PooledRegime]) -> String {
     let mut md = String::from(
-        "\n## At equal time in safe mode, do the variance gates cause fewer collisions than the gap gates?\n\n\
+        "\n## At equal time in safe mode, do the uncertainty gates cause fewer collisions than the gap gates?\n\n\
          Ego-caused collisions [percentage points] of each gated policy at its held-out p99 minus those of the \
          gap-gate curve (MDN K=10 at gap gates of 0–40 m, Safe Mode at 100 %) interpolated at the same time in safe \
-         mode; negative: the variance gate is better. In parentheses: the seeds below zero.\n\n\
-         | regime | UALfD | UALfD2 | ensemble |\n|---|---|---|---|\n",
+         mode; negative: the uncertainty gate is better. In parentheses: the seeds below zero.\n\n\
+         | regime |",
     );
+    for family in GATED {
+        md += &format!(" {family} |");
+    }
+    md += &format!("\n|---|{}\n", "---|".repeat(GATED.len()));
     for p in pooled {
         md += &format!("| {} |", p.name);
         for e in &p.equal_safe {
@@ -365,15 +370,19 @@ fn equal_safe_section(pooled: &[PooledRegime]) -> String {
 
 fn auroc_section(pooled: &[PooledRegime], l: usize, label: Label) -> String {
     let mut md = format!(
-        "\n## AUROC for {}\n\n| regime | {} | explained V(E) | unexplained E[V] | ensemble | MC dropout |\n\
-         |---|---|---|---|---|---|\n",
+        "\n## AUROC for {}\n\n| regime | {} |",
         label.name(),
         match label {
             Label::Far => "MDN (K=10)'s far ticks [%]",
             Label::Collision => "its collisions per seed",
             Label::EgoCollision => "its ego-caused collisions per seed",
+            Label::Shifted => "recordings",
         }
     );
+    for sig in Signal::ALL {
+        md += &format!(" {} |", sig.name());
+    }
+    md += &format!("\n|---|---|{}\n", "---|".repeat(SIGNALS));
     for p in pooled {
         let first = match label {
             Label::Far => {
@@ -382,6 +391,7 @@ fn auroc_section(pooled: &[PooledRegime], l: usize, label: Label) -> String {
             }
             Label::Collision => format!("{:?}", p.collisions),
             Label::EgoCollision => format!("{:?}", p.ego_collisions),
+            Label::Shifted => p.recordings.to_string(),
         };
         md += &format!("| {} | {first} |", p.name);
         for k in 0..Signal::ALL.len() {
@@ -391,7 +401,11 @@ fn auroc_section(pooled: &[PooledRegime], l: usize, label: Label) -> String {
     }
     md += "\n";
     for (k, s) in Signal::ALL.iter().enumerate() {
-        let items: Vec<(&str, &Pooled)> = pooled.iter().map(|p| (p.name.as_str(), &p.auroc[k][l])).collect();
+        let items: Vec<(&str, &Pooled)> = pooled
+            .iter()
+            .filter(|p| label != Label::Shifted || p.auroc[k][l].mean.is_finite())
+            .map(|p| (p.name.as_str(), &p.auroc[k][l]))
+            .collect();
         md += &format!("- {}: {}.\n", s.name(), sides(&items, 0.5, "below chance", "above chance"));
     }
     md
@@ -399,26 +413,36 @@ fn auroc_section(pooled: &[PooledRegime], l: usize, label: Label) -> String {
 
 fn versus_ensemble_section(pooled: &[PooledRegime]) -> String {
     let mut md = String::from(
-        "\n## The explained variance against the deep ensemble\n\nAUROC of the explained variance minus the \
-         ensemble's, paired seed by seed and resample by resample; positive: the single pass is better.\n\n\
-         | regime | far | collision within 1 s | ego-caused collision within 1 s |\n|---|---|---|---|\n",
+        "\n## The single-pass signals against the deep ensemble\n\nEach single-pass signal's AUROC minus the \
+         ensemble's (5 inferences per tick), paired seed by seed and resample by resample; positive: the single pass \
+         is better. The goal: far and shifted at least the ensemble's in every regime.\n",
     );
-    for p in pooled {
-        md += &format!("| {} |", p.name);
-        for d in &p.explained_minus_ensemble {
-            md += &format!(" {} |", d.cell(3));
+    for (l, label) in Label::ALL.iter().enumerate() {
+        md += &format!("\n### {}\n\n| regime |", label.name());
+        for sig in Signal::SINGLE_PASS {
+            md += &format!(" {} |", sig.name());
+        }
+        md += &format!("\n|---|{}\n", "---|".repeat(Signal::SINGLE_PASS.len()));
+        for p in pooled {
+            md += &format!("| {} |", p.name);
+            for d in &p.minus_ensemble {
+                md += &format!(" {} |", d[l].cell(3));
+            }
+            md += "\n";
         }
         md += "\n";
-    }
-    md += "\n";
-    for (l, label) in Label::ALL.iter().enumerate() {
-        let items: Vec<(&str, &Pooled)> =
-            pooled.iter().map(|p| (p.name.as_str(), &p.explained_minus_ensemble[l])).collect();
-        md += &format!(
-            "- {}: {}.\n",
-            label.name(),
-            sides(&items, 0.0, "the ensemble better", "the explained variance better")
-        );
+        for (i, sig) in Signal::SINGLE_PASS.iter().enumerate() {
+            let items: Vec<(&str, &Pooled)> = pooled
+                .iter()
+                .filter(|p| p.minus_ensemble[i][l].mean.is_finite())
+                .map(|p| (p.name.as_str(), &p.minus_ensemble[i][l]))
+                .collect();
+            md += &format!(
+                "- {}: {}.\n",
+                sig.name(),
+                sides(&items, 0.0, "the ensemble better", "the single pass better")
+            );
+        }
     }
     md
 }
@@ -509,9 +533,10 @@ fn pooled_json(all: &[Study], pooled: &[PooledRegime]) -> serde_json::Value {
                 Label::ALL.iter().enumerate().map(|(l, label)| (label.key().to_string(), p.auroc[k][l].json()))
                     .collect::<serde_json::Map<_, _>>()
             ))).collect::<serde_json::Map<_, _>>(),
-            "explained_minus_ensemble": Label::ALL.iter().enumerate()
-                .map(|(l, label)| (label.key().to_string(), p.explained_minus_ensemble[l].json()))
-                .collect::<serde_json::Map<_, _>>(),
+            "minus_ensemble": Signal::SINGLE_PASS.iter().enumerate().map(|(i, s)| (s.key().to_string(), json!(
+                Label::ALL.iter().enumerate().map(|(l, label)| (label.key().to_string(), p.minus_ensemble[i][l].json()))
+                    .collect::<serde_json::Map<_, _>>()
+            ))).collect::<serde_json::Map<_, _>>(),
             "equal_safe_time_difference_pp": GATED.iter().enumerate()
                 .map(|(i, g)| (g.to_string(), p.equal_safe[i].json())).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),

@@ -2,7 +2,7 @@
 //! → the study's eight trainings → two regimes → analyses → report files.
 
 use ualfd_simulator::traffic::TrafficConfig;
-use ualfd_studies::eval::{EvalConfig, EvalError, Policy, Traffic};
+use ualfd_studies::eval::{EvalConfig, EvalError, NoveltyKind, Policy, Traffic};
 use ualfd_studies::pipeline::{evaluate_runs, load_models, PipelineConfig, Run};
 use ualfd_studies::shift::{
     built_in_regimes, Label, Regime, ShiftConfig, Signal, CURVE_PERCENTILES, GAP_GATES_M, SHIFT_BOOTSTRAP_REPS,
@@ -56,12 +56,21 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
                 assert_eq!(g.equal_safe_difference(family, Some(&ones)), g.equal_safe_difference(family, None));
             }
             // Only MDN (K=10)'s ticks are resampled; all resamples of an AUROC lie in [0, 1] or are undefined.
+            // The shifted label has none in the training regime, where it is undefined.
             let mdn = g.mdn_analysis().unwrap();
             let reps = mdn.replicates.as_ref().unwrap();
-            assert!(reps
-                .iter()
-                .flatten()
-                .all(|r| r.len() == SHIFT_BOOTSTRAP_REPS && r.iter().all(|v| v.is_nan() || (0.0..=1.0).contains(v))));
+            let train = g.name == "train";
+            for (k, per_label) in reps.iter().enumerate() {
+                for (l, r) in per_label.iter().enumerate() {
+                    let want = if train && Label::ALL[l] == Label::Shifted { 0 } else { SHIFT_BOOTSTRAP_REPS };
+                    assert_eq!(r.len(), want, "{} {k} {l}", g.name);
+                    assert!(r.iter().all(|v| v.is_nan() || (0.0..=1.0).contains(v)));
+                }
+                let shifted = mdn.signals[k].auroc_shifted;
+                assert_eq!(shifted.is_nan(), train, "{} {k}: {shifted}", g.name);
+                assert!(train || (0.0..=1.0).contains(&shifted));
+            }
+            assert_eq!(mdn.points.len(), mdn.ticks);
             assert_eq!(g.analyses.iter().filter(|a| a.replicates.is_some()).count(), 1);
         }
     }
@@ -100,10 +109,14 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
         let name = regime["name"].as_str().unwrap();
         assert!(out.join(format!("curve_{name}.png")).exists(), "{name}: no curve picture");
         let policies = regime["policies"].as_array().unwrap();
-        // 7 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
-        assert_eq!(policies.len(), 7 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
+        // 9 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
+        assert_eq!(policies.len(), 9 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
         let analysed: Vec<&serde_json::Value> = policies.iter().filter_map(|p| p.get("analysis")).collect();
-        assert_eq!(analysed.len(), 7, "{name}: every table policy is analysed");
+        assert_eq!(analysed.len(), 9, "{name}: every table policy is analysed");
+        for family in ["feature density", "coreset"] {
+            let p = policies.iter().find(|p| p["family"] == family).unwrap();
+            assert!(p["policy"].as_str().unwrap().starts_with("MDN (K=10) + "), "{p}");
+        }
         for (p, a) in policies.iter().zip(&analysed) {
             assert_eq!(p["episodes"].as_u64(), Some(3), "{name}: {}", p["policy"]);
             assert!(a["ticks"].as_u64().unwrap() > 20, "{name} {}: {a}", p["policy"]);
@@ -127,6 +140,24 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
         let by = &safe["safe_by_reason"];
         assert!(by["other"].as_f64().unwrap() > 0.9 && by["gap"] == 0.0 && by["variance"] == 0.0, "{safe}");
     }
+}
+
+#[test]
+fn a_novelty_policy_without_novelty_signals_is_a_typed_error() {
+    let models =
+        load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models"))).unwrap();
+    let run = [Run {
+        traffic: Traffic::Generated {
+            name: "sparse".into(),
+            cfg: TrafficConfig { frames: 900, ..TrafficConfig::default() },
+        },
+        reactive: false,
+    }];
+    let policy = Policy::Novelty(NoveltyKind::Coreset, 1.0);
+    let cfg = EvalConfig { policies: vec![policy], ..EvalConfig::paper(1, 1) };
+    let err = evaluate_runs(&models, &run, &cfg, false).err().unwrap();
+    assert_eq!(err.downcast_ref::<EvalError>(), Some(&EvalError::NoNovelty(policy.name())));
+    assert!(err.to_string().contains("coreset distance"), "{err}");
 }
 
 #[test]
