@@ -95,17 +95,25 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
     /// row is visited, so the time does not depend on the input.
     ///
     /// # Errors
-    /// [`Error::NonFiniteInput`] for a NaN or ±∞ feature.
+    /// [`Error::NonFiniteInput`] for a NaN or ±∞ feature;
+    /// [`Error::NonFiniteOutput`] if the distance would not be finite (rows
+    /// near f32's range).
     pub fn distance_sq(&self, x: &[f32; IN]) -> Result<f32, Error> {
         crate::mixture::check_finite(x)?;
         let mut z = [0.0f32; IN];
         for (((z, &x), &m), &s) in z.iter_mut().zip(x).zip(&self.parts.input_mean).zip(&self.parts.input_std) {
             *z = z_score(x, m, s);
         }
-        Ok(self.nearest_sq(&z))
+        let d = self.nearest_sq(&z);
+        if d.is_finite() {
+            Ok(d)
+        } else {
+            Err(Error::NonFiniteOutput)
+        }
     }
 
-    /// The squared distance from the z-scored `z` to the nearest row.
+    /// The squared distance from the z-scored `z` to the nearest row (+∞
+    /// if every row's overflows).
     pub fn nearest_sq(&self, z: &[f32; IN]) -> f32 {
         let mut best = f32::INFINITY;
         for row in self.parts.rows_z.iter().take(self.parts.rows) {
@@ -179,7 +187,10 @@ mod tests {
             Err(BlobError::InvalidField(Field::NormStd { index: 1, .. }))
         ));
         p.input_std[1] = 1.0;
-        let c = Coreset::from_parts(p).unwrap();
+        let c = Coreset::from_parts(p.clone()).unwrap();
         assert_eq!(c.distance_sq(&[0.0, f32::INFINITY, 0.0]), Err(Error::NonFiniteInput { index: 1 }));
+        p.rows_z = [[3e38; 3]; 2];
+        let far = Coreset::from_parts(p).unwrap();
+        assert_eq!(far.distance_sq(&[0.0; 3]), Err(Error::NonFiniteOutput));
     }
 }

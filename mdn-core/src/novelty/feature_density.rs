@@ -111,7 +111,9 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     /// [`crate::Scratch::features`] after an evaluation.
     ///
     /// # Errors
-    /// [`Error::NonFiniteInput`] for a NaN or ±∞ feature.
+    /// [`Error::NonFiniteInput`] for a NaN or ±∞ feature;
+    /// [`Error::NonFiniteOutput`] if the score would not be finite (only
+    /// with extreme parts: values near f32's range). Never NaN.
     pub fn score(&self, h: &[f32; H]) -> Result<f32, Error> {
         crate::mixture::check_finite(h)?;
         let p = &self.parts;
@@ -143,7 +145,13 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
             }
         }
         let residual = norm - projected;
-        Ok(best + p.residual_precision * if residual > 0.0 { residual } else { 0.0 })
+        let score = best + p.residual_precision * if residual > 0.0 { residual } else { 0.0 };
+        // Only extreme parts (a product overflowing to ∞, then 0 · ∞) get here.
+        if score.is_finite() {
+            Ok(score)
+        } else {
+            Err(Error::NonFiniteOutput)
+        }
     }
 }
 
@@ -236,5 +244,13 @@ mod tests {
         );
         let d = FeatureDensity::from_parts(parts()).unwrap();
         assert_eq!(d.score(&[0.0, 0.0, f32::NAN, 0.0]), Err(Error::NonFiniteInput { index: 2 }));
+        // Extreme but finite parts: a projection overflowing to ∞ times a zero
+        // precision would be NaN; it is a typed error (found by the fuzzer).
+        let mut huge = parts();
+        huge.basis[0] = [3e38; 4];
+        huge.precisions = [[0.0; 2]; 2];
+        huge.residual_precision = 0.0;
+        let d = FeatureDensity::from_parts(huge).unwrap();
+        assert_eq!(d.score(&[1.0; 4]), Err(Error::NonFiniteOutput));
     }
 }

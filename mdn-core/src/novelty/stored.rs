@@ -329,6 +329,20 @@ mod tests {
     }
 
     #[test]
+    fn the_fuzzers_nan_score_is_a_typed_error() {
+        // A valid density blob with extreme values whose score was NaN (the
+        // fuzz target `novelty` found it; kept in its corpus).
+        let mut bytes = include_bytes!("../../../fuzz/corpus/novelty/regression-nan-score.blob").to_vec();
+        // The target re-fuzzes every input with its CRC fixed up; this is that one.
+        let n = bytes.len() - 4;
+        let crc = crate::blob::checksum(&bytes[..n]);
+        bytes[n..].copy_from_slice(&crc.to_le_bytes());
+        let d = FeatureDensity::<4, 2, 2>::from_blob(&bytes).unwrap();
+        let s = d.score(&[0.1, -0.9, 0.5, 0.0]);
+        assert!(matches!(s, Err(crate::Error::NonFiniteOutput)) || s.is_ok_and(|v| v.is_finite() && v >= 0.0), "{s:?}");
+    }
+
+    #[test]
     fn a_word_outside_i16_is_refused_with_its_position() {
         let p = QCoresetParts {
             input_offset: [0; 2],
