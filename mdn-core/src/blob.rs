@@ -449,6 +449,14 @@ pub(crate) fn parse_frame(
     let header = Header::from_wire(wire)?;
     let header_len = bytes.len().saturating_sub(rest.len());
     let payload_len = payload_bytes(&header.dims).ok_or(header.dims.invalid())?;
+    let payload = checked_payload(bytes, header_len, payload_len)?;
+    Ok((header, payload))
+}
+
+/// The payload of `bytes` (a header of `header_len` bytes, a payload of
+/// `payload_len`, the CRC-32), after the checks every blob format shares:
+/// total length (truncated / trailing bytes) and checksum.
+pub(crate) fn checked_payload(bytes: &[u8], header_len: usize, payload_len: usize) -> Result<&[u8], BlobError> {
     let needed = header_len.saturating_add(payload_len).saturating_add(CRC_LEN);
     if bytes.len() < needed {
         return Err(BlobError::Truncated { needed, found: bytes.len() });
@@ -463,8 +471,7 @@ pub(crate) fn parse_frame(
     if stored != computed {
         return Err(BlobError::ChecksumMismatch { stored, computed });
     }
-    let payload = body.get(header_len..).ok_or(BlobError::MalformedHeader)?;
-    Ok((header, payload))
+    body.get(header_len..).ok_or(BlobError::MalformedHeader)
 }
 
 /// Bytes of a blob with this header, format `version` and payload size.

@@ -24,7 +24,7 @@
 //! them. The last 4 bytes are the CRC-32 ([`crate::blob::checksum`]) of every
 //! byte before them.
 
-use crate::blob::{Note, NOTE_CAPACITY};
+use crate::blob::{checked_payload, Note, NOTE_CAPACITY};
 use crate::crc32::crc32;
 use crate::error::{BlobError, Field};
 use serde::{Deserialize, Serialize};
@@ -174,20 +174,7 @@ impl<'a> NoveltyBlob<'a> {
         header.check()?;
         let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
         let header_len = bytes.len().saturating_sub(rest.len());
-        let needed = header_len.saturating_add(words.saturating_mul(4)).saturating_add(CRC_LEN);
-        if bytes.len() < needed {
-            return Err(BlobError::Truncated { needed, found: bytes.len() });
-        }
-        if bytes.len() > needed {
-            return Err(BlobError::TrailingBytes { extra: bytes.len().saturating_sub(needed) });
-        }
-        let (body, crc) = bytes.split_at_checked(needed.saturating_sub(CRC_LEN)).ok_or(BlobError::MalformedHeader)?;
-        let stored = u32::from_le_bytes(crc.try_into().map_err(|_| BlobError::MalformedHeader)?);
-        let computed = crc32(body);
-        if stored != computed {
-            return Err(BlobError::ChecksumMismatch { stored, computed });
-        }
-        let payload = body.get(header_len..).ok_or(BlobError::MalformedHeader)?;
+        let payload = checked_payload(bytes, header_len, words.saturating_mul(4))?;
         Ok(NoveltyBlob { header, payload })
     }
 
