@@ -5,7 +5,7 @@ use crate::error::Error;
 use crate::fixed::Q_VAR;
 use crate::novelty::FeatureDensityParts;
 
-/// Fraction bits of the precisions and of the score.
+/// Fraction bits of the precisions (`1/variance`).
 pub const Q_PRECISION: u32 = 12;
 /// Fraction bits of the score ([`QFeatureDensity::score`]).
 pub const Q_SCORE: u32 = 16;
