@@ -3,7 +3,7 @@
 //! [`mdn_core::novelty`] signals, f32 or integer (then in the integer
 //! tick, Q32 like its variances).
 
-use crate::policy::{Inference, InferenceError, PolicyNet};
+use crate::policy::{inputs, Inference, InferenceError, PolicyNet};
 use crate::scalar::Scalar;
 use mdn_core::fixed::QScratch;
 use mdn_core::novelty::{Coreset, FeatureDensity, QCoreset, QFeatureDensity};
@@ -22,25 +22,17 @@ pub trait NoveltySignal<S: Scalar, Sc> {
     fn novelty(&self, features: &[S], scratch: &Sc) -> Result<S::Variance, InferenceError>;
 }
 
-/// The first `IN` of `features`.
-fn first<S: Copy, const IN: usize>(features: &[S]) -> Result<&[S; IN], InferenceError> {
-    features
-        .get(..IN)
-        .and_then(|x| x.try_into().ok())
-        .ok_or(InferenceError::TooFewFeatures { needed: IN, given: features.len() })
-}
-
 /// The squared z-distance to the nearest coreset row; reads no scratch.
 impl<const IN: usize, const M: usize, Sc> NoveltySignal<f32, Sc> for Coreset<IN, M> {
     fn novelty(&self, features: &[f32], _: &Sc) -> Result<f32, InferenceError> {
-        Ok(self.distance_sq(first(features)?)?)
+        Ok(self.distance_sq(inputs(features)?)?)
     }
 }
 
 /// The integer coreset's squared distance, Q32.
 impl<const IN: usize, const M: usize, Sc> NoveltySignal<i32, Sc> for QCoreset<IN, M> {
     fn novelty(&self, features: &[i32], _: &Sc) -> Result<u64, InferenceError> {
-        Ok(self.distance_sq_q32(first(features)?))
+        Ok(self.distance_sq_q32(inputs(features)?))
     }
 }
 

@@ -108,7 +108,7 @@ impl core::fmt::Display for InferenceError {
 }
 
 /// The first `IN` of `features`.
-fn inputs<S: Scalar, const IN: usize>(features: &[S]) -> Result<&[S; IN], InferenceError> {
+pub(crate) fn inputs<S: Scalar, const IN: usize>(features: &[S]) -> Result<&[S; IN], InferenceError> {
     features
         .get(..IN)
         .and_then(|x| x.try_into().ok())
