@@ -106,6 +106,8 @@ pub enum Dim {
     NoveltyRank,
     /// A feature density's components C.
     NoveltyComponents,
+    /// The members of an ensemble ([`crate::ensemble`]).
+    EnsembleMembers,
 }
 
 impl fmt::Display for Dim {
@@ -119,6 +121,7 @@ impl fmt::Display for Dim {
             Dim::NoveltyFeatures => "novelty signal features",
             Dim::NoveltyRank => "feature density rank R",
             Dim::NoveltyComponents => "feature density components C",
+            Dim::EnsembleMembers => "ensemble member count",
         })
     }
 }
@@ -211,6 +214,20 @@ pub enum Field {
         /// Rows the type holds.
         capacity: usize,
     },
+    /// An ensemble blob's member count is 0 or above the format's limit.
+    EnsembleMembers {
+        /// Members found.
+        count: usize,
+        /// The most the format holds.
+        max: usize,
+    },
+    /// Two members of an ensemble blob are the same bytes.
+    DuplicateMember {
+        /// The earlier member.
+        first: usize,
+        /// The later one.
+        second: usize,
+    },
     /// Output `output` of a fixed-point layer could overflow the `i32`
     /// accumulator: `Σ_j |w_j| · 2^15 + |b| > 2^31 − 1`.
     Overflow {
@@ -253,6 +270,15 @@ impl fmt::Display for Field {
             }
             Field::CoresetRows { rows, capacity } => {
                 write!(f, "coreset rows {rows} (must be 1 to the capacity, {capacity})")
+            }
+            Field::EnsembleMembers { count, max } => {
+                write!(f, "ensemble member count {count} (must be 1 to {max})")
+            }
+            Field::DuplicateMember { first, second } => {
+                write!(
+                    f,
+                    "ensemble members {first} and {second} are the same blob (an ensemble of copies never disagrees)"
+                )
             }
             Field::Overflow { section, output } => write!(
                 f,

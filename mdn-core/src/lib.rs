@@ -12,6 +12,7 @@
 //!   ([`blob::Section`], [`blob::write`], [`blob::checksum`]).
 //! * [`Error`] (evaluation) and [`BlobError`] (loading), with [`Field`],
 //!   [`Dim`] and [`Buffer`] naming what was wrong.
+//! * [`ensemble`]: M network blobs as one checked blob, for a deep ensemble.
 //! * [`fixed`]: the integer path ([`fixed::QNetwork`], [`fixed::QBlob`],
 //!   Q-format conversions) and its blob format ([`fixed::blob`]).
 //! * [`novelty`]: distance-aware signals beside the forward pass (a feature
@@ -54,6 +55,7 @@ pub mod blob;
 pub mod codegen;
 mod crc32;
 mod dynamic;
+pub mod ensemble;
 mod error;
 pub mod fixed;
 mod forward;

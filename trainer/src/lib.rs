@@ -26,6 +26,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod data;
+pub mod ensemble;
 pub mod export;
 pub mod figure;
 pub mod head;

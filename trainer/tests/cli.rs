@@ -487,3 +487,77 @@ fn predict_streams_and_a_bad_row_leaves_no_half_written_file() {
     assert_eq!(text.lines().count(), 4499);
     assert!(good.starts_with(&*text), "stdout is the good prefix");
 }
+
+#[test]
+fn an_ensemble_packs_inspects_quantises_and_refuses_nonsense() {
+    let tmp = dir("ensemble");
+    let d = tmp.path().to_path_buf();
+    let data = d.join("train.csv");
+    write_data(&data, 120);
+    let base = ["train", "--data", s(&data), "--n-inputs", "2", "--hidden", "8,8", "--epochs", "2", "--quiet"];
+    let members: Vec<PathBuf> = (1..=3).map(|i| d.join(format!("m{i}.blob"))).collect();
+    for (i, m) in members.iter().enumerate() {
+        let seed = (i + 1).to_string();
+        let out = run(&[&base[..], &["--out", s(m), "--mixtures", "3", "--seed", &seed]].concat());
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let e = d.join("ensemble.blob");
+    let out = run(&["ensemble", s(&members[0]), s(&members[1]), s(&members[2]), "--out", s(&e)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(&e).unwrap();
+    let blob = mdn_core::ensemble::EnsembleBlob::parse(&bytes).unwrap();
+    assert!(blob.members().eq(members
+        .iter()
+        .map(|m| std::fs::read(m).unwrap())
+        .collect::<Vec<_>>()
+        .iter()
+        .map(|m| m.as_slice())));
+    let shown = String::from_utf8_lossy(&run(&["inspect", s(&e)]).stdout).to_string();
+    assert!(
+        shown.contains("ensemble blob v1, checksum OK; 3 members")
+            && shown.contains("member 2:")
+            && shown.contains("seed 3"),
+        "{shown}"
+    );
+
+    let q = d.join("ensemble.q.blob");
+    let out = run(&["quantise", s(&e), "--out", s(&q), "--data", s(&data)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let qbytes = std::fs::read(&q).unwrap();
+    let qblob = mdn_core::ensemble::EnsembleBlob::parse(&qbytes).unwrap();
+    assert_eq!((qblob.len(), qblob.format_version()), (3, mdn_core::blob::FIXED_FORMAT_VERSION));
+
+    // A member twice, a member of another shape, a mixed format: refused, the file named, nothing written.
+    let bad = d.join("bad.blob");
+    fails(
+        &["ensemble", s(&members[0]), s(&members[1]), s(&members[0]), "-o", s(&bad)],
+        &["m1.blob", "members 0 and 2 are the same blob"],
+    );
+    let wide = d.join("wide.blob");
+    assert!(run(&[&base[..], &["--out", s(&wide), "--mixtures", "4"]].concat()).status.success());
+    fails(
+        &["ensemble", s(&members[0]), s(&wide), "-o", s(&bad)],
+        &["wide.blob", "mixture count K is 4 in the blob, 3 expected"],
+    );
+    let single_q = d.join("single.q.blob");
+    assert!(run(&["quantise", s(&members[1]), "--out", s(&single_q)]).status.success());
+    fails(
+        &["ensemble", s(&members[0]), s(&single_q), "-o", s(&bad)],
+        &["single.q.blob", "ensemble member 1", "version 2"],
+    );
+    assert!(!bad.exists());
+}
+
+#[test]
+fn commands_that_take_one_network_name_an_ensemble() {
+    let tmp = dir("ensemble-refused");
+    let d = tmp.path().to_path_buf();
+    let (data, blob) = small_mdn(&d);
+    let e = d.join("e.blob");
+    assert!(run(&["ensemble", s(&blob), "--out", s(&e)]).status.success());
+    fails(
+        &["predict", s(&e), "--data", s(&data), "--n-inputs", "2"],
+        &["e.blob: an ensemble blob; this command takes one network blob"],
+    );
+    fails(&["export", s(&e)], &["an ensemble blob"]);
+}

@@ -1,7 +1,7 @@
 //! Writes the seed corpora of the fuzz targets to `fuzz/corpus/<target>/`:
 //! small valid blobs (f32 and fixed point, the 2 → 4 → 4, K = 2, D = 1 shape
 //! the loader targets use), golden inputs as evaluator bytes, the committed
-//! NGSIM samples, a small CSV, one novelty blob of each signal, and frame
+//! NGSIM samples, a small CSV, two ensembles of two members (f32, fixed), one novelty blob of each signal, and frame
 //! sequences for the controller target
 //! (plausible driving; then a cut-in, a lost frame and a NaN). Files named
 //! `regression-*` beside them are inputs the fuzzer found, kept as found.
@@ -42,6 +42,17 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
     write("blob_f32", "small.blob", &blob)?;
     let (q, _) = mdn_train::quantise::quantise(&blob, None)?;
     write("blob_fixed", "small.blob", &q)?;
+    // A second member: the first with its mean biases swapped.
+    let mut p2 = net.to_parts();
+    p2.mean_b = [[1.0], [-1.0]];
+    let mut blob2 = vec![0u8; net.blob_len()?];
+    Network::from_parts(p2)?.write_blob(&mut blob2)?;
+    let (q2, _) = mdn_train::quantise::quantise(&blob2, None)?;
+    for (name, members) in [("f32.blob", [&blob[..], &blob2[..]]), ("fixed.blob", [&q[..], &q2[..]])] {
+        let mut e = vec![0u8; mdn_core::ensemble::encoded_len(&members)?];
+        mdn_core::ensemble::write(&members, &mut e)?;
+        write("ensemble", name, &e)?;
+    }
     for (i, x) in golden_inputs().iter().enumerate().step_by(6) {
         let bytes: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
         write("evaluate", &format!("golden_{i}.bin"), &bytes)?;

@@ -120,22 +120,52 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     /// The density of a novelty blob of the same sizes.
     ///
     /// # Errors
-    /// As [`NoveltyBlob::parse`]; [`Field::SignalKind`] for another signal;
-    /// [`BlobError::ShapeMismatch`] for other sizes; then as
-    /// [`FeatureDensity::from_parts`].
+    /// As [`Self::load_into`].
     pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
+        let mut d = Self::zeroed();
+        d.load_into(bytes)?;
+        Ok(d)
+    }
+
+    /// All zero: a valid density (every score is 0) to load into. All-zero
+    /// bytes are this value, so memory set to zero (a C `static`) holds it.
+    pub const fn zeroed() -> Self {
+        FeatureDensity {
+            parts: FeatureDensityParts {
+                mean: [0.0; H],
+                basis: [[0.0; H]; R],
+                centres: [[0.0; R]; C],
+                precisions: [[0.0; R]; C],
+                offsets: [0.0; C],
+                residual_precision: 0.0,
+            },
+        }
+    }
+
+    /// Loads a novelty blob of the same sizes in place (no copy of the
+    /// density through the stack), after checking every value: on an error
+    /// `self` is unchanged.
+    ///
+    /// # Errors
+    /// As [`NoveltyBlob::parse`]; [`Field::SignalKind`] for another signal;
+    /// [`BlobError::ShapeMismatch`] for other sizes; then the first value,
+    /// in word order, that [`FeatureDensity::from_parts`] refuses:
+    /// [`BlobError::NonFiniteWeight`] or [`Field::Negative`].
+    pub fn load_into(&mut self, bytes: &[u8]) -> Result<(), BlobError> {
         let b = NoveltyBlob::parse(bytes)?;
-        let sizes = density_sizes(H, R, C);
-        let mut w = words_of(&b, SignalKind::FeatureDensity, sizes)?;
-        let mut p = FeatureDensityParts {
-            mean: [0.0; H],
-            basis: [[0.0; H]; R],
-            centres: [[0.0; R]; C],
-            precisions: [[0.0; R]; C],
-            offsets: [0.0; C],
-            residual_precision: 0.0,
-        };
-        let mut i = 0usize;
+        let words = || words_of(&b, SignalKind::FeatureDensity, density_sizes(H, R, C));
+        // Precisions, offsets and the residual's precision come after these.
+        let signed = H.saturating_add(R.saturating_mul(H)).saturating_add(R.saturating_mul(C));
+        for (index, word) in words()?.enumerate() {
+            let value = f32::from_bits(word);
+            if !value.is_finite() {
+                return Err(BlobError::NonFiniteWeight { index });
+            }
+            if index >= signed && value < 0.0 {
+                return Err(Field::Negative { index, value }.into());
+            }
+        }
+        let p = &mut self.parts;
         let fields = p
             .mean
             .iter_mut()
@@ -144,8 +174,7 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
             .chain(p.precisions.as_flattened_mut())
             .chain(p.offsets.iter_mut())
             .chain(core::iter::once(&mut p.residual_precision));
-        fill_f32(fields, &mut w, &mut i)?;
-        FeatureDensity::from_parts(p)
+        fill_f32(fields, &mut words()?, &mut 0)
     }
 }
 
@@ -215,21 +244,42 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     /// The integer density of a novelty blob of the same sizes.
     ///
     /// # Errors
-    /// As [`FeatureDensity::from_blob`], with [`Field::NoveltyWord`] for a
-    /// mean or basis value outside `i16`.
+    /// As [`Self::load_into`].
     pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
-        let b = NoveltyBlob::parse(bytes)?;
-        let sizes = density_sizes(H, R, C);
-        let mut w = words_of(&b, SignalKind::QFeatureDensity, sizes)?;
-        let mut p = QFeatureDensityParts {
+        let mut d = Self::zeroed();
+        d.load_into(bytes)?;
+        Ok(d)
+    }
+
+    /// All zero: a valid density (every score is 0) to load into. All-zero
+    /// bytes are this value, so memory set to zero (a C `static`) holds it.
+    pub const fn zeroed() -> Self {
+        QFeatureDensity::from_parts(QFeatureDensityParts {
             mean: [0; H],
             basis: [[0; H]; R],
             centres: [[0; R]; C],
             precisions: [[0; R]; C],
             offsets: [0; C],
             residual_precision: 0,
-        };
-        let mut i = 0usize;
+        })
+    }
+
+    /// Loads a novelty blob of the same sizes in place, after checking
+    /// every value: on an error `self` is unchanged.
+    ///
+    /// # Errors
+    /// As [`FeatureDensity::load_into`], with [`Field::NoveltyWord`] for a
+    /// mean or basis value outside `i16`.
+    pub fn load_into(&mut self, bytes: &[u8]) -> Result<(), BlobError> {
+        let b = NoveltyBlob::parse(bytes)?;
+        let words = || words_of(&b, SignalKind::QFeatureDensity, density_sizes(H, R, C));
+        let narrow = H.saturating_add(R.saturating_mul(H));
+        let (mut w, mut i) = (words()?.take(narrow), 0usize);
+        while i < narrow {
+            next_i16(&mut w, &mut i)?;
+        }
+        let (mut w, mut i) = (words()?, 0usize);
+        let p = &mut self.parts;
         for v in p.mean.iter_mut().chain(p.basis.as_flattened_mut()) {
             *v = next_i16(&mut w, &mut i)?;
         }
@@ -240,7 +290,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
             *v = next(&mut w, &mut i)?;
         }
         p.residual_precision = next(&mut w, &mut i)?;
-        Ok(QFeatureDensity::from_parts(p))
+        Ok(())
     }
 }
 
@@ -361,5 +411,47 @@ mod tests {
             QCoreset::<2, 1>::from_blob(&bytes),
             Err(BlobError::InvalidField(Field::NoveltyWord { index: 7, word: 40_000 }))
         );
+    }
+
+    #[test]
+    fn a_refused_density_leaves_the_loaded_one_unchanged() {
+        let mut rng = SplitMix64(21);
+        let (a, b) = (density(&mut rng), density(&mut rng));
+        let good = written(b.blob_len().unwrap(), |o| b.write_blob(0, "", o));
+        // b's words with a negative offset, then with a NaN in the mean: valid blobs, refused values.
+        let header = b.blob_header(0, "");
+        let with = |at: usize, value: f32| {
+            let words: Vec<u32> =
+                b.words().enumerate().map(|(i, w)| if i == at { value.to_bits() } else { w }).collect();
+            let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
+            blob::write(&header, words, &mut bytes).unwrap();
+            bytes
+        };
+        let offset = 6 + 2 * 6 + 2 * 3 + 2 * 3;
+        let mut loaded = a.clone();
+        let e = loaded.load_into(&with(offset + 1, -0.5)).unwrap_err();
+        assert_eq!(e, BlobError::InvalidField(Field::Negative { index: offset + 1, value: -0.5 }));
+        assert_eq!(loaded.load_into(&with(2, f32::NAN)), Err(BlobError::NonFiniteWeight { index: 2 }));
+        assert_eq!(loaded, a);
+        loaded.load_into(&good).unwrap();
+        assert_eq!(loaded, b);
+        // The same values through from_parts give the same errors.
+        let mut parts = b.to_parts();
+        parts.offsets[1] = -0.5;
+        assert_eq!(FeatureDensity::from_parts(parts).unwrap_err(), e);
+
+        let [qa, qb] = [a, b].map(|d| QFeatureDensity::from_parts(QFeatureDensity::quantise(&d.to_parts()).unwrap()));
+        let header = qb.blob_header(0, "");
+        let words: Vec<u32> = qb.words().enumerate().map(|(i, w)| if i == 9 { 40_000 } else { w }).collect();
+        let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
+        blob::write(&header, words, &mut bytes).unwrap();
+        let mut qloaded = qa.clone();
+        assert_eq!(
+            qloaded.load_into(&bytes),
+            Err(BlobError::InvalidField(Field::NoveltyWord { index: 9, word: 40_000 }))
+        );
+        assert_eq!(qloaded, qa);
+        assert_eq!(QFeatureDensity::<6, 2, 3>::zeroed().score(&[7; 6]), 0);
+        assert_eq!(FeatureDensity::<6, 2, 3>::zeroed().score(&[0.5; 6]), Ok(0.0));
     }
 }

@@ -64,6 +64,7 @@ enum Command {
     /// Quantise an f32 blob into a fixed-point blob (format v2) for mdn-core's integer-only
     /// evaluator: i16 weights with a per-output exponent chosen so the i32 accumulator can never
     /// overflow, Q16.16 inputs and means, Q32 variances (formats in docs/fixed-point/README.md).
+    /// An f32 ensemble blob becomes a fixed-point ensemble, member by member.
     Quantise {
         /// The f32 weight blob.
         blob: PathBuf,
@@ -76,6 +77,17 @@ enum Command {
         data: Option<PathBuf>,
         #[command(flatten)]
         columns: ColumnArgs,
+    },
+    /// Pack M network blobs (one shape, one format: all f32 or all fixed point) into one ensemble
+    /// blob (format MDNE v1, docs/blob-format.md), which mdn-core and the C API load as a deep
+    /// ensemble. Every member is checked as the loader checks it; a member given twice is refused.
+    Ensemble {
+        /// The member blobs, in order (the first one steers the controller); 1 to 16.
+        #[arg(required = true)]
+        members: Vec<PathBuf>,
+        /// Output ensemble blob.
+        #[arg(long, short)]
+        out: PathBuf,
     },
     /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
     /// (layout in docs/trainer.md), enough to recompute the forward pass in numpy.
@@ -415,8 +427,33 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
 /// The bytes of the blob at `path`, checked: an f32 blob valid for
 /// `mdn-core` or a fixed-point one, whose kind agrees with its sizes.
 /// Errors name the file.
+/// Reads and checks a network blob (f32 or fixed point); an ensemble blob
+/// is refused with its name.
 fn load(path: &Path) -> Result<Vec<u8>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if mdn_train::ensemble::is_ensemble(&bytes) {
+        bail!(
+            "{}: an ensemble blob; this command takes one network blob (inspect and quantise take ensembles)",
+            path.display()
+        );
+    }
+    check_network(path, bytes)
+}
+
+/// Reads and checks a network blob or an ensemble blob (every member's kind).
+fn load_network_or_ensemble(path: &Path) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if !mdn_train::ensemble::is_ensemble(&bytes) {
+        return check_network(path, bytes);
+    }
+    let e = mdn_core::ensemble::EnsembleBlob::parse(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for (i, m) in e.members().enumerate() {
+        check_network(path, m.to_vec()).with_context(|| format!("ensemble member {i}"))?;
+    }
+    Ok(bytes)
+}
+
+fn check_network(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>> {
     match mdn_core::fixed::QBlob::parse(&bytes) {
         Ok(q) => check_kind(q.header()),
         Err(_) => mdn_train::export::parse(&bytes).map(|_| ()),
@@ -543,19 +580,69 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
     Ok(())
 }
 
+/// Writes `bytes` to `out` through a temporary file beside it, renamed at
+/// the end: an error leaves `out` as it was.
+fn write_whole(out: &Path, bytes: &[u8]) -> Result<()> {
+    let name = out.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let partial = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    let result = std::fs::write(&partial, bytes).and_then(|()| std::fs::rename(&partial, out));
+    if result.is_err() {
+        std::fs::remove_file(&partial).ok();
+    }
+    result.with_context(|| format!("cannot write {}", out.display()))
+}
+
+fn cmd_ensemble(members: &[PathBuf], out: &Path) -> Result<()> {
+    let blobs = members.iter().map(|m| load(m)).collect::<Result<Vec<_>>>()?;
+    let refs: Vec<&[u8]> = blobs.iter().map(Vec::as_slice).collect();
+    let packed = mdn_train::ensemble::pack(&refs).map_err(|e| {
+        // Name the member's file, not only its index.
+        let text = e.to_string();
+        let file = (0..members.len()).find(|i| text.starts_with(&format!("ensemble member {i}:")));
+        match file {
+            Some(i) => anyhow!("{}: {text}", members[i].display()),
+            None => e,
+        }
+    })?;
+    write_whole(out, &packed)?;
+    say(&format!("wrote {} ({} bytes): an ensemble of {} members", out.display(), packed.len(), members.len()))
+}
+
 fn cmd_quantise(path: &Path, out: &Path, data: Option<&PathBuf>, columns: &ColumnArgs) -> Result<()> {
-    let bytes = load(path)?;
-    let inputs =
-        mdn_train::export::parse(&bytes).with_context(|| path.display().to_string())?.header().dims.input as usize;
+    let bytes = load_network_or_ensemble(path)?;
+    let ensemble = mdn_train::ensemble::is_ensemble(&bytes);
+    let inputs = if ensemble {
+        let e = mdn_core::ensemble::EnsembleBlob::parse(&bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        e.dims().input as usize
+    } else {
+        mdn_train::export::parse(&bytes).with_context(|| path.display().to_string())?.header().dims.input as usize
+    };
     let calibration = match data {
         Some(d) => {
             Some(read_csv(d, &input_columns(columns, Some(inputs))?, &Columns::Names(vec![]), columns.header())?.x)
         }
         None => None,
     };
+    if ensemble {
+        let (q, reports) =
+            mdn_train::ensemble::quantise(&bytes, calibration.as_ref()).with_context(|| path.display().to_string())?;
+        write_whole(out, &q)?;
+        say(&format!(
+            "wrote {} ({} bytes): a fixed-point ensemble of {} members",
+            out.display(),
+            q.len(),
+            reports.len()
+        ))?;
+        for (i, r) in reports.iter().enumerate() {
+            let saturated =
+                r.saturated_inputs.map_or(String::new(), |s| format!(", {:.4} % of inputs saturate", 100.0 * s));
+            say(&format!("member {i}: weight exponents per layer (min, max): {:?}{saturated}", r.exponents))?;
+        }
+        return Ok(());
+    }
     let (q, report) =
         mdn_train::quantise::quantise(&bytes, calibration.as_ref()).with_context(|| path.display().to_string())?;
-    std::fs::write(out, &q).with_context(|| format!("cannot write {}", out.display()))?;
+    write_whole(out, &q)?;
     say(&format!(
         "wrote {} ({} bytes, {:.1} % of the f32 blob); weight exponents per layer (min, max): {:?}",
         out.display(),
@@ -582,7 +669,10 @@ fn inspect_head(path: &Path, bytes: &[u8], format: &str, h: &mdn_core::blob::Hea
 }
 
 fn cmd_inspect(path: &Path) -> Result<()> {
-    let bytes = load(path)?;
+    let bytes = load_network_or_ensemble(path)?;
+    if mdn_train::ensemble::is_ensemble(&bytes) {
+        return inspect_ensemble(path, &bytes);
+    }
     if let Ok(q) = mdn_core::fixed::QBlob::parse(&bytes) {
         let h = q.header();
         let format = format!("mdn-core fixed-point blob v{}, checksum OK", mdn_core::blob::FIXED_FORMAT_VERSION);
@@ -616,6 +706,37 @@ fn cmd_inspect(path: &Path) -> Result<()> {
     say(&format!("note:        {}", h.meta.note.as_str()))?;
     at_input_mean(&bytes).with_context(|| format!("{}: well-formed but unusable", path.display()))?;
     say("output:      finite at the input mean")
+}
+
+fn inspect_ensemble(path: &Path, bytes: &[u8]) -> Result<()> {
+    let e = mdn_core::ensemble::EnsembleBlob::parse(bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let d = e.dims();
+    say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
+    say(&format!(
+        "format:      mdn-core ensemble blob v{}, checksum OK; {} members, blob format v{}",
+        mdn_core::ensemble::ENSEMBLE_FORMAT_VERSION,
+        e.len(),
+        e.format_version()
+    ))?;
+    say(&format!(
+        "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
+        d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
+    ))?;
+    for (i, m) in e.members().enumerate() {
+        let h = match mdn_core::Blob::parse(m) {
+            Ok(b) => *b.header(),
+            Err(_) => *mdn_core::fixed::QBlob::parse(m).map_err(|e| anyhow!("member {i}: {e}"))?.header(),
+        };
+        say(&format!(
+            "member {i}:    {} bytes, kind {}, seed {}, data hash {:016x}, note {}",
+            m.len(),
+            kind_name(h.meta.kind),
+            h.meta.seed,
+            h.meta.data_hash,
+            h.meta.note.as_str()
+        ))?;
+    }
+    Ok(())
 }
 
 fn cmd_export(path: &Path, out: &Option<PathBuf>) -> Result<()> {
@@ -660,6 +781,7 @@ fn main() -> ExitCode {
         Command::Predict(a) => cmd_predict(a),
         Command::Inspect { blob } => cmd_inspect(blob),
         Command::Export { blob, out } => cmd_export(blob, out),
+        Command::Ensemble { members, out } => cmd_ensemble(members, out),
         Command::Quantise { blob, out, data, columns } => cmd_quantise(blob, out, data.as_ref(), columns),
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
