@@ -22,6 +22,10 @@
 // `ualfd_gate_t.kind`: always the safe controller.
 #define UALFD_GATE_ALWAYS_SAFE 3
 
+// `ualfd_gate_t.kind`: on the novelty score (ln of the feature density's
+// `−2 ln p`; a controller set up by `ualfd_controller_init_density`).
+#define UALFD_GATE_NOVELTY 4
+
 // UALfD's threshold on ln of the summed explained variance when a blob has
 // no calibrated one (the paper's −2).
 #define UALFD_DEFAULT_LN_THRESHOLD -2.0
@@ -41,17 +45,33 @@
 // Output dimension D of the paper's network: `(cos θ, sin θ)` of the heading.
 #define UALFD_OUTPUTS 2
 
+// Principal directions R of the feature density the C API serves (the
+// trainer's `DENSITY_RANK`).
+#define UALFD_DENSITY_RANK 16
+
+// Components C of that density (the trainer's `DENSITY_COMPONENTS`).
+#define UALFD_DENSITY_COMPONENTS 8
+
+// Members of the C API's ensemble: the studies' M.
+#define UALFD_ENSEMBLE_MEMBERS 5
+
 // Storage words of `ualfd_net_t` (8 bytes each): the f32 paper network.
 #define UALFD_NET_WORDS 40364
 
 // Storage words of `ualfd_qnet_t`: the fixed-point paper network.
 #define UALFD_QNET_WORDS 20617
 
+// Storage words of `ualfd_density_t`: the f32 feature density.
+#define UALFD_DENSITY_WORDS 2310
+
+// Storage words of `ualfd_qdensity_t`: the integer feature density.
+#define UALFD_QDENSITY_WORDS 1222
+
 // Storage words of `ualfd_controller_t`: the f32 controller.
-#define UALFD_CONTROLLER_WORDS 276
+#define UALFD_CONTROLLER_WORDS 281
 
 // Storage words of `ualfd_qcontroller_t`: the integer controller.
-#define UALFD_QCONTROLLER_WORDS 404
+#define UALFD_QCONTROLLER_WORDS 409
 
 // What a call did. `UALFD_OK` is 0; every other value is an error, and the
 // call's outputs are then all zero (storages are left as they were).
@@ -72,7 +92,8 @@ enum ualfd_status_t
   // An argument is out of its documented range (`ualfd_error_t.index`
   // names which field).
   UALFD_ERR_INVALID_ARGUMENT = 4,
-  // The blob does not start with `MDNB`.
+  // The blob does not start with its kind's magic (`MDNB` a network,
+  // `MDNE` an ensemble, `MDNV` a novelty signal).
   UALFD_ERR_BAD_MAGIC = 10,
   // The blob's format version is not read by this build (`found`).
   UALFD_ERR_UNSUPPORTED_VERSION = 11,
@@ -84,8 +105,9 @@ enum ualfd_status_t
   UALFD_ERR_MALFORMED_HEADER = 14,
   // The CRC-32 does not match (`found` computed, `expected` stored).
   UALFD_ERR_CHECKSUM_MISMATCH = 15,
-  // The blob's network has other sizes than the paper's (`index`: which
-  // size, 0 input … 4 outputs; `found` in the blob, `expected` here).
+  // The blob's network (or signal, or ensemble) has other sizes than the
+  // storage's (`index`: which size, see `ualfd_error_t`; `found` in the
+  // blob, `expected` here).
   UALFD_ERR_SHAPE_MISMATCH = 16,
   // Payload value `index` is NaN or ±∞.
   UALFD_ERR_NON_FINITE_WEIGHT = 17,
@@ -107,6 +129,18 @@ enum ualfd_status_t
   UALFD_ERR_FIELD_FIXED_POINT = 27,
   // Fixed-point output `index` could overflow the i32 accumulator.
   UALFD_ERR_FIELD_OVERFLOW = 28,
+  // Novelty value `index` (`value`), a precision or offset, is below 0.
+  UALFD_ERR_FIELD_NEGATIVE = 29,
+  // The novelty blob holds another signal (kind code `found`).
+  UALFD_ERR_FIELD_SIGNAL_KIND = 30,
+  // A novelty blob's sizes are above the format's limit.
+  UALFD_ERR_FIELD_NOVELTY_SIZES = 31,
+  // Novelty payload word `index` (`found`) is outside its field's type.
+  UALFD_ERR_FIELD_NOVELTY_WORD = 32,
+  // The ensemble blob has `found` members: 0 or more than `expected`.
+  UALFD_ERR_FIELD_ENSEMBLE_MEMBERS = 33,
+  // Ensemble members `expected` and `found` are the same blob.
+  UALFD_ERR_FIELD_DUPLICATE_MEMBER = 34,
   // The blob was rejected for a reason newer than this table.
   UALFD_ERR_BLOB_OTHER = 39,
   // Input element `index` is NaN or ±∞.
@@ -205,10 +239,11 @@ typedef struct {
 // The gate (NULL in the init functions: UALfD's, `ln V > threshold or
 // dF_C < 1.5 m`, at the blob's calibrated threshold, −2 without one).
 typedef struct {
-  // `UALFD_GATE_EXPLAINED`, `_UNEXPLAINED`, `_FRONT_GAP` or `_ALWAYS_SAFE`.
+  // `UALFD_GATE_EXPLAINED`, `_UNEXPLAINED`, `_FRONT_GAP`, `_ALWAYS_SAFE`
+  // or `_NOVELTY`.
   uint8_t kind;
-  // Threshold on ln of the summed (un)explained variance; not NaN
-  // (±∞ allowed: never or always).
+  // Threshold on ln of the summed (un)explained variance, or of the
+  // novelty score; not NaN (±∞ allowed: never or always).
   float ln_threshold;
   // Gap ahead (m) below which to hand over regardless; not NaN.
   float min_front_gap_m;
@@ -220,7 +255,9 @@ typedef struct {
   // The status the call returned.
   ualfd_status_t status;
   // Position: payload value, section element, output row, input element,
-  // or which size (0 input, 1 hidden 1, 2 hidden 2, 3 K, 4 D).
+  // or which size (0 input, 1 hidden 1, 2 hidden 2, 3 K, 4 D; 5 a novelty
+  // signal's features, 6 its rank R, 7 its components C, 8 an ensemble's
+  // members).
   uint32_t index;
   // The integer found (bytes, version, code, length, value, size, CRC).
   int64_t found;
@@ -228,6 +265,9 @@ typedef struct {
   int64_t expected;
   // The real value found (σ_max, threshold, standard deviation).
   float value;
+  // In an ensemble blob: 1 + the member whose blob failed (the error is
+  // that member's); 0 for an error that is not in a member.
+  uint32_t member;
 } ualfd_error_t;
 
 // One sensor frame in SI units (the controller's `SensorFrame`): gaps (m)
@@ -341,6 +381,18 @@ typedef struct {
   // A `ualfd_status_t` value, as in `ualfd_telemetry_t`.
   uint8_t inference_status;
 } ualfd_qtelemetry_t;
+
+// Memory for one f32 feature density, loaded by `ualfd_density_load`
+// (18 KB).
+typedef struct {
+  uint64_t _opaque[UALFD_DENSITY_WORDS];
+} ualfd_density_t;
+
+// Memory for one integer feature density, loaded by
+// `ualfd_qdensity_load` (9.6 KB).
+typedef struct {
+  uint64_t _opaque[UALFD_QDENSITY_WORDS];
+} ualfd_qdensity_t;
 
 // One fixed-point prediction, in the network's output units: weights Q15,
 // means Q16.16, variances Q32 (unsigned, saturating). Its first six
@@ -501,6 +553,76 @@ ualfd_status_t ualfd_qcontroller_tick(ualfd_qcontroller_t *ctrl,
                                       ualfd_qtelemetry_t *out,
                                       ualfd_error_t *detail);
 
+// Sets up an f32 controller in `ctrl` for the network `net` with its
+// feature density `density` beside it (`ualfd_density_load`), behind
+// `gate`: typically `UALFD_GATE_NOVELTY` at a threshold calibrated on
+// held-out recordings (the telemetry's variances stay the network's). The
+// density costs 1.13× one inference on a Cortex-M4F (docs/performance.md).
+//
+// # Errors
+// `UALFD_ERR_NULL_POINTER` if `net`, `density` or `gate` is NULL,
+// `UALFD_ERR_NOT_READY` if `net` or `density` is not loaded, and as
+// `ualfd_controller_init`.
+//
+// # Safety
+// As `ualfd_controller_init`; `density` likewise stays where it is, loaded,
+// for as long as `ctrl` ticks.
+ualfd_status_t ualfd_controller_init_density(ualfd_controller_t *ctrl,
+                                             const ualfd_net_t *net,
+                                             const ualfd_density_t *density,
+                                             const ualfd_gate_t *gate,
+                                             ualfd_error_t *detail);
+
+// Sets up an f32 controller in `ctrl` for the ensemble of the
+// `UALFD_ENSEMBLE_MEMBERS` networks at `nets` (an array, loaded by
+// `ualfd_ensemble_load`): the first member steers; the telemetry's
+// explained variance is the members' disagreement, the unexplained their
+// mean aleatoric variance. `gate` as for any controller (e.g.
+// `UALFD_GATE_EXPLAINED` at a threshold calibrated for the ensemble). Each
+// tick costs 5.0× one inference (docs/performance.md).
+//
+// # Errors
+// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL,
+// `UALFD_ERR_NOT_READY` if a member is not loaded, and as
+// `ualfd_controller_init`.
+//
+// # Safety
+// As `ualfd_controller_init`, for every member storage of `nets`.
+ualfd_status_t ualfd_controller_init_ensemble(ualfd_controller_t *ctrl,
+                                              const ualfd_net_t *nets,
+                                              const ualfd_gate_t *gate,
+                                              ualfd_error_t *detail);
+
+// As `ualfd_controller_init_density`, for the integer controller with the
+// fixed-point network and the integer feature density (its score in Q32,
+// no floating-point operation per tick; 1.28× one inference on the M4F,
+// 1.26× on the M4 without FPU).
+//
+// # Errors
+// As `ualfd_controller_init_density`.
+//
+// # Safety
+// As `ualfd_controller_init_density`, for the integer storages.
+ualfd_status_t ualfd_qcontroller_init_density(ualfd_qcontroller_t *ctrl,
+                                              const ualfd_qnet_t *net,
+                                              const ualfd_qdensity_t *density,
+                                              const ualfd_gate_t *gate,
+                                              ualfd_error_t *detail);
+
+// As `ualfd_controller_init_ensemble`, for the integer controller and an
+// array of `UALFD_ENSEMBLE_MEMBERS` fixed-point networks
+// (`ualfd_qensemble_load`).
+//
+// # Errors
+// As `ualfd_controller_init_ensemble`.
+//
+// # Safety
+// As `ualfd_controller_init_ensemble`, for `ualfd_qnet_t` members.
+ualfd_status_t ualfd_qcontroller_init_ensemble(ualfd_qcontroller_t *ctrl,
+                                               const ualfd_qnet_t *nets,
+                                               const ualfd_gate_t *gate,
+                                               ualfd_error_t *detail);
+
 // Converts an f32 frame to Q16.16, as a sensor gateway with floating point
 // would before `ualfd_qcontroller_tick`: each value rounded to nearest and
 // saturated, so a value out of range stays out of range (the tick then
@@ -625,6 +747,77 @@ ualfd_status_t ualfd_evaluate(const ualfd_net_t *net,
                               const float *x,
                               ualfd_prediction_t *out,
                               ualfd_error_t *detail);
+
+// Validates the feature-density blob `blob` (`len` bytes: a novelty blob,
+// format `MDNV`, of the paper network's 256 features, rank
+// `UALFD_DENSITY_RANK`, `UALFD_DENSITY_COMPONENTS` components) and, only
+// if it passes, loads it into `density`. On an error `density` is
+// unchanged.
+//
+// # Errors
+// `UALFD_ERR_NULL_POINTER`, `UALFD_ERR_MISALIGNED`, or a blob error:
+// `UALFD_ERR_FIELD_SIGNAL_KIND` for another signal,
+// `UALFD_ERR_SHAPE_MISMATCH` (index 5–7) for other sizes,
+// `UALFD_ERR_NON_FINITE_WEIGHT`, `UALFD_ERR_FIELD_NEGATIVE`.
+//
+// # Safety
+// `density` is NULL or points to a `ualfd_density_t` that no controller
+// uses and no other thread touches during the call; `blob` is NULL or
+// valid for `len` bytes; `detail` is NULL or valid for writes.
+ualfd_status_t ualfd_density_load(ualfd_density_t *density,
+                                  const uint8_t *blob,
+                                  size_t len,
+                                  ualfd_error_t *detail);
+
+// As `ualfd_density_load`, for the integer feature density (signal kind
+// `QFeatureDensity`) into a `ualfd_qdensity_t`;
+// `UALFD_ERR_FIELD_NOVELTY_WORD` for a value outside its type.
+//
+// # Errors
+// As `ualfd_density_load`.
+//
+// # Safety
+// As `ualfd_density_load`, for a `ualfd_qdensity_t`.
+ualfd_status_t ualfd_qdensity_load(ualfd_qdensity_t *density,
+                                   const uint8_t *blob,
+                                   size_t len,
+                                   ualfd_error_t *detail);
+
+// Validates the ensemble blob `blob` (`len` bytes, format `MDNE`: f32
+// members of the paper's sizes) whole and, only if it passes, loads member
+// `i` into `nets[i]` for each of the `count` storages.
+//
+// # Errors
+// `UALFD_ERR_SHAPE_MISMATCH` (index 8) when `count` is not the blob's
+// member count; `UALFD_ERR_FIELD_ENSEMBLE_MEMBERS`,
+// `UALFD_ERR_FIELD_DUPLICATE_MEMBER`; any network blob error of a member,
+// with `detail.member` = 1 + that member; `UALFD_ERR_NULL_POINTER`,
+// `UALFD_ERR_MISALIGNED`. On an error no storage has changed.
+//
+// # Safety
+// `nets` is NULL or points to `count` consecutive `ualfd_net_t` (an array)
+// that no controller uses and no other thread touches during the call;
+// `blob` is NULL or valid for `len` bytes; `detail` is NULL or valid for
+// writes.
+ualfd_status_t ualfd_ensemble_load(ualfd_net_t *nets,
+                                   size_t count,
+                                   const uint8_t *blob,
+                                   size_t len,
+                                   ualfd_error_t *detail);
+
+// As `ualfd_ensemble_load`, for a fixed-point ensemble (members of blob
+// format 2) into `ualfd_qnet_t` storages.
+//
+// # Errors
+// As `ualfd_ensemble_load`.
+//
+// # Safety
+// As `ualfd_ensemble_load`, for `ualfd_qnet_t`.
+ualfd_status_t ualfd_qensemble_load(ualfd_qnet_t *nets,
+                                    size_t count,
+                                    const uint8_t *blob,
+                                    size_t len,
+                                    ualfd_error_t *detail);
 
 // The name and meaning of status `code` as a static NUL-terminated string,
 // e.g. `"UALFD_ERR_TRUNCATED: the blob ends before its header or payload"`;

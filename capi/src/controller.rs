@@ -3,12 +3,16 @@
 //! integer tick (`ualfd_qcontroller_tick`, Q16.16 frames, no
 //! floating-point operation) for cores without.
 
+use crate::policy::{Policy, QPolicy, UALFD_ENSEMBLE_MEMBERS};
 use crate::status::{done, ualfd_error_t, ualfd_status_t};
 use crate::storage::answer;
-use crate::storage::{self, ualfd_controller_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qnet_t, Plain};
+use crate::storage::{
+    self, ualfd_controller_t, ualfd_density_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qdensity_t, ualfd_qnet_t, Plain,
+};
+use ualfd_controller::fixed::QController;
 use ualfd_controller::fixed::{QInput, QSensorFrame, QTelemetry};
 use ualfd_controller::frame::FrameFault;
-use ualfd_controller::{Controller, Gate, Mode, Reason, SensorFrame, Telemetry};
+use ualfd_controller::{Controller, Ensemble, Gate, Mode, Reason, SensorFrame, Telemetry, WithNovelty};
 
 /// Which controller drove the tick (`ualfd_telemetry_t.mode`).
 #[repr(u8)]
@@ -92,16 +96,20 @@ pub const UALFD_GATE_UNEXPLAINED: u8 = 1;
 pub const UALFD_GATE_FRONT_GAP: u8 = 2;
 /// `ualfd_gate_t.kind`: always the safe controller.
 pub const UALFD_GATE_ALWAYS_SAFE: u8 = 3;
+/// `ualfd_gate_t.kind`: on the novelty score (ln of the feature density's
+/// `−2 ln p`; a controller set up by `ualfd_controller_init_density`).
+pub const UALFD_GATE_NOVELTY: u8 = 4;
 
 /// The gate (NULL in the init functions: UALfD's, `ln V > threshold or
 /// dF_C < 1.5 m`, at the blob's calibrated threshold, −2 without one).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ualfd_gate_t {
-    /// `UALFD_GATE_EXPLAINED`, `_UNEXPLAINED`, `_FRONT_GAP` or `_ALWAYS_SAFE`.
+    /// `UALFD_GATE_EXPLAINED`, `_UNEXPLAINED`, `_FRONT_GAP`, `_ALWAYS_SAFE`
+    /// or `_NOVELTY`.
     pub kind: u8,
-    /// Threshold on ln of the summed (un)explained variance; not NaN
-    /// (±∞ allowed: never or always).
+    /// Threshold on ln of the summed (un)explained variance, or of the
+    /// novelty score; not NaN (±∞ allowed: never or always).
     pub ln_threshold: f32,
     /// Gap ahead (m) below which to hand over regardless; not NaN.
     pub min_front_gap_m: f32,
@@ -133,6 +141,7 @@ impl ualfd_gate_t {
             UALFD_GATE_UNEXPLAINED => Ok(Gate::Unexplained { ln_threshold, min_front_gap_m }),
             UALFD_GATE_FRONT_GAP => Ok(Gate::FrontGap { min_front_gap_m }),
             UALFD_GATE_ALWAYS_SAFE => Ok(Gate::AlwaysSafe),
+            UALFD_GATE_NOVELTY => Ok(Gate::Novelty { ln_threshold, min_front_gap_m }),
             kind => Err(ualfd_error_t { found: kind.into(), ..bad(0) }),
         }
     }
@@ -433,7 +442,7 @@ pub unsafe extern "C" fn ualfd_controller_init(
     let r = unsafe {
         optional_net(net).and_then(|net| {
             let gate = gate_or_default(gate, net.and_then(|n| n.safe_threshold()))?;
-            Ok(storage::put(ctrl, Controller::new(net, gate))?)
+            Ok(storage::put(ctrl, Controller::new_owned(net.map(Policy::Network), gate))?)
         })
     };
     // SAFETY: as above.
@@ -495,7 +504,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_init(
     let r = unsafe {
         optional_net(net).and_then(|net| {
             let gate = gate_or_default(gate, crate::paper::ln_of_q32(net.and_then(|n| n.safe_threshold_q32())))?;
-            Ok(storage::put(ctrl, ualfd_controller::fixed::QController::new(net, gate))?)
+            Ok(storage::put(ctrl, QController::new_owned(net.map(QPolicy::Network), gate))?)
         })
     };
     // SAFETY: as above.
@@ -527,6 +536,160 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick(
             Ok(())
         })
     }
+}
+
+/// The gate a novelty or ensemble controller is given (required: no blob
+/// carries a threshold calibrated for these signals).
+///
+/// # Safety
+/// `gate` is NULL or valid for reads.
+unsafe fn required_gate(gate: *const ualfd_gate_t) -> Result<Gate, ualfd_error_t> {
+    // SAFETY: the caller's promise.
+    unsafe { storage::input(gate) }?.gate()
+}
+
+/// The `UALFD_ENSEMBLE_MEMBERS` loaded storages at `nets`.
+///
+/// # Safety
+/// `nets` is NULL or points to `UALFD_ENSEMBLE_MEMBERS` consecutive storages
+/// of type `S` that stay, unchanged, for `'static`.
+unsafe fn members<S: storage::Storage>(
+    nets: *const S,
+) -> Result<[&'static S::Value; UALFD_ENSEMBLE_MEMBERS], ualfd_error_t> {
+    // SAFETY: the caller's promise (NULL is refused by `ready`).
+    let first = unsafe { storage::ready(nets) }?;
+    let mut out = [first; UALFD_ENSEMBLE_MEMBERS];
+    for (i, m) in out.iter_mut().enumerate().skip(1) {
+        // SAFETY: `i` < UALFD_ENSEMBLE_MEMBERS: one of the caller's storages.
+        *m = unsafe { storage::ready(nets.add(i)) }?;
+    }
+    Ok(out)
+}
+
+/// Sets up an f32 controller in `ctrl` for the network `net` with its
+/// feature density `density` beside it (`ualfd_density_load`), behind
+/// `gate`: typically `UALFD_GATE_NOVELTY` at a threshold calibrated on
+/// held-out recordings (the telemetry's variances stay the network's). The
+/// density costs 1.13× one inference on a Cortex-M4F (docs/performance.md).
+///
+/// # Errors
+/// `UALFD_ERR_NULL_POINTER` if `net`, `density` or `gate` is NULL,
+/// `UALFD_ERR_NOT_READY` if `net` or `density` is not loaded, and as
+/// `ualfd_controller_init`.
+///
+/// # Safety
+/// As `ualfd_controller_init`; `density` likewise stays where it is, loaded,
+/// for as long as `ctrl` ticks.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_controller_init_density(
+    ctrl: *mut ualfd_controller_t,
+    net: *const ualfd_net_t,
+    density: *const ualfd_density_t,
+    gate: *const ualfd_gate_t,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    let r = unsafe {
+        (|| {
+            let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
+            let gate = required_gate(gate)?;
+            Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::WithDensity(policy)), gate))?)
+        })()
+    };
+    // SAFETY: as above.
+    unsafe { done(detail, r) }
+}
+
+/// Sets up an f32 controller in `ctrl` for the ensemble of the
+/// `UALFD_ENSEMBLE_MEMBERS` networks at `nets` (an array, loaded by
+/// `ualfd_ensemble_load`): the first member steers; the telemetry's
+/// explained variance is the members' disagreement, the unexplained their
+/// mean aleatoric variance. `gate` as for any controller (e.g.
+/// `UALFD_GATE_EXPLAINED` at a threshold calibrated for the ensemble). Each
+/// tick costs 5.0× one inference (docs/performance.md).
+///
+/// # Errors
+/// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL,
+/// `UALFD_ERR_NOT_READY` if a member is not loaded, and as
+/// `ualfd_controller_init`.
+///
+/// # Safety
+/// As `ualfd_controller_init`, for every member storage of `nets`.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_controller_init_ensemble(
+    ctrl: *mut ualfd_controller_t,
+    nets: *const ualfd_net_t,
+    gate: *const ualfd_gate_t,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    let r = unsafe {
+        (|| {
+            let policy = Ensemble { members: members(nets)? };
+            let gate = required_gate(gate)?;
+            Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::Ensemble(policy)), gate))?)
+        })()
+    };
+    // SAFETY: as above.
+    unsafe { done(detail, r) }
+}
+
+/// As `ualfd_controller_init_density`, for the integer controller with the
+/// fixed-point network and the integer feature density (its score in Q32,
+/// no floating-point operation per tick; 1.28× one inference on the M4F,
+/// 1.26× on the M4 without FPU).
+///
+/// # Errors
+/// As `ualfd_controller_init_density`.
+///
+/// # Safety
+/// As `ualfd_controller_init_density`, for the integer storages.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_qcontroller_init_density(
+    ctrl: *mut ualfd_qcontroller_t,
+    net: *const ualfd_qnet_t,
+    density: *const ualfd_qdensity_t,
+    gate: *const ualfd_gate_t,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    let r = unsafe {
+        (|| {
+            let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
+            let gate = required_gate(gate)?;
+            Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::WithDensity(policy)), gate))?)
+        })()
+    };
+    // SAFETY: as above.
+    unsafe { done(detail, r) }
+}
+
+/// As `ualfd_controller_init_ensemble`, for the integer controller and an
+/// array of `UALFD_ENSEMBLE_MEMBERS` fixed-point networks
+/// (`ualfd_qensemble_load`).
+///
+/// # Errors
+/// As `ualfd_controller_init_ensemble`.
+///
+/// # Safety
+/// As `ualfd_controller_init_ensemble`, for `ualfd_qnet_t` members.
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_qcontroller_init_ensemble(
+    ctrl: *mut ualfd_qcontroller_t,
+    nets: *const ualfd_qnet_t,
+    gate: *const ualfd_gate_t,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    let r = unsafe {
+        (|| {
+            let policy = Ensemble { members: members(nets)? };
+            let gate = required_gate(gate)?;
+            Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::Ensemble(policy)), gate))?)
+        })()
+    };
+    // SAFETY: as above.
+    unsafe { done(detail, r) }
 }
 
 /// Converts an f32 frame to Q16.16, as a sensor gateway with floating point

@@ -59,6 +59,8 @@ pub mod fixed;
 pub mod info;
 pub mod network;
 pub mod paper;
+pub mod policy;
+pub mod signals;
 pub mod status;
 pub mod storage;
 
@@ -66,11 +68,17 @@ pub use controller::*;
 pub use fixed::*;
 pub use info::*;
 pub use network::*;
-pub use paper::{Net, QNet, UALFD_INPUTS, UALFD_MIXTURES, UALFD_OUTPUTS};
+pub use paper::{
+    Density, Net, QDensity, QNet, UALFD_DENSITY_COMPONENTS, UALFD_DENSITY_RANK, UALFD_INPUTS, UALFD_MIXTURES,
+    UALFD_OUTPUTS,
+};
+pub use policy::UALFD_ENSEMBLE_MEMBERS;
+pub use signals::*;
 pub use status::*;
 pub use storage::{
-    ualfd_controller_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qnet_t, UALFD_CONTROLLER_WORDS, UALFD_NET_WORDS,
-    UALFD_QCONTROLLER_WORDS, UALFD_QNET_WORDS,
+    ualfd_controller_t, ualfd_density_t, ualfd_net_t, ualfd_qcontroller_t, ualfd_qdensity_t, ualfd_qnet_t,
+    UALFD_CONTROLLER_WORDS, UALFD_DENSITY_WORDS, UALFD_NET_WORDS, UALFD_QCONTROLLER_WORDS, UALFD_QDENSITY_WORDS,
+    UALFD_QNET_WORDS,
 };
 
 /// No panic is reachable from the exported functions (`panic-check/` shows

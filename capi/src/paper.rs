@@ -8,6 +8,18 @@ pub const UALFD_MIXTURES: usize = 10;
 /// Output dimension D of the paper's network: `(cos θ, sin θ)` of the heading.
 pub const UALFD_OUTPUTS: usize = 2;
 
+/// Principal directions R of the feature density the C API serves (the
+/// trainer's `DENSITY_RANK`).
+pub const UALFD_DENSITY_RANK: usize = 16;
+/// Components C of that density (the trainer's `DENSITY_COMPONENTS`).
+pub const UALFD_DENSITY_COMPONENTS: usize = 8;
+
+/// The feature density behind [`crate::ualfd_density_t`]: over the paper
+/// network's 256 last-layer features.
+pub type Density = mdn_core::novelty::FeatureDensity<256, UALFD_DENSITY_RANK, UALFD_DENSITY_COMPONENTS>;
+/// The integer feature density behind [`crate::ualfd_qdensity_t`].
+pub type QDensity = mdn_core::novelty::QFeatureDensity<256, UALFD_DENSITY_RANK, UALFD_DENSITY_COMPONENTS>;
+
 /// The network type behind [`crate::ualfd_net_t`].
 pub type Net = mdn_core::PaperNetwork;
 /// The network type behind [`crate::ualfd_qnet_t`].

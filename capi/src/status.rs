@@ -26,7 +26,8 @@ pub enum ualfd_status_t {
     /// An argument is out of its documented range (`ualfd_error_t.index`
     /// names which field).
     UALFD_ERR_INVALID_ARGUMENT = 4,
-    /// The blob does not start with `MDNB`.
+    /// The blob does not start with its kind's magic (`MDNB` a network,
+    /// `MDNE` an ensemble, `MDNV` a novelty signal).
     UALFD_ERR_BAD_MAGIC = 10,
     /// The blob's format version is not read by this build (`found`).
     UALFD_ERR_UNSUPPORTED_VERSION = 11,
@@ -38,8 +39,9 @@ pub enum ualfd_status_t {
     UALFD_ERR_MALFORMED_HEADER = 14,
     /// The CRC-32 does not match (`found` computed, `expected` stored).
     UALFD_ERR_CHECKSUM_MISMATCH = 15,
-    /// The blob's network has other sizes than the paper's (`index`: which
-    /// size, 0 input … 4 outputs; `found` in the blob, `expected` here).
+    /// The blob's network (or signal, or ensemble) has other sizes than the
+    /// storage's (`index`: which size, see `ualfd_error_t`; `found` in the
+    /// blob, `expected` here).
     UALFD_ERR_SHAPE_MISMATCH = 16,
     /// Payload value `index` is NaN or ±∞.
     UALFD_ERR_NON_FINITE_WEIGHT = 17,
@@ -61,6 +63,18 @@ pub enum ualfd_status_t {
     UALFD_ERR_FIELD_FIXED_POINT = 27,
     /// Fixed-point output `index` could overflow the i32 accumulator.
     UALFD_ERR_FIELD_OVERFLOW = 28,
+    /// Novelty value `index` (`value`), a precision or offset, is below 0.
+    UALFD_ERR_FIELD_NEGATIVE = 29,
+    /// The novelty blob holds another signal (kind code `found`).
+    UALFD_ERR_FIELD_SIGNAL_KIND = 30,
+    /// A novelty blob's sizes are above the format's limit.
+    UALFD_ERR_FIELD_NOVELTY_SIZES = 31,
+    /// Novelty payload word `index` (`found`) is outside its field's type.
+    UALFD_ERR_FIELD_NOVELTY_WORD = 32,
+    /// The ensemble blob has `found` members: 0 or more than `expected`.
+    UALFD_ERR_FIELD_ENSEMBLE_MEMBERS = 33,
+    /// Ensemble members `expected` and `found` are the same blob.
+    UALFD_ERR_FIELD_DUPLICATE_MEMBER = 34,
     /// The blob was rejected for a reason newer than this table.
     UALFD_ERR_BLOB_OTHER = 39,
     /// Input element `index` is NaN or ±∞.
@@ -83,7 +97,9 @@ pub struct ualfd_error_t {
     /// The status the call returned.
     pub status: ualfd_status_t,
     /// Position: payload value, section element, output row, input element,
-    /// or which size (0 input, 1 hidden 1, 2 hidden 2, 3 K, 4 D).
+    /// or which size (0 input, 1 hidden 1, 2 hidden 2, 3 K, 4 D; 5 a novelty
+    /// signal's features, 6 its rank R, 7 its components C, 8 an ensemble's
+    /// members).
     pub index: u32,
     /// The integer found (bytes, version, code, length, value, size, CRC).
     pub found: i64,
@@ -91,12 +107,15 @@ pub struct ualfd_error_t {
     pub expected: i64,
     /// The real value found (σ_max, threshold, standard deviation).
     pub value: f32,
+    /// In an ensemble blob: 1 + the member whose blob failed (the error is
+    /// that member's); 0 for an error that is not in a member.
+    pub member: u32,
 }
 
 impl ualfd_error_t {
     /// No error.
     pub(crate) const OK: ualfd_error_t =
-        ualfd_error_t { status: ualfd_status_t::UALFD_OK, index: 0, found: 0, expected: 0, value: 0.0 };
+        ualfd_error_t { status: ualfd_status_t::UALFD_OK, index: 0, found: 0, expected: 0, value: 0.0, member: 0 };
 
     /// Just a status.
     pub const fn of(status: ualfd_status_t) -> ualfd_error_t {
@@ -121,6 +140,10 @@ fn dim_index(dim: Dim) -> u32 {
         Dim::Hidden2 => 2,
         Dim::Mixtures => 3,
         Dim::Outputs => 4,
+        Dim::NoveltyFeatures => 5,
+        Dim::NoveltyRank => 6,
+        Dim::NoveltyComponents => 7,
+        Dim::EnsembleMembers => 8,
         _ => u32::MAX,
     }
 }
@@ -143,6 +166,22 @@ impl From<Field> for ualfd_error_t {
                 ualfd_error_t { index: narrow(index), found: value.into(), ..of(UALFD_ERR_FIELD_FIXED_POINT) }
             }
             Field::Overflow { output, .. } => ualfd_error_t { index: narrow(output), ..of(UALFD_ERR_FIELD_OVERFLOW) },
+            Field::Negative { index, value } => {
+                ualfd_error_t { index: narrow(index), value, ..of(UALFD_ERR_FIELD_NEGATIVE) }
+            }
+            Field::SignalKind { code } => ualfd_error_t { found: code.into(), ..of(UALFD_ERR_FIELD_SIGNAL_KIND) },
+            Field::NoveltySizes { max, .. } => {
+                ualfd_error_t { expected: max.into(), ..of(UALFD_ERR_FIELD_NOVELTY_SIZES) }
+            }
+            Field::NoveltyWord { index, word } => {
+                ualfd_error_t { index: narrow(index), found: word.into(), ..of(UALFD_ERR_FIELD_NOVELTY_WORD) }
+            }
+            Field::EnsembleMembers { count, max } => {
+                ualfd_error_t { found: wide(count), expected: wide(max), ..of(UALFD_ERR_FIELD_ENSEMBLE_MEMBERS) }
+            }
+            Field::DuplicateMember { first, second } => {
+                ualfd_error_t { expected: wide(first), found: wide(second), ..of(UALFD_ERR_FIELD_DUPLICATE_MEMBER) }
+            }
             _ => of(UALFD_ERR_BLOB_OTHER),
         }
     }
@@ -177,6 +216,14 @@ impl From<BlobError> for ualfd_error_t {
             }
             _ => of(UALFD_ERR_BLOB_OTHER),
         }
+    }
+}
+
+impl From<mdn_core::ensemble::EnsembleError> for ualfd_error_t {
+    /// The blob error, with the member it is in.
+    fn from(e: mdn_core::ensemble::EnsembleError) -> Self {
+        let member = e.member.map_or(0, |m| narrow(m).saturating_add(1));
+        ualfd_error_t { member, ..e.error.into() }
     }
 }
 
@@ -215,7 +262,7 @@ impl From<ualfd_status_t> for ualfd_error_t {
 
 /// Every status with its name and meaning, in code order (the docs' table
 /// and `ualfd_status_name` come from here).
-pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 28] = {
+pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 34] = {
     use ualfd_status_t::*;
     [
         (UALFD_OK, c"UALFD_OK: success"),
@@ -223,7 +270,7 @@ pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 28] = {
         (UALFD_ERR_MISALIGNED, c"UALFD_ERR_MISALIGNED: a pointer is not aligned for its type"),
         (UALFD_ERR_NOT_READY, c"UALFD_ERR_NOT_READY: the storage holds no loaded network or initialised controller"),
         (UALFD_ERR_INVALID_ARGUMENT, c"UALFD_ERR_INVALID_ARGUMENT: an argument is out of its documented range"),
-        (UALFD_ERR_BAD_MAGIC, c"UALFD_ERR_BAD_MAGIC: not an MDN weight blob (no MDNB magic)"),
+        (UALFD_ERR_BAD_MAGIC, c"UALFD_ERR_BAD_MAGIC: not a blob of the kind expected (bad magic)"),
         (UALFD_ERR_UNSUPPORTED_VERSION, c"UALFD_ERR_UNSUPPORTED_VERSION: blob format version not read by this build"),
         (UALFD_ERR_TRUNCATED, c"UALFD_ERR_TRUNCATED: the blob ends before its header or payload"),
         (UALFD_ERR_TRAILING_BYTES, c"UALFD_ERR_TRAILING_BYTES: bytes follow the blob's checksum"),
@@ -240,6 +287,12 @@ pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 28] = {
         (UALFD_ERR_FIELD_NORM_STD, c"UALFD_ERR_FIELD_NORM_STD: a normalisation standard deviation is not > 0"),
         (UALFD_ERR_FIELD_FIXED_POINT, c"UALFD_ERR_FIELD_FIXED_POINT: a fixed-point value is out of its range"),
         (UALFD_ERR_FIELD_OVERFLOW, c"UALFD_ERR_FIELD_OVERFLOW: a fixed-point layer could overflow its accumulator"),
+        (UALFD_ERR_FIELD_NEGATIVE, c"UALFD_ERR_FIELD_NEGATIVE: a novelty precision or offset is below 0"),
+        (UALFD_ERR_FIELD_SIGNAL_KIND, c"UALFD_ERR_FIELD_SIGNAL_KIND: the novelty blob holds another signal"),
+        (UALFD_ERR_FIELD_NOVELTY_SIZES, c"UALFD_ERR_FIELD_NOVELTY_SIZES: a novelty blob's sizes are above the limit"),
+        (UALFD_ERR_FIELD_NOVELTY_WORD, c"UALFD_ERR_FIELD_NOVELTY_WORD: a novelty value is outside its field's type"),
+        (UALFD_ERR_FIELD_ENSEMBLE_MEMBERS, c"UALFD_ERR_FIELD_ENSEMBLE_MEMBERS: an ensemble has 0 or too many members"),
+        (UALFD_ERR_FIELD_DUPLICATE_MEMBER, c"UALFD_ERR_FIELD_DUPLICATE_MEMBER: two ensemble members are the same blob"),
         (UALFD_ERR_BLOB_OTHER, c"UALFD_ERR_BLOB_OTHER: the blob was rejected for another reason"),
         (UALFD_ERR_NON_FINITE_INPUT, c"UALFD_ERR_NON_FINITE_INPUT: an input element is NaN or infinite"),
         (UALFD_ERR_NON_FINITE_OUTPUT, c"UALFD_ERR_NON_FINITE_OUTPUT: the network produced a non-finite output"),

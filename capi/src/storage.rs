@@ -1,8 +1,8 @@
 //! Caller-provided memory: the opaque storage types of the header, and the
 //! checks that turn C's pointers into Rust references.
 //!
-//! Each storage type (`ualfd_net_t`, `ualfd_qnet_t`,
-//! `ualfd_controller_t`, `ualfd_qcontroller_t`) is an array of `u64`
+//! Each storage type (`ualfd_net_t`, `ualfd_qnet_t`, `ualfd_density_t`,
+//! `ualfd_qdensity_t`, `ualfd_controller_t`, `ualfd_qcontroller_t`) is an array of `u64`
 //! words, so a C object of that type has the size and the 8-byte alignment
 //! the Rust value inside needs; the word counts are literals (the header
 //! states them) and compile-time assertions below check them on every
@@ -16,10 +16,12 @@
 //! the stack first: the paper's f32 network is 323 KB, far more than an
 //! ECU's stack.
 
-use crate::paper::{Net, QNet};
+use crate::paper::{Density, Net, QDensity, QNet};
+use crate::policy::{Policy, QPolicy};
 use crate::status::{done, ualfd_error_t, ualfd_status_t};
 use core::mem::{align_of, size_of};
 use core::ptr::addr_of_mut;
+use mdn_core::ensemble::EnsembleMember;
 use ualfd_controller::fixed::QController;
 use ualfd_controller::Controller;
 
@@ -27,10 +29,14 @@ use ualfd_controller::Controller;
 pub const UALFD_NET_WORDS: usize = 40364;
 /// Storage words of `ualfd_qnet_t`: the fixed-point paper network.
 pub const UALFD_QNET_WORDS: usize = 20617;
+/// Storage words of `ualfd_density_t`: the f32 feature density.
+pub const UALFD_DENSITY_WORDS: usize = 2310;
+/// Storage words of `ualfd_qdensity_t`: the integer feature density.
+pub const UALFD_QDENSITY_WORDS: usize = 1222;
 /// Storage words of `ualfd_controller_t`: the f32 controller.
-pub const UALFD_CONTROLLER_WORDS: usize = 276;
+pub const UALFD_CONTROLLER_WORDS: usize = 281;
 /// Storage words of `ualfd_qcontroller_t`: the integer controller.
-pub const UALFD_QCONTROLLER_WORDS: usize = 404;
+pub const UALFD_QCONTROLLER_WORDS: usize = 409;
 
 /// Memory for one f32 paper network, loaded by `ualfd_net_load`.
 /// Declare it `static` (323 KB): it need not be initialised.
@@ -44,6 +50,20 @@ pub struct ualfd_net_t {
 #[repr(C)]
 pub struct ualfd_qnet_t {
     _opaque: [u64; UALFD_QNET_WORDS],
+}
+
+/// Memory for one f32 feature density, loaded by `ualfd_density_load`
+/// (18 KB).
+#[repr(C)]
+pub struct ualfd_density_t {
+    _opaque: [u64; UALFD_DENSITY_WORDS],
+}
+
+/// Memory for one integer feature density, loaded by
+/// `ualfd_qdensity_load` (9.6 KB).
+#[repr(C)]
+pub struct ualfd_qdensity_t {
+    _opaque: [u64; UALFD_QDENSITY_WORDS],
 }
 
 /// Memory for one f32 controller, set up by `ualfd_controller_init`.
@@ -69,11 +89,11 @@ pub struct Slot<T> {
     value: T,
 }
 
-/// The f32 controller in its storage (its network borrowed for as long as the
-/// C caller keeps it, see `ualfd_controller_init`).
-pub type CController = Controller<'static, Net>;
+/// The f32 controller in its storage (its policy's storages borrowed for as
+/// long as the C caller keeps them, see `ualfd_controller_init`).
+pub type CController = Controller<'static, Policy>;
 /// The integer controller in its storage.
-pub type CQController = QController<'static, QNet>;
+pub type CQController = QController<'static, QPolicy>;
 
 /// A storage type and the value it holds.
 pub trait Storage {
@@ -85,6 +105,12 @@ impl Storage for ualfd_net_t {
 }
 impl Storage for ualfd_qnet_t {
     type Value = QNet;
+}
+impl Storage for ualfd_density_t {
+    type Value = Density;
+}
+impl Storage for ualfd_qdensity_t {
+    type Value = QDensity;
 }
 impl Storage for ualfd_controller_t {
     type Value = CController;
@@ -100,6 +126,8 @@ const fn fits<S: Storage>() -> bool {
 }
 const _: () = assert!(fits::<ualfd_net_t>(), "UALFD_NET_WORDS is too small for this target");
 const _: () = assert!(fits::<ualfd_qnet_t>(), "UALFD_QNET_WORDS is too small for this target");
+const _: () = assert!(fits::<ualfd_density_t>(), "UALFD_DENSITY_WORDS is too small for this target");
+const _: () = assert!(fits::<ualfd_qdensity_t>(), "UALFD_QDENSITY_WORDS is too small for this target");
 const _: () = assert!(fits::<ualfd_controller_t>(), "UALFD_CONTROLLER_WORDS is too small for this target");
 const _: () = assert!(fits::<ualfd_qcontroller_t>(), "UALFD_QCONTROLLER_WORDS is too small for this target");
 
@@ -135,7 +163,22 @@ impl InPlace for QNet {
     }
 }
 
-/// A network that loads from a blob.
+impl InPlace for Density {
+    unsafe fn init_in_place(p: *mut Self) {
+        // SAFETY: as for `Net`: all-zero bytes are `FeatureDensity::zeroed()`
+        // (its docs say so; the test below checks it).
+        unsafe { p.write_bytes(0, 1) }
+    }
+}
+
+impl InPlace for QDensity {
+    unsafe fn init_in_place(p: *mut Self) {
+        // SAFETY: as for `Density`, with `QFeatureDensity::zeroed()`.
+        unsafe { p.write_bytes(0, 1) }
+    }
+}
+
+/// A network or a signal that loads from a blob.
 pub trait Load {
     /// `load_into` of the network type: validates, and changes nothing on
     /// an error.
@@ -147,6 +190,16 @@ impl Load for Net {
     }
 }
 impl Load for QNet {
+    fn load(&mut self, bytes: &[u8]) -> Result<(), mdn_core::BlobError> {
+        self.load_into(bytes)
+    }
+}
+impl Load for Density {
+    fn load(&mut self, bytes: &[u8]) -> Result<(), mdn_core::BlobError> {
+        self.load_into(bytes)
+    }
+}
+impl Load for QDensity {
     fn load(&mut self, bytes: &[u8]) -> Result<(), mdn_core::BlobError> {
         self.load_into(bytes)
     }
@@ -169,6 +222,39 @@ where
     let slot = unsafe { prepare(net) }?;
     slot.value.load(bytes)?;
     slot.set_ready();
+    Ok(())
+}
+
+/// Loads the ensemble blob of `len` bytes at `blob` into the `count`
+/// storages at `nets`, member `i` into `nets[i]`. The blob is checked whole
+/// (every member, and that `count` storages of this type take it) before
+/// any storage is touched; then each is loaded and made ready.
+///
+/// # Safety
+/// `nets` is NULL or points to `count` consecutive storages of type `S`
+/// that nothing else uses during the call; `blob` is NULL or valid for
+/// reads of `len` bytes.
+pub unsafe fn load_ensemble<S: Storage>(
+    nets: *mut S,
+    count: usize,
+    blob: *const u8,
+    len: usize,
+) -> Result<(), ualfd_error_t>
+where
+    S::Value: InPlace + EnsembleMember,
+{
+    // SAFETY: the caller's promises.
+    let bytes = unsafe { bytes(blob, len) }?;
+    let ensemble = mdn_core::ensemble::EnsembleBlob::parse(bytes)?;
+    ensemble.fits::<S::Value>(count)?;
+    slot_ptr(nets)?;
+    for (i, member) in ensemble.members().enumerate() {
+        // SAFETY: `i < count` (fits), so `nets + i` is one of the caller's storages.
+        let slot = unsafe { prepare(nets.add(i)) }?;
+        let failed = |error| mdn_core::ensemble::EnsembleError { member: Some(i), error };
+        slot.value.load_member(member).map_err(failed)?;
+        slot.set_ready();
+    }
     Ok(())
 }
 
@@ -385,12 +471,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn zeroed_memory_is_an_empty_density() {
+        let mut d: Box<core::mem::MaybeUninit<Density>> = Box::new(core::mem::MaybeUninit::uninit());
+        let mut q: Box<core::mem::MaybeUninit<QDensity>> = Box::new(core::mem::MaybeUninit::uninit());
+        // SAFETY: the pointers are valid for writes; init_in_place makes the values valid.
+        let (d, q) = unsafe {
+            Density::init_in_place(d.as_mut_ptr());
+            QDensity::init_in_place(q.as_mut_ptr());
+            (d.assume_init(), q.assume_init())
+        };
+        assert_eq!(*d, Density::zeroed());
+        assert_eq!(*q, QDensity::zeroed());
+    }
+
+    #[test]
     fn storage_words_are_tight_on_this_host() {
         // At most one word of headroom for the networks (same layout on 32-
         // and 64-bit targets) and 128 bytes for the controllers (wider
         // references on a 64-bit host).
         assert!(spare_bytes::<ualfd_net_t>() < 8, "{}", spare_bytes::<ualfd_net_t>());
         assert!(spare_bytes::<ualfd_qnet_t>() < 8, "{}", spare_bytes::<ualfd_qnet_t>());
+        assert!(spare_bytes::<ualfd_density_t>() < 8, "{}", spare_bytes::<ualfd_density_t>());
+        assert!(spare_bytes::<ualfd_qdensity_t>() < 8, "{}", spare_bytes::<ualfd_qdensity_t>());
         assert!(spare_bytes::<ualfd_controller_t>() < 128, "{}", spare_bytes::<ualfd_controller_t>());
         assert!(spare_bytes::<ualfd_qcontroller_t>() < 128, "{}", spare_bytes::<ualfd_qcontroller_t>());
     }

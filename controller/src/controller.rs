@@ -229,6 +229,23 @@ impl<S: Scalar> TickGate<S> {
     }
 }
 
+/// The controller's network: borrowed (a network in flash or a `static`), or
+/// held by value (a small combinator of references, such as
+/// [`crate::WithNovelty`]`<&Net, &Signal>` or [`crate::Ensemble`]`<&Net, M>`).
+enum Held<'n, N> {
+    Borrowed(&'n N),
+    Owned(N),
+}
+
+impl<N> Held<'_, N> {
+    fn get(&self) -> &N {
+        match self {
+            Held::Borrowed(n) => n,
+            Held::Owned(n) => n,
+        }
+    }
+}
+
 /// The firmware's state: the network (borrowed, e.g. from flash; f32
 /// `Network` or integer `QNetwork`, see [`PolicyNet`]), its scratch, the
 /// gate, the last valid frame, the previous fresh frame for the
@@ -242,7 +259,7 @@ impl<S: Scalar> TickGate<S> {
 /// 10 m/s) makes the car crawl on an empty lane and be tailgated by the
 /// replayed traffic, or race into a jam.
 pub struct Controller<'n, N: PolicyNet<S>, S: Scalar = f32> {
-    net: Option<&'n N>,
+    net: Option<Held<'n, N>>,
     scratch: N::Scratch,
     gate: TickGate<S>,
     last_valid: Option<Frame<S>>,
@@ -263,6 +280,17 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
     /// `gate`, whose thresholds are converted here, once (in the integer
     /// tick, the only floating-point operations of the type).
     pub fn new(net: Option<&'n N>, gate: Gate) -> Self {
+        Self::holding(net.map(Held::Borrowed), gate)
+    }
+
+    /// A controller that holds its network by value: for a combinator of
+    /// references (a network with its novelty signal, an ensemble of
+    /// networks) that has no other place to live; otherwise as [`Self::new`].
+    pub fn new_owned(net: Option<N>, gate: Gate) -> Self {
+        Self::holding(net.map(Held::Owned), gate)
+    }
+
+    fn holding(net: Option<Held<'n, N>>, gate: Gate) -> Self {
         Controller {
             net,
             scratch: N::scratch(),
@@ -400,7 +428,7 @@ impl<'n, S: Scalar, N: PolicyNet<S>> Controller<'n, N, S> {
         if self.gate == TickGate::AlwaysSafe {
             return safe(Reason::SafePolicy, None);
         }
-        let Some(net) = self.net else {
+        let Some(net) = self.net.as_ref().map(Held::get) else {
             return safe(Reason::NoNetwork, None);
         };
         let inference = match net.infer(&frame.speed_features(), &mut self.scratch) {
@@ -599,6 +627,12 @@ mod tests {
         assert_eq!((t.mode, t.reason), (Mode::Safe, Reason::Uncertain));
         let t = Controller::new(Some(&gated), gate.with_threshold(Some(2.0))).tick(Some(&moved));
         assert_eq!(t.mode, Mode::Learned, "ln 4 < 2");
+        // Held by value (no other place for the combinator to live): the same ticks.
+        let mut owned = Controller::new_owned(Some(gated), gate);
+        let mut borrowed = Controller::new(Some(&gated), gate);
+        for f in [frame(), moved, frame()] {
+            assert_eq!(owned.tick(Some(&f)), borrowed.tick(Some(&f)));
+        }
         // A network without a novelty score cannot feed the gate.
         let t = Controller::new(Some(&n), gate).tick(Some(&frame()));
         assert_eq!((t.reason, t.inference_error), (Reason::InferenceError, Some(InferenceErrorKind::Shape)));

@@ -234,26 +234,32 @@ impl<'a> EnsembleBlob<'a> {
         })
     }
 
-    /// Loads member `i` into `nets[i]` for every member, after checking
-    /// that there are as many networks as members and that the type's sizes
-    /// are the blob's: on an error no network has changed.
+    /// Checks that `count` networks of type `N` take this blob: as many as
+    /// members, the type's format and sizes. After it, loading every member
+    /// into an `N` succeeds (each was checked whole by [`Self::parse`]).
     ///
     /// # Errors
     /// [`BlobError::ShapeMismatch`] with [`Dim::EnsembleMembers`] for a
-    /// count that differs, the network type's shape error (member 0)
-    /// otherwise.
-    pub fn load_into<N: EnsembleMember>(&self, nets: &mut [N]) -> Result<(), EnsembleError> {
-        if nets.len() != self.len() {
-            let (expected, found) = (nets.len() as u32, self.len() as u32);
+    /// count that differs; the type's format or shape error, as member 0's.
+    pub fn fits<N: EnsembleMember>(&self, count: usize) -> Result<(), EnsembleError> {
+        if count != self.len() {
+            let (expected, found) = (u32::try_from(count).unwrap_or(u32::MAX), self.len() as u32);
             return Err(BlobError::ShapeMismatch { dim: Dim::EnsembleMembers, expected, found }.into());
         }
+        let first = |error| EnsembleError { member: Some(0), error };
         if self.version != N::FORMAT_VERSION {
-            return Err(EnsembleError {
-                member: Some(0),
-                error: BlobError::UnsupportedVersion { found: self.version },
-            });
+            return Err(first(BlobError::UnsupportedVersion { found: self.version }));
         }
-        same_dims(&N::DIMS, &self.dims).map_err(|error| EnsembleError { member: Some(0), error })?;
+        same_dims(&N::DIMS, &self.dims).map_err(first)
+    }
+
+    /// Loads member `i` into `nets[i]` for every member, after
+    /// [`Self::fits`]: on an error no network has changed.
+    ///
+    /// # Errors
+    /// As [`Self::fits`].
+    pub fn load_into<N: EnsembleMember>(&self, nets: &mut [N]) -> Result<(), EnsembleError> {
+        self.fits::<N>(nets.len())?;
         for (i, (net, m)) in nets.iter_mut().zip(self.members()).enumerate() {
             net.load_member(m).map_err(|error| EnsembleError { member: Some(i), error })?;
         }

@@ -47,6 +47,10 @@ fn panic(_: &PanicInfo) -> ! {
 
 static mut C_NET: ualfd_capi::ualfd_net_t = unsafe { core::mem::zeroed() };
 static mut C_QNET: ualfd_capi::ualfd_qnet_t = unsafe { core::mem::zeroed() };
+static mut C_DENSITY: ualfd_capi::ualfd_density_t = unsafe { core::mem::zeroed() };
+static mut C_QDENSITY: ualfd_capi::ualfd_qdensity_t = unsafe { core::mem::zeroed() };
+static mut C_NETS: [ualfd_capi::ualfd_net_t; 5] = unsafe { core::mem::zeroed() };
+static mut C_QNETS: [ualfd_capi::ualfd_qnet_t; 5] = unsafe { core::mem::zeroed() };
 static mut C_CTRL: ualfd_capi::ualfd_controller_t = unsafe { core::mem::zeroed() };
 static mut C_QCTRL: ualfd_capi::ualfd_qcontroller_t = unsafe { core::mem::zeroed() };
 
@@ -84,6 +88,21 @@ fn c_api(bytes: &[u8]) {
         black_box(ualfd_qframe_from_frame(black_box(addr_of!(frame)), &mut qf, detail));
         black_box(ualfd_qcontroller_tick_faulty(qctrl, black_box(50), &mut qt, detail));
         black_box(ualfd_status_name(black_box(12)));
+        let (density, qdensity) = (black_box(addr_of_mut!(C_DENSITY)), black_box(addr_of_mut!(C_QDENSITY)));
+        let (nets, qnets) =
+            (black_box(addr_of_mut!(C_NETS).cast::<ualfd_net_t>()), black_box(addr_of_mut!(C_QNETS).cast::<ualfd_qnet_t>()));
+        black_box(ualfd_density_load(density, bytes.as_ptr(), bytes.len(), detail));
+        black_box(ualfd_qdensity_load(qdensity, bytes.as_ptr(), bytes.len(), detail));
+        black_box(ualfd_ensemble_load(nets, black_box(5), bytes.as_ptr(), bytes.len(), detail));
+        black_box(ualfd_qensemble_load(qnets, black_box(5), bytes.as_ptr(), bytes.len(), detail));
+        black_box(ualfd_controller_init_density(ctrl, net, density, black_box(addr_of!(gate)), detail));
+        black_box(ualfd_controller_tick(ctrl, black_box(addr_of!(frame)), &mut t, detail));
+        black_box(ualfd_controller_init_ensemble(ctrl, nets, black_box(addr_of!(gate)), detail));
+        black_box(ualfd_controller_tick(ctrl, black_box(addr_of!(frame)), &mut t, detail));
+        black_box(ualfd_qcontroller_init_density(qctrl, qnet, qdensity, black_box(addr_of!(gate)), detail));
+        black_box(ualfd_qcontroller_tick(qctrl, black_box(addr_of!(qframe)), &mut qt, detail));
+        black_box(ualfd_qcontroller_init_ensemble(qctrl, qnets, black_box(addr_of!(gate)), detail));
+        black_box(ualfd_qcontroller_tick(qctrl, black_box(addr_of!(qframe)), &mut qt, detail));
     }
 }
 
@@ -121,6 +140,11 @@ fn main() -> ! {
     let _ = black_box(qnet.load_into(bytes));
     let mut qscratch = QScratch::new();
     let _ = black_box(qnet.evaluate(&xq, &mut qscratch));
+    if let Ok(e) = mdn_core::ensemble::EnsembleBlob::parse(bytes) {
+        let _ = black_box(e.members().count());
+        let _ = black_box(e.load_into(core::slice::from_mut(net)));
+        let _ = black_box(e.load_into(core::slice::from_mut(qnet)));
+    }
 
     // The novelty signals, built from parts the optimiser cannot see.
     let coreset = Coreset::from_parts(black_box(CORESET_PARTS.clone()));
