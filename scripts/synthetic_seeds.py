@@ -27,6 +27,8 @@ PAIRS = [
     ("absence", ("MDN K=10", "explained"), ("ensemble (M=5)", "epistemic")),
     ("absence", ("MDN K=10 novelty", "feature density"), ("ensemble (M=5)", "epistemic")),
     ("absence", ("MDN K=10 novelty", "coreset distance"), ("ensemble (M=5)", "epistemic")),
+    ("absence", ("MDN K=10 novelty", "feature density (SN)"), ("ensemble (M=5)", "epistemic")),
+    ("absence", ("MDN K=10 novelty", "feature density (SN)"), ("MDN K=10 novelty", "feature density")),
 ]
 
 

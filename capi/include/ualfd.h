@@ -62,10 +62,10 @@
 #define UALFD_QNET_WORDS 20617
 
 // Storage words of `ualfd_density_t`: the f32 feature density.
-#define UALFD_DENSITY_WORDS 2310
+#define UALFD_DENSITY_WORDS 2311
 
 // Storage words of `ualfd_qdensity_t`: the integer feature density.
-#define UALFD_QDENSITY_WORDS 1222
+#define UALFD_QDENSITY_WORDS 1223
 
 // Storage words of `ualfd_controller_t`: the f32 controller.
 #define UALFD_CONTROLLER_WORDS 281
@@ -555,12 +555,14 @@ ualfd_status_t ualfd_qcontroller_tick(ualfd_qcontroller_t *ctrl,
 
 // Sets up an f32 controller in `ctrl` for the network `net` with its
 // feature density `density` beside it (`ualfd_density_load`), behind
-// `gate`: typically `UALFD_GATE_NOVELTY` at a threshold calibrated on
-// held-out recordings (the telemetry's variances stay the network's). The
-// density costs 1.13× one inference on a Cortex-M4F (docs/performance.md).
+// `gate` (NULL: `UALFD_GATE_NOVELTY` at the density blob's calibrated
+// threshold, a percentile over held-out recordings, and the 1.5 m gap).
+// The telemetry's variances stay the network's. The density costs 1.13×
+// one inference on a Cortex-M4F (docs/performance.md).
 //
 // # Errors
-// `UALFD_ERR_NULL_POINTER` if `net`, `density` or `gate` is NULL,
+// `UALFD_ERR_NULL_POINTER` if `net` or `density` is NULL, or `gate` is
+// NULL and the density blob has no calibrated threshold;
 // `UALFD_ERR_NOT_READY` if `net` or `density` is not loaded, and as
 // `ualfd_controller_init`.
 //
@@ -582,7 +584,8 @@ ualfd_status_t ualfd_controller_init_density(ualfd_controller_t *ctrl,
 // tick costs 5.0× one inference (docs/performance.md).
 //
 // # Errors
-// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL,
+// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL (no ensemble blob
+// stores a threshold calibrated for the ensemble's disagreement),
 // `UALFD_ERR_NOT_READY` if a member is not loaded, and as
 // `ualfd_controller_init`.
 //

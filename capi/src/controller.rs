@@ -538,12 +538,17 @@ pub unsafe extern "C" fn ualfd_qcontroller_tick(
     }
 }
 
-/// The gate a novelty or ensemble controller is given (required: no blob
-/// carries a threshold calibrated for these signals).
+/// The gate a novelty or ensemble controller is given; when it is NULL,
+/// the novelty gate at `threshold` (the density blob's calibrated one), and
+/// `UALFD_ERR_NULL_POINTER` without one (an ensemble blob stores none).
 ///
 /// # Safety
 /// `gate` is NULL or valid for reads.
-unsafe fn required_gate(gate: *const ualfd_gate_t) -> Result<Gate, ualfd_error_t> {
+unsafe fn gate_or_novelty(gate: *const ualfd_gate_t, threshold: Option<f32>) -> Result<Gate, ualfd_error_t> {
+    if gate.is_null() {
+        let ln_threshold = threshold.ok_or(ualfd_status_t::UALFD_ERR_NULL_POINTER)?;
+        return Ok(Gate::Novelty { ln_threshold, min_front_gap_m: UALFD_DEFAULT_MIN_FRONT_GAP_M });
+    }
     // SAFETY: the caller's promise.
     unsafe { storage::input(gate) }?.gate()
 }
@@ -568,12 +573,14 @@ unsafe fn members<S: storage::Storage>(
 
 /// Sets up an f32 controller in `ctrl` for the network `net` with its
 /// feature density `density` beside it (`ualfd_density_load`), behind
-/// `gate`: typically `UALFD_GATE_NOVELTY` at a threshold calibrated on
-/// held-out recordings (the telemetry's variances stay the network's). The
-/// density costs 1.13× one inference on a Cortex-M4F (docs/performance.md).
+/// `gate` (NULL: `UALFD_GATE_NOVELTY` at the density blob's calibrated
+/// threshold, a percentile over held-out recordings, and the 1.5 m gap).
+/// The telemetry's variances stay the network's. The density costs 1.13×
+/// one inference on a Cortex-M4F (docs/performance.md).
 ///
 /// # Errors
-/// `UALFD_ERR_NULL_POINTER` if `net`, `density` or `gate` is NULL,
+/// `UALFD_ERR_NULL_POINTER` if `net` or `density` is NULL, or `gate` is
+/// NULL and the density blob has no calibrated threshold;
 /// `UALFD_ERR_NOT_READY` if `net` or `density` is not loaded, and as
 /// `ualfd_controller_init`.
 ///
@@ -592,7 +599,7 @@ pub unsafe extern "C" fn ualfd_controller_init_density(
     let r = unsafe {
         (|| {
             let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
-            let gate = required_gate(gate)?;
+            let gate = gate_or_novelty(gate, policy.signal.ln_threshold())?;
             Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::WithDensity(policy)), gate))?)
         })()
     };
@@ -609,7 +616,8 @@ pub unsafe extern "C" fn ualfd_controller_init_density(
 /// tick costs 5.0× one inference (docs/performance.md).
 ///
 /// # Errors
-/// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL,
+/// `UALFD_ERR_NULL_POINTER` if `nets` or `gate` is NULL (no ensemble blob
+/// stores a threshold calibrated for the ensemble's disagreement),
 /// `UALFD_ERR_NOT_READY` if a member is not loaded, and as
 /// `ualfd_controller_init`.
 ///
@@ -626,7 +634,7 @@ pub unsafe extern "C" fn ualfd_controller_init_ensemble(
     let r = unsafe {
         (|| {
             let policy = Ensemble { members: members(nets)? };
-            let gate = required_gate(gate)?;
+            let gate = gate_or_novelty(gate, None)?;
             Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::Ensemble(policy)), gate))?)
         })()
     };
@@ -656,7 +664,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_init_density(
     let r = unsafe {
         (|| {
             let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
-            let gate = required_gate(gate)?;
+            let gate = gate_or_novelty(gate, policy.signal.ln_threshold())?;
             Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::WithDensity(policy)), gate))?)
         })()
     };
@@ -684,7 +692,7 @@ pub unsafe extern "C" fn ualfd_qcontroller_init_ensemble(
     let r = unsafe {
         (|| {
             let policy = Ensemble { members: members(nets)? };
-            let gate = required_gate(gate)?;
+            let gate = gate_or_novelty(gate, None)?;
             Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::Ensemble(policy)), gate))?)
         })()
     };

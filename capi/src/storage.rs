@@ -30,9 +30,9 @@ pub const UALFD_NET_WORDS: usize = 40364;
 /// Storage words of `ualfd_qnet_t`: the fixed-point paper network.
 pub const UALFD_QNET_WORDS: usize = 20617;
 /// Storage words of `ualfd_density_t`: the f32 feature density.
-pub const UALFD_DENSITY_WORDS: usize = 2310;
+pub const UALFD_DENSITY_WORDS: usize = 2311;
 /// Storage words of `ualfd_qdensity_t`: the integer feature density.
-pub const UALFD_QDENSITY_WORDS: usize = 1222;
+pub const UALFD_QDENSITY_WORDS: usize = 1223;
 /// Storage words of `ualfd_controller_t`: the f32 controller.
 pub const UALFD_CONTROLLER_WORDS: usize = 281;
 /// Storage words of `ualfd_qcontroller_t`: the integer controller.

@@ -147,17 +147,27 @@ fn a_density_controller_ticks_as_the_rust_one_and_its_gate_fires() {
     let mut ln: Vec<f32> =
         rows().iter().map(|x| policy.infer(x, &mut scratch).unwrap().novelty.unwrap().ln()).collect();
     ln.sort_by(f32::total_cmp);
-    let gate = ualfd_gate_t { kind: UALFD_GATE_NOVELTY, ln_threshold: ln[ln.len() * 9 / 10], min_front_gap_m: 1.5 };
-    let rust_gate = Gate::Novelty { ln_threshold: gate.ln_threshold, min_front_gap_m: 1.5 };
+    // The density blob carries its calibrated threshold: a NULL gate is then the novelty gate at it.
+    let threshold = ln[ln.len() * 9 / 10];
+    let rust_gate = Gate::Novelty { ln_threshold: threshold, min_front_gap_m: 1.5 };
+    let calibrated = (*density).clone().with_ln_threshold(Some(threshold));
+    let mut bytes = vec![0; calibrated.blob_len().unwrap()];
+    calibrated.write_blob(n.meta().data_hash, "test", &mut bytes).unwrap();
+    let qcalibrated = qdensity.clone().with_ln_threshold(Some(threshold));
+    let mut qbytes = vec![0; qcalibrated.blob_len().unwrap()];
+    qcalibrated.write_blob(0, "test", &mut qbytes).unwrap();
     let (ctrl, qctrl) = (storage::<ualfd_controller_t>(), storage::<ualfd_qcontroller_t>());
     // SAFETY: as above; the storages outlive the controllers.
     unsafe {
+        assert_eq!(ualfd_density_load(cdensity, bytes.as_ptr(), bytes.len(), e.as_mut_ptr()), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_qdensity_load(cqd, qbytes.as_ptr(), qbytes.len(), e.as_mut_ptr()), ualfd_status_t::UALFD_OK);
+        let null = std::ptr::null();
         assert_eq!(
-            ualfd_controller_init_density(ctrl, cnet, cdensity, &gate, std::ptr::null_mut()),
+            ualfd_controller_init_density(ctrl, cnet, cdensity, null, std::ptr::null_mut()),
             ualfd_status_t::UALFD_OK
         );
         assert_eq!(
-            ualfd_qcontroller_init_density(qctrl, cq, cqd, &gate, std::ptr::null_mut()),
+            ualfd_qcontroller_init_density(qctrl, cq, cqd, null, std::ptr::null_mut()),
             ualfd_status_t::UALFD_OK
         );
     }

@@ -24,6 +24,12 @@ pub const DENSITY_RANK: usize = 16;
 pub const DENSITY_COMPONENTS: usize = 8;
 /// Members of the studies' deep ensembles (the MDN and 4 more seeds).
 pub const ENSEMBLE_M: usize = 5;
+/// The spectral-norm bound of the studies' DDU variant (the feature density
+/// of an MDN trained with spectral normalisation): DDU's default
+/// coefficient, 3, fixed before the first run. A bound below 1 would make
+/// every layer a contraction and pull distinct inputs together in feature
+/// space; 3 keeps the network's capacity and bounds its sensitivity.
+pub const SPECTRAL_NORM_BOUND: f64 = 3.0;
 
 /// Expectation-maximisation rounds of the feature mixture (at most).
 pub const EM_ROUNDS: usize = 200;

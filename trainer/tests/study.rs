@@ -24,7 +24,8 @@ fn quick_study_writes_everything_and_sees_the_noisy_quadrant() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json["table1"], report["table1"]);
     assert_eq!(json["measures"].as_array().map(Vec::len), report["measures"].as_array().map(Vec::len));
-    assert_eq!(std::fs::read_dir(out.join("models")).unwrap().count(), 11);
+    // Per scenario: MDN, density network, MC dropout, the spectrally normalised MDN; two more weight decays.
+    assert_eq!(std::fs::read_dir(out.join("models")).unwrap().count(), 14);
 
     let rows = report["measures"].as_array().unwrap();
     assert!(rows.len() >= 24);
@@ -48,6 +49,7 @@ fn quick_study_writes_everything_and_sees_the_noisy_quadrant() {
     assert!(empty["auroc"].as_f64().unwrap() > 0.8, "{empty}");
     for scenario in ["absence", "heavy_noise", "composition"] {
         find(scenario, "MDN K=10 novelty", "feature density");
+        find(scenario, "MDN K=10 novelty", "feature density (SN)");
         find(scenario, "ensemble (M=5)", "epistemic");
     }
 

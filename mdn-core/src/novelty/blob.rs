@@ -15,7 +15,10 @@
 //! a coreset, `[IN, rows, 0]`; features, rank and components for a density,
 //! `[H, R, C]`), the training data's hash (`u64` varint; the network blob's,
 //! so that a signal can be matched with its network), note length (`u8`) and
-//! the note (32 raw bytes, UTF-8, zero padded).
+//! the note (32 raw bytes, UTF-8, zero padded); from format version 2 on,
+//! then the calibrated gate threshold on ln(score) (postcard `Option<f32>`:
+//! a 0 byte for none, or a 1 byte and the f32's 4 bytes; finite). Version 1
+//! blobs (no threshold) are still read.
 //!
 //! The payload is one 32-bit word per value, the parts' fields in
 //! declaration order: f32 bit patterns for the f32 signals; for the integer
@@ -31,13 +34,16 @@ use serde::{Deserialize, Serialize};
 
 /// The four bytes every novelty blob starts with.
 pub const NOVELTY_MAGIC: [u8; 4] = *b"MDNV";
-/// The format version of novelty blobs.
-pub const NOVELTY_FORMAT_VERSION: u16 = 1;
+/// The format version of novelty blobs this build writes (2: with the
+/// calibrated threshold); version 1 is read too.
+pub const NOVELTY_FORMAT_VERSION: u16 = 2;
+/// The first format version, without a threshold (read, never written).
+pub const NOVELTY_FORMAT_VERSION_1: u16 = 1;
 /// Largest accepted size in a novelty header (rows, features, rank,
 /// components).
 pub const MAX_NOVELTY_SIZE: u32 = 65_536;
 /// Upper bound of an encoded header, in bytes.
-const MAX_HEADER_LEN: usize = 80;
+const MAX_HEADER_LEN: usize = 88;
 const CRC_LEN: usize = 4;
 
 /// Which signal a novelty blob holds.
@@ -69,7 +75,7 @@ impl SignalKind {
 }
 
 /// Everything in a novelty blob except the payload.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NoveltyHeader {
     /// The signal.
     pub kind: SignalKind,
@@ -79,10 +85,13 @@ pub struct NoveltyHeader {
     pub data_hash: u64,
     /// Provenance note.
     pub note: Note,
+    /// The gate's calibrated threshold on ln(score) (e.g. a percentile over
+    /// held-out recordings), if one; finite.
+    pub ln_threshold: Option<f32>,
 }
 
 #[derive(Serialize, Deserialize)]
-struct Wire {
+pub(crate) struct Wire {
     magic: [u8; 4],
     version: u16,
     kind: u8,
@@ -113,13 +122,16 @@ impl NoveltyHeader {
     }
 
     fn check(&self) -> Result<(), BlobError> {
+        if let Some(value) = self.ln_threshold.filter(|t| !t.is_finite()) {
+            return Err(Field::SafeThreshold { value }.into());
+        }
         if usize::from(self.note.len) > NOTE_CAPACITY {
             return Err(Field::Note { len: self.note.len }.into());
         }
         self.payload_words().map(|_| ()).ok_or(Field::NoveltySizes { sizes: self.sizes, max: MAX_NOVELTY_SIZE }.into())
     }
 
-    fn wire(&self) -> Wire {
+    pub(crate) fn wire(&self) -> Wire {
         Wire {
             magic: NOVELTY_MAGIC,
             version: NOVELTY_FORMAT_VERSION,
@@ -161,15 +173,24 @@ impl<'a> NoveltyBlob<'a> {
             }
             Err(_) => return Err(BlobError::MalformedHeader),
         };
-        if wire.version != NOVELTY_FORMAT_VERSION {
-            return Err(BlobError::UnsupportedVersion { found: wire.version });
-        }
+        let (ln_threshold, rest) = match wire.version {
+            NOVELTY_FORMAT_VERSION_1 => (None, rest),
+            NOVELTY_FORMAT_VERSION => match postcard::take_from_bytes::<Option<f32>>(rest) {
+                Ok(v) => v,
+                Err(postcard::Error::DeserializeUnexpectedEnd) => {
+                    return Err(BlobError::Truncated { needed: bytes.len().saturating_add(1), found: bytes.len() })
+                }
+                Err(_) => return Err(BlobError::MalformedHeader),
+            },
+            found => return Err(BlobError::UnsupportedVersion { found }),
+        };
         let kind = SignalKind::from_code(wire.kind).ok_or(Field::SignalKind { code: wire.kind })?;
         let header = NoveltyHeader {
             kind,
             sizes: wire.sizes,
             data_hash: wire.data_hash,
             note: Note { len: wire.note_len, bytes: wire.note },
+            ln_threshold,
         };
         header.check()?;
         let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
@@ -189,6 +210,12 @@ impl<'a> NoveltyBlob<'a> {
     }
 }
 
+/// A version-1 header's wire form (tests write old blobs with it).
+#[cfg(test)]
+pub(crate) fn v1_wire(h: &NoveltyHeader) -> Wire {
+    Wire { version: NOVELTY_FORMAT_VERSION_1, ..h.wire() }
+}
+
 /// Bytes of a novelty blob with this header.
 ///
 /// # Errors
@@ -197,7 +224,8 @@ pub fn encoded_len(header: &NoveltyHeader) -> Result<usize, BlobError> {
     header.check()?;
     let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
     let mut buf = [0u8; MAX_HEADER_LEN];
-    let head = postcard::to_slice(&header.wire(), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
+    let head =
+        postcard::to_slice(&(header.wire(), header.ln_threshold), &mut buf).map_err(|_| BlobError::MalformedHeader)?;
     Ok(head.len().saturating_add(words.saturating_mul(4)).saturating_add(CRC_LEN))
 }
 
@@ -211,7 +239,8 @@ pub fn encoded_len(header: &NoveltyHeader) -> Result<usize, BlobError> {
 pub fn write(header: &NoveltyHeader, words: impl IntoIterator<Item = u32>, out: &mut [u8]) -> Result<usize, BlobError> {
     let needed = encoded_len(header)?;
     let out = out.get_mut(..needed).ok_or(BlobError::BufferTooSmall { needed })?;
-    let head = postcard::to_slice(&header.wire(), out).map_err(|_| BlobError::MalformedHeader)?.len();
+    let head =
+        postcard::to_slice(&(header.wire(), header.ln_threshold), out).map_err(|_| BlobError::MalformedHeader)?.len();
     let too_small = BlobError::BufferTooSmall { needed };
     let (body, crc) = out.split_at_mut_checked(needed.saturating_sub(CRC_LEN)).ok_or(too_small)?;
     let payload = body.get_mut(head..).ok_or(too_small)?;

@@ -31,6 +31,8 @@ pub struct CoresetParts<const IN: usize, const N: usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Coreset<const IN: usize, const N: usize> {
     pub(crate) parts: CoresetParts<IN, N>,
+    /// The gate's calibrated threshold on ln(score), from its blob.
+    pub(crate) threshold: crate::network::Optional<f32>,
 }
 
 impl<const IN: usize, const N: usize> Coreset<IN, N> {
@@ -77,7 +79,7 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
             let section = crate::blob::Section::InputStd;
             return Err(BlobError::InvalidField(Field::NormStd { section, index, value }));
         }
-        Ok(Coreset { parts })
+        Ok(Coreset { parts, threshold: crate::network::Optional::<f32>::NONE })
     }
 
     /// The parts back.

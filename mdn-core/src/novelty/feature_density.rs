@@ -59,6 +59,8 @@ pub struct FeatureDensityParts<const H: usize, const R: usize, const C: usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeatureDensity<const H: usize, const R: usize, const C: usize> {
     pub(crate) parts: FeatureDensityParts<H, R, C>,
+    /// The gate's calibrated threshold on ln(score), from its blob.
+    pub(crate) threshold: crate::network::Optional<f32>,
 }
 
 impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
@@ -99,7 +101,7 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
             i = i.saturating_add(1);
             rest = tail;
         }
-        Ok(FeatureDensity { parts })
+        Ok(FeatureDensity { parts, threshold: crate::network::Optional::<f32>::NONE })
     }
 
     /// The parts back.

@@ -55,6 +55,8 @@ pub struct QCoresetParts<const IN: usize, const N: usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct QCoreset<const IN: usize, const N: usize> {
     pub(crate) parts: QCoresetParts<IN, N>,
+    /// The gate's calibrated threshold on ln(score), from its blob.
+    pub(crate) threshold: crate::network::Optional<f32>,
 }
 
 impl<const IN: usize, const N: usize> QCoreset<IN, N> {
@@ -82,7 +84,7 @@ impl<const IN: usize, const N: usize> QCoreset<IN, N> {
         if let Err(e) = all_within(&parts.input_shift, 0, MAX_INPUT_SHIFT, QSection::InputShift) {
             return Err(e);
         }
-        Ok(QCoreset { parts })
+        Ok(QCoreset { parts, threshold: crate::network::Optional::<f32>::NONE })
     }
 
     /// The parts back.

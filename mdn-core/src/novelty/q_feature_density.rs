@@ -65,6 +65,8 @@ pub struct QFeatureDensityParts<const H: usize, const R: usize, const C: usize> 
 #[derive(Clone, Debug, PartialEq)]
 pub struct QFeatureDensity<const H: usize, const R: usize, const C: usize> {
     pub(crate) parts: QFeatureDensityParts<H, R, C>,
+    /// The gate's calibrated threshold on ln(score), from its blob.
+    pub(crate) threshold: crate::network::Optional<f32>,
 }
 
 /// `x` shifted right by `s` with rounding half up (`x ≥ 0`).
@@ -82,7 +84,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     /// most 2^16, so that `‖u‖²` and every projection are exact in `i64`.
     pub const fn from_parts(parts: QFeatureDensityParts<H, R, C>) -> Self {
         let () = Self::SIZES;
-        QFeatureDensity { parts }
+        QFeatureDensity { parts, threshold: crate::network::Optional::<f32>::NONE }
     }
 
     /// Refuses, at compile time, sizes the overflow analysis does not cover.

@@ -25,8 +25,8 @@ fn coreset_sizes(features: usize) -> [(Dim, Option<u32>); 3] {
 }
 
 /// A novelty header.
-fn header(kind: SignalKind, sizes: [usize; 3], data_hash: u64, note: &str) -> NoveltyHeader {
-    NoveltyHeader { kind, sizes: sizes.map(size), data_hash, note: Note::new(note) }
+fn header(kind: SignalKind, sizes: [usize; 3], data_hash: u64, note: &str, ln_threshold: Option<f32>) -> NoveltyHeader {
+    NoveltyHeader { kind, sizes: sizes.map(size), data_hash, note: Note::new(note), ln_threshold }
 }
 
 /// Fills `out` from the next words, as f32 bit patterns.
@@ -43,6 +43,19 @@ fn fill_f32<'a>(
 
 macro_rules! blob_methods {
     () => {
+        /// The gate's calibrated threshold on ln(score) its blob carries
+        /// (`None` for a signal built from parts, or a version-1 blob).
+        pub fn ln_threshold(&self) -> Option<f32> {
+            self.threshold.get()
+        }
+
+        /// The same signal with `threshold` as its calibrated one (written
+        /// into its blob; a non-finite one is refused there).
+        pub fn with_ln_threshold(mut self, threshold: Option<f32>) -> Self {
+            self.threshold = crate::network::Optional::<f32>::of(threshold);
+            self
+        }
+
         /// Bytes of its novelty blob.
         ///
         /// # Errors
@@ -65,7 +78,7 @@ macro_rules! blob_methods {
 
 impl<const IN: usize, const N: usize> Coreset<IN, N> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        header(SignalKind::Coreset, [IN, self.parts.rows, 0], data_hash, note)
+        header(SignalKind::Coreset, [IN, self.parts.rows, 0], data_hash, note, self.threshold.get())
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -94,13 +107,13 @@ impl<const IN: usize, const N: usize> Coreset<IN, N> {
         let mut i = 0usize;
         fill_f32(p.input_mean.iter_mut().chain(p.input_std.iter_mut()), &mut w, &mut i)?;
         fill_f32(p.rows_z.iter_mut().take(rows).flatten(), &mut w, &mut i)?;
-        Coreset::from_parts(p)
+        Ok(Coreset::from_parts(p)?.with_ln_threshold(b.header().ln_threshold))
     }
 }
 
 impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        header(SignalKind::FeatureDensity, [H, R, C], data_hash, note)
+        header(SignalKind::FeatureDensity, [H, R, C], data_hash, note, self.threshold.get())
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -131,6 +144,7 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
     /// bytes are this value, so memory set to zero (a C `static`) holds it.
     pub const fn zeroed() -> Self {
         FeatureDensity {
+            threshold: crate::network::Optional::<f32>::NONE,
             parts: FeatureDensityParts {
                 mean: [0.0; H],
                 basis: [[0.0; H]; R],
@@ -174,13 +188,15 @@ impl<const H: usize, const R: usize, const C: usize> FeatureDensity<H, R, C> {
             .chain(p.precisions.as_flattened_mut())
             .chain(p.offsets.iter_mut())
             .chain(core::iter::once(&mut p.residual_precision));
-        fill_f32(fields, &mut words()?, &mut 0)
+        fill_f32(fields, &mut words()?, &mut 0)?;
+        self.threshold = crate::network::Optional::<f32>::of(b.header().ln_threshold);
+        Ok(())
     }
 }
 
 impl<const IN: usize, const N: usize> QCoreset<IN, N> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        header(SignalKind::QCoreset, [IN, self.parts.rows, 0], data_hash, note)
+        header(SignalKind::QCoreset, [IN, self.parts.rows, 0], data_hash, note, self.threshold.get())
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -217,13 +233,13 @@ impl<const IN: usize, const N: usize> QCoreset<IN, N> {
         for v in p.rows_z.iter_mut().take(rows).flatten() {
             *v = next_i16(&mut w, &mut i)?;
         }
-        QCoreset::from_parts(p)
+        Ok(QCoreset::from_parts(p)?.with_ln_threshold(b.header().ln_threshold))
     }
 }
 
 impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     fn blob_header(&self, data_hash: u64, note: &str) -> NoveltyHeader {
-        header(SignalKind::QFeatureDensity, [H, R, C], data_hash, note)
+        header(SignalKind::QFeatureDensity, [H, R, C], data_hash, note, self.threshold.get())
     }
 
     fn words(&self) -> impl Iterator<Item = u32> + '_ {
@@ -290,6 +306,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
             *v = next(&mut w, &mut i)?;
         }
         p.residual_precision = next(&mut w, &mut i)?;
+        self.threshold = crate::network::Optional::<f32>::of(b.header().ln_threshold);
         Ok(())
     }
 }
@@ -453,5 +470,35 @@ mod tests {
         assert_eq!(qloaded, qa);
         assert_eq!(QFeatureDensity::<6, 2, 3>::zeroed().score(&[7; 6]), 0);
         assert_eq!(FeatureDensity::<6, 2, 3>::zeroed().score(&[0.5; 6]), Ok(0.0));
+    }
+
+    #[test]
+    fn the_calibrated_threshold_travels_in_the_blob_and_version_1_still_reads() {
+        let mut rng = SplitMix64(5);
+        let d = density(&mut rng).with_ln_threshold(Some(4.25));
+        let bytes = written(d.blob_len().unwrap(), |o| d.write_blob(3, "t", o));
+        let back = FeatureDensity::<6, 2, 3>::from_blob(&bytes).unwrap();
+        assert_eq!((back.ln_threshold(), back.clone()), (Some(4.25), d.clone()));
+        assert_eq!(NoveltyBlob::parse(&bytes).unwrap().header().ln_threshold, Some(4.25));
+        refuses_every_flip_and_cut(&bytes, FeatureDensity::<6, 2, 3>::from_blob);
+        let c = coreset(&mut rng).with_ln_threshold(Some(-1.5));
+        let cbytes = written(c.blob_len().unwrap(), |o| c.write_blob(0, "", o));
+        assert_eq!(Coreset::<3, 8>::from_blob(&cbytes).unwrap().ln_threshold(), Some(-1.5));
+        // A non-finite threshold is never written.
+        let bad = d.clone().with_ln_threshold(Some(f32::NAN));
+        let e = bad.write_blob(0, "", &mut vec![0; 4096]).unwrap_err();
+        assert!(matches!(e, BlobError::InvalidField(Field::SafeThreshold { value }) if value.is_nan()), "{e:?}");
+        // Version 1: the same header without the threshold, the same payload.
+        let header = d.blob_header(3, "t");
+        let wire = NoveltyHeader { ln_threshold: None, ..header };
+        let mut buf = [0u8; 128];
+        let mut v1 = postcard::to_slice(&blob::v1_wire(&wire), &mut buf).unwrap().to_vec();
+        let v2_head = postcard::to_slice(&(header.wire(), header.ln_threshold), &mut buf).unwrap().len();
+        v1.extend_from_slice(&bytes[v2_head..bytes.len() - 4]);
+        let crc = crate::blob::checksum(&v1);
+        v1.extend_from_slice(&crc.to_le_bytes());
+        let old = FeatureDensity::<6, 2, 3>::from_blob(&v1).unwrap();
+        assert_eq!(old.ln_threshold(), None);
+        assert_eq!(old.to_parts(), d.to_parts());
     }
 }

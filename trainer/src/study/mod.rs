@@ -14,7 +14,9 @@
 //! members' mixture means), and the MDN's two novelty signals
 //! ([`mdn_core::novelty`], fitted by [`crate::novelty`] on the scenario's
 //! training inputs): the feature density of its last hidden layer and the
-//! squared z-distance to a coreset of [`CORESET_ROWS`] training inputs.
+//! squared z-distance to a coreset of [`CORESET_ROWS`] training inputs; and
+//! DDU's variant, the feature density of a second MDN trained with spectral
+//! normalisation (bound [`SPECTRAL_NORM_BOUND`]).
 
 pub mod plot;
 pub mod scenario;
@@ -35,7 +37,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use crate::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M};
+pub use crate::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M, SPECTRAL_NORM_BOUND};
 
 /// Sizes of a study run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -198,24 +200,31 @@ fn mdn_features<const H: usize>(blob: &[u8], x: &DMatrix<f32>) -> Result<Vec<[f3
         .collect()
 }
 
-/// The MDN's novelty signals on the grid `x`: the feature density and the
-/// coreset distance, fitted on the scenario's training inputs.
-fn novelty_scores<const H: usize>(m: &ScenarioModels, x: &DMatrix<f32>) -> Result<(Vec<f64>, Vec<f64>)> {
-    let train_features = mdn_features::<H>(&m.mdn_blob, &m.data.x)?;
-    let density = crate::novelty::feature_density::<H, DENSITY_RANK, DENSITY_COMPONENTS>(&train_features, m.seed)?;
+/// The feature density of the blob's network, fitted on the training
+/// inputs `train`, scored on the grid `x`.
+fn density_scores<const H: usize>(blob: &[u8], train: &DMatrix<f32>, x: &DMatrix<f32>, seed: u64) -> Result<Vec<f64>> {
+    let train_features = mdn_features::<H>(blob, train)?;
+    let density = crate::novelty::feature_density::<H, DENSITY_RANK, DENSITY_COMPONENTS>(&train_features, seed)?;
+    mdn_features::<H>(blob, x)?
+        .iter()
+        .map(|h| density.score(h).map(f64::from).map_err(|e| anyhow::anyhow!("feature density: {e}")))
+        .collect()
+}
+
+/// The MDN's novelty signals on the grid `x`: the feature density, the
+/// coreset distance (both fitted on the scenario's training inputs) and the
+/// feature density of the spectrally normalised MDN.
+fn novelty_scores<const H: usize>(m: &ScenarioModels, x: &DMatrix<f32>) -> Result<[Vec<f64>; 3]> {
+    let density = density_scores::<H>(&m.mdn_blob, &m.data.x, x, m.seed)?;
+    let density_sn = density_scores::<H>(&m.sn_blob, &m.data.x, x, m.seed)?;
     let norm = &m.mdn.input_norm;
     let (mean, std) = ([norm.mean[0], norm.mean[1]], [norm.std[0], norm.std[1]]);
     let rows: Vec<[f32; 2]> = (0..m.data.x.nrows()).map(|r| [m.data.x[(r, 0)], m.data.x[(r, 1)]]).collect();
     let coreset = crate::novelty::coreset::<2, CORESET_ROWS>(&mean, &std, &rows)?;
-    let grid_features = mdn_features::<H>(&m.mdn_blob, x)?;
-    let density = grid_features
-        .iter()
-        .map(|h| density.score(h).map(f64::from).map_err(|e| anyhow::anyhow!("feature density: {e}")))
-        .collect::<Result<Vec<_>>>()?;
     let coreset = (0..x.nrows())
         .map(|r| coreset.distance_sq(&[x[(r, 0)], x[(r, 1)]]).map(f64::from).map_err(|e| anyhow::anyhow!("{e}")))
         .collect::<Result<Vec<_>>>()?;
-    Ok((density, coreset))
+    Ok([density, coreset, density_sn])
 }
 
 fn summarise(scenario: Scenario, eval: &GridEval, x: &DMatrix<f32>) -> Vec<MeasureRow> {
@@ -270,6 +279,8 @@ struct ScenarioModels {
     single_blob: Vec<u8>,
     /// Ensemble members 1.. (member 0 is `mdn_blob`).
     members: Vec<Vec<u8>>,
+    /// The MDN trained with spectral normalisation (the DDU variant).
+    sn_blob: Vec<u8>,
 }
 
 /// Every variance of one scenario's models over the grid.
@@ -289,6 +300,8 @@ struct ScenarioGrid {
     /// The MDN's novelty signals: feature density, coreset distance.
     density: Vec<f64>,
     coreset: Vec<f64>,
+    /// The feature density of the spectrally normalised MDN.
+    density_sn: Vec<f64>,
 }
 
 /// Element-wise sum of two variances.
@@ -307,9 +320,9 @@ struct Study<'a> {
 }
 
 impl Study<'_> {
-    /// Number of trainings in a run: three per scenario and the ensemble's
-    /// other members, two more weight decays.
-    const RUNS: usize = 3 * (3 + ENSEMBLE_M - 1) + 2;
+    /// Number of trainings in a run: per scenario three, the ensemble's
+    /// other members and the spectrally normalised MDN; two more weight decays.
+    const RUNS: usize = 3 * (3 + ENSEMBLE_M - 1 + 1) + 2;
 
     fn step(&mut self, what: &str) {
         self.run_no += 1;
@@ -364,7 +377,12 @@ impl Study<'_> {
             let t = train(self.arch(c.mixtures), &data, &self.train_config(member_seed, c.weight_decay, None));
             members.push(to_blob(&t, &format!("study {name} ensemble member {m}"), None)?);
         }
-        Ok(ScenarioModels { data, seed, mdn, single, mc, mdn_blob, single_blob, members })
+        self.step(&format!("{name}: MDN K = {}, spectral norm <= {SPECTRAL_NORM_BOUND}", c.mixtures));
+        let sn_config =
+            TrainConfig { spectral_norm: Some(SPECTRAL_NORM_BOUND), ..self.train_config(seed, c.weight_decay, None) };
+        let sn = train(self.arch(c.mixtures), &data, &sn_config);
+        let sn_blob = self.save(&sn, scenario, &format!("{name}_mdn_k{}_sn.blob", c.mixtures))?;
+        Ok(ScenarioModels { data, seed, mdn, single, mc, mdn_blob, single_blob, members, sn_blob })
     }
 
     /// The three models' variances over the grid.
@@ -385,12 +403,12 @@ impl Study<'_> {
         let ep: Vec<f64> = mcp.epistemic.iter().copied().collect();
         let al: Vec<f64> = mcp.aleatoric.iter().copied().collect();
         let ens = ensemble_epistemic(&comps, &m.members, &self.x_grid)?;
-        let (density, coreset) = match self.config.hidden[1] {
+        let [density, coreset, density_sn] = match self.config.hidden[1] {
             256 => novelty_scores::<256>(m, &self.x_grid)?,
             64 => novelty_scores::<64>(m, &self.x_grid)?,
             h => anyhow::bail!("the feature density is built for a last hidden layer of 64 or 256, not {h}"),
         };
-        Ok(ScenarioGrid { ex, un, comps, un1, comps1, ep, al, ens, density, coreset })
+        Ok(ScenarioGrid { ex, un, comps, un1, comps1, ep, al, ens, density, coreset, density_sn })
     }
 
     /// Each model's measures, as Table 1 compares them.
@@ -406,7 +424,11 @@ impl Study<'_> {
             },
             GridEval {
                 model: format!("MDN K={} novelty", self.config.mixtures),
-                measures: vec![("feature density", v.density.clone()), ("coreset distance", v.coreset.clone())],
+                measures: vec![
+                    ("feature density", v.density.clone()),
+                    ("coreset distance", v.coreset.clone()),
+                    ("feature density (SN)", v.density_sn.clone()),
+                ],
             },
             GridEval { model: format!("ensemble (M={ENSEMBLE_M})"), measures: vec![("epistemic", v.ens.clone())] },
             GridEval {
