@@ -65,7 +65,7 @@
 #define UALFD_DENSITY_WORDS 2311
 
 // Storage words of `ualfd_qdensity_t`: the integer feature density.
-#define UALFD_QDENSITY_WORDS 1223
+#define UALFD_QDENSITY_WORDS 2247
 
 // Storage words of `ualfd_controller_t`: the f32 controller.
 #define UALFD_CONTROLLER_WORDS 281
@@ -389,7 +389,7 @@ typedef struct {
 } ualfd_density_t;
 
 // Memory for one integer feature density, loaded by
-// `ualfd_qdensity_load` (9.6 KB).
+// `ualfd_qdensity_load` (18 KB).
 typedef struct {
   uint64_t _opaque[UALFD_QDENSITY_WORDS];
 } ualfd_qdensity_t;

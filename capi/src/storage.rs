@@ -32,7 +32,7 @@ pub const UALFD_QNET_WORDS: usize = 20617;
 /// Storage words of `ualfd_density_t`: the f32 feature density.
 pub const UALFD_DENSITY_WORDS: usize = 2311;
 /// Storage words of `ualfd_qdensity_t`: the integer feature density.
-pub const UALFD_QDENSITY_WORDS: usize = 1223;
+pub const UALFD_QDENSITY_WORDS: usize = 2247;
 /// Storage words of `ualfd_controller_t`: the f32 controller.
 pub const UALFD_CONTROLLER_WORDS: usize = 281;
 /// Storage words of `ualfd_qcontroller_t`: the integer controller.
@@ -60,7 +60,7 @@ pub struct ualfd_density_t {
 }
 
 /// Memory for one integer feature density, loaded by
-/// `ualfd_qdensity_load` (9.6 KB).
+/// `ualfd_qdensity_load` (18 KB).
 #[repr(C)]
 pub struct ualfd_qdensity_t {
     _opaque: [u64; UALFD_QDENSITY_WORDS],

@@ -27,6 +27,12 @@ pub enum Error {
     /// The computation overflowed: some mixture parameter or variance is not
     /// finite (only possible with extreme weights; see the crate docs).
     NonFiniteOutput,
+    /// Element `index` of a quantiser's input does not fit its fixed-point
+    /// format ([`crate::novelty::QFeatureDensity::quantise`]).
+    OutOfRange {
+        /// Position of the element.
+        index: usize,
+    },
 }
 
 impl fmt::Display for Error {
@@ -36,6 +42,7 @@ impl fmt::Display for Error {
                 write!(f, "input element {index} is NaN or infinite")
             }
             Error::NonFiniteOutput => write!(f, "the network produced a non-finite output"),
+            Error::OutOfRange { index } => write!(f, "element {index} does not fit its fixed-point format"),
             Error::BufferLength { buffer, expected, found } => {
                 write!(f, "the {buffer} buffer has length {found}, the network needs {expected}")
             }

@@ -145,11 +145,11 @@ static QCORESET: QCoreset<7, CORESET_ROWS> = match QCoreset::from_parts(QCoreset
 static QDENSITY: QFeatureDensity<256, DENSITY_RANK, DENSITY_COMPONENTS> =
     QFeatureDensity::from_parts(QFeatureDensityParts {
         mean: [0; 256],
-        basis: unit_rows_q15(),
+        basis: unit_rows_q30(),
         centres: [[0; DENSITY_RANK]; DENSITY_COMPONENTS],
-        precisions: [[1 << 12; DENSITY_RANK]; DENSITY_COMPONENTS],
+        precisions: [[1 << 8; DENSITY_RANK]; DENSITY_COMPONENTS],
         offsets: [0; DENSITY_COMPONENTS],
-        residual_precision: 1 << 12,
+        residual_precision: 1 << 8,
     });
 
 /// [`approaching_rows`] in Q10.
@@ -164,11 +164,11 @@ const fn approaching_rows_q10() -> [[i16; 7]; CORESET_ROWS] {
 }
 
 /// [`unit_rows`] in Q15.
-const fn unit_rows_q15() -> [[i16; 256]; DENSITY_RANK] {
+const fn unit_rows_q30() -> [[i32; 256]; DENSITY_RANK] {
     let mut rows = [[0; 256]; DENSITY_RANK];
     let mut i = 0;
     while i < DENSITY_RANK {
-        rows[i][i] = i16::MAX;
+        rows[i][i] = 1 << 30;
         i += 1;
     }
     rows

@@ -271,6 +271,24 @@ enum Command {
         #[arg(long)]
         reactive: bool,
     },
+    /// Fit the shipped network's feature density (the novelty gate's signal) in f32 and integers:
+    /// regenerates the demonstrations of pipeline seed --seed, checks that they are the network's
+    /// training data (its input normalisation, bit for bit), fits the density on the training
+    /// rows' last-layer features and calibrates each arithmetic's gate threshold at --percentile
+    /// of the validation rows; writes mdn_k10.density.blob and mdn_k10_fixed.density.blob beside
+    /// the network blobs (format MDNV v2, docs/blob-format.md).
+    Novelty {
+        /// Folder of mdn_k10.blob and mdn_k10_fixed.blob, where the density blobs are written
+        /// [default: models, looked up in the current folder and the folders above it].
+        #[arg(long, value_name = "DIR")]
+        models: Option<PathBuf>,
+        /// The pipeline seed the network was made with.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The gate thresholds: this percentile of ln(score) on the validation rows.
+        #[arg(long, default_value_t = 99.0)]
+        percentile: f64,
+    },
     /// Fault-injection campaign: UALfD and Safe Mode on the same episodes under each sensor fault
     /// (NaN dropout, stuck-at, bias, noise, out-of-range, lost frames) and a corrupt or missing
     /// blob at start-up; writes a table of collisions, time in safe mode, NaN commands and reasons.
@@ -365,6 +383,48 @@ fn faults(blob: &Option<PathBuf>, out: &Path, episodes: usize, seed: u64) -> Res
     ))
 }
 
+fn novelty(models: &Option<PathBuf>, seed: u64, percentile: f64) -> Result<()> {
+    let dir = shipped(models, SHIPPED_MODELS, "--models DIR")?;
+    let start = Instant::now();
+    let read = |f: &str| std::fs::read(dir.join(f)).with_context(|| format!("cannot read {}", dir.join(f).display()));
+    let mut net = Box::new(mdn_core::PaperNetwork::zeroed());
+    net.load_into(&read("mdn_k10.blob")?)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("mdn_k10.blob").display()))?;
+    let mut qnet = Box::new(mdn_core::fixed::QPaperNetwork::zeroed());
+    qnet.load_into(&read("mdn_k10_fixed.blob")?)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("mdn_k10_fixed.blob").display()))?;
+    let fitted = crate::novelty_blobs::fit(&net, &qnet, seed, percentile, true)?;
+    let write = |f: &str, bytes: &[u8]| -> Result<()> {
+        let path = dir.join(f);
+        let partial = dir.join(format!(".{f}.partial-{}", std::process::id()));
+        std::fs::write(&partial, bytes)
+            .and_then(|()| std::fs::rename(&partial, &path))
+            .with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("mdn_k10.density.blob", &fitted.f32_blob)?;
+    write("mdn_k10_fixed.density.blob", &fitted.fixed_blob)?;
+    let [t, tq] = fitted.ln_thresholds;
+    let [fit_rows, val_rows] = fitted.rows;
+    say(&format!(
+        "fitted on {fit_rows} training rows; thresholds at p{percentile} of {val_rows} validation rows: \
+         ln(score) > {t:.4} (f32, {} rows over), > {tq:.4} (integer, {} over; {} over both); against the exact \
+         score on the same features, f32 errs by {:.1e} of the score (median; largest {:.1e}), the integers by \
+         {:.1e} (largest {:.1e}); wrote \
+         mdn_k10.density.blob ({} bytes) and mdn_k10_fixed.density.blob ({} bytes) to {} in {:.1} s",
+        fitted.over[0],
+        fitted.over[1],
+        fitted.over_both,
+        fitted.arithmetic_error[0][0],
+        fitted.arithmetic_error[0][1],
+        fitted.arithmetic_error[1][0],
+        fitted.arithmetic_error[1][1],
+        fitted.f32_blob.len(),
+        fitted.fixed_blob.len(),
+        dir.display(),
+        start.elapsed().as_secs_f64()
+    ))
+}
+
 /// Runs the command line in `std::env::args`; the exit code is 0 on
 /// success, 1 on an error (printed to stderr) and 2 on a usage error.
 pub fn main() -> ExitCode {
@@ -415,6 +475,7 @@ pub fn main() -> ExitCode {
             Ok(())
         })(),
         Command::Faults { blob, out, episodes, seed } => faults(blob, out, *episodes, *seed),
+        Command::Novelty { models, seed, percentile } => novelty(models, *seed, *percentile),
         Command::Study { out, family, training_seeds, traffic_seed, run: RunArgs { traffic, replay, episodes } } => {
             (|| {
                 use crate::study;

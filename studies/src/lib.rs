@@ -20,6 +20,7 @@ pub mod cli;
 pub mod eval;
 pub mod faults;
 pub mod nearest;
+pub mod novelty_blobs;
 pub mod pipeline;
 pub mod plot;
 pub mod seeds;

@@ -6,7 +6,6 @@
 #![allow(unsafe_code)]
 
 use mdn_core::ensemble;
-use mdn_core::novelty::QFeatureDensity;
 use mdn_core::Network;
 use std::mem::MaybeUninit;
 use ualfd_capi::*;
@@ -18,6 +17,8 @@ use ualfd_test_vectors::replay_words::{frame_of, integer_tick};
 const BLOB: &[u8] = include_bytes!("../../models/mdn_k10.blob");
 const QBLOB: &[u8] = include_bytes!("../../models/mdn_k10_fixed.blob");
 const TEXT: &str = include_str!("../golden/replay.txt");
+const DENSITY: &[u8] = include_bytes!("../../models/mdn_k10.density.blob");
+const QDENSITY: &[u8] = include_bytes!("../../models/mdn_k10_fixed.density.blob");
 
 /// A `'static` storage of type `T` (leaked: the controllers borrow it for
 /// the rest of the test, as a C `static` would be).
@@ -109,11 +110,11 @@ fn rows() -> Vec<[f32; 7]> {
 #[test]
 fn a_density_controller_ticks_as_the_rust_one_and_its_gate_fires() {
     let n = net();
-    let density =
-        mdn_train::novelty::feature_density::<256, 16, 8>(&mdn_train::novelty::features(&*n, &rows()), 3).unwrap();
+    // The shipped densities, written again without their thresholds (a NULL gate is then refused).
+    let density = Box::new(Density::from_blob(DENSITY).unwrap().with_ln_threshold(None));
     let mut bytes = vec![0; density.blob_len().unwrap()];
     density.write_blob(n.meta().data_hash, "test", &mut bytes).unwrap();
-    let qdensity = QFeatureDensity::from_parts(QFeatureDensity::quantise(&density.to_parts()).unwrap());
+    let qdensity = QDensity::from_blob(QDENSITY).unwrap().with_ln_threshold(None);
     let mut qbytes = vec![0; qdensity.blob_len().unwrap()];
     qdensity.write_blob(0, "test", &mut qbytes).unwrap();
 
@@ -303,4 +304,44 @@ fn an_ensemble_loads_whole_or_not_at_all_and_ticks_as_the_rust_one() {
         assert!(explained_sum > 0.0);
     }
     let _ = ensemble::MAX_MEMBERS;
+}
+
+#[test]
+fn the_shipped_densities_gate_alike_in_both_arithmetics() {
+    let d = Density::from_blob(DENSITY).unwrap();
+    let q = QDensity::from_blob(QDENSITY).unwrap();
+    let (t, tq) = (d.ln_threshold().unwrap(), q.ln_threshold().unwrap());
+    // Each arithmetic's own p99, within a few hundredths of each other.
+    assert!(t.is_finite() && (t - tq).abs() < 0.1, "{t} {tq}");
+    let hash = mdn_core::novelty::blob::NoveltyBlob::parse(DENSITY).unwrap().header().data_hash;
+    assert_eq!(hash, net().meta().data_hash);
+
+    let (cnet, cq) = (storage::<ualfd_net_t>(), storage::<ualfd_qnet_t>());
+    let (cd, cqd) = (storage::<ualfd_density_t>(), storage::<ualfd_qdensity_t>());
+    let (ctrl, qctrl) = (storage::<ualfd_controller_t>(), storage::<ualfd_qcontroller_t>());
+    let null = std::ptr::null_mut();
+    // SAFETY: valid storages and blobs; the controllers' storages outlive them.
+    unsafe {
+        assert_eq!(ualfd_net_load(cnet, BLOB.as_ptr(), BLOB.len(), null), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_qnet_load(cq, QBLOB.as_ptr(), QBLOB.len(), null), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_density_load(cd, DENSITY.as_ptr(), DENSITY.len(), null), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_qdensity_load(cqd, QDENSITY.as_ptr(), QDENSITY.len(), null), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_controller_init_density(ctrl, cnet, cd, std::ptr::null(), null), ualfd_status_t::UALFD_OK);
+        assert_eq!(ualfd_qcontroller_init_density(qctrl, cq, cqd, std::ptr::null(), null), ualfd_status_t::UALFD_OK);
+    }
+    let (mut same, mut all) = (0, 0);
+    for f in frames() {
+        let cf = f.as_ref().map(c_frame);
+        let fp = cf.as_ref().map_or(std::ptr::null(), |c| c as *const _);
+        let mut out = MaybeUninit::<ualfd_telemetry_t>::zeroed();
+        // SAFETY: initialised controllers, valid frames and outputs.
+        let (t, qt) = unsafe {
+            assert_eq!(ualfd_controller_tick(ctrl, fp, out.as_mut_ptr(), null), ualfd_status_t::UALFD_OK);
+            (out.assume_init(), c_qtick(qctrl, f.as_ref()))
+        };
+        same += usize::from(t.mode == qt.mode);
+        all += 1;
+    }
+    // The replay's drive is in distribution: the arithmetics agree on (nearly) every tick.
+    assert!(same * 100 >= all * 95, "the f32 and integer density gates agree in {same} of {all} ticks");
 }

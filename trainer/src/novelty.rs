@@ -127,6 +127,32 @@ pub fn features<const IN: usize, const H1: usize, const H2: usize, const K: usiz
     rows.iter().filter_map(|x| net.evaluate(x, &mut scratch).ok().map(|_| *scratch.features())).collect()
 }
 
+/// The feature density's score of `h` computed exactly (f64, no
+/// cancellation beyond f64's): the reference both arithmetics are checked
+/// against, since the f32 score itself loses digits when `‖u‖²` and `Σ y²`
+/// nearly cancel, as they do on a trained network's nearly degenerate last
+/// layer.
+pub fn exact_density_score<const H: usize, const R: usize, const C: usize>(
+    p: &mdn_core::novelty::FeatureDensityParts<H, R, C>,
+    h: &[f32; H],
+) -> f64 {
+    let u: Vec<f64> = h.iter().zip(&p.mean).map(|(&h, &m)| f64::from(h) - f64::from(m)).collect();
+    let y: Vec<f64> = p.basis.iter().map(|w| w.iter().zip(&u).map(|(&w, u)| f64::from(w) * u).sum()).collect();
+    let norm: f64 = u.iter().map(|u| u * u).sum();
+    let residual = (norm - y.iter().map(|y| y * y).sum::<f64>()).max(0.0);
+    let best = p
+        .centres
+        .iter()
+        .zip(&p.precisions)
+        .zip(&p.offsets)
+        .map(|((m, q), &o)| {
+            y.iter().zip(m).zip(q).map(|((y, &m), &q)| f64::from(q) * (y - f64::from(m)).powi(2)).sum::<f64>()
+                + f64::from(o)
+        })
+        .fold(f64::INFINITY, f64::min);
+    best + f64::from(p.residual_precision) * residual
+}
+
 /// Fits the feature density: the top `R` principal directions of
 /// `features`, the residual's variance, and a `C`-component diagonal
 /// Gaussian mixture of the projections by EM (k-means++ start from `seed`).

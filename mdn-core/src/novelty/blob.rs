@@ -149,6 +149,7 @@ impl NoveltyHeader {
 #[derive(Clone, Copy, Debug)]
 pub struct NoveltyBlob<'a> {
     header: NoveltyHeader,
+    version: u16,
     payload: &'a [u8],
 }
 
@@ -196,12 +197,17 @@ impl<'a> NoveltyBlob<'a> {
         let words = header.payload_words().ok_or(Field::NoveltySizes { sizes: header.sizes, max: MAX_NOVELTY_SIZE })?;
         let header_len = bytes.len().saturating_sub(rest.len());
         let payload = checked_payload(bytes, header_len, words.saturating_mul(4))?;
-        Ok(NoveltyBlob { header, payload })
+        Ok(NoveltyBlob { header, version: wire.version, payload })
     }
 
     /// The decoded header.
     pub fn header(&self) -> &NoveltyHeader {
         &self.header
+    }
+
+    /// The blob's format version (1 or 2).
+    pub fn version(&self) -> u16 {
+        self.version
     }
 
     /// The payload's words, in order.

@@ -5,58 +5,70 @@ use crate::error::Error;
 use crate::fixed::Q_VAR;
 use crate::novelty::FeatureDensityParts;
 
-/// Fraction bits of the precisions (`1/variance`).
-pub const Q_PRECISION: u32 = 12;
+/// Fraction bits of the precisions (`1/variance`): Q8, so that a `u32`
+/// holds precisions up to 2^24 (a residual variance down to 6·10⁻⁸ in
+/// feature units, as a trained network's nearly degenerate last layer has:
+/// the shipped one needs 6·10⁶).
+pub const Q_PRECISION: u32 = 8;
 /// Fraction bits of the score ([`QFeatureDensity::score`]).
 pub const Q_SCORE: u32 = 16;
+/// A Q32 square times a Q8 precision, back to the score's Q16.
+const TERM_SHIFT: u32 = 32 + Q_PRECISION - Q_SCORE;
 
 /// The parts of a [`QFeatureDensity`]: plain data, checked by
 /// [`QFeatureDensity::from_parts`].
 ///
 /// | field | type | format |
 /// |---|---|---|
-/// | `mean`, `basis` | `i16` | Q15 (the features' format; a basis entry of 1.0 saturates to 32 767) |
-/// | `centres` | `i32` | Q15 |
-/// | `precisions`, `residual_precision` | `u32` | Q12 (`1/variance`; up to 2^20) |
+/// | `mean` | `i16` | Q15 (the features' format) |
+/// | `basis` | `i32` | Q30 (a trained network's last layer is nearly degenerate: the residual's precision reaches 10⁶–10⁷, and a Q15 basis, orthonormal only to 2⁻¹⁶, would leave an error of that size times 10⁻⁴ in the residual) |
+/// | `centres` | `i32` | Q24 (the projections' format) |
+/// | `precisions`, `residual_precision` | `u32` | Q8 (`1/variance`; up to 2^24) |
 /// | `offsets` | `u32` | Q16 ([`Q_SCORE`]) |
 #[derive(Clone, Debug, PartialEq)]
 pub struct QFeatureDensityParts<const H: usize, const R: usize, const C: usize> {
     /// Mean of the training features, Q15.
     pub mean: [i16; H],
-    /// The principal directions, Q15.
-    pub basis: [[i16; H]; R],
-    /// Component means in the projected space, Q15.
+    /// The principal directions, Q30.
+    pub basis: [[i32; H]; R],
+    /// Component means in the projected space, Q24.
     pub centres: [[i32; R]; C],
-    /// Component precisions, Q12.
+    /// Component precisions, Q8.
     pub precisions: [[u32; R]; C],
     /// Component offsets, Q16.
     pub offsets: [u32; C],
-    /// The residual's precision, Q12.
+    /// The residual's precision, Q8.
     pub residual_precision: u32,
 }
 
 /// [`FeatureDensity`](crate::novelty::FeatureDensity)'s score in integers,
 /// on the integer network's features ([`QScratch::features`](crate::fixed::QScratch::features)):
-/// the same formula, every product exact in `i64`, every shift rounding half
-/// up and every sum saturating.
+/// the same formula, every product exact in 64 bits, every shift rounding
+/// half up and every sum saturating.
 ///
-/// Arithmetic: `u = h − μ` (Q15, `|u| < 2^16`); `y_r = round(Σ_j w_rj u_j / 2^15)`
-/// (Q15); `‖u‖²` and `Σ y_r²` in Q30; per component
-/// `Σ_r p_cr · round((y_r − m_cr)² / 2^14)` (Q28) rounded to Q16, plus the offset;
-/// the residual `max(0, ‖u‖² − Σ y²)` likewise. The error against the f32
-/// score of the same parts is stated and tested on random features
-/// (`q_feature_density::tests`): within `10⁻³` of the score plus `0.02`.
+/// Arithmetic: `u = h − μ` (Q15, `|u| < 2^16`); `‖u‖²` in Q30;
+/// `y_r = Σ_j w_rj u_j` (Q45 sums, exact for `H ≤ 2^16`), rounded to Q30
+/// for `Σ y_r²` (Q60, in `u128`) and to Q24 for the components; per component
+/// `Σ_r p_cr · round((y_r − m_cr)² / 2^16)` (Q32 squares times Q8 precisions:
+/// Q40), rounded to Q16, plus the offset; the residual `max(0, ‖u‖² − Σ y²)`
+/// (Q60, rounded to Q32) times its precision likewise. A score from about 2^24 (ln 16.6) on saturates: far above
+/// any calibrated threshold, so a saturated score always gates.
+///
+/// Errors against the exact score (f64) of the same parts, stated and tested
+/// (`q_feature_density::tests`): within `10⁻³` of the score plus `0.02` on
+/// random densities, and within `10⁻³` of the score plus `0.1` on a nearly
+/// degenerate one like a trained network's (residual precision 4·10⁶).
 ///
 /// ```
 /// use mdn_core::novelty::{QFeatureDensity, QFeatureDensityParts, Q_SCORE};
 /// // Two features, one direction (the first axis), one unit component at 0.
 /// let parts = QFeatureDensityParts {
 ///     mean: [0; 2],
-///     basis: [[32767, 0]],
+///     basis: [[1 << 30, 0]],
 ///     centres: [[0]],
-///     precisions: [[1 << 12]],
+///     precisions: [[1 << 8]],
 ///     offsets: [0],
-///     residual_precision: 4 << 12,
+///     residual_precision: 4 << 8,
 /// };
 /// let d = QFeatureDensity::from_parts(parts);
 /// // h = (0, 0.5): off the subspace, 0.25 · 4 = 1.0.
@@ -77,7 +89,7 @@ fn round_down(x: u64, s: u32) -> u64 {
 
 impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     /// Bytes of flash its values take.
-    pub const BYTES: usize = 2 * H + 2 * R * H + 8 * R * C + 4 * C + 4;
+    pub const BYTES: usize = 2 * H + 4 * R * H + 8 * R * C + 4 * C + 4;
 
     /// The density of `parts`. Every integer value is admissible (the
     /// arithmetic saturates); the sizes are checked at compile time: `H` at
@@ -96,12 +108,16 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     }
 
     /// The parts of the f32 density `p`, quantised (a floating-point
-    /// operation, for the host): Q15 values saturate to `i16`, precisions to
-    /// `u32` Q12, offsets to `u32` Q16; all round to nearest.
+    /// operation, for the host): the mean to `i16` Q15, the basis to `i32`
+    /// Q30 (an entry of ±1.0 saturates to ±(2^31 − 1) / 2), centres to `i32`
+    /// Q24, precisions to `u32` Q8, offsets to `u32` Q16; all round to
+    /// nearest.
     ///
     /// # Errors
-    /// [`Error::NonFiniteInput`] if a value is NaN or ±∞ (its position over
-    /// the fields in declaration order).
+    /// [`Error::NonFiniteInput`] if a value is NaN or ±∞,
+    /// [`Error::OutOfRange`] if a precision or offset does not fit its `u32`
+    /// (a precision above 2^24, an offset above 2^16): never a silent
+    /// saturation. Positions count over the fields in declaration order.
     pub fn quantise(p: &FeatureDensityParts<H, R, C>) -> Result<QFeatureDensityParts<H, R, C>, Error> {
         let all = p
             .mean
@@ -114,13 +130,31 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
         if let Some(index) = all.clone().position(|v| !v.is_finite()) {
             return Err(Error::NonFiniteInput { index });
         }
+        // Precisions, offsets and the residual's precision: the last fields.
+        let first_unsigned = H.saturating_add(R.saturating_mul(H)).saturating_add(R.saturating_mul(C));
+        let unsigned_q = |i: usize| {
+            let offsets = first_unsigned.saturating_add(R.saturating_mul(C));
+            if (offsets..offsets.saturating_add(C)).contains(&i) {
+                Q_SCORE
+            } else {
+                Q_PRECISION
+            }
+        };
+        let too_large = all
+            .enumerate()
+            .skip(first_unsigned)
+            .find(|&(i, &v)| libm::round(f64::from(v) * f64::from(1u32 << unsigned_q(i))) > f64::from(u32::MAX));
+        if let Some((index, _)) = too_large {
+            return Err(Error::OutOfRange { index });
+        }
         let q15 = |v: f32| libm::roundf(v * 32768.0).clamp(-32768.0, 32767.0) as i16;
+        let signed = |v: f32, q: u32| libm::round(f64::from(v) * f64::from(1u32 << q)).clamp(-2.147e9, 2.147e9) as i32;
         let unsigned =
             |v: f32, q: u32| libm::round(f64::from(v) * f64::from(1u32 << q)).clamp(0.0, 4_294_967_295.0) as u32;
         Ok(QFeatureDensityParts {
             mean: p.mean.map(q15),
-            basis: p.basis.map(|r| r.map(q15)),
-            centres: p.centres.map(|c| c.map(|v| libm::round(f64::from(v) * 32768.0).clamp(-2e9, 2e9) as i32)),
+            basis: p.basis.map(|r| r.map(|v| signed(v, 30))),
+            centres: p.centres.map(|c| c.map(|v| signed(v, 24))),
             precisions: p.precisions.map(|c| c.map(|v| unsigned(v, Q_PRECISION))),
             offsets: p.offsets.map(|v| unsigned(v, Q_SCORE)),
             residual_precision: unsigned(p.residual_precision, Q_PRECISION),
@@ -128,7 +162,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     }
 
     /// The score of the features `h` (Q15, the integer network's last hidden
-    /// layer), in Q16 ([`Q_SCORE`]); larger: rarer. Saturates at `u64::MAX`.
+    /// layer), in Q16 ([`Q_SCORE`]); larger: rarer. Saturating (see the type).
     pub fn score(&self, h: &[i16; H]) -> u64 {
         let p = &self.parts;
         let mut u = [0i32; H];
@@ -139,31 +173,36 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
             norm = norm.saturating_add(sq);
         }
         let mut y = [0i64; R];
-        let mut projected = 0u64; // Q30
+        let mut projected = 0u128; // Q60
         for (y, row) in y.iter_mut().zip(&p.basis) {
-            let mut acc = 0i64; // Q30, |·| < H · 2^31
+            let mut acc = 0i64; // Q45, |·| < H · 2^46 ≤ 2^62
             for (&w, &u) in row.iter().zip(&u) {
                 acc = acc.wrapping_add(i64::from(w).wrapping_mul(i64::from(u)));
             }
-            // Round half up to Q15.
-            *y = acc.saturating_add(1 << 14) >> 15;
-            projected = projected.saturating_add(y.unsigned_abs().saturating_mul(y.unsigned_abs()));
+            // Round half up to Q30 for the residual (|y| < 2^47: its square
+            // is exact in u128), and on to Q24 for the components.
+            let fine = acc.saturating_add(1 << 14) >> 15;
+            let sq = u128::from(fine.unsigned_abs());
+            projected = projected.saturating_add(sq.saturating_mul(sq));
+            *y = fine.saturating_add(1 << 5) >> 6;
         }
         let mut best = u64::MAX;
         for ((centre, precision), &offset) in p.centres.iter().zip(&p.precisions).zip(&p.offsets) {
-            let mut s = 0u64; // Q28
+            let mut s = 0u64; // Q40
             for ((&y, &m), &q) in y.iter().zip(centre).zip(precision) {
                 let d = y.saturating_sub(i64::from(m)).unsigned_abs();
-                let d2 = round_down(d.saturating_mul(d), 14); // Q16
+                let d2 = round_down(d.saturating_mul(d), 16); // Q32
                 s = s.saturating_add(d2.saturating_mul(u64::from(q)));
             }
-            let s = round_down(s, Q_PRECISION).saturating_add(u64::from(offset));
+            let s = round_down(s, TERM_SHIFT).saturating_add(u64::from(offset));
             if s < best {
                 best = s;
             }
         }
-        let residual = round_down(norm.saturating_sub(projected), 14); // Q16
-        let r = round_down(residual.saturating_mul(u64::from(p.residual_precision)), Q_PRECISION);
+        // ‖u‖² in Q60, less the projections' part: the residual, in Q32.
+        let residual = (u128::from(norm) << 30).saturating_sub(projected).saturating_add(1 << 27) >> 28;
+        let residual = u64::try_from(residual).unwrap_or(u64::MAX);
+        let r = round_down(residual.saturating_mul(u64::from(p.residual_precision)), TERM_SHIFT);
         best.saturating_add(r)
     }
 
@@ -221,14 +260,85 @@ mod tests {
             for _ in 0..50 {
                 let h: [f32; 32] = core::array::from_fn(|_| rng.uniform(-0.99, 0.99));
                 let hq = h.map(|v| libm::roundf(v * 32768.0) as i16);
-                // The f32 score of the features the integers see.
-                let want = f64::from(f.score(&hq.map(|v| f32::from(v) / 32768.0)).unwrap());
+                // The exact score of the features the integers see.
+                let want = exact(&p, &hq.map(|v| f64::from(v) / 32768.0));
+                let _ = &f;
                 let got = q.score(&hq) as f64 / 65536.0;
                 let err = (got - want).abs() / (1e-3 * want + 0.02);
                 worst = worst.max(err);
             }
         }
         assert!(worst <= 1.0, "error {worst} of the bound 1e-3 · score + 0.02");
+    }
+
+    /// The exact score (f64) of the f32 parts `p` on the features `h`.
+    fn exact<const H: usize, const R: usize, const C: usize>(p: &FeatureDensityParts<H, R, C>, h: &[f64; H]) -> f64 {
+        let u: Vec<f64> = h.iter().zip(&p.mean).map(|(h, &m)| h - f64::from(m)).collect();
+        let y: Vec<f64> = p.basis.iter().map(|w| w.iter().zip(&u).map(|(&w, u)| f64::from(w) * u).sum()).collect();
+        let norm: f64 = u.iter().map(|u| u * u).sum();
+        let residual = (norm - y.iter().map(|y| y * y).sum::<f64>()).max(0.0);
+        let best = (0..C)
+            .map(|c| {
+                let s: f64 =
+                    (0..R).map(|r| f64::from(p.precisions[c][r]) * (y[r] - f64::from(p.centres[c][r])).powi(2)).sum();
+                s + f64::from(p.offsets[c])
+            })
+            .fold(f64::INFINITY, f64::min);
+        best + f64::from(p.residual_precision) * residual
+    }
+
+    #[test]
+    fn a_nearly_degenerate_density_scores_as_the_exact_one() {
+        // As a trained network's last layer: the features live in 4 of 64
+        // directions up to a residual of variance 2.5e-7 (precision 4e6), the
+        // components are narrow (precisions up to 6e6).
+        let mut rng = SplitMix64(17);
+        let mut basis = [[0.0f32; 64]; 4];
+        for (r, row) in basis.iter_mut().enumerate() {
+            for j in 0..16 {
+                row[r * 16 + j] = if rng.unit() < 0.5 { -0.25 } else { 0.25 };
+            }
+        }
+        let p = FeatureDensityParts::<64, 4, 3> {
+            mean: core::array::from_fn(|_| rng.uniform(-0.5, 0.5)),
+            basis,
+            centres: core::array::from_fn(|_| core::array::from_fn(|_| rng.uniform(-1.0, 1.0))),
+            precisions: core::array::from_fn(|_| core::array::from_fn(|_| rng.uniform(1.0, 6e6))),
+            offsets: core::array::from_fn(|_| rng.uniform(0.0, 60.0)),
+            residual_precision: 4e6,
+        };
+        let qp = QFeatureDensity::quantise(&p).unwrap();
+        let q = QFeatureDensity::from_parts(qp.clone());
+        // The quantised parts, back in reals: what the integer arithmetic computes on.
+        let back = FeatureDensityParts::<64, 4, 3> {
+            mean: qp.mean.map(|v| f32::from(v) / 32768.0),
+            basis: qp.basis.map(|r| r.map(|v| (f64::from(v) / f64::from(1u32 << 30)) as f32)),
+            centres: qp.centres.map(|r| r.map(|v| (f64::from(v) / f64::from(1u32 << 24)) as f32)),
+            precisions: qp.precisions.map(|r| r.map(|v| (f64::from(v) / 256.0) as f32)),
+            offsets: qp.offsets.map(|v| (f64::from(v) / 65536.0) as f32),
+            residual_precision: (f64::from(qp.residual_precision) / 256.0) as f32,
+        };
+        let (mut worst, mut worst_total) = (0.0f64, 0.0f64);
+        for _ in 0..200 {
+            // A point near a component: its projection plus a small residual.
+            let c = &p.centres[(rng.unit() * 3.0) as usize % 3];
+            let h: [f32; 64] = core::array::from_fn(|j| {
+                let along: f32 = (0..4).map(|r| p.basis[r][j] * (c[r] + rng.uniform(-1e-3, 1e-3))).sum();
+                (p.mean[j] + along + rng.uniform(-5e-4, 5e-4)).clamp(-0.99, 0.99)
+            });
+            let hq = h.map(|v| libm::roundf(v * 32768.0) as i16);
+            let hf = hq.map(|v| f64::from(v) / 32768.0);
+            let got = q.score(&hq) as f64 / 65536.0;
+            // The arithmetic: against the exact score of the parts it holds.
+            let want = exact(&back, &hf);
+            worst = worst.max((got - want).abs() / (1e-3 * want + 0.1));
+            // In all: against the exact score of the f32 parts (the mean's
+            // Q15 rounding, the features' format, dominates).
+            let want = exact(&p, &hf);
+            worst_total = worst_total.max((got - want).abs() / (3e-2 * want + 0.1));
+        }
+        assert!(worst <= 1.0, "arithmetic error {worst} of the bound 1e-3 · score + 0.1");
+        assert!(worst_total <= 1.0, "error {worst_total} of the bound 3e-2 · score + 0.1");
     }
 
     #[test]

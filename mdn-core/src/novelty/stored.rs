@@ -248,7 +248,7 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
         p.mean
             .iter()
             .map(wide)
-            .chain(p.basis.as_flattened().iter().map(wide))
+            .chain(p.basis.as_flattened().iter().map(|&v| v as u32))
             .chain(p.centres.as_flattened().iter().map(|&v| v as u32))
             .chain(p.precisions.as_flattened().iter().copied())
             .chain(p.offsets.iter().copied())
@@ -285,21 +285,26 @@ impl<const H: usize, const R: usize, const C: usize> QFeatureDensity<H, R, C> {
     ///
     /// # Errors
     /// As [`FeatureDensity::load_into`], with [`Field::NoveltyWord`] for a
-    /// mean or basis value outside `i16`.
+    /// mean value outside `i16`, and [`BlobError::UnsupportedVersion`] for a
+    /// version-1 blob (its integer density had a Q15 basis, Q15 centres and
+    /// Q12 precisions: an arithmetic too coarse for a trained network's
+    /// density, never shipped).
     pub fn load_into(&mut self, bytes: &[u8]) -> Result<(), BlobError> {
         let b = NoveltyBlob::parse(bytes)?;
+        if b.version() == blob::NOVELTY_FORMAT_VERSION_1 {
+            return Err(BlobError::UnsupportedVersion { found: blob::NOVELTY_FORMAT_VERSION_1 });
+        }
         let words = || words_of(&b, SignalKind::QFeatureDensity, density_sizes(H, R, C));
-        let narrow = H.saturating_add(R.saturating_mul(H));
-        let (mut w, mut i) = (words()?.take(narrow), 0usize);
-        while i < narrow {
+        let (mut w, mut i) = (words()?.take(H), 0usize);
+        while i < H {
             next_i16(&mut w, &mut i)?;
         }
         let (mut w, mut i) = (words()?, 0usize);
         let p = &mut self.parts;
-        for v in p.mean.iter_mut().chain(p.basis.as_flattened_mut()) {
+        for v in p.mean.iter_mut() {
             *v = next_i16(&mut w, &mut i)?;
         }
-        for v in p.centres.as_flattened_mut() {
+        for v in p.basis.as_flattened_mut().iter_mut().chain(p.centres.as_flattened_mut()) {
             *v = next(&mut w, &mut i)? as i32;
         }
         for v in p.precisions.as_flattened_mut().iter_mut().chain(p.offsets.iter_mut()) {
@@ -459,13 +464,13 @@ mod tests {
 
         let [qa, qb] = [a, b].map(|d| QFeatureDensity::from_parts(QFeatureDensity::quantise(&d.to_parts()).unwrap()));
         let header = qb.blob_header(0, "");
-        let words: Vec<u32> = qb.words().enumerate().map(|(i, w)| if i == 9 { 40_000 } else { w }).collect();
+        let words: Vec<u32> = qb.words().enumerate().map(|(i, w)| if i == 3 { 40_000 } else { w }).collect();
         let mut bytes = vec![0u8; blob::encoded_len(&header).unwrap()];
         blob::write(&header, words, &mut bytes).unwrap();
         let mut qloaded = qa.clone();
         assert_eq!(
             qloaded.load_into(&bytes),
-            Err(BlobError::InvalidField(Field::NoveltyWord { index: 9, word: 40_000 }))
+            Err(BlobError::InvalidField(Field::NoveltyWord { index: 3, word: 40_000 }))
         );
         assert_eq!(qloaded, qa);
         assert_eq!(QFeatureDensity::<6, 2, 3>::zeroed().score(&[7; 6]), 0);
