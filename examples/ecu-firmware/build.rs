@@ -19,6 +19,22 @@ fn main() {
         mdn_core::codegen::write_qexpr(&net, &mut src).unwrap();
     }
     fs::write(out.join("net.rs"), src).unwrap();
+    // `--features novelty`: the shipped feature density, validated and in flash too.
+    let density =
+        if hard_float { "../../models/mdn_k10.density.blob" } else { "../../models/mdn_k10_fixed.density.blob" };
+    let bytes = fs::read(density).unwrap();
+    let mut src = String::new();
+    if hard_float {
+        let d = Box::new(mdn_core::novelty::FeatureDensity::<256, 16, 8>::from_blob(&bytes).expect("valid density"));
+        assert!(d.ln_threshold().is_some(), "{density} has no calibrated threshold");
+        mdn_core::codegen::write_density_expr(&d, &mut src).unwrap();
+    } else {
+        let d = Box::new(mdn_core::novelty::QFeatureDensity::<256, 16, 8>::from_blob(&bytes).expect("valid density"));
+        assert!(d.ln_threshold().is_some(), "{density} has no calibrated threshold");
+        mdn_core::codegen::write_qdensity_expr(&d, &mut src).unwrap();
+    }
+    fs::write(out.join("density.rs"), src).unwrap();
+    println!("cargo:rerun-if-changed={density}");
     // The same blob for path (b)'s include_bytes!, and the linker script.
     println!("cargo:rustc-env=NET_BLOB={}", fs::canonicalize(blob).unwrap().display());
     println!("cargo:rerun-if-changed={blob}");

@@ -7,7 +7,9 @@
 //! expression builds it with the `const fn` [`Network::from_parts`], whose
 //! error stops the build):
 //! `static NET: mdn_core::Network<7, 256, 256, 10, 2> = include!(concat!(env!("OUT_DIR"), "/model.rs"));`.
-//! [`write_qexpr`] does the same for a fixed-point network.
+//! [`write_qexpr`] does the same for a fixed-point network,
+//! [`write_density_expr`] and [`write_qdensity_expr`] for a feature density
+//! (with its calibrated threshold).
 //!
 //! Every float is written with Rust's shortest round-trip formatting, so the
 //! static holds exactly the blob's bits.
@@ -158,4 +160,72 @@ pub fn write_qexpr<W: Write, const IN: usize, const H1: usize, const H2: usize, 
     }
     meta(w, &p.meta)?;
     w.write_str("}) {\nOk(net) => net,\nErr(_) => panic!(\"the network does not pass mdn-core's checks\"),\n}\n")
+}
+
+/// `.with_ln_threshold(Some(t))` for a signal with a calibrated threshold.
+fn threshold<W: Write>(w: &mut W, t: Option<f32>) -> fmt::Result {
+    match t {
+        Some(t) => write!(w, ".with_ln_threshold(Some({t:?}f32))"),
+        None => Ok(()),
+    }
+}
+
+/// Writes a feature density as a
+/// `::mdn_core::novelty::FeatureDensity::from_parts(..)` expression with its
+/// calibrated threshold, for a flash `static` like [`write_expr`].
+///
+/// ```
+/// use mdn_core::codegen;
+/// use mdn_core::novelty::{FeatureDensity, FeatureDensityParts};
+/// let d = FeatureDensity::<2, 1, 1>::from_parts(FeatureDensityParts {
+///     mean: [0.5, 0.0],
+///     basis: [[1.0, 0.0]],
+///     centres: [[0.25]],
+///     precisions: [[4.0]],
+///     offsets: [0.0],
+///     residual_precision: 2.0,
+/// })?
+/// .with_ln_threshold(Some(1.5));
+/// let mut src = String::new();
+/// codegen::write_density_expr(&d, &mut src)?;
+/// assert!(src.contains("mean: [0.5,0.0,],") && src.contains(".with_ln_threshold(Some(1.5f32))"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+/// Only those of the writer.
+pub fn write_density_expr<W: Write, const H: usize, const R: usize, const C: usize>(
+    d: &crate::novelty::FeatureDensity<H, R, C>,
+    w: &mut W,
+) -> fmt::Result {
+    let p = d.to_parts();
+    w.write_str("match ::mdn_core::novelty::FeatureDensity::from_parts(::mdn_core::novelty::FeatureDensityParts {\n")?;
+    field(w, "mean", &p.mean)?;
+    matrix(w, "basis", &p.basis)?;
+    matrix(w, "centres", &p.centres)?;
+    matrix(w, "precisions", &p.precisions)?;
+    field(w, "offsets", &p.offsets)?;
+    writeln!(w, "residual_precision: {:?},", p.residual_precision)?;
+    w.write_str("}) {\nOk(d) => d")?;
+    threshold(w, d.ln_threshold())?;
+    w.write_str(",\nErr(_) => panic!(\"the density does not pass mdn-core's checks\"),\n}\n")
+}
+
+/// Writes an integer feature density as a
+/// `::mdn_core::novelty::QFeatureDensity::from_parts(..)` expression with
+/// its calibrated threshold (integers print exactly).
+///
+/// # Errors
+/// Only those of the writer.
+pub fn write_qdensity_expr<W: Write, const H: usize, const R: usize, const C: usize>(
+    d: &crate::novelty::QFeatureDensity<H, R, C>,
+    w: &mut W,
+) -> fmt::Result {
+    let p = d.to_parts();
+    w.write_str("::mdn_core::novelty::QFeatureDensity::from_parts(::mdn_core::novelty::QFeatureDensityParts {\n")?;
+    writeln!(w, "mean: {:?},\nbasis: {:?},\ncentres: {:?},", p.mean, p.basis, p.centres)?;
+    writeln!(w, "precisions: {:?},\noffsets: {:?},", p.precisions, p.offsets)?;
+    writeln!(w, "residual_precision: {},\n}})", p.residual_precision)?;
+    threshold(w, d.ln_threshold())?;
+    w.write_str("\n")
 }

@@ -7,6 +7,8 @@
 //! shipped f32 driving network and the f32 tick (`Controller`); any other
 //! (e.g. the Cortex-M0, `thumbv6m-none-eabi`) its fixed-point twin and the
 //! integer tick (`fixed::QController`): no floating-point operation per tick.
+//! With `--features novelty` the controller gates on the shipped feature
+//! density (f32 or integer, in flash) at its calibrated threshold.
 #![no_std]
 #![no_main]
 
@@ -28,11 +30,33 @@ mod platform {
     /// The network this core runs.
     pub type Net = mdn_core::PaperNetwork;
     /// The controller, with UALfD's gate at the blob's calibrated threshold.
+    #[cfg(not(feature = "novelty"))]
     pub fn controller(net: Option<&'static Net>) -> Controller<'static, Net> {
         Controller::new(net, Gate::UALFD.with_threshold(net.and_then(|n| n.safe_threshold())))
     }
+    /// The shipped feature density, in flash (build.rs validated its blob).
+    #[cfg(feature = "novelty")]
+    static DENSITY: mdn_core::novelty::FeatureDensity<256, 16, 8> = include!(concat!(env!("OUT_DIR"), "/density.rs"));
+    /// The network and its density, as the controller's policy.
+    #[cfg(feature = "novelty")]
+    pub type Policy =
+        ualfd_controller::WithNovelty<&'static Net, &'static mdn_core::novelty::FeatureDensity<256, 16, 8>>;
+    /// The controller, gating on the density at its calibrated threshold.
+    #[cfg(feature = "novelty")]
+    pub fn controller(net: Option<&'static Net>) -> Controller<'static, Policy> {
+        // build.rs refused a density without a threshold; were it missing, always safe.
+        let gate =
+            Gate::Novelty { ln_threshold: DENSITY.ln_threshold().unwrap_or(f32::NEG_INFINITY), min_front_gap_m: 1.5 };
+        Controller::new_owned(net.map(|net| ualfd_controller::WithNovelty { net, signal: &DENSITY }), gate)
+    }
     /// One tick; `None`: no frame arrived.
+    #[cfg(not(feature = "novelty"))]
     pub fn tick(c: &mut Controller<'static, Net>, frame: Option<&Frame>) -> Telemetry {
+        c.tick(frame)
+    }
+    /// One tick; `None`: no frame arrived.
+    #[cfg(feature = "novelty")]
+    pub fn tick(c: &mut Controller<'static, Policy>, frame: Option<&Frame>) -> Telemetry {
         c.tick(frame)
     }
     /// Stub: the frame the sensor fusion delivers this tick (`None`: no frame
@@ -67,12 +91,35 @@ mod platform {
     /// The controller, with UALfD's gate at the blob's calibrated threshold
     /// (stored in Q32; the gate takes its ln and converts it back once, here,
     /// at start-up: the only floating-point steps of this firmware).
+    #[cfg(not(feature = "novelty"))]
     pub fn controller(net: Option<&'static Net>) -> QController<'static, Net> {
         let ln = net.and_then(|n| n.safe_threshold_q32()).map(|q| libm::logf(mdn_core::fixed::q32_to_f32(q)));
         QController::new(net, Gate::UALFD.with_threshold(ln))
     }
+    /// The shipped integer feature density, in flash.
+    #[cfg(feature = "novelty")]
+    static DENSITY: mdn_core::novelty::QFeatureDensity<256, 16, 8> = include!(concat!(env!("OUT_DIR"), "/density.rs"));
+    /// The network and its density, as the controller's policy.
+    #[cfg(feature = "novelty")]
+    pub type Policy =
+        ualfd_controller::WithNovelty<&'static Net, &'static mdn_core::novelty::QFeatureDensity<256, 16, 8>>;
+    /// The controller, gating on the integer density's Q32 score at its
+    /// calibrated threshold (ln, converted to Q32 once, here).
+    #[cfg(feature = "novelty")]
+    pub fn controller(net: Option<&'static Net>) -> QController<'static, Policy> {
+        // build.rs refused a density without a threshold; were it missing, always safe.
+        let gate =
+            Gate::Novelty { ln_threshold: DENSITY.ln_threshold().unwrap_or(f32::NEG_INFINITY), min_front_gap_m: 1.5 };
+        QController::new_owned(net.map(|net| ualfd_controller::WithNovelty { net, signal: &DENSITY }), gate)
+    }
     /// One tick; `None`: no frame arrived.
+    #[cfg(not(feature = "novelty"))]
     pub fn tick(c: &mut QController<'static, Net>, frame: Option<&Frame>) -> Telemetry {
+        c.tick(frame)
+    }
+    /// One tick; `None`: no frame arrived.
+    #[cfg(feature = "novelty")]
+    pub fn tick(c: &mut QController<'static, Policy>, frame: Option<&Frame>) -> Telemetry {
         c.tick(frame)
     }
     /// Stub: the frame the sensor interface delivers this tick (`None`: no

@@ -51,7 +51,7 @@ macro_rules! blob_methods {
 
         /// The same signal with `threshold` as its calibrated one (written
         /// into its blob; a non-finite one is refused there).
-        pub fn with_ln_threshold(mut self, threshold: Option<f32>) -> Self {
+        pub const fn with_ln_threshold(mut self, threshold: Option<f32>) -> Self {
             self.threshold = crate::network::Optional::<f32>::of(threshold);
             self
         }
