@@ -17,6 +17,8 @@ static ualfd_controller_t empty_ctrl;
 static ualfd_controller_t ctrl;
 static ualfd_qcontroller_t qctrl;
 static uint8_t corrupt[200 * 1024];
+ualfd_density_t ualfd_check_density;
+ualfd_qdensity_t ualfd_check_qdensity;
 
 static uint32_t failures;
 
@@ -250,6 +252,66 @@ static void check_replay(const ualfd_check_blobs_t *b) {
   summary("c replay (f32 tick and integer tick)", good, REPLAY_TICKS);
 }
 
+/* The shipped feature densities beside the drive networks: their loads and
+ * refusals, and both density controllers (NULL gate: the novelty gate at
+ * each blob's calibrated threshold) over the recorded drive, which must
+ * agree on the mode in at least 95 % of its ticks. */
+static void check_density(const ualfd_check_blobs_t *b) {
+  uint32_t before = failures;
+  ualfd_error_t e;
+  expect(ualfd_net_load(&ualfd_check_net, b->drive_f32, b->drive_f32_len, &e) == UALFD_OK, "drive f32 blob");
+  expect(ualfd_qnet_load(&ualfd_check_qnet, b->drive_fixed, b->drive_fixed_len, &e) == UALFD_OK, "drive fixed blob");
+  expect(ualfd_density_load(&ualfd_check_density, b->density_fixed, b->density_fixed_len, &e) ==
+                 UALFD_ERR_FIELD_SIGNAL_KIND &&
+             e.found == 4,
+         "an integer density into an f32 one");
+  expect(ualfd_density_load(&ualfd_check_density, b->drive_f32, b->drive_f32_len, &e) == UALFD_ERR_BAD_MAGIC,
+         "a network blob into a density");
+  expect(ualfd_controller_init_density(&ctrl, &ualfd_check_net, &ualfd_check_density, NULL, &e) ==
+             UALFD_ERR_NOT_READY,
+         "a density never loaded");
+  expect(ualfd_density_load(&ualfd_check_density, b->density_f32, b->density_f32_len, &e) == UALFD_OK, "f32 density");
+  expect(ualfd_qdensity_load(&ualfd_check_qdensity, b->density_fixed, b->density_fixed_len, &e) == UALFD_OK,
+         "integer density");
+  size_t n = b->density_fixed_len < sizeof corrupt ? b->density_fixed_len : sizeof corrupt;
+  for (size_t i = 0; i < n; i++) {
+    corrupt[i] = b->density_fixed[i];
+  }
+  corrupt[n / 2] ^= 0x10;
+  expect(ualfd_qdensity_load(&ualfd_check_qdensity, corrupt, n, &e) == UALFD_ERR_CHECKSUM_MISMATCH,
+         "a flipped density bit");
+  expect(ualfd_controller_init_density(&ctrl, &ualfd_check_net, &ualfd_check_density, NULL, &e) == UALFD_OK,
+         "f32 density controller");
+  expect(ualfd_qcontroller_init_density(&qctrl, &ualfd_check_qnet, &ualfd_check_qdensity, NULL, &e) == UALFD_OK,
+         "integer density controller");
+  uint32_t same = 0;
+  for (uint32_t i = 0; i < REPLAY_TICKS; i++) {
+    ualfd_frame_t f = frame_of(replay_frame[i]);
+    const ualfd_frame_t *frame = replay_has_frame[i] ? &f : NULL;
+    ualfd_telemetry_t t;
+    ualfd_qtelemetry_t q;
+    int ok = ualfd_controller_tick(&ctrl, frame, &t, &e) == UALFD_OK;
+    if (frame == NULL) {
+      ok &= ualfd_qcontroller_tick(&qctrl, NULL, &q, &e) == UALFD_OK;
+    } else {
+      ualfd_qframe_t qf;
+      ualfd_status_t s = ualfd_qframe_from_frame(frame, &qf, &e);
+      ok &= (s == UALFD_OK ? ualfd_qcontroller_tick(&qctrl, &qf, &q, &e)
+                           : ualfd_qcontroller_tick_faulty(&qctrl, s, &q, &e)) == UALFD_OK;
+    }
+    expect(ok && t.reason != UALFD_REASON_INFERENCE_ERROR && q.reason != UALFD_REASON_INFERENCE_ERROR,
+           "density tick");
+    same += t.mode == q.mode;
+  }
+  expect(same * 100u >= REPLAY_TICKS * 95u, "the two density gates agree on 95 % of the ticks");
+  say("c density gate (f32 and integer, shipped densities): ");
+  ualfd_check_print_u32(say, same);
+  say("/");
+  ualfd_check_print_u32(say, REPLAY_TICKS);
+  say(" ticks in the same mode; loads and refusals ");
+  say(failures == before ? "as documented\n" : "NOT as documented\n");
+}
+
 /* Every error path a caller can reach, each with its code and detail. */
 static void check_errors(const ualfd_check_blobs_t *b) {
   uint32_t before = failures;
@@ -342,8 +404,8 @@ static void check_errors(const ualfd_check_blobs_t *b) {
          "a fault that is no frame fault");
 
   /* Every status has a name; an unknown code says so. */
-  static const int32_t codes[] = {0,  1,  2,  3,  4,  10, 11, 12, 13, 14, 15, 16, 17, 20,
-                                  21, 22, 23, 24, 25, 26, 27, 28, 39, 40, 41, 49, 50, 51};
+  static const int32_t codes[] = {0,  1,  2,  3,  4,  10, 11, 12, 13, 14, 15, 16, 17, 20, 21, 22, 23,
+                                  24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 39, 40, 41, 49, 50, 51};
   for (size_t i = 0; i < sizeof codes / sizeof codes[0]; i++) {
     const char *name = ualfd_status_name(codes[i]);
     expect(name[0] == 'U' && name[1] == 'A', "status name");
@@ -359,6 +421,7 @@ uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs, ualfd_check_print_t p
   failures = 0;
   check_replay(blobs);
   check_errors(blobs);
+  check_density(blobs);
   check_f32_golden(blobs);
   check_fixed_golden(blobs);
   return failures;

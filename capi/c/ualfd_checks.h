@@ -22,6 +22,10 @@ typedef struct {
   size_t drive_f32_len;
   const uint8_t *drive_fixed;
   size_t drive_fixed_len;
+  const uint8_t *density_f32;
+  size_t density_f32_len;
+  const uint8_t *density_fixed;
+  size_t density_fixed_len;
 } ualfd_check_blobs_t;
 
 /* The platform's output: writes a NUL-terminated string. The platform
@@ -39,5 +43,7 @@ uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs, ualfd_check_print_t p
 /* The networks the checks load (static storage: 323 KB and 165 KB). */
 extern ualfd_net_t ualfd_check_net;
 extern ualfd_qnet_t ualfd_check_qnet;
+extern ualfd_density_t ualfd_check_density;
+extern ualfd_qdensity_t ualfd_check_qdensity;
 
 #endif /* UALFD_CHECKS_H */

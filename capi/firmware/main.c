@@ -14,8 +14,10 @@
 #include "ualfd_checks.h"
 #include "ualfd_vectors.h"
 
-extern const uint8_t blob_paper_f32[], blob_paper_fixed[], blob_drive_f32[], blob_drive_fixed[];
-extern const uint32_t blob_paper_f32_len, blob_paper_fixed_len, blob_drive_f32_len, blob_drive_fixed_len;
+extern const uint8_t blob_paper_f32[], blob_paper_fixed[], blob_drive_f32[], blob_drive_fixed[], blob_density_f32[],
+    blob_density_fixed[];
+extern const uint32_t blob_paper_f32_len, blob_paper_fixed_len, blob_drive_f32_len, blob_drive_fixed_len,
+    blob_density_f32_len, blob_density_fixed_len;
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
@@ -78,11 +80,16 @@ static void __attribute__((noinline)) tick_integer(void) {
   __asm__ volatile("" : : "r"(&t) : "memory");
 }
 
-/* Fresh controllers on the golden networks, primed with `tick_frame` one
- * tick (counter) earlier. */
-static void prime_ticks(void) {
-  ualfd_controller_init(&tick_ctrl, &ualfd_check_net, 0, 0);
-  ualfd_qcontroller_init(&tick_qctrl, &ualfd_check_qnet, 0, 0);
+/* Fresh controllers on the golden networks (with the shipped densities
+ * when `density`), primed with `tick_frame` one tick (counter) earlier. */
+static void prime(int density) {
+  if (density) {
+    ualfd_controller_init_density(&tick_ctrl, &ualfd_check_net, &ualfd_check_density, 0, 0);
+    ualfd_qcontroller_init_density(&tick_qctrl, &ualfd_check_qnet, &ualfd_check_qdensity, 0, 0);
+  } else {
+    ualfd_controller_init(&tick_ctrl, &ualfd_check_net, 0, 0);
+    ualfd_qcontroller_init(&tick_qctrl, &ualfd_check_qnet, 0, 0);
+  }
   ualfd_frame_t before = tick_frame;
   before.counter = (uint8_t)(tick_frame.counter - 1u);
   ualfd_qframe_t qbefore = tick_qframe;
@@ -92,6 +99,10 @@ static void prime_ticks(void) {
   ualfd_controller_tick(&tick_ctrl, &before, &t, 0);
   ualfd_qcontroller_tick(&tick_qctrl, &qbefore, &q, 0);
 }
+
+static void prime_ticks(void) { prime(0); }
+
+static void prime_density_ticks(void) { prime(1); }
 
 static uint32_t instructions(void (*f)(void)) {
   SYST_CVR = 0;
@@ -144,8 +155,10 @@ int main(void) {
 #else
   firmware_print("target: C firmware, thumbv7em-none-eabi (soft-float)\n");
 #endif
-  const ualfd_check_blobs_t blobs = {blob_paper_f32, blob_paper_f32_len, blob_paper_fixed, blob_paper_fixed_len,
-                                     blob_drive_f32, blob_drive_f32_len, blob_drive_fixed, blob_drive_fixed_len};
+  const ualfd_check_blobs_t blobs = {blob_paper_f32,     blob_paper_f32_len,     blob_paper_fixed,
+                                     blob_paper_fixed_len, blob_drive_f32,        blob_drive_f32_len,
+                                     blob_drive_fixed,   blob_drive_fixed_len,   blob_density_f32,
+                                     blob_density_f32_len, blob_density_fixed, blob_density_fixed_len};
   uint32_t failures = ualfd_check_all(&blobs, firmware_print);
 
   /* Instructions of one call, median over the golden inputs (the f32 ones
@@ -179,6 +192,16 @@ int main(void) {
   prime_ticks();
   figure("c integer tick: ", instructions(tick_integer), " instructions");
   prime_ticks();
+  figure(", stack ", stack_bytes(tick_integer), " bytes\n");
+  /* The same ticks gated by the shipped feature density (the checks loaded
+   * it; its cost is the network's pass plus the density's). */
+  prime_density_ticks();
+  figure("c controller tick with the feature density: ", instructions(tick_f32), " instructions");
+  prime_density_ticks();
+  figure(", stack ", stack_bytes(tick_f32), " bytes\n");
+  prime_density_ticks();
+  figure("c integer tick with the integer feature density: ", instructions(tick_integer), " instructions");
+  prime_density_ticks();
   figure(", stack ", stack_bytes(tick_integer), " bytes\n");
 
   firmware_print(failures == 0 ? "c firmware: PASS\n" : "c firmware: FAIL\n");

@@ -34,8 +34,8 @@ impl PolicyNet<f32> for Policy {
     fn infer(&self, features: &[f32], scratch: &mut Self::Scratch) -> Result<Inference, InferenceError> {
         match self {
             Policy::Network(n) => n.infer(features, scratch),
-            Policy::WithDensity(n) => n.infer(features, scratch),
-            Policy::Ensemble(e) => e.infer(features, scratch),
+            Policy::WithDensity(n) => outlined(n, features, scratch),
+            Policy::Ensemble(e) => outlined(e, features, scratch),
         }
     }
 }
@@ -62,8 +62,21 @@ impl PolicyNet<i32> for QPolicy {
     fn infer(&self, features: &[i32], scratch: &mut Self::Scratch) -> Result<Inference<i32>, InferenceError> {
         match self {
             QPolicy::Network(n) => n.infer(features, scratch),
-            QPolicy::WithDensity(n) => n.infer(features, scratch),
-            QPolicy::Ensemble(e) => e.infer(features, scratch),
+            QPolicy::WithDensity(n) => outlined(n, features, scratch),
+            QPolicy::Ensemble(e) => outlined(e, features, scratch),
         }
     }
+}
+
+/// `p.infer`, in a frame of its own: the density's and the ensemble's
+/// locals then cost stack only in the ticks that run them, not in every
+/// tick of a controller on the network alone (inlined into one match, they
+/// had raised its painted stack by 570 B in f32 and 890 B in integers).
+#[inline(never)]
+fn outlined<S: ualfd_controller::Scalar, P: PolicyNet<S>>(
+    p: &P,
+    features: &[S],
+    scratch: &mut P::Scratch,
+) -> Result<Inference<S>, InferenceError> {
+    p.infer(features, scratch)
 }

@@ -1,8 +1,8 @@
 //! The host C test: the C API's checks (`capi/c/ualfd_checks.c`, compiled by
 //! `build.rs` with the host's C compiler) call `libualfd_capi`'s exported
 //! functions through the committed header `capi/include/ualfd.h`: the golden
-//! vectors and the recorded drive bit for bit, and every error path's status
-//! and detail. The Cortex-M C firmware (`capi/firmware`) runs the same checks.
+//! vectors and the recorded drive bit for bit, every error path's status
+//! and detail, and the shipped feature densities' gates. The Cortex-M C firmware (`capi/firmware`) runs the same checks.
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, CStr};
@@ -23,6 +23,10 @@ struct Blobs {
     drive_f32_len: usize,
     drive_fixed: *const u8,
     drive_fixed_len: usize,
+    density_f32: *const u8,
+    density_f32_len: usize,
+    density_fixed: *const u8,
+    density_fixed_len: usize,
 }
 
 extern "C" {
@@ -51,6 +55,7 @@ fn c_checks_pass_on_the_host() {
         read(env!("UALFD_BLOB_DRIVE_F32")),
         read(env!("UALFD_BLOB_DRIVE_FIXED")),
     );
+    let (df, dq) = (read(env!("UALFD_BLOB_DENSITY_F32")), read(env!("UALFD_BLOB_DENSITY_FIXED")));
     let blobs = Blobs {
         paper_f32: a.as_ptr(),
         paper_f32_len: a.len(),
@@ -60,6 +65,10 @@ fn c_checks_pass_on_the_host() {
         drive_f32_len: c.len(),
         drive_fixed: d.as_ptr(),
         drive_fixed_len: d.len(),
+        density_f32: df.as_ptr(),
+        density_f32_len: df.len(),
+        density_fixed: dq.as_ptr(),
+        density_fixed_len: dq.len(),
     };
     // SAFETY: the blobs outlive the call; the checks run single-threaded.
     let failures = unsafe { ualfd_check_all(&blobs, print_to_buffer) };
@@ -77,6 +86,7 @@ fn c_checks_pass_on_the_host() {
         format!("c golden fixed: {fixed_cases}/{fixed_cases} "),
         format!("c replay (f32 tick and integer tick): {ticks}/{ticks} "),
         "c error paths: all return".to_string(),
+        "ticks in the same mode; loads and refusals as documented".to_string(),
     ] {
         assert!(printed.contains(line.as_str()), "missing `{line}` in:\n{printed}");
     }

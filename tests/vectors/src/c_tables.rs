@@ -19,13 +19,15 @@ pub struct Sources<'a> {
 
 impl Sources<'_> {
     /// `paper_f32.blob`, `paper_fixed.blob`, the drive's f32 and fixed blobs.
-    pub fn blobs(&self) -> [(&'static str, std::path::PathBuf); 4] {
+    pub fn blobs(&self) -> [(&'static str, std::path::PathBuf); 6] {
         let r = self.root;
         [
             ("paper_f32", r.join("tests/golden/paper_f32.blob")),
             ("paper_fixed", r.join("tests/golden/paper_fixed.blob")),
             ("drive_f32", r.join("models/mdn_k10.blob")),
             ("drive_fixed", r.join("models/mdn_k10_fixed.blob")),
+            ("density_f32", r.join("models/mdn_k10.density.blob")),
+            ("density_fixed", r.join("models/mdn_k10_fixed.density.blob")),
         ]
     }
 
