@@ -598,8 +598,8 @@ ualfd_status_t ualfd_controller_init_ensemble(ualfd_controller_t *ctrl,
 
 // As `ualfd_controller_init_density`, for the integer controller with the
 // fixed-point network and the integer feature density (its score in Q32,
-// no floating-point operation per tick; 1.28× one inference on the M4F,
-// 1.26× on the M4 without FPU).
+// no floating-point operation per tick; 1.26× one inference on the M4F,
+// 1.27× on the M4 without FPU).
 //
 // # Errors
 // As `ualfd_controller_init_density`.

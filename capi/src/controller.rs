@@ -571,6 +571,23 @@ unsafe fn members<S: storage::Storage>(
     Ok(out)
 }
 
+/// Puts the controller `make` builds into `ctrl`; the status of both steps,
+/// its detail in `detail`.
+///
+/// # Safety
+/// `ctrl` is NULL or points to storage of type `S` nothing else uses during
+/// the call; `detail` is NULL or valid for writes.
+unsafe fn init<S: storage::Storage>(
+    ctrl: *mut S,
+    detail: *mut ualfd_error_t,
+    make: impl FnOnce() -> Result<S::Value, ualfd_error_t>,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promise.
+    let r = make().and_then(|c| Ok(unsafe { storage::put(ctrl, c) }?));
+    // SAFETY: the caller's promise.
+    unsafe { done(detail, r) }
+}
+
 /// Sets up an f32 controller in `ctrl` for the network `net` with its
 /// feature density `density` beside it (`ualfd_density_load`), behind
 /// `gate` (NULL: `UALFD_GATE_NOVELTY` at the density blob's calibrated
@@ -596,15 +613,13 @@ pub unsafe extern "C" fn ualfd_controller_init_density(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        (|| {
+    unsafe {
+        init(ctrl, detail, || {
             let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
             let gate = gate_or_novelty(gate, policy.signal.ln_threshold())?;
-            Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::WithDensity(policy)), gate))?)
-        })()
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+            Ok(Controller::new_owned(Some(Policy::WithDensity(policy)), gate))
+        })
+    }
 }
 
 /// Sets up an f32 controller in `ctrl` for the ensemble of the
@@ -631,21 +646,18 @@ pub unsafe extern "C" fn ualfd_controller_init_ensemble(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        (|| {
+    unsafe {
+        init(ctrl, detail, || {
             let policy = Ensemble { members: members(nets)? };
-            let gate = gate_or_novelty(gate, None)?;
-            Ok(storage::put(ctrl, Controller::new_owned(Some(Policy::Ensemble(policy)), gate))?)
-        })()
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+            Ok(Controller::new_owned(Some(Policy::Ensemble(policy)), gate_or_novelty(gate, None)?))
+        })
+    }
 }
 
 /// As `ualfd_controller_init_density`, for the integer controller with the
 /// fixed-point network and the integer feature density (its score in Q32,
-/// no floating-point operation per tick; 1.28× one inference on the M4F,
-/// 1.26× on the M4 without FPU).
+/// no floating-point operation per tick; 1.26× one inference on the M4F,
+/// 1.27× on the M4 without FPU).
 ///
 /// # Errors
 /// As `ualfd_controller_init_density`.
@@ -661,15 +673,13 @@ pub unsafe extern "C" fn ualfd_qcontroller_init_density(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        (|| {
+    unsafe {
+        init(ctrl, detail, || {
             let policy = WithNovelty { net: storage::ready(net)?, signal: storage::ready(density)? };
             let gate = gate_or_novelty(gate, policy.signal.ln_threshold())?;
-            Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::WithDensity(policy)), gate))?)
-        })()
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+            Ok(QController::new_owned(Some(QPolicy::WithDensity(policy)), gate))
+        })
+    }
 }
 
 /// As `ualfd_controller_init_ensemble`, for the integer controller and an
@@ -689,15 +699,12 @@ pub unsafe extern "C" fn ualfd_qcontroller_init_ensemble(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        (|| {
+    unsafe {
+        init(ctrl, detail, || {
             let policy = Ensemble { members: members(nets)? };
-            let gate = gate_or_novelty(gate, None)?;
-            Ok(storage::put(ctrl, QController::new_owned(Some(QPolicy::Ensemble(policy)), gate))?)
-        })()
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+            Ok(QController::new_owned(Some(QPolicy::Ensemble(policy)), gate_or_novelty(gate, None)?))
+        })
+    }
 }
 
 /// Converts an f32 frame to Q16.16, as a sensor gateway with floating point
