@@ -89,8 +89,10 @@ fn c_api(bytes: &[u8]) {
         black_box(ualfd_qcontroller_tick_faulty(qctrl, black_box(50), &mut qt, detail));
         black_box(ualfd_status_name(black_box(12)));
         let (density, qdensity) = (black_box(addr_of_mut!(C_DENSITY)), black_box(addr_of_mut!(C_QDENSITY)));
-        let (nets, qnets) =
-            (black_box(addr_of_mut!(C_NETS).cast::<ualfd_net_t>()), black_box(addr_of_mut!(C_QNETS).cast::<ualfd_qnet_t>()));
+        let (nets, qnets) = (
+            black_box(addr_of_mut!(C_NETS).cast::<ualfd_net_t>()),
+            black_box(addr_of_mut!(C_QNETS).cast::<ualfd_qnet_t>()),
+        );
         black_box(ualfd_density_load(density, bytes.as_ptr(), bytes.len(), detail));
         black_box(ualfd_qdensity_load(qdensity, bytes.as_ptr(), bytes.len(), detail));
         black_box(ualfd_ensemble_load(nets, black_box(5), bytes.as_ptr(), bytes.len(), detail));
