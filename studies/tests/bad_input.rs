@@ -258,3 +258,29 @@ fn old_flag_spellings_are_aliases() {
     let (_, help, _) = run_in(&d, &["--help"]);
     assert!(help.contains("2 for a usage error"), "{help}");
 }
+
+/// Runs `driving-study novelty ARGS`; returns (exit code, stderr).
+fn novelty(args: &[&str]) -> (i32, String) {
+    let o = Command::new(BIN).arg("novelty").args(args).output().expect("run driving-study");
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn the_density_fit_refuses_bad_arguments_before_the_demonstrations() {
+    let tmp = temp("novelty");
+    let d = tmp.path().to_path_buf();
+    // No network blob: named, nothing written.
+    let (code, err) = novelty(&["--models", d.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("mdn_k10.blob"), "{err}");
+    // A percentile outside 0-100, on copies of the shipped networks.
+    for f in ["mdn_k10.blob", "mdn_k10_fixed.blob"] {
+        std::fs::copy(Path::new(SHIPPED).join(f), d.join(f)).unwrap();
+    }
+    let (code, err) = novelty(&["--models", d.to_str().unwrap(), "--percentile", "101"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--percentile 101"), "{err}");
+    let names: Vec<String> =
+        std::fs::read_dir(&d).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into()).collect();
+    assert_eq!(names.len(), 2, "nothing but the two networks: {names:?}");
+}
