@@ -215,6 +215,20 @@ static ualfd_frame_t frame_of(const uint32_t w[14]) {
   return f;
 }
 
+/* One tick of `ctrl` on `frame` (NULL: lost) and one of `qctrl` on it as a
+ * gateway converts it (a frame Q16.16 cannot carry ticks as faulty); 1 if
+ * both calls returned UALFD_OK. */
+static int tick_both(const ualfd_frame_t *frame, ualfd_telemetry_t *t, ualfd_qtelemetry_t *q, ualfd_error_t *e) {
+  int ok = ualfd_controller_tick(&ctrl, frame, t, e) == UALFD_OK;
+  if (frame == NULL) {
+    return ok & (ualfd_qcontroller_tick(&qctrl, NULL, q, e) == UALFD_OK);
+  }
+  ualfd_qframe_t qf;
+  ualfd_status_t s = ualfd_qframe_from_frame(frame, &qf, e);
+  return ok & ((s == UALFD_OK ? ualfd_qcontroller_tick(&qctrl, &qf, q, e)
+                              : ualfd_qcontroller_tick_faulty(&qctrl, s, q, e)) == UALFD_OK);
+}
+
 /* The paper family's recorded drive through both ticks, as qemu-cortex-m replays
  * it: UALfD's gate at the f32 blob's calibrated threshold for both. */
 static void check_replay(const ualfd_check_blobs_t *b) {
@@ -233,18 +247,10 @@ static void check_replay(const ualfd_check_blobs_t *b) {
     ualfd_frame_t f = frame_of(replay_frame[i]);
     const ualfd_frame_t *frame = replay_has_frame[i] ? &f : NULL;
     ualfd_telemetry_t t;
-    int ok = ualfd_controller_tick(&ctrl, frame, &t, &e) == UALFD_OK;
+    ualfd_qtelemetry_t q;
+    int ok = tick_both(frame, &t, &q, &e);
     ok &= (uint32_t)(t.mode == UALFD_MODE_SAFE) == replay_f32[i][0] && t.reason == replay_f32[i][1] &&
           bits(t.v_m_s) == replay_f32[i][2] && bits(t.w_deg_s) == replay_f32[i][3];
-    ualfd_qtelemetry_t q;
-    if (frame == NULL) {
-      ok &= ualfd_qcontroller_tick(&qctrl, NULL, &q, &e) == UALFD_OK;
-    } else {
-      ualfd_qframe_t qf;
-      ualfd_status_t s = ualfd_qframe_from_frame(frame, &qf, &e);
-      ok &= (s == UALFD_OK ? ualfd_qcontroller_tick(&qctrl, &qf, &q, &e)
-                           : ualfd_qcontroller_tick_faulty(&qctrl, s, &q, &e)) == UALFD_OK;
-    }
     ok &= (uint32_t)(q.mode == UALFD_MODE_SAFE) == replay_integer[i][0] && q.reason == replay_integer[i][1] &&
           (uint32_t)q.v == replay_integer[i][2] && (uint32_t)q.w == replay_integer[i][3];
     good += tally(ok, "replay tick", i);
@@ -290,15 +296,7 @@ static void check_density(const ualfd_check_blobs_t *b) {
     const ualfd_frame_t *frame = replay_has_frame[i] ? &f : NULL;
     ualfd_telemetry_t t;
     ualfd_qtelemetry_t q;
-    int ok = ualfd_controller_tick(&ctrl, frame, &t, &e) == UALFD_OK;
-    if (frame == NULL) {
-      ok &= ualfd_qcontroller_tick(&qctrl, NULL, &q, &e) == UALFD_OK;
-    } else {
-      ualfd_qframe_t qf;
-      ualfd_status_t s = ualfd_qframe_from_frame(frame, &qf, &e);
-      ok &= (s == UALFD_OK ? ualfd_qcontroller_tick(&qctrl, &qf, &q, &e)
-                           : ualfd_qcontroller_tick_faulty(&qctrl, s, &q, &e)) == UALFD_OK;
-    }
+    int ok = tick_both(frame, &t, &q, &e);
     expect(ok && t.reason != UALFD_REASON_INFERENCE_ERROR && q.reason != UALFD_REASON_INFERENCE_ERROR,
            "density tick");
     same += t.mode == q.mode;
