@@ -121,21 +121,6 @@ fn member_shape(bytes: &[u8]) -> Result<(u16, Dims), BlobError> {
     }
 }
 
-/// The first of two sizes that differ, as a shape mismatch.
-fn same_dims(expected: &Dims, found: &Dims) -> Result<(), BlobError> {
-    let pairs = [
-        (Dim::Input, expected.input, found.input),
-        (Dim::Hidden1, expected.hidden1, found.hidden1),
-        (Dim::Hidden2, expected.hidden2, found.hidden2),
-        (Dim::Mixtures, expected.mixtures, found.mixtures),
-        (Dim::Outputs, expected.outputs, found.outputs),
-    ];
-    match pairs.into_iter().find(|(_, e, f)| e != f) {
-        Some((dim, expected, found)) => Err(BlobError::ShapeMismatch { dim, expected, found }),
-        None => Ok(()),
-    }
-}
-
 /// Checks a list of members: count, each member's blob, one format and one
 /// shape, no duplicates; returns the format version and sizes.
 fn check_members<'m>(members: impl Iterator<Item = &'m [u8]> + Clone) -> Result<(u16, Dims), EnsembleError> {
@@ -151,7 +136,7 @@ fn check_members<'m>(members: impl Iterator<Item = &'m [u8]> + Clone) -> Result<
         if version != v0 {
             return Err(at(BlobError::UnsupportedVersion { found: version }));
         }
-        same_dims(&d0, &dims).map_err(at)?;
+        dims.expect(&d0).map_err(at)?;
         if let Some(first) = members.clone().take(i).position(|earlier| earlier == m) {
             return Err(at(Field::DuplicateMember { first, second: i }.into()));
         }
@@ -250,7 +235,7 @@ impl<'a> EnsembleBlob<'a> {
         if self.version != N::FORMAT_VERSION {
             return Err(first(BlobError::UnsupportedVersion { found: self.version }));
         }
-        same_dims(&N::DIMS, &self.dims).map_err(first)
+        self.dims.expect(&N::DIMS).map_err(first)
     }
 
     /// Loads member `i` into `nets[i]` for every member, after
