@@ -394,24 +394,15 @@ fn novelty(models: &Option<PathBuf>, seed: u64, percentile: f64) -> Result<()> {
     qnet.load_into(&read("mdn_k10_fixed.blob")?)
         .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("mdn_k10_fixed.blob").display()))?;
     let fitted = crate::novelty_blobs::fit(&net, &qnet, seed, percentile, true)?;
-    // Both blobs are written beside their targets first and renamed only when
-    // both are whole: an error leaves the old pair as it was.
-    let files = [("mdn_k10.density.blob", &fitted.f32_blob), ("mdn_k10_fixed.density.blob", &fitted.fixed_blob)];
-    let partial = |f: &str| dir.join(format!(".{f}.partial-{}", std::process::id()));
-    let written = files.iter().try_for_each(|(f, bytes)| {
-        std::fs::write(partial(f), bytes).with_context(|| format!("cannot write {}", partial(f).display()))
-    });
-    let renamed = written.and_then(|()| {
-        files.iter().try_for_each(|(f, _)| {
-            std::fs::rename(partial(f), dir.join(f)).with_context(|| format!("cannot write {}", dir.join(f).display()))
-        })
-    });
-    if renamed.is_err() {
-        for (f, _) in &files {
-            std::fs::remove_file(partial(f)).ok();
+    // Both blobs or neither (a staging folder beside the models, moved in at the end).
+    crate::pipeline::write_staged(&dir, |staging| {
+        let files = [("mdn_k10.density.blob", &fitted.f32_blob), ("mdn_k10_fixed.density.blob", &fitted.fixed_blob)];
+        for (f, bytes) in files {
+            std::fs::write(staging.join(f), bytes)
+                .with_context(|| format!("cannot write {}", staging.join(f).display()))?;
         }
-    }
-    renamed?;
+        Ok(files.map(|(f, _)| f.to_string()).to_vec())
+    })?;
     let [t, tq] = fitted.ln_thresholds;
     let [fit_rows, val_rows] = fitted.rows;
     say(&format!(
