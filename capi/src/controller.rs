@@ -439,14 +439,13 @@ pub unsafe extern "C" fn ualfd_controller_init(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        optional_net(net).and_then(|net| {
+    unsafe {
+        init(ctrl, detail, || {
+            let net = optional_net(net)?;
             let gate = gate_or_default(gate, net.and_then(|n| n.safe_threshold()))?;
-            Ok(storage::put(ctrl, Controller::new_owned(net.map(Policy::Network), gate))?)
+            Ok(Controller::new_owned(net.map(Policy::Network), gate))
         })
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+    }
 }
 
 /// One f32 controller tick on `frame` (NULL: no frame arrived this tick);
@@ -501,14 +500,13 @@ pub unsafe extern "C" fn ualfd_qcontroller_init(
     detail: *mut ualfd_error_t,
 ) -> ualfd_status_t {
     // SAFETY: the caller's promises, passed on.
-    let r = unsafe {
-        optional_net(net).and_then(|net| {
+    unsafe {
+        init(ctrl, detail, || {
+            let net = optional_net(net)?;
             let gate = gate_or_default(gate, crate::paper::ln_of_q32(net.and_then(|n| n.safe_threshold_q32())))?;
-            Ok(storage::put(ctrl, QController::new_owned(net.map(QPolicy::Network), gate))?)
+            Ok(QController::new_owned(net.map(QPolicy::Network), gate))
         })
-    };
-    // SAFETY: as above.
-    unsafe { done(detail, r) }
+    }
 }
 
 /// One integer controller tick on the Q16.16 frame `frame` (NULL: no frame
