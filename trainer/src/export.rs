@@ -65,26 +65,44 @@ pub fn blob_dims(arch: &Arch) -> Result<Dims> {
 /// # Errors
 /// As [`blob_dims`]: sizes or σ_max the format cannot hold.
 pub fn to_blob(t: &Trained, note: &str, safe_threshold: Option<f32>) -> Result<Vec<u8>> {
-    let [h1, h2] = t.arch.hidden;
-    let (k, d, sigma_max) = head_fields(&t.arch);
+    let meta = Metadata { kind: kind_of(t), seed: t.config.seed, data_hash: t.data_hash, note: Note::new(note) };
+    blob_of(&t.arch, &t.params, [&t.input_norm, &t.output_norm], meta, safe_threshold)
+}
+
+/// Blob bytes of a network given by its parts (a trained model, or one
+/// imported from another framework): sizes and head, parameters in the
+/// trainer's layout, input and output statistics, metadata and the
+/// threshold, stored as given.
+///
+/// # Errors
+/// As [`blob_dims`]: sizes or σ_max the format cannot hold.
+pub fn blob_of(
+    arch: &Arch,
+    params: &Params<f32>,
+    [input_norm, output_norm]: [&Normaliser; 2],
+    meta: Metadata,
+    safe_threshold: Option<f32>,
+) -> Result<Vec<u8>> {
+    let [h1, h2] = arch.hidden;
+    let (k, d, sigma_max) = head_fields(arch);
     let header = Header {
-        dims: blob_dims(&t.arch)?,
+        dims: blob_dims(arch)?,
         activation: blob::Activation::Tanh,
         sigma_max: sigma_max as f32,
         safe_threshold,
-        meta: Metadata { kind: kind_of(t), seed: t.config.seed, data_hash: t.data_hash, note: Note::new(note) },
+        meta,
     };
-    let [w1, b1, w2, b2, w3, b3] = &t.params.blocks;
+    let [w1, b1, w2, b2, w3, b3] = &params.blocks;
     let mut values: Vec<f32> = Vec::new();
-    values.extend(&t.input_norm.mean);
-    values.extend(&t.input_norm.std);
-    values.extend(&t.output_norm.mean);
-    values.extend(&t.output_norm.std);
+    values.extend(&input_norm.mean);
+    values.extend(&input_norm.std);
+    values.extend(&output_norm.mean);
+    values.extend(&output_norm.std);
     values.extend(tiled(w1, 0, h1));
     values.extend(b1.iter());
     values.extend(tiled(w2, 0, h2));
     values.extend(b2.iter());
-    match t.arch.head {
+    match arch.head {
         Head::Mixture { .. } => {
             values.extend(tiled(w3, 0, k));
             values.extend(b3.iter().take(k));

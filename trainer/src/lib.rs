@@ -17,6 +17,7 @@
 //! | [`novelty`] | fits mdn-core's novelty signals: a k-center coreset of the inputs, a feature-space density |
 //! | [`kind`] | the blob's model kind of a trained network, and its name |
 //! | [`export`] | blob and JSON export, blob → model import |
+//! | [`onnx`] | import of an MDN trained elsewhere (PyTorch via ONNX) into a blob |
 //! | [`quantise`] | post-training quantisation into the fixed-point blob (format v2) |
 //! | [`predict`] | batch prediction through `mdn-core` (or MC dropout) |
 //!
@@ -35,6 +36,7 @@ pub mod loss;
 pub mod mc_dropout;
 pub mod model;
 pub mod novelty;
+pub mod onnx;
 pub mod predict;
 pub mod quantise;
 pub mod scalar;
