@@ -561,3 +561,53 @@ fn commands_that_take_one_network_name_an_ensemble() {
     );
     fails(&["export", s(&e)], &["an ensemble blob"]);
 }
+
+fn onnx_fixture(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/onnx").join(name).to_str().unwrap().to_string()
+}
+
+#[test]
+fn import_writes_a_blob_that_inspect_and_quantise_read() {
+    let tmp = dir("import");
+    let blob = tmp.path().join("mdn.blob");
+    let out = run(&["import", &onnx_fixture("mdn_batch_opset17.onnx"), "--out", s(&blob)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("opset 17") && text.contains("K = 3, D = 2") && text.contains("from the graph"), "{text}");
+    let inspect = String::from_utf8_lossy(&run(&["inspect", s(&blob)]).stdout).into_owned();
+    assert!(inspect.contains("4 -> 16 -> 16") && inspect.contains("onnx opset 17 pytorch"), "{inspect}");
+    let fixed = tmp.path().join("mdn_fixed.blob");
+    let q = run(&["quantise", s(&blob), "--out", s(&fixed)]);
+    assert!(q.status.success(), "{}", String::from_utf8_lossy(&q.stderr));
+    assert!(String::from_utf8_lossy(&run(&["inspect", s(&fixed)]).stdout).contains("fixed"));
+}
+
+#[test]
+fn import_refusals_name_the_file_and_the_node_and_write_nothing() {
+    let tmp = dir("import-bad");
+    let blob = tmp.path().join("mdn.blob");
+    let relu = onnx_fixture("refused_relu.onnx");
+    let out = run(&["import", &relu, "--out", s(&blob)]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("refused_relu.onnx") && err.contains("\"/Relu\"") && err.contains("tanh"), "{err}");
+    assert!(!blob.exists(), "no blob after a refusal");
+    // Statistics of the wrong length, and statistics the graph has already.
+    let single = onnx_fixture("mdn_single_opset18.onnx");
+    let out = run(&["import", &single, "--out", s(&blob), "--input-mean", "0,0", "--input-std", "1,1"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("2 input means and 2 deviations for 4 inputs"));
+    let batch = onnx_fixture("mdn_batch_opset17.onnx");
+    let out = run(&["import", &batch, "--out", s(&blob), "--input-mean=0,0,0,0", "--input-std", "1,1,1,1"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("normalises its input too"));
+    let out = run(&["import", &single, "--out", s(&blob), "--input-mean=0,0,0,0", "--input-std", "1,-1,1,1"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("input 1's standard deviation -1"));
+    // Not ONNX at all, and a missing file.
+    let out = run(&["import", s(&tmp.path().join("nothing.onnx")), "--out", s(&blob)]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    let junk = tmp.path().join("junk.onnx");
+    std::fs::write(&junk, b"\xff\xff\xff\xff not protobuf").unwrap();
+    let out = run(&["import", s(&junk), "--out", s(&blob)]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an ONNX model"));
+    assert!(!blob.exists());
+}

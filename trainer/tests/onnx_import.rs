@@ -90,6 +90,7 @@ fn the_batched_graph_with_its_normalisation_matches_pytorch() {
     assert_eq!(m.output_norm.std, floats(&n["out_std"]));
     let blob = m.to_blob("test").unwrap();
     let worst = check_against_pytorch(&blob);
+    eprintln!("f32 against PyTorch: largest relative difference {worst:.2e}");
     assert!(worst > 0.0, "the comparison compares something");
 }
 
@@ -141,4 +142,194 @@ fn exp_variances_are_refused_naming_the_node() {
 fn bytes_that_are_not_onnx_are_a_decode_error() {
     let err = import(b"not a protobuf at all \xff\xff", &Normalisation::default()).unwrap_err();
     assert!(matches!(err, ImportError::Decode(_)), "{err}");
+}
+
+/// The quantised import against PyTorch, with the fixed-point path's stated
+/// bounds (docs/fixed-point/README.md): the mixture mean within 1 % of each
+/// output's range over the fixture rows, ln(explained variance summed over
+/// the outputs) within 0.1.
+#[test]
+fn the_quantised_import_stays_within_the_fixed_point_bounds_of_pytorch() {
+    use mdn_core::fixed::{q16_from_f32, q16_to_f64, q32_to_f64, QNetwork, QScratch};
+    let e = expected();
+    let m = import(&fixture("mdn_batch_opset17.onnx"), &Normalisation::default()).unwrap();
+    let (qblob, _) = mdn_train::quantise::quantise(&m.to_blob("test").unwrap(), None).unwrap();
+    let mut q = Box::new(QNetwork::<4, 16, 16, 3, 2>::zeroed());
+    q.load_into(&qblob).unwrap();
+    let mut s = QScratch::new();
+    let means = rows(&e["mean"]);
+    let range: Vec<f64> = (0..2)
+        .map(|d| {
+            let col = means.iter().map(|r| f64::from(r[d]));
+            col.clone().fold(f64::MIN, f64::max) - col.fold(f64::MAX, f64::min)
+        })
+        .collect();
+    let (mut worst_mean, mut worst_ln) = (0.0f64, 0.0f64);
+    let explained = rows(&e["explained"]);
+    for (r, x) in rows(&e["inputs"]).iter().enumerate() {
+        let p = q.evaluate(&std::array::from_fn(|i| q16_from_f32(x[i])), &mut s);
+        for d in 0..2 {
+            worst_mean = worst_mean.max((q16_to_f64(p.mean[d]) - f64::from(means[r][d])).abs() / range[d]);
+        }
+        // The gate's signal: summed over the outputs, as the bound is stated.
+        let want = explained[r].iter().map(|&v| f64::from(v)).sum::<f64>().ln();
+        worst_ln = worst_ln.max((q32_to_f64(p.explained_sum()).ln() - want).abs());
+    }
+    eprintln!(
+        "fixed point against PyTorch: mixture mean {:.4} % of the range, |ln explained| {worst_ln:.4}",
+        100.0 * worst_mean
+    );
+    assert!(worst_mean < 0.01, "mixture mean off by {:.3} % of the range", 100.0 * worst_mean);
+    assert!(worst_ln < 0.1, "ln explained variance off by {worst_ln}");
+}
+
+/// Graphs built here, each one change away from the layout.
+mod built {
+    use mdn_train::onnx::proto::*;
+    use prost::Message;
+
+    pub fn tensor(name: &str, dims: &[i64], values: Vec<f32>) -> TensorProto {
+        TensorProto { name: name.into(), dims: dims.to_vec(), data_type: 1, float_data: values, ..Default::default() }
+    }
+
+    pub fn node(op: &str, name: &str, inputs: &[&str], output: &str) -> NodeProto {
+        NodeProto {
+            op_type: op.into(),
+            name: name.into(),
+            input: inputs.iter().map(|s| s.to_string()).collect(),
+            output: vec![output.into()],
+            ..Default::default()
+        }
+    }
+
+    fn value(name: &str, dims: &[DimensionProto]) -> ValueInfoProto {
+        let shape = TensorShapeProto { dim: dims.to_vec() };
+        let t = TensorTypeProto { elem_type: 1, shape: Some(shape) };
+        ValueInfoProto { name: name.into(), r#type: Some(TypeProto { tensor_type: Some(t) }) }
+    }
+
+    pub fn fixed(v: i64) -> DimensionProto {
+        DimensionProto { dim_value: Some(v), dim_param: None }
+    }
+
+    pub fn named(p: &str) -> DimensionProto {
+        DimensionProto { dim_value: None, dim_param: Some(p.into()) }
+    }
+
+    /// `name = x·Wᵀ + b` as PyTorch's Gemm, with small deterministic weights.
+    fn gemm(g: &mut GraphProto, name: &str, x: &str, n_in: usize, n_out: usize) {
+        let w = (0..n_in * n_out).map(|i| ((i * 7919 % 97) as f32 / 97.0 - 0.5) * 0.6).collect();
+        g.initializer.push(tensor(&format!("{name}.w"), &[n_out as i64, n_in as i64], w));
+        g.initializer.push(tensor(&format!("{name}.b"), &[n_out as i64], vec![0.01; n_out]));
+        let mut n = node("Gemm", name, &[x, &format!("{name}.w"), &format!("{name}.b")], name);
+        n.attribute.push(AttributeProto { name: "transB".into(), i: 1, ..Default::default() });
+        g.node.push(n);
+    }
+
+    /// A valid MDN graph: 3 inputs, 8 and 8 hidden, K = 2, D = 2 (means and
+    /// variances `mean_out` wide), σ_max 4.
+    pub fn mdn(feature_dim: DimensionProto, mean_out: usize, var_out: usize) -> GraphProto {
+        let mut g = GraphProto::default();
+        g.input.push(value("x", &[named("batch"), feature_dim]));
+        gemm(&mut g, "l1", "x", 3, 8);
+        g.node.push(node("Tanh", "t1", &["l1"], "h1"));
+        gemm(&mut g, "l2", "h1", 8, 8);
+        g.node.push(node("Tanh", "t2", &["l2"], "h2"));
+        gemm(&mut g, "logits", "h2", 8, 2);
+        g.node.push(node("Softmax", "softmax", &["logits"], "pi"));
+        gemm(&mut g, "mu", "h2", 8, mean_out);
+        gemm(&mut g, "raw", "h2", 8, var_out);
+        g.node.push(node("Sigmoid", "sigmoid", &["raw"], "s"));
+        g.initializer.push(tensor("sigma_max", &[], vec![4.0]));
+        g.node.push(node("Mul", "scale", &["s", "sigma_max"], "var"));
+        for o in ["pi", "mu", "var"] {
+            g.output.push(ValueInfoProto { name: o.into(), r#type: None });
+        }
+        g
+    }
+
+    pub fn bytes(graph: GraphProto, opset: i64) -> Vec<u8> {
+        let opset_import = vec![OperatorSetIdProto { domain: String::new(), version: opset }];
+        ModelProto {
+            ir_version: 8,
+            opset_import,
+            producer_name: "test".into(),
+            graph: Some(graph),
+            ..Default::default()
+        }
+        .encode_to_vec()
+    }
+}
+
+fn import_built(graph: mdn_train::onnx::proto::GraphProto) -> Result<mdn_train::onnx::ImportedOnnx, ImportError> {
+    import(&built::bytes(graph, 17), &Normalisation::default())
+}
+
+#[test]
+fn a_built_graph_of_the_layout_imports_with_its_sigma_max() {
+    let m = import_built(built::mdn(built::fixed(3), 4, 4)).unwrap();
+    let mdn_train::model::Head::Mixture { k, d, sigma_max, .. } = m.arch.head else { panic!() };
+    assert_eq!((m.arch.input, m.arch.hidden, k, d, sigma_max), (3, [8, 8], 2, 2, 4.0));
+    assert_eq!(m.input_norm.std, vec![1.0; 3], "no normalisation in the graph: the identity");
+}
+
+#[test]
+fn a_dynamic_feature_axis_is_refused() {
+    let err = import_built(built::mdn(built::named("features"), 4, 4)).unwrap_err();
+    assert_eq!(err, ImportError::DynamicShape { input: "x".into(), axis: 1, param: "features".into() });
+}
+
+#[test]
+fn heads_whose_sizes_disagree_are_refused() {
+    let err = import_built(built::mdn(built::fixed(3), 4, 6)).unwrap_err();
+    assert!(matches!(err, ImportError::HeadSizes(_)), "{err}");
+    let err = import_built(built::mdn(built::fixed(3), 5, 5)).unwrap_err();
+    assert!(err.to_string().contains("K·D"), "{err}");
+}
+
+#[test]
+fn an_operator_outside_the_layout_is_refused_naming_the_node() {
+    let mut g = built::mdn(built::fixed(3), 4, 4);
+    g.node[1] = built::node("LayerNormalization", "norm1", &["l1"], "h1");
+    let err = import_built(g).unwrap_err();
+    let ImportError::UnsupportedOp { node, op, .. } = &err else { panic!("{err}") };
+    assert_eq!((node.name.as_str(), node.index, op.as_str()), ("norm1", 1, "LayerNormalization"));
+}
+
+#[test]
+fn a_residual_connection_is_refused() {
+    let mut g = built::mdn(built::fixed(3), 4, 4);
+    // h2 = tanh(l2) + h1: the second layer's output adds the first's.
+    g.node[3] = built::node("Tanh", "t2", &["l2"], "t2out");
+    g.node.insert(4, built::node("Add", "residual", &["t2out", "h1"], "h2"));
+    let err = import_built(g).unwrap_err();
+    let ImportError::Layout { node, expected, .. } = &err else { panic!("{err}") };
+    assert_eq!(node.name, "residual");
+    assert!(expected.contains("feed-forward"), "{err}");
+}
+
+#[test]
+fn a_head_on_the_first_hidden_layer_is_refused() {
+    let mut g = built::mdn(built::fixed(3), 4, 4);
+    for n in &mut g.node {
+        for i in &mut n.input {
+            if i == "h2" {
+                *i = "h1".into();
+            }
+        }
+    }
+    // The softmax then sits where the second tanh belongs.
+    let err = import_built(g).unwrap_err();
+    let ImportError::Activation { found, place, .. } = &err else { panic!("{err}") };
+    assert_eq!((found.as_str(), place.as_str()), ("Softmax", "on hidden layer 2"));
+}
+
+#[test]
+fn an_unknown_opset_and_a_missing_value_are_refused() {
+    let err = import(&built::bytes(built::mdn(built::fixed(3), 4, 4), 99), &Normalisation::default()).unwrap_err();
+    assert!(matches!(err, ImportError::Opset { version: 99, .. }), "{err}");
+    let mut g = built::mdn(built::fixed(3), 4, 4);
+    g.node[1].input[0] = "nowhere".into();
+    let err = import_built(g).unwrap_err();
+    assert!(matches!(&err, ImportError::Undefined { value, .. } if value == "nowhere"), "{err}");
 }

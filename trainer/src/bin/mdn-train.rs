@@ -89,6 +89,34 @@ enum Command {
         #[arg(long, short)]
         out: PathBuf,
     },
+    /// Import an MDN trained elsewhere (PyTorch: torch.onnx.export) from ONNX into an f32 blob.
+    ///
+    /// The graph must have the layout in docs/onnx-import.md: [(x - mean) / std] -> Linear -> tanh ->
+    /// Linear -> tanh -> three Linear heads: logits -> softmax; means [* std + mean]; variances
+    /// sigma_max * sigmoid(raw) [* std^2]. Linear is Gemm or MatMul + Add; constants and shape
+    /// computations are folded; the input may have a (dynamic) batch axis. Any other graph is refused
+    /// with the node named and what was expected. Give the statistics here when the graph expects
+    /// normalised inputs or gives normalised outputs (not both here and in the graph). Quantise the
+    /// blob with `mdn-train quantise` for the integer-only evaluator.
+    Import {
+        /// The ONNX model (weights inside the file).
+        onnx: PathBuf,
+        /// Output blob.
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Input means, comma-separated, one per feature (with --input-std).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, requires = "input_std")]
+        input_mean: Option<Vec<f32>>,
+        /// Input standard deviations, comma-separated, each > 0.
+        #[arg(long, value_delimiter = ',', requires = "input_mean")]
+        input_std: Option<Vec<f32>>,
+        /// Output means, comma-separated, one per output (with --output-std).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, requires = "output_std")]
+        output_mean: Option<Vec<f32>>,
+        /// Output standard deviations, comma-separated, each > 0.
+        #[arg(long, value_delimiter = ',', requires = "output_mean")]
+        output_std: Option<Vec<f32>>,
+    },
     /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
     /// (layout in docs/trainer.md), enough to recompute the forward pass in numpy.
     Export {
@@ -739,6 +767,52 @@ fn inspect_ensemble(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// The statistics given on the command line for `import`.
+struct GivenStats<'a> {
+    input: (&'a Option<Vec<f32>>, &'a Option<Vec<f32>>),
+    output: (&'a Option<Vec<f32>>, &'a Option<Vec<f32>>),
+}
+
+fn cmd_import(onnx: &Path, out: &Path, given: GivenStats<'_>) -> Result<()> {
+    use mdn_train::data::Normaliser;
+    let start = std::time::Instant::now();
+    let bytes = std::fs::read(onnx).with_context(|| format!("cannot read {}", onnx.display()))?;
+    let norm = |(m, s): (&Option<Vec<f32>>, &Option<Vec<f32>>)| {
+        m.as_ref().zip(s.as_ref()).map(|(m, s)| Normaliser { mean: m.clone(), std: s.clone() })
+    };
+    let normalisation = mdn_train::onnx::Normalisation { input: norm(given.input), output: norm(given.output) };
+    let m = mdn_train::onnx::import(&bytes, &normalisation).with_context(|| onnx.display().to_string())?;
+    let p = &m.provenance;
+    // The note holds 32 bytes: the opset and producer; the file is its hash (the blob's data hash).
+    let blob = m.to_blob(&format!("onnx opset {} {}", p.opset, p.producer))?;
+    mdn_train::predict::at_input_mean(&blob).with_context(|| format!("{}: the imported network", onnx.display()))?;
+    write_whole(out, &blob)?;
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    let mdn_train::model::Head::Mixture { k, d, sigma_max, .. } = m.arch.head else {
+        return Err(anyhow!("the importer made a network without a mixture head"));
+    };
+    say(&format!(
+        "{}: {} (opset {}, {}, {} nodes): {} -> {} -> {} tanh, K = {k}, D = {d}, sigma_max {}; \
+         normalisation {}; wrote {} ({} bytes) in {ms:.1} ms",
+        onnx.display(),
+        p.producer,
+        p.opset,
+        if p.batch { "batch axis" } else { "single row" },
+        p.nodes,
+        m.arch.input,
+        m.arch.hidden[0],
+        m.arch.hidden[1],
+        sigma_max as f32,
+        if normalisation.input.is_some() || normalisation.output.is_some() {
+            "from the command line"
+        } else {
+            "from the graph"
+        },
+        out.display(),
+        blob.len(),
+    ))
+}
+
 fn cmd_export(path: &Path, out: &Option<PathBuf>) -> Result<()> {
     let bytes = load(path)?;
     let json = serde_json::to_string_pretty(&to_json(&bytes).with_context(|| path.display().to_string())?)?;
@@ -781,6 +855,9 @@ fn main() -> ExitCode {
         Command::Predict(a) => cmd_predict(a),
         Command::Inspect { blob } => cmd_inspect(blob),
         Command::Export { blob, out } => cmd_export(blob, out),
+        Command::Import { onnx, out, input_mean, input_std, output_mean, output_std } => {
+            cmd_import(onnx, out, GivenStats { input: (input_mean, input_std), output: (output_mean, output_std) })
+        }
         Command::Ensemble { members, out } => cmd_ensemble(members, out),
         Command::Quantise { blob, out, data, columns } => cmd_quantise(blob, out, data.as_ref(), columns),
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
