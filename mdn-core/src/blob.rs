@@ -261,6 +261,22 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// The kind's name in the tools' output: `untrained`, `mdn`, `density`,
+    /// `regnet`, `mc-dropout`.
+    ///
+    /// ```
+    /// assert_eq!(mdn_core::blob::ModelKind::McDropout.name(), "mc-dropout");
+    /// ```
+    pub const fn name(self) -> &'static str {
+        match self {
+            ModelKind::Untrained => "untrained",
+            ModelKind::Mdn => "mdn",
+            ModelKind::DensityNet => "density",
+            ModelKind::RegNet => "regnet",
+            ModelKind::McDropout => "mc-dropout",
+        }
+    }
+
     /// The kind's code in the blob header: 0 untrained, 1 MDN, 2 density
     /// network, 3 RegNet, 4 MC dropout.
     pub fn code(self) -> u8 {

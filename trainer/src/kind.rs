@@ -17,12 +17,5 @@ pub fn kind_of_arch(arch: &Arch, dropout_keep: Option<f64>) -> ModelKind {
 
 /// Name of a model kind as used in the CLI and JSON.
 pub fn kind_name(kind: ModelKind) -> &'static str {
-    match kind {
-        ModelKind::Untrained => "untrained",
-        ModelKind::Mdn => "mdn",
-        ModelKind::DensityNet => "density",
-        ModelKind::RegNet => "regnet",
-        ModelKind::McDropout => "mc-dropout",
-        _ => "unknown",
-    }
+    kind.name()
 }
