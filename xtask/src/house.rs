@@ -16,7 +16,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The crates outside the workspace, by manifest folder.
-const OUTSIDE: [&str; 4] = ["qemu-cortex-m", "examples/ecu-firmware", "panic-check", "fuzz"];
+const OUTSIDE: [&str; 6] =
+    ["qemu-cortex-m", "examples/ecu-firmware", "examples/golden-check", "panic-check", "fuzz", "python"];
 
 /// One crate of the house.
 #[derive(Clone, Debug, PartialEq)]
