@@ -67,6 +67,11 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
         write("ngsim", f, &head)?;
     }
     write("csv", "small.csv", b"a,b,y\n1,2,3\n-0.5,1e3,0.25\n4,5,6\n")?;
+    // The PyTorch fixtures: two importable graphs and two refused ones.
+    let onnx = root.join("trainer/tests/onnx");
+    for f in ["mdn_batch_opset17.onnx", "mdn_single_opset18.onnx", "refused_relu.onnx", "refused_exp.onnx"] {
+        write("onnx", f, &std::fs::read(onnx.join(f))?)?;
+    }
     for (name, bytes) in novelty_seeds(&mut rng)? {
         write("novelty", name, &bytes)?;
     }

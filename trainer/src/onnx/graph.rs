@@ -464,8 +464,16 @@ impl<'g> Walk<'g> {
                 return Err(layout(at, "a shape with two -1", "at most one -1"));
             }
             if let Some(&i) = minus.first() {
-                let known: i64 =
-                    t.iter().map(|d| if let Int::Known(k) = d { (*k).max(1) } else { 1 }).product::<i64>().max(1);
+                let known = t
+                    .iter()
+                    .try_fold(1i64, |n, d| n.checked_mul(if let Int::Known(k) = d { (*k).max(1) } else { 1 }))
+                    .ok_or_else(|| {
+                        layout(
+                            at,
+                            format!("a shape {t:?} of more elements than an i64 counts"),
+                            "a shape of the value's size",
+                        )
+                    })?;
                 t[i] = Int::Known(len as i64 / known);
             }
             t
@@ -495,7 +503,7 @@ impl<'g> Walk<'g> {
                     .map(|d| if let Int::Known(k) = d { usize::try_from(*k).ok() } else { None })
                     .collect::<Option<_>>()
                     .ok_or_else(bad_shape)?;
-                if row.iter().product::<usize>() != a.len() {
+                if super::tensor::elements(&row) != Some(a.len()) {
                     return Err(bad_shape());
                 }
                 Ok(Value::Act(Act { row, ..a.clone() }))

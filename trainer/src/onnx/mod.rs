@@ -151,7 +151,10 @@ fn input_of(graph: &proto::GraphProto) -> Result<(&str, bool, usize), ImportErro
     };
     let last = &dims[dims.len() - 1];
     let features = match (last.dim_value, &last.dim_param) {
-        (Some(v), _) if v > 0 => v as usize,
+        (Some(v), _) if v > 0 && v <= i64::from(mdn_core::blob::MAX_DIM) => v as usize,
+        (Some(v), _) if v > 0 => {
+            return Err(shape_of(format!("{v} features, above the blob's {}", mdn_core::blob::MAX_DIM)))
+        }
         (_, Some(p)) => {
             return Err(ImportError::DynamicShape { input: input.name.clone(), axis: dims.len() - 1, param: p.clone() })
         }
@@ -277,6 +280,23 @@ impl Heads {
             }
         };
         let [(w1, b1), (w2, b2)] = [&trunk.layers[0], &trunk.layers[1]].map(|(w, b)| (w.clone(), b.clone()));
+        let parts: [(&str, &[f32]); 10] = [
+            ("hidden layer 1's weights", w1.as_slice()),
+            ("hidden layer 1's bias", &b1),
+            ("hidden layer 2's weights", w2.as_slice()),
+            ("hidden layer 2's bias", &b2),
+            ("the logits' weights", logits.w.as_slice()),
+            ("the logits' bias", &logits.b),
+            ("the means' weights", means.w.as_slice()),
+            ("the means' bias", &means.b),
+            ("the variances' weights", variances.w.as_slice()),
+            ("the variances' bias", &variances.b),
+        ];
+        if let Some((what, _)) = parts.iter().find(|(_, v)| v.iter().any(|x| !x.is_finite())) {
+            return Err(ImportError::Graph(format!(
+                "{what} hold a NaN or infinite value (after folding the graph's constants)"
+            )));
+        }
         let h2 = w2.ncols();
         let mut w3 = DMatrix::zeros(h2, k + 2 * n);
         w3.columns_mut(0, k).copy_from(&logits.w);

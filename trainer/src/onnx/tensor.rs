@@ -62,7 +62,7 @@ impl Const {
         let bad = |found| ImportError::TensorData { tensor: t.name.clone(), dims: t.dims.clone(), found };
         let dims: Vec<usize> =
             t.dims.iter().map(|&d| usize::try_from(d)).collect::<Result<_, _>>().map_err(|_| bad(0))?;
-        let want: usize = dims.iter().product();
+        let want = elements(&dims).ok_or_else(|| bad(0))?;
         let width = match t.data_type {
             FLOAT | INT32 => 4,
             INT64 | DOUBLE => 8,
@@ -132,22 +132,33 @@ impl Const {
 
     /// The same elements with other dims (same count), or `None`.
     pub fn reshaped(&self, dims: Vec<usize>) -> Option<Const> {
-        (dims.iter().product::<usize>() == self.len()).then(|| Const { dims, data: self.data.clone() })
+        (elements(&dims) == Some(self.len())).then(|| Const { dims, data: self.data.clone() })
     }
 }
 
-/// The numpy broadcast of two shapes, `None` if they do not broadcast.
+/// The most elements a folded constant may have (64 MiB of f32): a graph
+/// whose constants broadcast to more is refused, not allocated.
+pub const MAX_ELEMENTS: usize = 1 << 24;
+
+/// The number of elements of `dims`, `None` above [`MAX_ELEMENTS`].
+pub fn elements(dims: &[usize]) -> Option<usize> {
+    dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).filter(|&n| n <= MAX_ELEMENTS)
+}
+
+/// The numpy broadcast of two shapes, `None` if they do not broadcast or
+/// the result would have more than [`MAX_ELEMENTS`].
 pub fn broadcast_shape(a: &[usize], b: &[usize]) -> Option<Vec<usize>> {
     let n = a.len().max(b.len());
     let at = |s: &[usize], i: usize| if i + s.len() >= n { s[i + s.len() - n] } else { 1 };
-    (0..n)
+    let shape: Vec<usize> = (0..n)
         .map(|i| match (at(a, i), at(b, i)) {
             (x, y) if x == y => Some(x),
             (1, y) => Some(y),
             (x, 1) => Some(x),
             _ => None,
         })
-        .collect()
+        .collect::<Option<_>>()?;
+    elements(&shape).map(|_| shape)
 }
 
 /// `c`'s floats broadcast to `shape` (row-major), `None` if `c` does not
@@ -157,7 +168,7 @@ pub fn broadcast_to(c: &Const, shape: &[usize]) -> Option<Vec<f32>> {
         return None;
     }
     let values = c.floats()?;
-    let n: usize = shape.iter().product();
+    let n = elements(shape)?;
     let offset = shape.len() - c.dims.len();
     Some(
         (0..n)
@@ -196,6 +207,8 @@ mod tests {
         assert_eq!(broadcast_shape(&[3, 1], &[2]), Some(vec![3, 2]));
         assert_eq!(broadcast_shape(&[], &[4]), Some(vec![4]));
         assert_eq!(broadcast_shape(&[3], &[2]), None);
+        assert_eq!(broadcast_shape(&[1 << 13, 1], &[1, 1 << 12]), None, "2^25 elements is over the limit");
+        assert_eq!(elements(&[usize::MAX, 2]), None, "no overflow");
         let row = Const::f32(vec![2], vec![1.0, 2.0]);
         assert_eq!(broadcast_to(&row, &[3, 2]), Some(vec![1.0, 2.0, 1.0, 2.0, 1.0, 2.0]));
         let col = Const::f32(vec![3, 1], vec![1.0, 2.0, 3.0]);
