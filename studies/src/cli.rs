@@ -233,12 +233,14 @@ enum Command {
         study: StudyArgs,
     },
     /// The distribution-shift study, from nothing: demonstrations on the sparse traffic ->
-    /// train MDN K=10, MDN K=1, RegNet, a deep ensemble of 5 MDNs and an MC-dropout network ->
-    /// evaluate on the training regime and on shifted ones (denser, slower, more cut-ins, the two
-    /// US-101 presets, and NGSIM files if given) -> per regime and policy the collisions, time in
-    /// safe mode by reason, the percentiles of four uncertainty signals and their AUROCs for
-    /// "far from the demonstrations" and "a collision follows within 1 s", and the variance
-    /// gates' operating curves against ever larger gap gates. Over several training seeds
+    /// train MDN K=10, MDN K=1, RegNet, a deep ensemble of 5 MDNs, an MC-dropout network and a
+    /// spectrally normalised MDN K=10; fit the novelty signals -> evaluate on the training regime
+    /// and on shifted ones (denser, slower, more cut-ins, the two US-101 presets, and NGSIM files
+    /// if given) -> per regime and policy the collisions, time in safe mode by reason, the
+    /// percentiles of seven uncertainty signals (explained, unexplained, ensemble, MC dropout,
+    /// feature density, coreset distance, SN feature density) and their AUROCs for "far from the
+    /// demonstrations", "a collision follows within 1 s" (all, ego-caused) and "a shifted
+    /// regime's tick", and the gates' operating curves against ever larger gap gates. Over several training seeds
     /// (--training-seeds) on the same starts: each figure's mean with a paired 95 % bootstrap
     /// interval over the recordings, and the seeds' median [range]. Writes shift.md and
     /// shift.json (the seeds pooled), shift_seed<seed>.md and .json (each seed) and one

@@ -89,6 +89,9 @@ pub enum NoveltyKind {
     Coreset,
     /// The low-rank mixture density of MDN (K = 10)'s last hidden layer.
     FeatureDensity,
+    /// DDU's variant: the same density of a second MDN (K = 10), trained
+    /// like the first but with spectral normalisation, which then drives.
+    SnFeatureDensity,
 }
 
 impl NoveltyKind {
@@ -97,11 +100,12 @@ impl NoveltyKind {
         match self {
             NoveltyKind::Coreset => "coreset distance",
             NoveltyKind::FeatureDensity => "feature density",
+            NoveltyKind::SnFeatureDensity => "SN feature density",
         }
     }
 }
 
-pub use mdn_train::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M};
+pub use mdn_train::novelty::{CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M, SPECTRAL_NORM_BOUND};
 /// The coreset of a family of `IN` features.
 pub type StudyCoreset<const IN: usize> = Coreset<IN, CORESET_ROWS>;
 /// The feature density over the family's 256 features.
@@ -116,6 +120,10 @@ pub struct NoveltyModels<const IN: usize = 7, const D: usize = 2> {
     pub coreset: NoveltyNet<IN, D, StudyCoreset<IN>>,
     /// With the feature density.
     pub density: NoveltyNet<IN, D, StudyDensity>,
+    /// The MDN (K = 10) trained with spectral normalisation
+    /// ([`SPECTRAL_NORM_BOUND`]) and the feature density
+    /// of its own last hidden layer.
+    pub sn_density: NoveltyNet<IN, D, StudyDensity>,
 }
 
 /// The gated learned policies, for [`Policy::Unchecked`].
@@ -160,6 +168,9 @@ impl Policy {
             Policy::GapGate(m) => format!("{}, gap < {m:.1} m", POLICIES[2]),
             Policy::UalfdGap(m) => format!("{}, gap < {m:.1} m", POLICIES[0]),
             Policy::Ensemble(t) => format!("Ensemble (M={ENSEMBLE_M}), ln V > {t:.2}"),
+            Policy::Novelty(NoveltyKind::SnFeatureDensity, t) => {
+                format!("MDN (K=10) SN + feature density, ln > {t:.2}")
+            }
             Policy::Novelty(k, t) => format!("{} + {}, ln > {t:.2}", POLICIES[2], k.name()),
             Policy::Unchecked(g) => format!("{}, no plausibility checks", g.checked().name()),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
@@ -230,6 +241,7 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
                 match kind {
                     NoveltyKind::Coreset => boxed(Controller::new(n.map(|n| &n.coreset), gate), checks),
                     NoveltyKind::FeatureDensity => boxed(Controller::new(n.map(|n| &n.density), gate), checks),
+                    NoveltyKind::SnFeatureDensity => boxed(Controller::new(n.map(|n| &n.sn_density), gate), checks),
                 }
             }
             Policy::Unchecked(g) => self.firmware_checked(g.checked(), false),

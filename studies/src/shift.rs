@@ -10,17 +10,20 @@
 //!    on [`HELD_OUT_RECORDINGS`] further recordings no model trains on;
 //! 2. the three driving models ([`train_blobs`]), a deep ensemble of
 //!    [`ENSEMBLE_M`] MDNs (K = 10; member 0 is the MDN itself, member `m`
-//!    trains with seed `seed + 1000·m`) and an MC-dropout density network
-//!    (keep [`MC_KEEP`], [`MC_PASSES`] passes);
+//!    trains with seed `seed + 1000·m`), an MC-dropout density network
+//!    (keep [`MC_KEEP`], [`MC_PASSES`] passes) and MDN (K = 10) trained
+//!    with spectral normalisation ([`SPECTRAL_NORM_BOUND`]);
 //! 3. every regime ([`built_in_regimes`], then NGSIM files): the table
 //!    policies ([`table_policies`]) with every tick kept, and the operating
 //!    curves ([`curve_policies`]) on the same starts;
-//! 4. per regime and table policy, over its valid ticks: four signals (ln
-//!    of the explained and unexplained variance of the MDN, of the ensemble's
-//!    disagreement and of MC dropout's epistemic variance, each summed over
-//!    the outputs), their percentiles, the share of ticks over each signal's
-//!    p99, and two AUROCs per signal: for "far from the demonstrations" and
-//!    for "a collision follows within 1 s" ([`warning_label`]).
+//! 4. per regime and table policy, over its valid ticks: the signals of
+//!    [`Signal::ALL`] (ln of the explained and unexplained variance of the
+//!    MDN, of the ensemble's disagreement and of MC dropout's epistemic
+//!    variance, each summed over the outputs; of the novelty signals'
+//!    scores), their percentiles, the share of ticks over each signal's p99,
+//!    and their AUROCs for "far from the demonstrations", for "a collision
+//!    follows within 1 s" ([`warning_label`]), for an ego-caused one, and for
+//!    a shifted regime's ticks against the training regime's.
 //!
 //! Every threshold is a percentile of its signal on the held-out rows. A
 //! state is *far from the demonstrations* when its Euclidean distance to
@@ -38,6 +41,7 @@
 use crate::eval::{
     recording_clusters, warning_label, EvalConfig, Models, Net, NoveltyKind, NoveltyModels, Outcome, Policy, Row,
     StartKey, StudyCoreset, StudyDensity, Traffic, CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M,
+    SPECTRAL_NORM_BOUND,
 };
 use crate::nearest::KdTree;
 use crate::pipeline::{
@@ -92,8 +96,8 @@ pub const SHIFT_BOOTSTRAP_REPS: usize = 1000;
 /// so every training seed, signal and policy is resampled alike (paired).
 pub const SHIFT_BOOTSTRAP_SEED: u64 = 0x5_41F7;
 
-/// One of the four uncertainty signals, each the natural log of a variance
-/// summed over the two outputs.
+/// One of the uncertainty signals, each the natural log of a variance
+/// summed over the two outputs, of a density score or of a distance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Signal {
     /// The MDN's explained variance V(E[y|x,k]) (UALfD's gate).
@@ -110,13 +114,17 @@ pub enum Signal {
     /// The squared z-distance to the nearest of [`CORESET_ROWS`] k-center
     /// rows of the demonstrations ([`StudyCoreset`]): single pass.
     Coreset,
+    /// DDU's variant: the same density of the last hidden layer of an MDN
+    /// (K = 10) trained with spectral normalisation (its own network; on
+    /// every policy's ticks it runs beside the policy).
+    SnFeatureDensity,
 }
 
 /// The number of signals.
-pub const SIGNALS: usize = 6;
+pub const SIGNALS: usize = 7;
 
 impl Signal {
-    /// All four, in table order.
+    /// All, in table order.
     pub const ALL: [Signal; SIGNALS] = [
         Signal::Explained,
         Signal::Unexplained,
@@ -124,11 +132,12 @@ impl Signal {
         Signal::McDropout,
         Signal::FeatureDensity,
         Signal::Coreset,
+        Signal::SnFeatureDensity,
     ];
 
     /// The single-pass signals compared with the ensemble.
-    pub const SINGLE_PASS: [Signal; 4] =
-        [Signal::Explained, Signal::Unexplained, Signal::FeatureDensity, Signal::Coreset];
+    pub const SINGLE_PASS: [Signal; 5] =
+        [Signal::Explained, Signal::Unexplained, Signal::FeatureDensity, Signal::Coreset, Signal::SnFeatureDensity];
 
     /// Its position in [`Signal::ALL`].
     pub fn index(self) -> usize {
@@ -144,6 +153,7 @@ impl Signal {
             Signal::McDropout => "MC dropout",
             Signal::FeatureDensity => "feature density",
             Signal::Coreset => "coreset distance",
+            Signal::SnFeatureDensity => "SN feature density",
         }
     }
 
@@ -156,6 +166,7 @@ impl Signal {
             Signal::McDropout => "mc_dropout",
             Signal::FeatureDensity => "feature_density",
             Signal::Coreset => "coreset",
+            Signal::SnFeatureDensity => "sn_feature_density",
         }
     }
 }
@@ -195,15 +206,19 @@ impl StudyModels {
         let (Some(ensemble), Some(novelty)) = (self.models.ensemble.as_ref(), self.models.novelty.as_ref()) else {
             return vec![None; x.len()];
         };
-        let nets: Vec<Option<[f64; 5]>> = x
+        let nets: Vec<Option<[f64; 6]>> = x
             .par_iter()
             .map_init(<Net<10> as PolicyNet>::scratch, |s, f| {
                 let m = self.models.mdn10.infer(f, s).ok()?;
                 // The features MDN (K = 10)'s pass left, before the ensemble's overwrite them.
                 let density = novelty.density.signal.score(s.features()).ok()?;
                 let coreset = novelty.coreset.signal.distance_sq(f).ok()?;
+                let sn = &novelty.sn_density;
+                sn.net.infer(f, s).ok()?;
+                let sn_density = sn.signal.score(s.features()).ok()?;
                 let e = ensemble.infer(f, s).ok()?;
-                Some([m.variances[0], m.variances[1], e.variances[0], density, coreset].map(|v| f64::from(v).ln()))
+                let v = [m.variances[0], m.variances[1], e.variances[0], density, coreset, sn_density];
+                Some(v.map(|v| f64::from(v).ln()))
             })
             .collect();
         const CHUNK: usize = 8192;
@@ -229,8 +244,8 @@ impl StudyModels {
         nets.into_iter()
             .zip(mc)
             .map(|(n, mc)| {
-                let [e, u, ens, density, coreset] = n?;
-                let s = [e, u, ens, mc, density, coreset];
+                let [e, u, ens, density, coreset, sn_density] = n?;
+                let s = [e, u, ens, mc, density, coreset, sn_density];
                 s.iter().all(|v| !v.is_nan() && *v < f64::INFINITY).then_some(s)
             })
             .collect()
@@ -336,7 +351,8 @@ pub struct Planned {
 
 /// The table's policies: the paper's six (UALfD and UALfD2 at the held-out
 /// p99 of their variance), the ensemble and MDN (K = 10) behind each
-/// novelty signal at its p99. Every tick is kept and analysed.
+/// novelty signal at its p99, and the spectrally normalised MDN behind its
+/// own feature density at its p99. Every tick is kept and analysed.
 pub fn table_policies(r: &Reference) -> Vec<Planned> {
     let t = |s| r.threshold(s, TABLE_PERCENTILE).unwrap_or(f64::from(PAPER_LN_THRESHOLD)) as f32;
     let label = format!("p{TABLE_PERCENTILE}");
@@ -353,7 +369,16 @@ pub fn table_policies(r: &Reference) -> Vec<Planned> {
             family: "feature density",
             label: label.clone(),
         },
-        Planned { policy: Policy::Novelty(NoveltyKind::Coreset, t(Signal::Coreset)), family: "coreset", label },
+        Planned {
+            policy: Policy::Novelty(NoveltyKind::Coreset, t(Signal::Coreset)),
+            family: "coreset",
+            label: label.clone(),
+        },
+        Planned {
+            policy: Policy::Novelty(NoveltyKind::SnFeatureDensity, t(Signal::SnFeatureDensity)),
+            family: "SN feature density",
+            label,
+        },
     ]
 }
 
@@ -903,10 +928,11 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
     let mdn10: Box<Net<10>> = model_from_bytes(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?;
     let data = dataset(demos, groups)?;
     let arch = Arch { input: 7, hidden: pc.hidden, head: mdn_head(10, 2) };
-    // Members 1.. and the MC-dropout network: independent, deterministic
-    // trainings, in parallel.
-    let bar = progress_bar(ENSEMBLE_M, "ensemble and MC dropout", progress);
-    let trained: Vec<Trained> = (1..=ENSEMBLE_M)
+    // Members 1.., the MC-dropout network and the spectrally normalised MDN
+    // (the MDN's own seed; its power iteration has its own stream):
+    // independent, deterministic trainings, in parallel.
+    let bar = progress_bar(ENSEMBLE_M + 1, "ensemble, MC dropout and SN", progress);
+    let trained: Vec<Trained> = (1..=ENSEMBLE_M + 1)
         .into_par_iter()
         .map(|m| {
             let t = match m {
@@ -914,6 +940,11 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
                     Arch { input: 7, hidden: pc.hidden, head: mdn_head(1, 2) },
                     &data,
                     &TrainConfig { dropout_keep: Some(MC_KEEP), ..train_config(pc, false) },
+                ),
+                m if m > ENSEMBLE_M => train(
+                    arch,
+                    &data,
+                    &TrainConfig { spectral_norm: Some(SPECTRAL_NORM_BOUND), ..train_config(pc, false) },
                 ),
                 _ => train(
                     arch,
@@ -933,14 +964,21 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
         members.push(model_from_bytes(&to_blob(&t, &name, None)?, &name, &[ModelKind::Mdn])?);
     }
     let mc = trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?;
+    let sn = trained.next().ok_or_else(|| anyhow!("no spectrally normalised MDN"))?;
+    let sn_name = "MDN (K=10, SN)";
+    let sn: Box<Net<10>> = model_from_bytes(&to_blob(&sn, sn_name, None)?, sn_name, &[ModelKind::Mdn])?;
     let members: [Box<Net<10>>; ENSEMBLE_M] =
         members.try_into().map_err(|_| anyhow!("the ensemble needs {ENSEMBLE_M} members"))?;
     let rows: Vec<[f32; 7]> = demos.iter().map(|d| d.0).collect();
     let (coreset, density) = fit_novelty(&mdn10, &rows, cfg.seed)?;
+    let sn_features = mdn_train::novelty::features(&sn, &rows);
+    let sn_density =
+        mdn_train::novelty::feature_density::<256, DENSITY_RANK, DENSITY_COMPONENTS>(&sn_features, cfg.seed)?;
     let copy = || model_from_bytes::<7, 10, 2>(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1);
     let novelty = NoveltyModels {
         coreset: WithNovelty { net: copy()?, signal: coreset },
         density: WithNovelty { net: copy()?, signal: density },
+        sn_density: WithNovelty { net: sn, signal: sn_density },
     };
     let models = Models {
         mdn10,
@@ -1112,7 +1150,7 @@ pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
 
 /// The gated families compared with the gap gates at equal time in safe
 /// mode, each at its held-out p99 ([`table_policies`]).
-pub const GATED: [&str; 5] = ["UALfD", "UALfD2", "ensemble", "feature density", "coreset"];
+pub const GATED: [&str; 6] = ["UALfD", "UALfD2", "ensemble", "feature density", "coreset", "SN feature density"];
 
 /// The answers: per regime, the gates against the gap-gate curve at equal
 /// time in safe mode, and the far-from-data AUROCs.
@@ -1306,7 +1344,8 @@ pub(crate) fn cost(s: &Study) -> String {
          needs one: on Cortex-M4F {ENSEMBLE_M} × {m4} = {} instructions (the f32 inference measured under QEMU, \
          README), plus a few dozen for the disagreement. The feature density adds {} multiply-adds to one inference \
          (projection {DENSITY_RANK} × 256, {DENSITY_COMPONENTS} components × {DENSITY_RANK}), the coreset distance {} \
-         ({CORESET_ROWS} rows × 7 features; {} bytes of rows).",
+         ({CORESET_ROWS} rows × 7 features; {} bytes of rows). The SN feature density costs what the feature \
+         density costs, on the spectrally normalised network (the same shapes), when that network is the policy.",
         ENSEMBLE_M as u64 * m4,
         DENSITY_RANK * 256 + 256 + DENSITY_COMPONENTS * DENSITY_RANK,
         CORESET_ROWS * 7,
@@ -1380,12 +1419,13 @@ pub fn to_json(s: &Study) -> serde_json::Value {
 }
 
 /// Colours of the curve families.
-const FAMILIES: [(&str, RGBColor); 6] = [
+const FAMILIES: [(&str, RGBColor); 7] = [
     ("UALfD", BLUE),
     ("UALfD2", RED),
     ("ensemble", RGBColor(150, 60, 200)),
     ("feature density", RGBColor(230, 140, 0)),
     ("coreset", RGBColor(0, 160, 160)),
+    ("SN feature density", RGBColor(140, 90, 40)),
     ("gap gate", GREEN),
 ];
 
@@ -1410,6 +1450,7 @@ pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
                 "gap gate" => "MDN (K=10), gap gates 0-40 m".to_string(),
                 "ensemble" => format!("deep ensemble (M={ENSEMBLE_M})"),
                 "feature density" | "coreset" => format!("MDN (K=10) + {family}"),
+                "SN feature density" => "MDN (K=10, SN) + its feature density".to_string(),
                 f => format!("{f} (K=10)"),
             };
             CurveSeries { name, colour, points }

@@ -132,7 +132,7 @@ pub struct PooledRegime {
     pub auroc: [[Pooled; 4]; SIGNALS],
     /// Each single-pass signal's ([`Signal::SINGLE_PASS`]) AUROC minus the
     /// ensemble's, per label.
-    pub minus_ensemble: [[Pooled; 4]; 4],
+    pub minus_ensemble: [[Pooled; 4]; Signal::SINGLE_PASS.len()],
     /// Each gated family's ([`GATED`]) equal-safe-time difference \[pp\].
     pub equal_safe: [Pooled; GATED.len()],
     /// MDN (K = 10)'s far share, per seed.

@@ -109,13 +109,17 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
         let name = regime["name"].as_str().unwrap();
         assert!(out.join(format!("curve_{name}.png")).exists(), "{name}: no curve picture");
         let policies = regime["policies"].as_array().unwrap();
-        // 9 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
-        assert_eq!(policies.len(), 9 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
+        // 10 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
+        assert_eq!(policies.len(), 10 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
         let analysed: Vec<&serde_json::Value> = policies.iter().filter_map(|p| p.get("analysis")).collect();
-        assert_eq!(analysed.len(), 9, "{name}: every table policy is analysed");
-        for family in ["feature density", "coreset"] {
+        assert_eq!(analysed.len(), 10, "{name}: every table policy is analysed");
+        for (family, driver) in [
+            ("feature density", "MDN (K=10) + "),
+            ("coreset", "MDN (K=10) + "),
+            ("SN feature density", "MDN (K=10) SN + "),
+        ] {
             let p = policies.iter().find(|p| p["family"] == family).unwrap();
-            assert!(p["policy"].as_str().unwrap().starts_with("MDN (K=10) + "), "{p}");
+            assert!(p["policy"].as_str().unwrap().starts_with(driver), "{p}");
         }
         for (p, a) in policies.iter().zip(&analysed) {
             assert_eq!(p["episodes"].as_u64(), Some(3), "{name}: {}", p["policy"]);
