@@ -13,7 +13,7 @@ Prints the rounds, the medians and the median of the per-round ratios.
 
     python/run.sh                      # builds the venv with ualfd
     cargo build --release -p mdn-train
-    target/python-venv/bin/python python/bench.py [--rows 20000] [--rounds 5]
+    target/python-venv/bin/python python/benches/throughput.py [--rows 20000] [--rounds 5]
 """
 
 import argparse
@@ -28,7 +28,7 @@ import numpy as np
 
 import ualfd
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def main():
