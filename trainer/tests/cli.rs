@@ -573,7 +573,12 @@ fn import_writes_a_blob_that_inspect_and_quantise_read() {
     let out = run(&["import", &onnx_fixture("mdn_batch_opset17.onnx"), "--out", s(&blob)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("opset 17") && text.contains("K = 3, D = 2") && text.contains("from the graph"), "{text}");
+    assert!(
+        text.contains("opset 17")
+            && text.contains("K = 3, D = 2")
+            && text.contains("input statistics from the graph, output statistics from the graph"),
+        "{text}"
+    );
     let inspect = String::from_utf8_lossy(&run(&["inspect", s(&blob)]).stdout).into_owned();
     assert!(inspect.contains("4 -> 16 -> 16") && inspect.contains("onnx opset 17 pytorch"), "{inspect}");
     let fixed = tmp.path().join("mdn_fixed.blob");

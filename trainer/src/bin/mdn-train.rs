@@ -793,7 +793,7 @@ fn cmd_import(onnx: &Path, out: &Path, given: GivenStats<'_>) -> Result<()> {
     };
     say(&format!(
         "{}: {} (opset {}, {}, {} nodes): {} -> {} -> {} tanh, K = {k}, D = {d}, sigma_max {}; \
-         normalisation {}; wrote {} ({} bytes) in {ms:.1} ms",
+         {}; wrote {} ({} bytes) in {ms:.1} ms",
         onnx.display(),
         p.producer,
         p.opset,
@@ -803,11 +803,17 @@ fn cmd_import(onnx: &Path, out: &Path, given: GivenStats<'_>) -> Result<()> {
         m.arch.hidden[0],
         m.arch.hidden[1],
         sigma_max as f32,
-        if normalisation.input.is_some() || normalisation.output.is_some() {
-            "from the command line"
-        } else {
-            "from the graph"
-        },
+        [normalisation.input.is_some(), normalisation.output.is_some()]
+            .iter()
+            .zip(p.graph_statistics)
+            .zip(["input", "output"])
+            .map(|((&given, graph), what)| match (given, graph) {
+                (true, _) => format!("{what} statistics from the command line"),
+                (false, true) => format!("{what} statistics from the graph"),
+                (false, false) => format!("no {what} statistics (the identity)"),
+            })
+            .collect::<Vec<_>>()
+            .join(", "),
         out.display(),
         blob.len(),
     ))

@@ -62,6 +62,8 @@ pub struct Provenance {
     pub nodes: usize,
     /// FNV-1a 64 of the ONNX file's bytes (stored as the blob's data hash).
     pub file_hash: u64,
+    /// Whether the graph itself normalises its input and scales its outputs.
+    pub graph_statistics: [bool; 2],
 }
 
 /// A network read from an ONNX graph, in the trainer's layout.
@@ -110,6 +112,7 @@ pub fn import(bytes: &[u8], given: &Normalisation) -> Result<ImportedOnnx, Impor
         batch,
         nodes: graph.node.len(),
         file_hash: fnv1a(bytes),
+        graph_statistics: [false; 2],
     };
     heads.assemble(given, provenance)
 }
@@ -206,7 +209,7 @@ impl Heads {
         })
     }
 
-    fn assemble(self, given: &Normalisation, provenance: Provenance) -> Result<ImportedOnnx, ImportError> {
+    fn assemble(self, given: &Normalisation, mut provenance: Provenance) -> Result<ImportedOnnx, ImportError> {
         let (logits, logit_row) = self.logits;
         let (means, mean_row) = self.means;
         let (variances, factor, var_row) = self.variances;
@@ -279,6 +282,7 @@ impl Heads {
                 checked(&Normaliser { mean: trunk.mean.clone(), std: trunk.std.clone() }, trunk.mean.len(), "input")?
             }
         };
+        provenance.graph_statistics = [trunk.normalises, graph_out];
         let [(w1, b1), (w2, b2)] = [&trunk.layers[0], &trunk.layers[1]].map(|(w, b)| (w.clone(), b.clone()));
         let parts: [(&str, &[f32]); 10] = [
             ("hidden layer 1's weights", w1.as_slice()),
