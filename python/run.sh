@@ -10,6 +10,9 @@ python3 -m venv "$venv"
 "$venv/bin/pip" install -q --upgrade pip
 "$venv/bin/pip" install -q "./python[test]"
 "$venv/bin/python" -c 'import ualfd; print("ualfd", ualfd.__version__, "from", ualfd.__file__)'
+# The tests compare with mdn-train: built here, not from inside pytest.
+cargo build -q -p mdn-train
+export MDN_TRAIN="$PWD/target/debug/mdn-train"
 # Run from outside python/ so the installed package, not the source folder, is imported.
 cd target
-"python-venv/bin/python" -m pytest -q ../python/tests "$@"
+"python-venv/bin/python" -m pytest -q ../python/tests "$@" </dev/null

@@ -1,7 +1,7 @@
 """The ualfd package against mdn-train on the shipped blobs and the ONNX fixture.
 
-`mdn-train` is the repository's own (`cargo build -p mdn-train` at the start),
-or the binary $MDN_TRAIN names.
+`mdn-train` is the binary $MDN_TRAIN names (python/run.sh builds it), or the
+repository's own, built with `cargo build -p mdn-train` at the start.
 """
 
 import csv
@@ -27,7 +27,7 @@ def mdn_train():
     if named:
         return named
     # Built here (quick when up to date), so a stale binary is never tested.
-    subprocess.run(["cargo", "build", "-q", "-p", "mdn-train"], cwd=ROOT, check=True)
+    subprocess.run(["cargo", "build", "-q", "-p", "mdn-train"], cwd=ROOT, check=True, stdin=subprocess.DEVNULL)
     return str(ROOT / "target" / "debug" / "mdn-train")
 
 
@@ -46,7 +46,7 @@ def predict_csv(mdn_train, blob, x, tmp_path):
         f.write(",".join(f"x{i}" for i in range(x.shape[1])) + "\n")
         for r in x:
             f.write(",".join(np.format_float_positional(v, unique=True) for v in r) + "\n")
-    out = subprocess.run([mdn_train, "predict", str(blob), "--data", str(data)], capture_output=True, text=True, check=True)
+    out = subprocess.run([mdn_train, "predict", str(blob), "--data", str(data)], capture_output=True, text=True, check=True, stdin=subprocess.DEVNULL)
     table = list(csv.reader(io.StringIO(out.stdout)))
     return table[0], np.array([[float(v) for v in r] for r in table[1:]])
 
@@ -72,7 +72,7 @@ def test_bit_identical_to_mdn_train_predict(mdn_train, name, tmp_path):
 def test_shipped_blob_metadata_matches_inspect(mdn_train):
     blob = ROOT / "models" / "mdn_k10.blob"
     net = ualfd.Network.load(blob)
-    text = subprocess.run([mdn_train, "inspect", str(blob)], capture_output=True, text=True, check=True).stdout
+    text = subprocess.run([mdn_train, "inspect", str(blob)], capture_output=True, text=True, check=True, stdin=subprocess.DEVNULL).stdout
     fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
     assert np.float32(fields["threshold"].split()[-1]) == np.float32(net.threshold)
     assert fields["kind"].strip() == net.provenance.kind == "mdn"
