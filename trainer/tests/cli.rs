@@ -616,3 +616,25 @@ fn import_refusals_name_the_file_and_the_node_and_write_nothing() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("not an ONNX model"));
     assert!(!blob.exists());
 }
+
+/// `--out /dev/null` writes into the device: renaming a finished file over it
+/// (the atomic write of a regular file) would replace it with a regular file.
+#[cfg(unix)]
+#[test]
+fn output_to_a_device_leaves_the_device_in_place() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = dir("device");
+    let (data, blob) = (tmp.path().join("d.csv"), tmp.path().join("m.blob"));
+    write_data(&data, 200);
+    let out = run(&["import", &onnx_fixture("mdn_batch_opset17.onnx"), "--out", s(&blob)]);
+    assert!(out.status.success());
+    for args in [
+        vec!["predict", s(&blob), "--data", s(&data), "--out", "/dev/null"],
+        vec!["quantise", s(&blob), "--out", "/dev/null"],
+    ] {
+        let out = run(&args);
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let kind = std::fs::metadata("/dev/null").unwrap().file_type();
+        assert!(kind.is_char_device(), "{args:?} replaced /dev/null");
+    }
+}

@@ -574,6 +574,16 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
     let mut rows = open_csv(&a.data, &columns, &Columns::First(0), a.columns.header())?;
     let bar = byte_bar(std::fs::metadata(&a.data).map_or(0, |m| m.len()), a.quiet);
     let (n, shown) = match &a.out {
+        Some(out) if is_device_or_pipe(out) => {
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(out)
+                .with_context(|| format!("cannot open {}", out.display()))?;
+            (
+                stream_predictions(&mut predictor, &mut rows, &a.data, std::io::BufWriter::new(file), &bar)?,
+                out.display().to_string(),
+            )
+        }
         Some(out) => {
             // Written beside the target and renamed at the end, so an error leaves no half-written file.
             let name = out.file_name().map_or_else(|| "predictions".into(), |n| n.to_string_lossy().into_owned());
@@ -608,9 +618,20 @@ fn cmd_predict(a: &PredictArgs) -> Result<()> {
     Ok(())
 }
 
+/// Whether `out` is a device, a pipe or a socket (`/dev/null`, a FIFO):
+/// written in place, since renaming a file over it would replace the device
+/// with a regular file, and there is no old content to keep.
+fn is_device_or_pipe(out: &Path) -> bool {
+    std::fs::metadata(out).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
 /// Writes `bytes` to `out` through a temporary file beside it, renamed at
-/// the end: an error leaves `out` as it was.
+/// the end: an error leaves `out` as it was. A device or pipe is written in
+/// place ([`is_device_or_pipe`]).
 fn write_whole(out: &Path, bytes: &[u8]) -> Result<()> {
+    if is_device_or_pipe(out) {
+        return std::fs::write(out, bytes).with_context(|| format!("cannot write {}", out.display()));
+    }
     let name = out.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
     let partial = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
     let result = std::fs::write(&partial, bytes).and_then(|()| std::fs::rename(&partial, out));
