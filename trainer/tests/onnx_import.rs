@@ -333,3 +333,16 @@ fn an_unknown_opset_and_a_missing_value_are_refused() {
     let err = import_built(g).unwrap_err();
     assert!(matches!(&err, ImportError::Undefined { value, .. } if value == "nowhere"), "{err}");
 }
+
+#[test]
+fn a_means_scale_that_is_no_standard_deviation_is_refused() {
+    // The fuzzer's find: the means multiplied by a negative constant.
+    let mut g = built::mdn(built::fixed(3), 4, 4);
+    g.initializer.push(built::tensor("flip", &[], vec![-1.5]));
+    let mu = g.node.iter().position(|n| n.output[0] == "mu").unwrap();
+    g.node[mu].output[0] = "mu_raw".into();
+    g.node.push(built::node("Mul", "flip_means", &["mu_raw", "flip"], "mu"));
+    let err = import_built(g).unwrap_err();
+    assert!(matches!(err, ImportError::Normalisation(_)), "{err}");
+    assert!(err.to_string().contains("output 0's standard deviation -1.5"), "{err}");
+}

@@ -259,7 +259,8 @@ impl Heads {
                 ))
             }
             (Some(o), false) => checked(o, d, "output")?,
-            (None, _) => Normaliser { mean: offset, std: scale.clone() },
+            // A scale ≤ 0 on the means is not a standard deviation the blob can hold.
+            (None, _) => checked(&Normaliser { mean: offset, std: scale.clone() }, d, "output")?,
         };
         // The graph's own output scale (1 when the statistics come from the command line).
         let sigma: Vec<f64> =
