@@ -2,8 +2,8 @@
 //! fixed-point twin, optional), checks them as mdn-core's loaders do, and
 //! writes `golden.rs`: the network's sizes as constants, the blobs as
 //! `include_bytes!`, and [`ROWS`] inputs drawn around the blob's input
-//! statistics (mean + std · u, u uniform in [−3, 3], a fixed SplitMix64
-//! stream), so host and target evaluate the same rows.
+//! statistics (mean + std · u, u uniform in [−3, 3), the workspace's
+//! SplitMix64 from a fixed seed), so host and target evaluate the same rows.
 use mdn_core::fixed::QBlob;
 use mdn_core::Blob;
 use std::fmt::Write as _;
@@ -48,19 +48,12 @@ fn main() {
         }
         Err(_) => src.push_str("pub static QBLOB: Option<&[u8]> = None;\n"),
     }
-    let mut state = 0x5EED_2026_u64;
-    let mut next = || {
-        // SplitMix64.
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    // The workspace's one test generator.
+    let mut rng = mdn_core::__test_rng::SplitMix64(0x5EED_2026);
     src.push_str("pub static INPUTS: [[f32; IN]; ROWS] = [\n");
     for _ in 0..ROWS {
         let row: Vec<String> =
-            mean.iter().zip(std).map(|(&m, &s)| format!("{:?}f32", m + s * (6.0 * next() as f32 - 3.0))).collect();
+            mean.iter().zip(std).map(|(&m, &s)| format!("{:?}f32", m + s * rng.uniform(-3.0, 3.0))).collect();
         writeln!(src, "    [{}],", row.join(", ")).unwrap();
     }
     src.push_str("];\n");
