@@ -6,7 +6,7 @@
 //! `RegNet`: its variances mean nothing.
 
 use crate::data::Normaliser;
-pub use crate::kind::{kind_name, kind_of_arch};
+pub use crate::kind::kind_of_arch;
 use crate::model::{Arch, Head, Params};
 use crate::train::Trained;
 use anyhow::{bail, Result};
@@ -132,7 +132,7 @@ pub fn check_kind(header: &Header) -> Result<()> {
     let k = header.dims.mixtures;
     match header.meta.kind {
         ModelKind::RegNet | ModelKind::DensityNet if k != 1 => {
-            bail!("a {} blob must have K = 1, this one has K = {k}", kind_name(header.meta.kind))
+            bail!("a {} blob must have K = 1, this one has K = {k}", header.meta.kind.name())
         }
         _ => Ok(()),
     }
@@ -246,7 +246,7 @@ pub fn to_json(bytes: &[u8]) -> Result<Value> {
         "sigma_max": h.sigma_max,
         "safe_threshold": h.safe_threshold,
         "meta": {
-            "kind": kind_name(h.meta.kind),
+            "kind": h.meta.kind.name(),
             "seed": h.meta.seed,
             "data_hash": format!("{:016x}", h.meta.data_hash),
             "note": h.meta.note.as_str(),

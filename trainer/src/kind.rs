@@ -1,5 +1,5 @@
-//! The `mdn-core` model kind of a trained network and its name in the CLI
-//! and JSON.
+//! The `mdn-core` model kind of a trained network (its name is
+//! [`ModelKind::name`]).
 
 use crate::model::{Arch, Head};
 use mdn_core::blob::ModelKind;
@@ -13,9 +13,4 @@ pub fn kind_of_arch(arch: &Arch, dropout_keep: Option<f64>) -> ModelKind {
         Head::Mixture { k: 1, .. } => ModelKind::DensityNet,
         Head::Mixture { .. } => ModelKind::Mdn,
     }
-}
-
-/// Name of a model kind as used in the CLI and JSON.
-pub fn kind_name(kind: ModelKind) -> &'static str {
-    kind.name()
 }

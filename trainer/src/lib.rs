@@ -15,7 +15,7 @@
 //! | [`train`] | Adam, minibatches, weight decay, validation, early stopping |
 //! | [`mc_dropout`] | Kendall & Gal's MC-dropout prediction |
 //! | [`novelty`] | fits mdn-core's novelty signals: a k-center coreset of the inputs, a feature-space density |
-//! | [`kind`] | the blob's model kind of a trained network, and its name |
+//! | [`kind`] | the blob's model kind of a trained network |
 //! | [`export`] | blob and JSON export, blob → model import |
 //! | [`onnx`] | import of an MDN trained elsewhere (PyTorch via ONNX) into a blob |
 //! | [`quantise`] | post-training quantisation into the fixed-point blob (format v2) |

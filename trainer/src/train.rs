@@ -323,7 +323,7 @@ pub fn train(arch: Arch, data: &Dataset, config: &TrainConfig) -> Trained {
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    let kind = crate::kind::kind_name(crate::kind::kind_of_arch(&arch, config.dropout_keep));
+    let kind = crate::kind::kind_of_arch(&arch, config.dropout_keep).name();
     bar.set_prefix(match arch.head {
         Head::Mixture { k, .. } => format!("{kind} K={k}"),
         Head::Linear { .. } => kind.to_string(),

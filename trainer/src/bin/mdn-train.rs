@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mdn_core::blob::ModelKind;
 use mdn_train::cli::say;
 use mdn_train::data::{open_csv, read_csv, Columns, CsvRows, HeaderRow};
-use mdn_train::export::{blob_dims, check_kind, kind_name, to_blob, to_json};
+use mdn_train::export::{blob_dims, check_kind, to_blob, to_json};
 use mdn_train::model::{Arch, Head};
 use mdn_train::predict::{at_input_mean, McOptions, Predictor, RowFailure};
 use mdn_train::train::{check_converged, train, validation_split, TrainConfig};
@@ -162,7 +162,7 @@ enum Command {
 }
 
 /// `--kind`: a model kind the trainer can produce, named as `inspect` and
-/// the JSON export name it (`mdn_train::export::kind_name`, the one mapping).
+/// the JSON export name it (`ModelKind::name`, the one mapping).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 struct KindArg(ModelKind);
 
@@ -185,7 +185,7 @@ impl ValueEnum for KindArg {
             ModelKind::McDropout => "Density network trained with dropout (keep --keep) for MC-dropout prediction",
             _ => return None,
         };
-        Some(PossibleValue::new(kind_name(self.0)).help(help))
+        Some(PossibleValue::new(self.0.name()).help(help))
     }
 }
 
@@ -438,7 +438,7 @@ fn cmd_train(a: &TrainArgs) -> Result<()> {
     let best = t.history[t.best_epoch];
     say(&format!(
         "{}: {} rows ({} in, {} out), {} epochs in {:.1} s, best epoch {} (train loss {:.4}, validation {:.4}); wrote {} ({} bytes)",
-        kind_name(mdn_train::export::kind_of(&t)),
+        mdn_train::export::kind_of(&t).name(),
         data.x.nrows(),
         data.x.ncols(),
         d,
@@ -710,7 +710,7 @@ fn inspect_head(path: &Path, bytes: &[u8], format: &str, h: &mdn_core::blob::Hea
     let d = h.dims;
     say(&format!("file:        {} ({} bytes)", path.display(), bytes.len()))?;
     say(&format!("format:      {format}"))?;
-    say(&format!("kind:        {}", kind_name(h.meta.kind)))?;
+    say(&format!("kind:        {}", h.meta.kind.name()))?;
     say(&format!(
         "network:     {} -> {} -> {} (tanh) -> K = {} components, D = {} outputs",
         d.input, d.hidden1, d.hidden2, d.mixtures, d.outputs
@@ -779,7 +779,7 @@ fn inspect_ensemble(path: &Path, bytes: &[u8]) -> Result<()> {
         say(&format!(
             "member {i}:    {} bytes, kind {}, seed {}, data hash {:016x}, note {}",
             m.len(),
-            kind_name(h.meta.kind),
+            h.meta.kind.name(),
             h.meta.seed,
             h.meta.data_hash,
             h.meta.note.as_str()
