@@ -17,6 +17,8 @@
 //!   Q-format conversions) and its blob format ([`fixed::blob`]).
 //! * [`novelty`]: distance-aware signals beside the forward pass (a feature
 //!   density, a coreset distance; f32 and integer) and their blob format.
+//! * [`signed`]: an Ed25519 signature and a model version around any blob,
+//!   checked before it is loaded ([`signed::verify`]).
 //! * [`codegen`]: networks as Rust expressions for flash `static`s.
 //! * [`layout`]: where each weight is stored, for exporters.
 //! * [`activation`]: the scalar tanh and sigmoid the evaluator uses, and their
@@ -66,6 +68,7 @@ mod network;
 mod normalise;
 pub mod novelty;
 mod parts;
+pub mod signed;
 mod test_rng;
 
 pub use blob::Blob;
