@@ -40,6 +40,7 @@ pub mod onnx;
 pub mod predict;
 pub mod quantise;
 pub mod scalar;
+pub mod signing;
 pub mod stats;
 pub mod study;
 pub mod train;

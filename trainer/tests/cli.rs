@@ -638,3 +638,64 @@ fn output_to_a_device_leaves_the_device_in_place() {
         assert!(kind.is_char_device(), "{args:?} replaced /dev/null");
     }
 }
+
+#[test]
+fn keygen_sign_verify_and_every_refusal() {
+    let tmp = dir("signed");
+    let d = tmp.path();
+    let (key, other) = (d.join("key"), d.join("other"));
+    let blob = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/mdn_k10_fixed.blob"));
+    for k in [&key, &other] {
+        let o = run(&["keygen", "--out", s(k)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let public = std::fs::read_to_string(d.join("key.pub")).unwrap();
+    let secret = std::fs::read_to_string(&key).unwrap();
+    let secret_hex = secret.split_once(' ').unwrap().1.trim();
+    let signed = d.join("signed.blob");
+    let o = run(&["sign", s(&blob), "--key", s(&key), "--model-version", "5", "--out", s(&signed)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && out.contains("model version 5"), "{out}");
+    assert!(
+        !out.contains(secret_hex)
+            && !std::fs::read(&signed).unwrap().windows(8).any(|w| secret.as_bytes().starts_with(w))
+    );
+    let verify = |file: &Path, public: &Path, minimum: &str| {
+        run(&["verify", s(file), "--public", s(public), "--minimum-version", minimum])
+    };
+    let o = verify(&signed, &d.join("key.pub"), "5");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(public.split_once(' ').unwrap().1.get(..16).unwrap()));
+    // Refusals: exit 1, the file and the reason named.
+    let mut tampered = std::fs::read(&signed).unwrap();
+    tampered[1000] ^= 0x10;
+    let bad = d.join("tampered.blob");
+    std::fs::write(&bad, &tampered).unwrap();
+    for (file, public, minimum, reason) in [
+        (&bad, d.join("key.pub"), "0", "does not verify"),
+        (&signed, d.join("other.pub"), "0", "not for this key"),
+        (&signed, d.join("key.pub"), "6", "rollback refused"),
+        (&blob, d.join("key.pub"), "0", "bad magic"),
+    ] {
+        let o = verify(file, &public, minimum);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(reason) && err.contains(s(file)), "{reason}: {err}");
+    }
+    // A key file others can read, and a key that exists, are refused; nothing is written.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&other, std::fs::Permissions::from_mode(0o644)).unwrap();
+        let out = d.join("never.blob");
+        let o = run(&["sign", s(&blob), "--key", s(&other), "--model-version", "1", "--out", s(&out)]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("chmod 600") && !out.exists());
+    }
+    let o = run(&["keygen", "--out", s(&key)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&key).unwrap(), secret, "the old key is kept");
+    // Signing a signed blob is refused.
+    let o = run(&["sign", s(&signed), "--key", s(&key), "--model-version", "1", "--out", s(&d.join("x"))]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("signed already"));
+}

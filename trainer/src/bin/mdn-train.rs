@@ -117,6 +117,43 @@ enum Command {
         #[arg(long, value_delimiter = ',', requires = "output_mean")]
         output_std: Option<Vec<f32>>,
     },
+    /// Make an Ed25519 key pair for signed blobs: the secret key to --out (a new file, mode 0600,
+    /// never overwritten), the public key to --out with .pub appended (the key the ECU compiles in),
+    /// and the public key and its key id printed. Keep the secret key offline (docs/signed-blobs.md).
+    Keygen {
+        /// The secret key file to create.
+        #[arg(long, short)]
+        out: PathBuf,
+    },
+    /// Sign a blob (any blob mdn-core reads: f32 or fixed-point network, ensemble, novelty) for
+    /// mdn-core's signed loader: an MDNS container with the model version and an Ed25519 signature
+    /// over all of it (docs/signed-blobs.md). The secret key file must not be readable by group or
+    /// others.
+    Sign {
+        /// The blob to sign.
+        blob: PathBuf,
+        /// The secret key file (from `mdn-train keygen`).
+        #[arg(long)]
+        key: PathBuf,
+        /// The model version, a monotonic counter: an ECU refuses versions below the one it stores.
+        #[arg(long)]
+        model_version: u32,
+        /// Output signed blob.
+        #[arg(long, short)]
+        out: PathBuf,
+    },
+    /// Check a signed blob as the ECU does: shape, key id, signature, then the model version against
+    /// --minimum-version; print what it holds. Exit 1 with the reason when it is refused.
+    Verify {
+        /// The signed blob.
+        signed: PathBuf,
+        /// The public key file (`<secret key>.pub` from keygen).
+        #[arg(long)]
+        public: PathBuf,
+        /// The lowest model version accepted (the ECU's stored counter).
+        #[arg(long, default_value_t = 0)]
+        minimum_version: u32,
+    },
     /// Write a blob as JSON: header, normalisation and every layer as a logical matrix
     /// (layout in docs/trainer.md), enough to recompute the forward pass in numpy.
     Export {
@@ -850,6 +887,52 @@ fn cmd_export(path: &Path, out: &Option<PathBuf>) -> Result<()> {
     Ok(())
 }
 
+fn cmd_keygen(out: &Path) -> Result<()> {
+    use mdn_train::signing::{hex, write_public, SecretKey};
+    let public_path = PathBuf::from(format!("{}.pub", out.display()));
+    if public_path.exists() {
+        bail!("{}: exists already; keygen does not overwrite a key", public_path.display());
+    }
+    let key = SecretKey::generate()?;
+    key.write_new(out)?;
+    let public = key.public();
+    write_public(&public_path, &public)?;
+    say(&format!("wrote the secret key {} (mode 0600) and the public key {}", out.display(), public_path.display()))?;
+    say(&format!("public key {} (key id {})", hex(&public), hex(&public[..mdn_core::signed::KEY_ID_LEN])))
+}
+
+fn cmd_sign(blob: &Path, key: &Path, model_version: u32, out: &Path) -> Result<()> {
+    use mdn_train::signing::{blob_format, hex, SecretKey};
+    let bytes = std::fs::read(blob).with_context(|| format!("cannot read {}", blob.display()))?;
+    let format = blob_format(blob, &bytes)?;
+    let key = SecretKey::read(key)?;
+    let signed = key.sign(&bytes, model_version).with_context(|| blob.display().to_string())?;
+    write_whole(out, &signed)?;
+    let public = key.public();
+    say(&format!(
+        "wrote {} ({} bytes): {format}, model version {model_version}, signed by key id {}",
+        out.display(),
+        signed.len(),
+        hex(&public[..mdn_core::signed::KEY_ID_LEN])
+    ))
+}
+
+fn cmd_verify(signed: &Path, public: &Path, minimum_version: u32) -> Result<()> {
+    use mdn_train::signing::{blob_format, hex, read_public, SigningError};
+    let bytes = std::fs::read(signed).with_context(|| format!("cannot read {}", signed.display()))?;
+    let key = read_public(public)?;
+    let v = mdn_core::signed::verify(&bytes, &key, minimum_version)
+        .map_err(|error| SigningError::Signed { path: signed.to_path_buf(), error })?;
+    let format = blob_format(signed, v.blob)?;
+    say(&format!(
+        "{}: signature valid (key id {}), model version {} (minimum {minimum_version}); holds a {format} of {} bytes",
+        signed.display(),
+        hex(&key.key_id()),
+        v.model_version,
+        v.blob.len()
+    ))
+}
+
 fn cmd_bench(samples: usize, epochs: usize, batch: usize, threads: usize) -> Result<()> {
     let report = mdn_train::train::throughput(samples, epochs, batch, threads);
     say(&format!(
@@ -886,6 +969,9 @@ fn main() -> ExitCode {
             cmd_import(onnx, out, GivenStats { input: (input_mean, input_std), output: (output_mean, output_std) })
         }
         Command::Ensemble { members, out } => cmd_ensemble(members, out),
+        Command::Keygen { out } => cmd_keygen(out),
+        Command::Sign { blob, key, model_version, out } => cmd_sign(blob, key, *model_version, out),
+        Command::Verify { signed, public, minimum_version } => cmd_verify(signed, public, *minimum_version),
         Command::Quantise { blob, out, data, columns } => cmd_quantise(blob, out, data.as_ref(), columns),
         Command::Study { out, seed, quick, quiet } => cmd_study(out, *seed, *quick, *quiet),
         Command::Bench { samples, epochs, batch, threads } => cmd_bench(*samples, *epochs, *batch, *threads),
