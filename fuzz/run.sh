@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 seconds=${1:-30}; shift || true
 targets=("$@")
-((${#targets[@]})) || targets=(blob_f32 blob_fixed ensemble novelty evaluate controller ngsim csv onnx)
+((${#targets[@]})) || targets=(blob_f32 blob_fixed ensemble novelty evaluate controller ngsim csv onnx signed)
 unset RUSTFLAGS
 cargo +nightly fuzz build -O
 for t in "${targets[@]}"; do

@@ -61,6 +61,22 @@ fn main() {
         "speed",
     );
 
+    // Signed blobs and their tampered copies (the test key): the golden
+    // networks and the fixed-point feature density (18.5 KB) for the
+    // Cortex-M4; for the M0, whose flash holds the network already, the
+    // density's first 4 KiB as a payload (verification does not parse it).
+    let payloads: [(&str, Vec<u8>); 4] = [
+        ("signed_f32", read(&root, "tests/golden/paper_f32.blob")),
+        ("signed_fixed", read(&root, "tests/golden/paper_fixed.blob")),
+        ("signed_density", read(&root, "models/mdn_k10_fixed.density.blob")),
+        ("signed_4k", read(&root, "models/mdn_k10_fixed.density.blob")[..4096].to_vec()),
+    ];
+    for (name, payload) in payloads {
+        let (signed, tampered) = ualfd_test_vectors::signing::signed_and_tampered(&payload).unwrap();
+        fs::write(out.join(format!("{name}.blob")), signed).unwrap();
+        fs::write(out.join(format!("{name}_tampered.blob")), tampered).unwrap();
+    }
+
     let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
     let mut g = String::from("&[\n");
     for c in cases {
@@ -72,6 +88,13 @@ fn main() {
     }
     g.push(']');
     fs::write(out.join("golden_cases.rs"), g).unwrap();
+}
+
+/// The file at `path` under the workspace root, watched for changes.
+fn read(root: &Path, path: &str) -> Vec<u8> {
+    let path = root.join("..").join(path);
+    println!("cargo:rerun-if-changed={}", path.display());
+    fs::read(&path).unwrap()
 }
 
 /// Writes `<name>_net.rs`, `<name>_qnet.rs` and `<name>_replay_ticks.rs` for

@@ -27,7 +27,8 @@ fn main() {
         .warnings_into_errors(true)
         .compile("ualfd_checks");
     // The blobs' paths, for the test to read them.
-    for (name, path) in src.blobs() {
+    let signed = ["signed_f32", "signed_fixed"].map(|n| (n, out.join(format!("{n}.blob"))));
+    for (name, path) in src.blobs().into_iter().chain(signed) {
         println!("cargo:rustc-env=UALFD_BLOB_{}={}", name.to_uppercase(), path.display());
     }
 }

@@ -414,12 +414,84 @@ static void check_errors(const ualfd_check_blobs_t *b) {
   say(" return their documented status and detail\n");
 }
 
+/* Signed blobs: both load with the test key at their model version; every
+ * refusal has its status and detail, and a refused load leaves the loaded
+ * network and the version out-parameter untouched. */
+static void check_signed(const ualfd_check_blobs_t *b) {
+  uint32_t before = failures;
+  ualfd_error_t e;
+  uint32_t version = 0;
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_f32, b->signed_f32_len, test_public_key, TEST_MODEL_VERSION,
+                               &version, &e) == UALFD_OK &&
+             version == TEST_MODEL_VERSION,
+         "signed f32 blob loads, its version reported");
+  version = 0;
+  expect(ualfd_qnet_load_signed(&ualfd_check_qnet, b->signed_fixed, b->signed_fixed_len, test_public_key, 0, &version,
+                                &e) == UALFD_OK &&
+             version == TEST_MODEL_VERSION,
+         "signed fixed-point blob loads above the minimum");
+  expect(ualfd_qnet_load_signed(&ualfd_check_qnet, b->signed_fixed, b->signed_fixed_len, test_public_key, 0, NULL,
+                                &e) == UALFD_OK,
+         "the version out-parameter may be NULL");
+  version = 99;
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_f32, b->signed_f32_len, test_public_key,
+                               TEST_MODEL_VERSION + 1, &version, &e) == UALFD_ERR_ROLLED_BACK &&
+             e.found == TEST_MODEL_VERSION && e.expected == TEST_MODEL_VERSION + 1 && version == 99,
+         "rolled back: refused with its version and the minimum");
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_f32, b->signed_f32_len, other_public_key, 0, NULL, &e) ==
+             UALFD_ERR_WRONG_KEY,
+         "another key: wrong key");
+  /* One flipped bit in the payload of a copy of the signed fixed-point blob. */
+  size_t n = b->signed_fixed_len < sizeof corrupt ? b->signed_fixed_len : sizeof corrupt;
+  for (size_t i = 0; i < n; i++) {
+    corrupt[i] = b->signed_fixed[i];
+  }
+  corrupt[n / 2] ^= 0x04;
+  expect(ualfd_qnet_load_signed(&ualfd_check_qnet, corrupt, n, test_public_key, 0, NULL, &e) ==
+             UALFD_ERR_BAD_SIGNATURE,
+         "tampered: bad signature");
+  corrupt[n / 2] ^= 0x04;
+  corrupt[n - 1] ^= 0x80;
+  expect(ualfd_qnet_load_signed(&ualfd_check_qnet, corrupt, n, test_public_key, 0, NULL, &e) ==
+             UALFD_ERR_BAD_SIGNATURE,
+         "tampered signature: bad signature");
+  expect(ualfd_qnet_load_signed(&ualfd_check_qnet, b->signed_fixed, b->signed_fixed_len - 1, test_public_key, 0, NULL,
+                                &e) == UALFD_ERR_TRUNCATED,
+         "truncated signed blob");
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->paper_f32, b->paper_f32_len, test_public_key, 0, NULL, &e) ==
+             UALFD_ERR_BAD_MAGIC,
+         "an unsigned blob is not a signed one");
+  /* A genuine signed blob whose inner blob is of the other kind: the inner loader's status. */
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_fixed, b->signed_fixed_len, test_public_key, 0, NULL, &e) ==
+             UALFD_ERR_UNSUPPORTED_VERSION,
+         "signed fixed-point blob into f32 storage");
+  uint8_t not_a_point[32] = {2};
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_f32, b->signed_f32_len, not_a_point, 0, NULL, &e) ==
+             UALFD_ERR_INVALID_PUBLIC_KEY,
+         "a public key that is no curve point");
+  expect(ualfd_net_load_signed(&ualfd_check_net, b->signed_f32, b->signed_f32_len, NULL, 0, NULL, &e) ==
+             UALFD_ERR_NULL_POINTER,
+         "NULL public key");
+  /* The refusals left the network loaded: it still evaluates. */
+  float x[UALFD_INPUTS] = {0};
+  ualfd_prediction_t p;
+  expect(ualfd_evaluate(&ualfd_check_net, x, &p, &e) == UALFD_OK, "the loaded network survives the refusals");
+  static const int32_t codes[] = {60, 61, 62, 63, 69};
+  for (size_t i = 0; i < sizeof codes / sizeof codes[0]; i++) {
+    expect(ualfd_status_name(codes[i])[0] == 'U', "signed status name");
+  }
+  say("c signed blobs: ");
+  say(failures == before ? "all" : "NOT all");
+  say(" load or are refused with their documented status\n");
+}
+
 uint32_t ualfd_check_all(const ualfd_check_blobs_t *blobs, ualfd_check_print_t print) {
   say = print;
   failures = 0;
   check_replay(blobs);
   check_errors(blobs);
   check_density(blobs);
+  check_signed(blobs);
   check_f32_golden(blobs);
   check_fixed_golden(blobs);
   return failures;

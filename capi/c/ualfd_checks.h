@@ -12,7 +12,7 @@
 
 #include "ualfd.h"
 
-/* The four blobs the checks load (bytes and length of each). */
+/* The blobs the checks load (bytes and length of each). */
 typedef struct {
   const uint8_t *paper_f32;
   size_t paper_f32_len;
@@ -26,6 +26,11 @@ typedef struct {
   size_t density_f32_len;
   const uint8_t *density_fixed;
   size_t density_fixed_len;
+  /* paper_f32 and paper_fixed signed with the test key (ualfd_vectors.h). */
+  const uint8_t *signed_f32;
+  size_t signed_f32_len;
+  const uint8_t *signed_fixed;
+  size_t signed_fixed_len;
 } ualfd_check_blobs_t;
 
 /* The platform's output: writes a NUL-terminated string. The platform

@@ -15,9 +15,9 @@
 #include "ualfd_vectors.h"
 
 extern const uint8_t blob_paper_f32[], blob_paper_fixed[], blob_drive_f32[], blob_drive_fixed[], blob_density_f32[],
-    blob_density_fixed[];
+    blob_density_fixed[], blob_signed_f32[], blob_signed_fixed[];
 extern const uint32_t blob_paper_f32_len, blob_paper_fixed_len, blob_drive_f32_len, blob_drive_fixed_len,
-    blob_density_f32_len, blob_density_fixed_len;
+    blob_density_f32_len, blob_density_fixed_len, blob_signed_f32_len, blob_signed_fixed_len;
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
@@ -104,6 +104,19 @@ static void prime_ticks(void) { prime(0); }
 
 static void prime_density_ticks(void) { prime(1); }
 
+/* Signed loads of the golden networks (the test key, minimum version 0). */
+static ualfd_status_t signed_status;
+static void __attribute__((noinline)) load_signed_f32(void) {
+  signed_status = ualfd_net_load_signed(&ualfd_check_net, blob_signed_f32, blob_signed_f32_len, test_public_key, 0, 0, 0);
+}
+static void __attribute__((noinline)) load_signed_fixed(void) {
+  signed_status =
+      ualfd_qnet_load_signed(&ualfd_check_qnet, blob_signed_fixed, blob_signed_fixed_len, test_public_key, 0, 0, 0);
+}
+static void __attribute__((noinline)) load_fixed(void) {
+  signed_status = ualfd_qnet_load(&ualfd_check_qnet, blob_paper_fixed, blob_paper_fixed_len, 0);
+}
+
 static uint32_t instructions(void (*f)(void)) {
   SYST_CVR = 0;
   uint32_t start = SYST_CVR;
@@ -158,7 +171,9 @@ int main(void) {
   const ualfd_check_blobs_t blobs = {blob_paper_f32,     blob_paper_f32_len,     blob_paper_fixed,
                                      blob_paper_fixed_len, blob_drive_f32,        blob_drive_f32_len,
                                      blob_drive_fixed,   blob_drive_fixed_len,   blob_density_f32,
-                                     blob_density_f32_len, blob_density_fixed, blob_density_fixed_len};
+                                     blob_density_f32_len, blob_density_fixed, blob_density_fixed_len,
+                                     blob_signed_f32,    blob_signed_f32_len,    blob_signed_fixed,
+                                     blob_signed_fixed_len};
   uint32_t failures = ualfd_check_all(&blobs, firmware_print);
 
   /* Instructions of one call, median over the golden inputs (the f32 ones
@@ -180,6 +195,17 @@ int main(void) {
   inputs_of_case(0);
   figure("c evaluate stack: ", stack_bytes(evaluate_f32), " bytes\n");
   figure("c qevaluate stack: ", stack_bytes(evaluate_fixed), " bytes\n");
+
+  /* Loading signed blobs: verification (SHA-512 over the whole container,
+   * then Ed25519) plus the load itself; the unsigned load for comparison. */
+  figure("c net_load_signed (f32): ", instructions(load_signed_f32), " instructions");
+  failures += signed_status != UALFD_OK;
+  figure(", stack ", stack_bytes(load_signed_f32), " bytes\n");
+  figure("c qnet_load_signed (fixed point): ", instructions(load_signed_fixed), " instructions");
+  failures += signed_status != UALFD_OK;
+  figure(", stack ", stack_bytes(load_signed_fixed), " bytes\n");
+  figure("c qnet_load (fixed point, unsigned): ", instructions(load_fixed), " instructions\n");
+  failures += signed_status != UALFD_OK;
 
   /* One tick of each controller (informative: the tick's own WCET is
    * qemu-cortex-m's). */

@@ -153,6 +153,19 @@ enum ualfd_status_t
   UALFD_ERR_NON_FINITE_SENSOR = 50,
   // A sensor value of the frame is out of its physical range.
   UALFD_ERR_SENSOR_OUT_OF_RANGE = 51,
+  // A signed blob's signature does not verify: changed after signing, or forged.
+  UALFD_ERR_BAD_SIGNATURE = 60,
+  // A signed blob signed for another key (`found`: its key id, the first
+  // 8 public-key bytes little-endian; `expected`: this key's).
+  UALFD_ERR_WRONG_KEY = 61,
+  // A genuine signed blob older than the minimum model version
+  // (`found` its version, `expected` the minimum).
+  UALFD_ERR_ROLLED_BACK = 62,
+  // The 32 public-key bytes encode no Ed25519 point.
+  UALFD_ERR_INVALID_PUBLIC_KEY = 63,
+  // The signed container was rejected for another reason (a reserved
+  // field that is not zero: `found`).
+  UALFD_ERR_SIGNED_OTHER = 69,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -675,6 +688,23 @@ ualfd_status_t ualfd_qnet_load(ualfd_qnet_t *net,
                                size_t len,
                                ualfd_error_t *detail);
 
+// Verifies the signed blob `blob` around a fixed-point network blob and
+// only then loads it into `net`; as `ualfd_net_load_signed` (25.1 M
+// instructions for the paper's fixed-point network on a Cortex-M4F).
+//
+// # Errors
+// As `ualfd_net_load_signed`, then as `ualfd_qnet_load`.
+//
+// # Safety
+// As `ualfd_net_load_signed`, for a `ualfd_qnet_t`.
+ualfd_status_t ualfd_qnet_load_signed(ualfd_qnet_t *net,
+                                      const uint8_t *blob,
+                                      size_t len,
+                                      const uint8_t *public_key,
+                                      uint32_t minimum_version,
+                                      uint32_t *model_version,
+                                      ualfd_error_t *detail);
+
 // Evaluates the fixed-point network in `net` on the raw features `x`
 // (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`, in place
 // (about 3.4 KB of stack, its 3 KB scratch included).
@@ -730,6 +760,35 @@ ualfd_status_t ualfd_net_load(ualfd_net_t *net,
                               const uint8_t *blob,
                               size_t len,
                               ualfd_error_t *detail);
+
+// Verifies the signed blob `blob` (`len` bytes: an `MDNS` container around
+// an f32 network blob, written by `mdn-train sign`) against the Ed25519
+// public key `public_key` (32 bytes, compiled into the firmware) and the
+// model version `minimum_version` (the ECU's stored counter), and only if
+// every check passes loads the network inside into `net`, as
+// `ualfd_net_load`; then writes its model version to `model_version` (if
+// not NULL), for the caller to raise its counter. Checks, in order: the
+// container's shape, the key id, the signature, the version
+// (`docs/signed-blobs.md`). 42.7 M instructions and 3 KB of stack for the
+// paper's f32 network on a Cortex-M4F (`docs/c-api.md`).
+//
+// # Errors
+// `UALFD_ERR_WRONG_KEY`, `UALFD_ERR_BAD_SIGNATURE`, `UALFD_ERR_ROLLED_BACK`
+// (`found` its version, `expected` the minimum),
+// `UALFD_ERR_INVALID_PUBLIC_KEY`, `UALFD_ERR_SIGNED_OTHER`, the shape errors
+// of the container (`BAD_MAGIC`, `TRUNCATED`, …), then any error of
+// `ualfd_net_load`. On an error `net` and `*model_version` are unchanged.
+//
+// # Safety
+// As `ualfd_net_load`; `public_key` is NULL or valid for 32 bytes;
+// `model_version` is NULL or valid for writes.
+ualfd_status_t ualfd_net_load_signed(ualfd_net_t *net,
+                                     const uint8_t *blob,
+                                     size_t len,
+                                     const uint8_t *public_key,
+                                     uint32_t minimum_version,
+                                     uint32_t *model_version,
+                                     ualfd_error_t *detail);
 
 // Evaluates the network in `net` on the raw features `x`
 // (`UALFD_INPUTS` values, the order of the blob's training data) and

@@ -125,6 +125,30 @@ pub unsafe extern "C" fn ualfd_qnet_load(
     unsafe { done(detail, storage::load(net, blob, len)) }
 }
 
+/// Verifies the signed blob `blob` around a fixed-point network blob and
+/// only then loads it into `net`; as `ualfd_net_load_signed` (25.1 M
+/// instructions for the paper's fixed-point network on a Cortex-M4F).
+///
+/// # Errors
+/// As `ualfd_net_load_signed`, then as `ualfd_qnet_load`.
+///
+/// # Safety
+/// As `ualfd_net_load_signed`, for a `ualfd_qnet_t`.
+#[cfg(feature = "signed")]
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_qnet_load_signed(
+    net: *mut ualfd_qnet_t,
+    blob: *const u8,
+    len: usize,
+    public_key: *const u8,
+    minimum_version: u32,
+    model_version: *mut u32,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { done(detail, storage::load_signed(net, blob, len, public_key, minimum_version, model_version)) }
+}
+
 /// Evaluates the fixed-point network in `net` on the raw features `x`
 /// (`UALFD_INPUTS` values, Q16.16) and writes the prediction to `out`, in place
 /// (about 3.4 KB of stack, its 3 KB scratch included).

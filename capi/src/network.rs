@@ -113,6 +113,42 @@ pub unsafe extern "C" fn ualfd_net_load(
     unsafe { done(detail, storage::load(net, blob, len)) }
 }
 
+/// Verifies the signed blob `blob` (`len` bytes: an `MDNS` container around
+/// an f32 network blob, written by `mdn-train sign`) against the Ed25519
+/// public key `public_key` (32 bytes, compiled into the firmware) and the
+/// model version `minimum_version` (the ECU's stored counter), and only if
+/// every check passes loads the network inside into `net`, as
+/// `ualfd_net_load`; then writes its model version to `model_version` (if
+/// not NULL), for the caller to raise its counter. Checks, in order: the
+/// container's shape, the key id, the signature, the version
+/// (`docs/signed-blobs.md`). 42.7 M instructions and 3 KB of stack for the
+/// paper's f32 network on a Cortex-M4F (`docs/c-api.md`).
+///
+/// # Errors
+/// `UALFD_ERR_WRONG_KEY`, `UALFD_ERR_BAD_SIGNATURE`, `UALFD_ERR_ROLLED_BACK`
+/// (`found` its version, `expected` the minimum),
+/// `UALFD_ERR_INVALID_PUBLIC_KEY`, `UALFD_ERR_SIGNED_OTHER`, the shape errors
+/// of the container (`BAD_MAGIC`, `TRUNCATED`, …), then any error of
+/// `ualfd_net_load`. On an error `net` and `*model_version` are unchanged.
+///
+/// # Safety
+/// As `ualfd_net_load`; `public_key` is NULL or valid for 32 bytes;
+/// `model_version` is NULL or valid for writes.
+#[cfg(feature = "signed")]
+#[no_mangle]
+pub unsafe extern "C" fn ualfd_net_load_signed(
+    net: *mut ualfd_net_t,
+    blob: *const u8,
+    len: usize,
+    public_key: *const u8,
+    minimum_version: u32,
+    model_version: *mut u32,
+    detail: *mut ualfd_error_t,
+) -> ualfd_status_t {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { done(detail, storage::load_signed(net, blob, len, public_key, minimum_version, model_version)) }
+}
+
 /// Evaluates the network in `net` on the raw features `x`
 /// (`UALFD_INPUTS` values, the order of the blob's training data) and
 /// writes the prediction to `out`, in place. Uses about 2.5 KB of stack on

@@ -87,6 +87,19 @@ pub enum ualfd_status_t {
     UALFD_ERR_NON_FINITE_SENSOR = 50,
     /// A sensor value of the frame is out of its physical range.
     UALFD_ERR_SENSOR_OUT_OF_RANGE = 51,
+    /// A signed blob's signature does not verify: changed after signing, or forged.
+    UALFD_ERR_BAD_SIGNATURE = 60,
+    /// A signed blob signed for another key (`found`: its key id, the first
+    /// 8 public-key bytes little-endian; `expected`: this key's).
+    UALFD_ERR_WRONG_KEY = 61,
+    /// A genuine signed blob older than the minimum model version
+    /// (`found` its version, `expected` the minimum).
+    UALFD_ERR_ROLLED_BACK = 62,
+    /// The 32 public-key bytes encode no Ed25519 point.
+    UALFD_ERR_INVALID_PUBLIC_KEY = 63,
+    /// The signed container was rejected for another reason (a reserved
+    /// field that is not zero: `found`).
+    UALFD_ERR_SIGNED_OTHER = 69,
 }
 
 /// Detail of an error, for a diagnostic record: which value, what was found
@@ -227,6 +240,38 @@ impl From<mdn_core::ensemble::EnsembleError> for ualfd_error_t {
     }
 }
 
+impl From<mdn_core::signed::SignedError> for ualfd_error_t {
+    /// The container's shape errors as the blob's (`BAD_MAGIC`: not `MDNS`;
+    /// `UNSUPPORTED_VERSION`, `TRUNCATED`, `TRAILING_BYTES`), the rest as
+    /// the signed statuses 60–69.
+    fn from(e: mdn_core::signed::SignedError) -> Self {
+        use mdn_core::signed::SignedError as S;
+        use ualfd_status_t::*;
+        let of = ualfd_error_t::of;
+        let id = |k: [u8; 8]| i64::from_le_bytes(k);
+        match e {
+            S::BadMagic => of(UALFD_ERR_BAD_MAGIC),
+            S::UnsupportedVersion { found } => {
+                ualfd_error_t { found: found.into(), ..of(UALFD_ERR_UNSUPPORTED_VERSION) }
+            }
+            S::Truncated { needed, found } => {
+                ualfd_error_t { found: wide(found), expected: wide(needed), ..of(UALFD_ERR_TRUNCATED) }
+            }
+            S::TrailingBytes { extra } => ualfd_error_t { found: wide(extra), ..of(UALFD_ERR_TRAILING_BYTES) },
+            S::BadSignature => of(UALFD_ERR_BAD_SIGNATURE),
+            S::WrongKey { found, expected } => {
+                ualfd_error_t { found: id(found), expected: id(expected), ..of(UALFD_ERR_WRONG_KEY) }
+            }
+            S::RolledBack { version, minimum } => {
+                ualfd_error_t { found: version.into(), expected: minimum.into(), ..of(UALFD_ERR_ROLLED_BACK) }
+            }
+            S::InvalidPublicKey => of(UALFD_ERR_INVALID_PUBLIC_KEY),
+            S::ReservedNotZero { found } => ualfd_error_t { found: found.into(), ..of(UALFD_ERR_SIGNED_OTHER) },
+            _ => of(UALFD_ERR_SIGNED_OTHER),
+        }
+    }
+}
+
 impl From<mdn_core::Error> for ualfd_error_t {
     fn from(e: mdn_core::Error) -> Self {
         use ualfd_status_t::*;
@@ -262,7 +307,7 @@ impl From<ualfd_status_t> for ualfd_error_t {
 
 /// Every status with its name and meaning, in code order (the docs' table
 /// and `ualfd_status_name` come from here).
-pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 34] = {
+pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 39] = {
     use ualfd_status_t::*;
     [
         (UALFD_OK, c"UALFD_OK: success"),
@@ -299,6 +344,11 @@ pub const STATUS_TABLE: [(ualfd_status_t, &core::ffi::CStr); 34] = {
         (UALFD_ERR_EVALUATION_OTHER, c"UALFD_ERR_EVALUATION_OTHER: the evaluation failed for another reason"),
         (UALFD_ERR_NON_FINITE_SENSOR, c"UALFD_ERR_NON_FINITE_SENSOR: a sensor value is NaN or infinite"),
         (UALFD_ERR_SENSOR_OUT_OF_RANGE, c"UALFD_ERR_SENSOR_OUT_OF_RANGE: a sensor value is out of its physical range"),
+        (UALFD_ERR_BAD_SIGNATURE, c"UALFD_ERR_BAD_SIGNATURE: the signed blob's signature does not verify"),
+        (UALFD_ERR_WRONG_KEY, c"UALFD_ERR_WRONG_KEY: the blob is signed for another key"),
+        (UALFD_ERR_ROLLED_BACK, c"UALFD_ERR_ROLLED_BACK: the blob's model version is below the minimum"),
+        (UALFD_ERR_INVALID_PUBLIC_KEY, c"UALFD_ERR_INVALID_PUBLIC_KEY: the public key is no Ed25519 point"),
+        (UALFD_ERR_SIGNED_OTHER, c"UALFD_ERR_SIGNED_OTHER: the signed container was rejected for another reason"),
     ]
 };
 

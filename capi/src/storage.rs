@@ -225,6 +225,48 @@ where
     Ok(())
 }
 
+/// Verifies the signed blob of `len` bytes at `blob` against the 32-byte
+/// Ed25519 public key at `public_key` and `minimum_version`
+/// ([`mdn_core::signed::verify`]) and only then loads the blob inside into
+/// `net` as [`load`] does; writes the loaded model version to
+/// `model_version` if it is not NULL.
+///
+/// # Safety
+/// As [`load`]; `public_key` is NULL or valid for reads of 32 bytes;
+/// `model_version` is NULL or valid for writes.
+#[cfg(feature = "signed")]
+pub unsafe fn load_signed<S: Storage>(
+    net: *mut S,
+    blob: *const u8,
+    len: usize,
+    public_key: *const u8,
+    minimum_version: u32,
+    model_version: *mut u32,
+) -> Result<(), ualfd_error_t>
+where
+    S::Value: InPlace + Load,
+{
+    // SAFETY: the caller's promises.
+    let signed = unsafe { bytes(blob, len) }?;
+    // SAFETY: as above; NULL is refused by `bytes` (32 > 0).
+    let key = unsafe { bytes(public_key, mdn_core::signed::KEY_LEN) }?;
+    let key: &[u8; mdn_core::signed::KEY_LEN] =
+        key.try_into().map_err(|_| ualfd_status_t::UALFD_ERR_INVALID_PUBLIC_KEY)?;
+    let key = mdn_core::signed::PublicKey::from_bytes(key)?;
+    let verified = mdn_core::signed::verify(signed, &key, minimum_version)?;
+    // SAFETY: as above.
+    let slot = unsafe { prepare(net) }?;
+    slot.value.load(verified.blob)?;
+    slot.set_ready();
+    if model_version.is_aligned() {
+        // SAFETY: NULL or valid for writes (the caller's promise), aligned.
+        if let Some(v) = unsafe { model_version.as_mut() } {
+            *v = verified.model_version;
+        }
+    }
+    Ok(())
+}
+
 /// Loads the ensemble blob of `len` bytes at `blob` into the `count`
 /// storages at `nets`, member `i` into `nets[i]`. The blob is checked whole
 /// (every member, and that `count` storages of this type take it) before

@@ -54,7 +54,7 @@ static mut C_QNETS: [ualfd_capi::ualfd_qnet_t; 5] = unsafe { core::mem::zeroed()
 static mut C_CTRL: ualfd_capi::ualfd_controller_t = unsafe { core::mem::zeroed() };
 static mut C_QCTRL: ualfd_capi::ualfd_qcontroller_t = unsafe { core::mem::zeroed() };
 
-/// Every function the C API exports, on opaque pointers and values.
+/// Every function the C API exports but the two signed loaders (see below), on opaque pointers and values.
 fn c_api(bytes: &[u8]) {
     use core::ptr::{addr_of, addr_of_mut};
     use ualfd_capi::*;
@@ -71,6 +71,12 @@ fn c_api(bytes: &[u8]) {
         let (ctrl, qctrl) = (black_box(addr_of_mut!(C_CTRL)), black_box(addr_of_mut!(C_QCTRL)));
         black_box(ualfd_net_load(net, bytes.as_ptr(), bytes.len(), detail));
         black_box(ualfd_qnet_load(qnet, bytes.as_ptr(), bytes.len(), detail));
+        // Not here: ualfd_net_load_signed and ualfd_qnet_load_signed (the
+        // C API's `signed` feature, off in this build). Their Ed25519
+        // verification (salty's, like every candidate crate's) hashes with
+        // SHA-512 code that indexes slices by a runtime offset the compiler
+        // cannot bound, so its panic paths stay in the binary
+        // (docs/signed-blobs.md, "Panic freedom").
         let mut p: ualfd_prediction_t = core::mem::zeroed();
         black_box(ualfd_evaluate(net, x.as_ptr(), &mut p, detail));
         let mut q: ualfd_qprediction_t = core::mem::zeroed();

@@ -22,7 +22,7 @@ use panic_semihosting as _;
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::{heading_controller, Controller, Ensemble, Gate, PolicyNet, SensorFrame};
 
-use qemu_cortex_m::stack;
+use qemu_cortex_m::{signed_check, stack};
 use ualfd_test_vectors::rng::SplitMix64;
 use ualfd_test_vectors::{golden_words, replay_words};
 
@@ -873,7 +873,29 @@ fn main() -> ! {
         heading.hi
     );
 
+    // Signed blobs: RFC 8032, the golden networks and the density signed, the refusals.
+    let signed_blobs = [
+        signed_check::SignedBlob {
+            name: "f32 golden network",
+            signed: include_bytes!(concat!(env!("OUT_DIR"), "/signed_f32.blob")),
+            tampered: include_bytes!(concat!(env!("OUT_DIR"), "/signed_f32_tampered.blob")),
+        },
+        signed_check::SignedBlob {
+            name: "fixed-point golden network",
+            signed: include_bytes!(concat!(env!("OUT_DIR"), "/signed_fixed.blob")),
+            tampered: include_bytes!(concat!(env!("OUT_DIR"), "/signed_fixed_tampered.blob")),
+        },
+        signed_check::SignedBlob {
+            name: "fixed-point feature density",
+            signed: include_bytes!(concat!(env!("OUT_DIR"), "/signed_density.blob")),
+            tampered: include_bytes!(concat!(env!("OUT_DIR"), "/signed_density_tampered.blob")),
+        },
+    ];
+    let signed_failures =
+        signed_check::run(&signed_blobs, PAINT_BYTES, &mut |f| instructions(syst, f).1 * INSTRUCTIONS_PER_TICK);
+
     if failures == 0
+        && signed_failures == 0
         && qfailures == 0
         && kc.mismatches == 0
         && kf.mismatches == 0

@@ -27,6 +27,10 @@ struct Blobs {
     density_f32_len: usize,
     density_fixed: *const u8,
     density_fixed_len: usize,
+    signed_f32: *const u8,
+    signed_f32_len: usize,
+    signed_fixed: *const u8,
+    signed_fixed_len: usize,
 }
 
 extern "C" {
@@ -56,6 +60,7 @@ fn c_checks_pass_on_the_host() {
         read(env!("UALFD_BLOB_DRIVE_FIXED")),
     );
     let (df, dq) = (read(env!("UALFD_BLOB_DENSITY_F32")), read(env!("UALFD_BLOB_DENSITY_FIXED")));
+    let (sf, sq) = (read(env!("UALFD_BLOB_SIGNED_F32")), read(env!("UALFD_BLOB_SIGNED_FIXED")));
     let blobs = Blobs {
         paper_f32: a.as_ptr(),
         paper_f32_len: a.len(),
@@ -69,6 +74,10 @@ fn c_checks_pass_on_the_host() {
         density_f32_len: df.len(),
         density_fixed: dq.as_ptr(),
         density_fixed_len: dq.len(),
+        signed_f32: sf.as_ptr(),
+        signed_f32_len: sf.len(),
+        signed_fixed: sq.as_ptr(),
+        signed_fixed_len: sq.len(),
     };
     // SAFETY: the blobs outlive the call; the checks run single-threaded.
     let failures = unsafe { ualfd_check_all(&blobs, print_to_buffer) };
@@ -86,6 +95,7 @@ fn c_checks_pass_on_the_host() {
         format!("c golden fixed: {fixed_cases}/{fixed_cases} "),
         format!("c replay (f32 tick and integer tick): {ticks}/{ticks} "),
         "c error paths: all return".to_string(),
+        "c signed blobs: all load or are refused with their documented status".to_string(),
         "ticks in the same mode; loads and refusals as documented".to_string(),
     ] {
         assert!(printed.contains(line.as_str()), "missing `{line}` in:\n{printed}");

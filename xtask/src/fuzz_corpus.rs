@@ -40,6 +40,11 @@ pub fn run() -> Result<(), Box<dyn std::error::Error>> {
         std::fs::write(corpus.join(target).join(name), bytes)
     };
     write("blob_f32", "small.blob", &blob)?;
+    // The signed loader's: the blob as a payload (two version bytes first),
+    // and as a container signed with the test key.
+    write("signed", "payload.bin", &[&[3, 0][..], &blob].concat())?;
+    let (signed, _) = ualfd_test_vectors::signing::signed_and_tampered(&blob)?;
+    write("signed", "container.bin", &signed)?;
     let (q, _) = mdn_train::quantise::quantise(&blob, None)?;
     write("blob_fixed", "small.blob", &q)?;
     // A second member: the first with its mean biases swapped.

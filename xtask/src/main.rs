@@ -6,6 +6,7 @@
 //! explain in its commit (`tests/golden/README.md`).
 
 mod c_header;
+mod dependencies;
 mod fixed_accuracy;
 mod fuzz_corpus;
 mod golden;

@@ -17,7 +17,7 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::fixed::{QPaperNetwork, QPrediction, QScratch};
 use panic_semihosting as _;
-use qemu_cortex_m::stack;
+use qemu_cortex_m::{signed_check, stack};
 use ualfd_test_vectors::golden_words::fixed_prediction_words;
 
 static QNET: QPaperNetwork = include!(concat!(env!("OUT_DIR"), "/paper_qnet.rs"));
@@ -26,6 +26,8 @@ static QCASES: &[FixedCase] = include!(concat!(env!("OUT_DIR"), "/golden_fixed_c
 
 /// Stack bytes painted for the stack figure (of the 16 KiB of RAM).
 const PAINT_BYTES: usize = 8 * 1024;
+/// The nRF51's RAM starts here (memory-m0.x).
+const RAM_START: usize = 0x2000_0000;
 
 /// nRF51 TIMER0 (nRF51 Series Reference Manual, ch. 19), the registers used.
 mod timer0 {
@@ -152,8 +154,20 @@ fn main() -> ! {
         QScratch::<256, 256>::SIZE_BYTES
     );
 
+    // 4. Signed blobs: RFC 8032, a 4 KiB payload signed, the refusals.
+    let signed_blobs = [signed_check::SignedBlob {
+        name: "4 KiB payload",
+        signed: include_bytes!(concat!(env!("OUT_DIR"), "/signed_4k.blob")),
+        tampered: include_bytes!(concat!(env!("OUT_DIR"), "/signed_4k_tampered.blob")),
+    }];
+    // The verification's stack is deeper than an inference's: paint all the
+    // free RAM below the stack pointer but the lowest KiB (the firmware's
+    // static RAM is 8 bytes at the bottom of the 16 KiB).
+    let free = (cortex_m::register::msp::read() as usize).saturating_sub(RAM_START + 1024);
+    let signed_failures = signed_check::run(&signed_blobs, free, &mut |f| instructions(f).1);
+
     // Half the RAM at most, so the stack leaves room for an application.
-    if failures == 0 && calibrated && used <= 8192 {
+    if failures == 0 && signed_failures == 0 && calibrated && used <= 8192 {
         hprintln!("qemu-m0: PASS");
         debug::exit(debug::EXIT_SUCCESS);
     } else {
