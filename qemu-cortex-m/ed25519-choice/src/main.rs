@@ -28,9 +28,11 @@ static LONG: [u8; 65536] = [0x5a; 65536];
 const INSTRUCTIONS_PER_TICK: u32 = 40;
 /// Stack bytes painted (the machine has 4 MiB of RAM).
 const PAINT_BYTES: usize = 64 * 1024;
-/// Bytes left alone below the stack pointer (the painter's own frame).
-const GUARD_BYTES: usize = 256;
-const PATTERN: u32 = 0xDEAD_BEEF;
+
+/// The painter of the firmware next door (its 256-byte guard included in
+/// the figure).
+#[path = "../../src/stack.rs"]
+mod stack;
 
 #[cfg(all(feature = "compact", not(feature = "compact-opt-size")))]
 const CRATE: &str = "ed25519-compact 2 (default-features = false)";
@@ -68,26 +70,6 @@ fn verify(public_key: &[u8; 32], message: &[u8], signature: &[u8; 64]) -> bool {
     }
 }
 
-/// Stack bytes `f` used below this function's stack pointer (painting).
-#[inline(never)]
-fn stack_used(f: impl FnOnce()) -> usize {
-    let sp = cortex_m::register::msp::read() as usize;
-    let (top, bottom) = (sp - GUARD_BYTES, sp - PAINT_BYTES);
-    let mut p = bottom;
-    while p < top {
-        // SAFETY: [bottom, top) is free RAM below the live stack.
-        unsafe { core::ptr::write_volatile(p as *mut u32, PATTERN) };
-        p += 4;
-    }
-    f();
-    let mut p = bottom;
-    // SAFETY: as above, reading the painted words back.
-    while p < top && unsafe { core::ptr::read_volatile(p as *const u32) } == PATTERN {
-        p += 4;
-    }
-    sp - p
-}
-
 /// Instructions of `f`, by SysTick.
 fn instructions<R>(syst: &mut SYST, f: impl FnOnce() -> R) -> (R, u32) {
     syst.clear_current();
@@ -108,7 +90,7 @@ fn main() -> ! {
     for v in &RFC8032_VECTORS {
         let (ok, n) =
             instructions(&mut p.SYST, || verify(&v.public_key, core::hint::black_box(v.message), &v.signature));
-        let stack = stack_used(|| {
+        let stack = stack::measure(PAINT_BYTES, || {
             core::hint::black_box(verify(&v.public_key, core::hint::black_box(v.message), &v.signature));
         });
         let mut flipped = v.signature;
