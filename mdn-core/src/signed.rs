@@ -304,9 +304,34 @@ pub fn verify<'a>(signed: &'a [u8], key: &PublicKey, minimum_version: u32) -> Re
 /// primitive under [`verify`], for test vectors.
 ///
 /// # Errors
-/// [`SignedError::BadSignature`] if it does not verify.
+/// [`SignedError::BadSignature`] if it does not verify, also for a
+/// signature whose S is not below the group order (RFC 8032, 5.1.7).
 pub fn verify_message(key: &PublicKey, message: &[u8], signature: &[u8; SIGNATURE_LEN]) -> Result<(), SignedError> {
+    // RFC 8032, 5.1.7: S must be below the group order L; salty does not
+    // check it, so a second encoding S + L of a signature would verify.
+    let mut s = [0u8; 32];
+    s.copy_from_slice(signature.get(32..).unwrap_or(&[0; 32]));
+    if !is_canonical_scalar(&s) {
+        return Err(SignedError::BadSignature);
+    }
     key.point.verify(message, &salty::Signature::from(signature)).map_err(|_| SignedError::BadSignature)
+}
+
+/// The group order L = 2^252 + 27742317777372353535851937790883648493,
+/// little-endian.
+const GROUP_ORDER: [u8; 32] = [
+    0xed, 0xd3, 0xf5, 0x5c, 0x1a, 0x63, 0x12, 0x58, 0xd6, 0x9c, 0xf7, 0xa2, 0xde, 0xf9, 0xde, 0x14, 0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0x10,
+];
+
+/// Whether the little-endian scalar `s` is below [`GROUP_ORDER`].
+fn is_canonical_scalar(s: &[u8; 32]) -> bool {
+    for (a, l) in s.iter().rev().zip(GROUP_ORDER.iter().rev()) {
+        if a != l {
+            return a < l;
+        }
+    }
+    false
 }
 
 /// The Ed25519 signature (RFC 8032, pure, deterministic) of `message` by

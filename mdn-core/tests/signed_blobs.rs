@@ -49,6 +49,27 @@ fn rfc8032_vectors_sign_and_verify() {
 }
 
 #[test]
+fn a_second_encoding_of_s_is_refused() {
+    // S + L verifies in the curve equation; RFC 8032 (5.1.7) requires S < L.
+    let l: [u8; 32] = [
+        0xed, 0xd3, 0xf5, 0x5c, 0x1a, 0x63, 0x12, 0x58, 0xd6, 0x9c, 0xf7, 0xa2, 0xde, 0xf9, 0xde, 0x14, 0, 0, 0, 0, 0,
+        0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x10,
+    ];
+    for v in &RFC8032_VECTORS {
+        let mut sig = v.signature;
+        let mut carry = 0u16;
+        for (s, l) in sig[32..].iter_mut().zip(l) {
+            let sum = u16::from(*s) + u16::from(l) + carry;
+            *s = sum as u8;
+            carry = sum >> 8;
+        }
+        assert_eq!(carry, 0, "{}: S + L fits 256 bits", v.name);
+        let key = PublicKey::from_bytes(&v.public_key).unwrap();
+        assert_eq!(signed::verify_message(&key, v.message, &sig), Err(SignedError::BadSignature), "{}", v.name);
+    }
+}
+
+#[test]
 fn a_signed_current_blob_verifies_and_loads() {
     let payload = blob();
     let signed = signed_with(&SECRET, 7, &payload);
