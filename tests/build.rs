@@ -8,7 +8,7 @@ fn main() {
     let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap()).join("..").canonicalize().unwrap();
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
     let src = ualfd_test_vectors::c_tables::Sources { root: &root };
-    ualfd_test_vectors::c_tables::write(&src, &out).unwrap();
+    let signed = ualfd_test_vectors::c_tables::write(&src, &out).unwrap();
     for p in src.texts().iter().chain(src.blobs().iter().map(|(_, p)| p)) {
         println!("cargo:rerun-if-changed={}", p.display());
     }
@@ -27,7 +27,6 @@ fn main() {
         .warnings_into_errors(true)
         .compile("ualfd_checks");
     // The blobs' paths, for the test to read them.
-    let signed = ["signed_f32", "signed_fixed"].map(|n| (n, out.join(format!("{n}.blob"))));
     for (name, path) in src.blobs().into_iter().chain(signed) {
         println!("cargo:rustc-env=UALFD_BLOB_{}={}", name.to_uppercase(), path.display());
     }

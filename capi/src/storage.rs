@@ -228,7 +228,7 @@ where
 /// Verifies the signed blob of `len` bytes at `blob` against the 32-byte
 /// Ed25519 public key at `public_key` and `minimum_version`
 /// ([`mdn_core::signed::verify`]) and only then loads the blob inside into
-/// `net` as [`load`] does; writes the loaded model version to
+/// `net` with [`load`]; writes the loaded model version to
 /// `model_version` if it is not NULL.
 ///
 /// # Safety
@@ -254,10 +254,8 @@ where
         key.try_into().map_err(|_| ualfd_status_t::UALFD_ERR_INVALID_PUBLIC_KEY)?;
     let key = mdn_core::signed::PublicKey::from_bytes(key)?;
     let verified = mdn_core::signed::verify(signed, &key, minimum_version)?;
-    // SAFETY: as above.
-    let slot = unsafe { prepare(net) }?;
-    slot.value.load(verified.blob)?;
-    slot.set_ready();
+    // SAFETY: as above; the inner blob lies within the caller's bytes.
+    unsafe { load(net, verified.blob.as_ptr(), verified.blob.len()) }?;
     if model_version.is_aligned() {
         // SAFETY: NULL or valid for writes (the caller's promise), aligned.
         if let Some(v) = unsafe { model_version.as_mut() } {

@@ -202,9 +202,8 @@ impl PublicKey {
 }
 
 fn key_id(public: &[u8; KEY_LEN]) -> [u8; KEY_ID_LEN] {
-    let mut id = [0u8; KEY_ID_LEN];
-    id.copy_from_slice(public.get(..KEY_ID_LEN).unwrap_or(&[0; KEY_ID_LEN]));
-    id
+    let [a, b, c, d, e, f, g, h, ..] = *public;
+    [a, b, c, d, e, f, g, h]
 }
 
 /// A container that passed every check.
@@ -238,11 +237,10 @@ impl Header {
     /// # Errors
     /// The shape errors of [the module docs](self).
     pub fn parse(signed: &[u8]) -> Result<Header, SignedError> {
-        let min = MIN_LEN;
         let head: &[u8; HEADER_LEN] = signed
             .get(..HEADER_LEN)
             .and_then(|h| h.try_into().ok())
-            .ok_or(SignedError::Truncated { needed: min, found: signed.len() })?;
+            .ok_or(SignedError::Truncated { needed: MIN_LEN, found: signed.len() })?;
         let [m0, m1, m2, m3, v0, v1, r0, r1, n0, n1, n2, n3, k0, k1, k2, k3, k4, k5, k6, k7, l0, l1, l2, l3] = *head;
         if [m0, m1, m2, m3] != SIGNED_MAGIC {
             return Err(SignedError::BadMagic);

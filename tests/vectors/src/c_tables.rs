@@ -162,16 +162,16 @@ pub fn header(src: &Sources<'_>) -> Result<String, String> {
 }
 
 /// Writes the signed blobs ([`signed_blobs`]), `ualfd_blob_paths.h` and
-/// `ualfd_vectors.h` into `dir`.
+/// `ualfd_vectors.h` into `dir`; returns the signed blobs' names and paths.
 ///
 /// # Errors
 /// As [`header`], or a file that cannot be written, named.
-pub fn write(src: &Sources<'_>, dir: &Path) -> Result<(), String> {
+pub fn write(src: &Sources<'_>, dir: &Path) -> Result<[(&'static str, std::path::PathBuf); 2], String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let signed = signed_blobs(src, dir)?;
     for (name, text) in [("ualfd_blob_paths.h", blob_paths(src, &signed)), ("ualfd_vectors.h", header(src)?)] {
         let p = dir.join(name);
         std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
     }
-    Ok(())
+    Ok(signed)
 }
