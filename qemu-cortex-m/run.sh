@@ -23,7 +23,8 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   sizes "target/$target/release/m4"
 done
 echo "== thumbv6m-none-eabi (Cortex-M0): the fixed-point golden network alone"
-cargo run --release --bin m0 --target thumbv6m-none-eabi
+mkdir -p target/thumbv6m-none-eabi
+cargo run --release --bin m0 --target thumbv6m-none-eabi | tee target/thumbv6m-none-eabi/run.log
 sizes target/thumbv6m-none-eabi/release/m0
 ./check-no-float.sh target/thumbv7em-none-eabi/release/m4 infer_fixed
 # The whole integer controller tick, network included.

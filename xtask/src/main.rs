@@ -14,6 +14,7 @@ mod house;
 mod imports;
 mod replay;
 mod repo;
+mod stack_bound;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -54,6 +55,11 @@ enum Task {
     /// The plan of the house: every crate by floor with who builds on whom, from the
     /// manifests; writes docs/house.png and prints the README's table (a test checks it).
     House,
+    /// A static worst-case stack bound from a linked Cortex-M ELF: the deepest path through
+    /// its call graph, frames from the compiler's .stack_sizes (when the ELF has one) and from
+    /// the code; refuses indirect calls and recursion. Prints a markdown table; fails when a
+    /// bound exceeds --budget or is below a painted measurement (docs/stack-bound.md).
+    StackBound(stack_bound::Args),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +70,7 @@ fn main() -> ExitCode {
         Task::FixedAccuracy { out } => fixed_accuracy::run(out),
         Task::CHeader => c_header::run(),
         Task::House => house::run().map_err(Into::into),
+        Task::StackBound(args) => stack_bound::run(&args).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
