@@ -96,6 +96,7 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
     --painted "m4::infer_fixed_by_ref=$(pick "$log" 'by reference: fixed' 'stack ')" \
     --painted "ensemble_infer=$(pick "$log" 'ensemble (M' 'stack ')" \
     --painted "m4::qensemble_own_scratch=$(pick "$log" 'integer ensemble (M' 'stack ')" \
+    --root integer_tick \
     --label "$target, Rust firmware" | tee "$out/$target-rust-firmware.md"
 done
 
