@@ -51,6 +51,9 @@ pub struct Function {
     pub frame_from_code: u32,
     /// The first instruction that moves the stack pointer by a register, if any.
     pub dynamic_sp: Option<String>,
+    /// The first instruction that sets the stack pointer from another
+    /// register (`mov sp, r7`, `sub sp, r7, #n`: a frame pointer's restore), if any.
+    pub sp_from_register: Option<String>,
     /// The first indirect call or jump, if any.
     pub indirect: Option<String>,
     /// The first instruction the disassembler could not decode, if any.
@@ -72,6 +75,11 @@ pub struct Program {
     functions: Vec<Function>,
     /// The compiler's frame figure by start address.
     compiler: HashMap<u32, u32>,
+    /// Refuse a function without a compiler figure that sets the stack
+    /// pointer from a register (where every compiled function has a figure,
+    /// one without is assembly or a precompiled builtin, or has a frame of
+    /// run-time size, which LLVM does not record).
+    pub strict: bool,
 }
 
 /// The bound of one root.
@@ -95,6 +103,8 @@ pub struct FrameSources {
     pub code_above_compiler: Vec<String>,
     /// Of those, where the compiler's figure exceeds the code's (the larger counted).
     pub compiler_above_code: usize,
+    /// Of those, without a compiler figure (short names).
+    pub without_compiler: Vec<String>,
 }
 
 /// Parses one instruction line `  addr:  mnemonic operands [@ comment]`
@@ -198,6 +208,18 @@ fn stack_decrement(mnemonic: &str, operands: &str) -> Result<u32, ()> {
     }
 }
 
+/// `mov sp, rN`, or `sub`/`add sp, rN, #n` with rN not `sp`: the stack
+/// pointer set from another register.
+fn sets_sp_from_register(mnemonic: &str, operands: &str) -> bool {
+    let base = mnemonic.trim_end_matches(".w").trim_end_matches(".n");
+    let ops: Vec<&str> = operands.split(", ").map(str::trim).collect();
+    match (base, ops.as_slice()) {
+        ("mov", ["sp", r]) => *r != "sp",
+        ("sub" | "subw" | "add" | "addw", ["sp", r, imm]) => *r != "sp" && imm.starts_with('#'),
+        _ => false,
+    }
+}
+
 /// True for the branch mnemonics whose operand is an address: `b`, `bl`,
 /// `b<cond>`, with `.w`/`.n`, and `cbz`/`cbnz`.
 fn is_direct_branch(mnemonic: &str) -> bool {
@@ -264,6 +286,7 @@ pub fn parse_disassembly(text: &str) -> Result<Vec<Function>> {
                         end: start,
                         frame_from_code: 0,
                         dynamic_sp: None,
+                        sp_from_register: None,
                         indirect: None,
                         undecoded: None,
                         sp_by_literal: Vec::new(),
@@ -350,6 +373,9 @@ pub fn parse_disassembly(text: &str) -> Result<Vec<Function>> {
                 .map(|&t| (r.to_string(), t)),
             _ => None,
         };
+        if sets_sp_from_register(mnemonic, operands) {
+            f.sp_from_register.get_or_insert_with(|| format!("{addr:#x}: {mnemonic} {operands}"));
+        }
         for r in written_registers(mnemonic, operands) {
             literal_in.remove(&r);
             address_in.remove(&r);
@@ -500,7 +526,7 @@ pub fn parse_stack_sizes(bytes: &[u8]) -> Result<HashMap<u32, u32>> {
 impl Program {
     /// The program from its functions and the compiler's frames (by address).
     pub fn new(functions: Vec<Function>, compiler: HashMap<u32, u32>) -> Self {
-        Self { functions, compiler }
+        Self { functions, compiler, strict: false }
     }
 
     fn index_of_address(&self, addr: u32) -> Option<usize> {
@@ -539,7 +565,13 @@ impl Program {
         let f = &self.functions[i];
         match (self.compiler.get(&f.start), &f.dynamic_sp) {
             (Some(&c), _) => Ok(c.max(f.frame_from_code)),
-            (None, None) => Ok(f.frame_from_code),
+            (None, None) => match &f.sp_from_register {
+                Some(at) if self.strict => bail!(
+                    "{}: sets the stack pointer from a register ({at}) and has no compiler frame: no bound",
+                    f.name
+                ),
+                _ => Ok(f.frame_from_code),
+            },
             (None, Some(at)) => bail!(
                 "{}: moves the stack pointer by a register ({at}) and the ELF has no compiler frame for it: no bound",
                 f.name
@@ -561,6 +593,9 @@ impl Program {
             }
             let f = &self.functions[j];
             sources.reached += 1;
+            if !self.compiler.contains_key(&f.start) {
+                sources.without_compiler.push(short(&f.name));
+            }
             if let Some(&c) = self.compiler.get(&f.start) {
                 sources.from_compiler += 1;
                 if f.frame_from_code > c {
@@ -723,7 +758,8 @@ impl std::str::FromStr for Painted {
 pub fn run(args: &Args) -> Result<()> {
     let Args { elf, mcpu, root: roots, prefix, painted, budget, label, require_compiler } = args;
     let (budget, elf) = (*budget, elf.as_path());
-    let program = load(elf, mcpu)?;
+    let mut program = load(elf, mcpu)?;
+    program.strict = *require_compiler;
     let mut names: Vec<String> = roots.to_vec();
     if let Some(p) = prefix.as_deref() {
         let found = program.names_with_prefix(p);
@@ -776,6 +812,11 @@ pub fn run(args: &Args) -> Result<()> {
         if sources.code_above_compiler.is_empty() { "none".to_string() } else { sources.code_above_compiler.join("; ") },
         sources.compiler_above_code
     );
+    if sources.from_compiler > 0 {
+        sources.without_compiler.sort();
+        println!();
+        println!("{label}: without a compiler record: {}.", sources.without_compiler.join(", "));
+    }
     if *require_compiler {
         if sources.from_compiler == 0 {
             failures.push("no compiler frame records (.stack_sizes) in the ELF".to_string());
@@ -810,7 +851,8 @@ fn short(name: &str) -> String {
         .replace("$C$", ",")
         .replace("$u20$", " ")
         .replace("..", "::");
-    let decoded = decoded.strip_prefix('_').unwrap_or(&decoded);
+    // A legacy-mangled impl path starts `_<`.
+    let decoded = decoded.strip_prefix('_').filter(|d| d.starts_with('<')).unwrap_or(&decoded);
     let mut out = String::new();
     let mut depth = 0usize;
     for c in decoded.chars() {
@@ -905,6 +947,13 @@ mod tests {
         let dynamic = LISTING.replace("sub.w\tsp, sp, #0x100", "sub.w\tsp, sp, r2");
         let e = program(&dynamic).bound("root", &mut FrameSources::default()).unwrap_err().to_string();
         assert!(e.contains("deep: moves the stack pointer by a register"), "{e}");
+        // A frame-pointer restore is accepted from the code alone, but not
+        // where every compiled function should have a compiler figure.
+        let mut strict = program(LISTING);
+        assert_eq!(strict.bound("deep", &mut FrameSources::default()).unwrap().bytes, 320);
+        strict.strict = true;
+        let e = strict.bound("deep", &mut FrameSources::default()).unwrap_err().to_string();
+        assert!(e.contains("deep: sets the stack pointer from a register (0x40: sub.w sp, r7, #0x18)"), "{e}");
         // With a compiler figure the register move is bounded.
         let p = Program::new(parse_disassembly(&dynamic).unwrap(), HashMap::from([(0x30, 400)]));
         assert_eq!(p.bound("deep", &mut FrameSources::default()).unwrap().bytes, 408);
