@@ -9,6 +9,7 @@
 //! all files, spread evenly; when they cannot supply the requested count,
 //! all of them run and the report says so.
 
+pub use crate::mc_gate::McDropoutGate;
 use mdn_core::novelty::{Coreset, FeatureDensity};
 use mdn_core::Network;
 use mdn_train::stats::{auroc, cluster_resamples, median_range, RankedScores};
@@ -75,6 +76,10 @@ pub enum Policy {
     /// its novelty signals ([`Models::novelty`]) at this ln threshold
     /// (UALfD's gap gate of 1.5 m).
     Novelty(NoveltyKind, f32),
+    /// MDN (K = 10) behind the explained-variance gate on the epistemic
+    /// variance of the MC-dropout network beside it ([`Models::mc_dropout`],
+    /// [`McDropoutGate`]) at this ln threshold (UALfD's gap gate of 1.5 m).
+    McDropout(f32),
     /// A gated learned policy with its controller's plausibility checks
     /// ignored ([`Controller::without_plausibility_checks`]): the ablation
     /// that measures what the checks, not the gate, contribute.
@@ -172,6 +177,7 @@ impl Policy {
                 format!("MDN (K=10) SN + feature density, ln > {t:.2}")
             }
             Policy::Novelty(k, t) => format!("{} + {}, ln > {t:.2}", POLICIES[2], k.name()),
+            Policy::McDropout(t) => format!("{} + MC dropout, ln V > {t:.2}", POLICIES[2]),
             Policy::Unchecked(g) => format!("{}, no plausibility checks", g.checked().name()),
             p => STANDARD.iter().position(|s| *s == p).map_or("?", |i| POLICIES[i]).to_string(),
         }
@@ -193,6 +199,9 @@ pub struct Models<const IN: usize = 7, const D: usize = 2> {
     /// MDN (K = 10) with novelty signals, if fitted (the
     /// distribution-shift study fits them).
     pub novelty: Option<NoveltyModels<IN, D>>,
+    /// MDN (K = 10) with an MC-dropout network beside it, if trained (the
+    /// distribution-shift study trains one).
+    pub mc_dropout: Option<McDropoutGate<IN, D>>,
 }
 
 /// The speed-aware family's models.
@@ -243,6 +252,11 @@ impl<const IN: usize, const D: usize> Models<IN, D> {
                     NoveltyKind::FeatureDensity => boxed(Controller::new(n.map(|n| &n.density), gate), checks),
                     NoveltyKind::SnFeatureDensity => boxed(Controller::new(n.map(|n| &n.sn_density), gate), checks),
                 }
+            }
+            // `evaluate` refuses an MC-dropout policy without its network.
+            Policy::McDropout(t) => {
+                let gate = Gate::Explained { ln_threshold: t, min_front_gap_m: 1.5 };
+                boxed(Controller::new(self.mc_dropout.as_ref(), gate), checks)
             }
             Policy::Unchecked(g) => self.firmware_checked(g.checked(), false),
         }
@@ -303,6 +317,9 @@ pub enum EvalError {
     /// A novelty policy, but no novelty signals among the models.
     #[error("policy {0} needs novelty signals, and none are fitted")]
     NoNovelty(String),
+    /// An MC-dropout policy, but no MC-dropout network among the models.
+    #[error("policy {0} needs an MC-dropout network, and none is trained")]
+    NoMcDropout(String),
     /// A recording too short for one episode of the time limit.
     #[error("{name}: {frames} frames cannot hold one episode of {limit_s:.0} s ({ticks} ticks)")]
     TooShort {
@@ -767,6 +784,11 @@ pub fn evaluate<const IN: usize, const D: usize>(
     if let Some(p) = cfg.policies.iter().find(|p| matches!(p, Policy::Novelty(..))).filter(|_| models.novelty.is_none())
     {
         return Err(EvalError::NoNovelty(p.name()));
+    }
+    if let Some(p) =
+        cfg.policies.iter().find(|p| matches!(p, Policy::McDropout(_))).filter(|_| models.mc_dropout.is_none())
+    {
+        return Err(EvalError::NoMcDropout(p.name()));
     }
     let (results, starts, limit_s, speed, name, sample, keys) = match traffic {
         Traffic::Generated { name, cfg: tc } => {

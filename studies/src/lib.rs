@@ -19,6 +19,7 @@
 pub mod cli;
 pub mod eval;
 pub mod faults;
+pub mod mc_gate;
 pub mod nearest;
 pub mod novelty_blobs;
 pub mod pipeline;

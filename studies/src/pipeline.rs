@@ -395,6 +395,7 @@ pub fn load_models<const IN: usize, const D: usize>(dir: &Path) -> Result<Models
         regnet: load_model(&dir.join(KINDS[2].0), KINDS[2].1)?,
         ensemble: None,
         novelty: None,
+        mc_dropout: None,
     })
 }
 

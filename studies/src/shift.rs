@@ -14,8 +14,9 @@
 //!    (keep [`MC_KEEP`], [`MC_PASSES`] passes) and MDN (K = 10) trained
 //!    with spectral normalisation ([`SPECTRAL_NORM_BOUND`]);
 //! 3. every regime ([`built_in_regimes`], then NGSIM files): the table
-//!    policies ([`table_policies`]) with every tick kept, and the operating
-//!    curves ([`curve_policies`]) on the same starts;
+//!    policies ([`table_policies`]: the paper's six and one gate per further
+//!    signal) with every tick kept, and the operating curves
+//!    ([`curve_policies`]) on the same starts;
 //! 4. per regime and table policy, over its valid ticks: the signals of
 //!    [`Signal::ALL`] (ln of the explained and unexplained variance of the
 //!    MDN, of the ensemble's disagreement and of MC dropout's epistemic
@@ -39,9 +40,9 @@
 //! variance gate has to beat.
 
 use crate::eval::{
-    recording_clusters, warning_label, EvalConfig, Models, Net, NoveltyKind, NoveltyModels, Outcome, Policy, Row,
-    StartKey, StudyCoreset, StudyDensity, Traffic, CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK, ENSEMBLE_M,
-    SPECTRAL_NORM_BOUND,
+    recording_clusters, warning_label, EvalConfig, McDropoutGate, Models, Net, NoveltyKind, NoveltyModels, Outcome,
+    Policy, Row, StartKey, StudyCoreset, StudyDensity, Traffic, CORESET_ROWS, DENSITY_COMPONENTS, DENSITY_RANK,
+    ENSEMBLE_M, SPECTRAL_NORM_BOUND,
 };
 use crate::nearest::KdTree;
 use crate::pipeline::{
@@ -71,10 +72,7 @@ use ualfd_simulator::traffic_stats::TrafficStats;
 /// Further recordings of the training regime whose demonstrations are held
 /// out as the in-distribution reference.
 pub const HELD_OUT_RECORDINGS: usize = 20;
-/// MC-dropout keep probability (the synthetic study's).
-pub const MC_KEEP: f64 = 0.8;
-/// MC-dropout passes per tick.
-pub const MC_PASSES: usize = 20;
+pub use crate::mc_gate::{MC_KEEP, MC_PASSES};
 /// A state is far from the demonstrations beyond this percentile of the
 /// held-out rows' nearest-demonstration distances.
 pub const FAR_PERCENTILE: f64 = 99.0;
@@ -176,11 +174,10 @@ pub type Scores = [f64; SIGNALS];
 
 /// Everything the study trains, and its reference set.
 pub struct StudyModels {
-    /// The driving models with the ensemble.
+    /// The driving models with the ensemble, the novelty signals and the
+    /// MC-dropout network ([`Models::mc_dropout`]).
     pub models: Models,
-    /// The MC-dropout density network.
-    pub mc: Trained,
-    /// Seed of the MC-dropout masks.
+    /// Seed of the MC-dropout masks of the scores.
     pub seed: u64,
 }
 
@@ -203,7 +200,9 @@ impl StudyModels {
     /// state on a coreset row). Deterministic: the
     /// MC-dropout masks of chunk `c` come from seed `seed + c`.
     pub fn scores(&self, x: &[[f32; 7]]) -> Vec<Option<Scores>> {
-        let (Some(ensemble), Some(novelty)) = (self.models.ensemble.as_ref(), self.models.novelty.as_ref()) else {
+        let (Some(ensemble), Some(novelty), Some(mc)) =
+            (self.models.ensemble.as_ref(), self.models.novelty.as_ref(), self.models.mc_dropout.as_ref())
+        else {
             return vec![None; x.len()];
         };
         let nets: Vec<Option<[f64; 6]>> = x
@@ -227,7 +226,7 @@ impl StudyModels {
             .enumerate()
             .flat_map_iter(|(c, rows)| {
                 let m = DMatrix::from_fn(rows.len(), 7, |r, k| rows[r][k]);
-                let t = &self.mc;
+                let t = &mc.mc;
                 let p = mdn_train::mc_dropout::predict(
                     &t.arch,
                     &t.params,
@@ -351,8 +350,12 @@ pub struct Planned {
 
 /// The table's policies: the paper's six (UALfD and UALfD2 at the held-out
 /// p99 of their variance), the ensemble and MDN (K = 10) behind each
-/// novelty signal at its p99, and the spectrally normalised MDN behind its
-/// own feature density at its p99. Every tick is kept and analysed.
+/// novelty signal at its p99, the spectrally normalised MDN behind its
+/// own feature density at its p99, and MDN (K = 10) behind MC dropout's
+/// epistemic variance at its p99 ([`McDropoutGate`]: its passes on the
+/// tick's features, their own mask stream; the threshold is the scores'
+/// p99, whose masks come from other draws of the same distribution). Every
+/// tick is kept and analysed.
 pub fn table_policies(r: &Reference) -> Vec<Planned> {
     let t = |s| r.threshold(s, TABLE_PERCENTILE).unwrap_or(f64::from(PAPER_LN_THRESHOLD)) as f32;
     let label = format!("p{TABLE_PERCENTILE}");
@@ -377,8 +380,9 @@ pub fn table_policies(r: &Reference) -> Vec<Planned> {
         Planned {
             policy: Policy::Novelty(NoveltyKind::SnFeatureDensity, t(Signal::SnFeatureDensity)),
             family: "SN feature density",
-            label,
+            label: label.clone(),
         },
+        Planned { policy: Policy::McDropout(t(Signal::McDropout)), family: "MC dropout", label },
     ]
 }
 
@@ -873,40 +877,39 @@ impl RegimeResult {
     }
 }
 
-/// Host cost of one tick's network: median time \[ns\] of one MDN
-/// inference, one ensemble inference, and one MDN inference with the feature
-/// density and with the coreset distance ([`HOST_COSTS`]), over `reps`
-/// interleaved rounds of the rows `x`.
-pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 4]> {
-    let ensemble = models.ensemble.as_ref()?;
+/// Host cost of one tick's network: median time \[ns\] of each of
+/// [`HOST_COSTS`] (one MDN inference, one ensemble inference, one MDN
+/// inference with the feature density, with the coreset distance, and
+/// with the MC-dropout network's passes beside it), over `reps` interleaved
+/// rounds of the rows `x`.
+pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; HOST_COSTS.len()]> {
+    /// One tick's inference with its own scratch.
+    type Infer<'a> = Box<dyn FnMut(&[f32; 7]) + 'a>;
+    fn timed<'a, N: PolicyNet>(net: &'a N) -> Infer<'a> {
+        let mut scratch = N::scratch();
+        Box::new(move |f| {
+            let _ = std::hint::black_box(net.infer(f, &mut scratch));
+        })
+    }
     let novelty = models.novelty.as_ref()?;
-    let mut scratch = <Net<10> as PolicyNet>::scratch();
-    type Infer<'a> = Box<dyn Fn(&[f32; 7], &mut mdn_core::Scratch<256, 256>) + 'a>;
-    let nets: [Infer<'_>; 4] = [
-        Box::new(|f, s| {
-            let _ = std::hint::black_box(models.mdn10.infer(f, s));
-        }),
-        Box::new(|f, s| {
-            let _ = std::hint::black_box(ensemble.infer(f, s));
-        }),
-        Box::new(|f, s| {
-            let _ = std::hint::black_box(novelty.density.infer(f, s));
-        }),
-        Box::new(|f, s| {
-            let _ = std::hint::black_box(novelty.coreset.infer(f, s));
-        }),
+    let mut nets: [Infer<'_>; HOST_COSTS.len()] = [
+        timed(&*models.mdn10),
+        timed(models.ensemble.as_ref()?),
+        timed(&novelty.density),
+        timed(&novelty.coreset),
+        timed(models.mc_dropout.as_ref()?),
     ];
-    let mut times: [Vec<f64>; 4] = Default::default();
+    let mut times: [Vec<f64>; HOST_COSTS.len()] = Default::default();
     for _ in 0..reps {
-        for (net, t) in nets.iter().zip(times.iter_mut()) {
+        for (net, t) in nets.iter_mut().zip(times.iter_mut()) {
             let start = std::time::Instant::now();
             for f in x {
-                net(std::hint::black_box(f), &mut scratch);
+                net(std::hint::black_box(f));
             }
             t.push(start.elapsed().as_nanos() as f64 / x.len() as f64);
         }
     }
-    let mut out = [0.0; 4];
+    let mut out = [0.0; HOST_COSTS.len()];
     for (o, mut t) in out.iter_mut().zip(times) {
         t.sort_by(f64::total_cmp);
         *o = nearest_rank(&t, 50.0)?;
@@ -915,7 +918,8 @@ pub fn host_cost(models: &Models, x: &[[f32; 7]], reps: usize) -> Option<[f64; 4
 }
 
 /// What [`host_cost`] times, in its order.
-pub const HOST_COSTS: [&str; 4] = ["MDN", "ensemble", "MDN + feature density", "MDN + coreset distance"];
+pub const HOST_COSTS: [&str; 5] =
+    ["MDN", "ensemble", "MDN + feature density", "MDN + coreset distance", "MDN + MC dropout"];
 
 /// Trains the study's models from the demonstrations `demos`.
 ///
@@ -963,7 +967,10 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
         let name = format!("ensemble member {m}");
         members.push(model_from_bytes(&to_blob(&t, &name, None)?, &name, &[ModelKind::Mdn])?);
     }
-    let mc = trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?;
+    let mc = McDropoutGate {
+        driver: model_from_bytes(blob(KINDS[0].0)?, KINDS[0].0, KINDS[0].1)?,
+        mc: trained.next().ok_or_else(|| anyhow!("no MC-dropout network"))?,
+    };
     let sn = trained.next().ok_or_else(|| anyhow!("no spectrally normalised MDN"))?;
     let sn_name = "MDN (K=10, SN)";
     let sn: Box<Net<10>> = model_from_bytes(&to_blob(&sn, sn_name, None)?, sn_name, &[ModelKind::Mdn])?;
@@ -986,8 +993,9 @@ pub fn train_study_models(demos: &[Demo], groups: &[u64], cfg: &ShiftConfig, pro
         regnet: model_from_bytes(blob(KINDS[2].0)?, KINDS[2].0, KINDS[2].1)?,
         ensemble: Some(Ensemble { members }),
         novelty: Some(novelty),
+        mc_dropout: Some(mc),
     };
-    Ok(StudyModels { models, mc, seed: cfg.seed })
+    Ok(StudyModels { models, seed: cfg.seed })
 }
 
 /// A whole study's results.
@@ -1001,7 +1009,7 @@ pub struct Study {
     /// Per regime.
     pub regimes: Vec<RegimeResult>,
     /// Host time \[ns\] (median) of each of [`HOST_COSTS`].
-    pub host_ns: Option<[f64; 4]>,
+    pub host_ns: Option<[f64; HOST_COSTS.len()]>,
 }
 
 /// Runs the study on `regimes` (progress bars if `progress`).
@@ -1150,7 +1158,8 @@ pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
 
 /// The gated families compared with the gap gates at equal time in safe
 /// mode, each at its held-out p99 ([`table_policies`]).
-pub const GATED: [&str; 6] = ["UALfD", "UALfD2", "ensemble", "feature density", "coreset", "SN feature density"];
+pub const GATED: [&str; 7] =
+    ["UALfD", "UALfD2", "ensemble", "MC dropout", "feature density", "coreset", "SN feature density"];
 
 /// The answers: per regime, the gates against the gap-gate curve at equal
 /// time in safe mode, and the far-from-data AUROCs.
@@ -1345,11 +1354,16 @@ pub(crate) fn cost(s: &Study) -> String {
          README), plus a few dozen for the disagreement. The feature density adds {} multiply-adds to one inference \
          (projection {DENSITY_RANK} × 256, {DENSITY_COMPONENTS} components × {DENSITY_RANK}), the coreset distance {} \
          ({CORESET_ROWS} rows × 7 features; {} bytes of rows). The SN feature density costs what the feature \
-         density costs, on the spectrally normalised network (the same shapes), when that network is the policy.",
+         density costs, on the spectrally normalised network (the same shapes), when that network is the policy. MC \
+         dropout runs {MC_PASSES} passes of its density network (7 → 256 → 256, K = 1) beside the MDN that steers: \
+         an estimate of at most {} instructions per tick on Cortex-M4F ({} f32 inferences of the MDN's size; no \
+         firmware form of the passes and their masks exists, so this is not a measurement).",
         ENSEMBLE_M as u64 * m4,
         DENSITY_RANK * 256 + 256 + DENSITY_COMPONENTS * DENSITY_RANK,
         CORESET_ROWS * 7,
         StudyCoreset::<7>::ROWS_BYTES,
+        (MC_PASSES as u64 + 1) * m4,
+        MC_PASSES + 1,
     );
     if let Some(t) = s.host_ns {
         let parts: Vec<String> = HOST_COSTS
@@ -1382,7 +1396,7 @@ pub fn to_json(s: &Study) -> serde_json::Value {
         "thresholds": Signal::ALL.iter().zip(&s.reference.thresholds).map(|(sig, t)| json!({
             "signal": sig.key(), "percentiles": t.iter().map(|(p, v)| json!({"p": p, "ln": v})).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
-        "host_ns_per_inference": s.host_ns.map(|t| json!({"mdn": t[0], "ensemble": t[1], "mdn_feature_density": t[2], "mdn_coreset": t[3]})),
+        "host_ns_per_inference": s.host_ns.map(|t| json!({"mdn": t[0], "ensemble": t[1], "mdn_feature_density": t[2], "mdn_coreset": t[3], "mdn_mc_dropout": t[4]})),
         "m4f_instructions": {"mdn": M4F_INFERENCE_INSTRUCTIONS, "ensemble": ENSEMBLE_M as u64 * M4F_INFERENCE_INSTRUCTIONS},
         "regimes": s.regimes.iter().map(|g| json!({
             "name": g.name,
@@ -1419,10 +1433,11 @@ pub fn to_json(s: &Study) -> serde_json::Value {
 }
 
 /// Colours of the curve families.
-const FAMILIES: [(&str, RGBColor); 7] = [
+const FAMILIES: [(&str, RGBColor); 8] = [
     ("UALfD", BLUE),
     ("UALfD2", RED),
     ("ensemble", RGBColor(150, 60, 200)),
+    ("MC dropout", RGBColor(200, 0, 120)),
     ("feature density", RGBColor(230, 140, 0)),
     ("coreset", RGBColor(0, 160, 160)),
     ("SN feature density", RGBColor(140, 90, 40)),
@@ -1450,6 +1465,7 @@ pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
                 "gap gate" => "MDN (K=10), gap gates 0-40 m".to_string(),
                 "ensemble" => format!("deep ensemble (M={ENSEMBLE_M})"),
                 "feature density" | "coreset" => format!("MDN (K=10) + {family}"),
+                "MC dropout" => format!("MDN (K=10) + MC dropout ({MC_PASSES} passes)"),
                 "SN feature density" => "MDN (K=10, SN) + its feature density".to_string(),
                 f => format!("{f} (K=10)"),
             };

@@ -133,6 +133,9 @@ pub struct PooledRegime {
     /// Each single-pass signal's ([`Signal::SINGLE_PASS`]) AUROC minus the
     /// ensemble's, per label.
     pub minus_ensemble: [[Pooled; 4]; Signal::SINGLE_PASS.len()],
+    /// The SN feature density's AUROC minus the feature density's (the same
+    /// density without spectral normalisation), per label.
+    pub sn_minus_plain: [Pooled; 4],
     /// Each gated family's ([`GATED`]) equal-safe-time difference \[pp\].
     pub equal_safe: [Pooled; GATED.len()],
     /// MDN (K = 10)'s far share, per seed.
@@ -163,13 +166,16 @@ pub fn pool_regime(all: &[Study], r: usize) -> PooledRegime {
             Pooled::new(&p, &reps)
         })
     });
-    let minus_ensemble = Signal::SINGLE_PASS.map(|sig| {
+    // Signal `a`'s AUROC minus signal `b`'s, per label, paired.
+    let minus = |a: Signal, b: Signal| -> [Pooled; 4] {
         std::array::from_fn(|l| {
-            let (e, er) = auroc_of(all, r, sig.index(), l);
-            let (n, nr) = auroc_of(all, r, Signal::Ensemble.index(), l);
+            let (e, er) = auroc_of(all, r, a.index(), l);
+            let (n, nr) = auroc_of(all, r, b.index(), l);
             Pooled::difference((&e, &er), (&n, &nr))
         })
-    });
+    };
+    let minus_ensemble = Signal::SINGLE_PASS.map(|sig| minus(sig, Signal::Ensemble));
+    let sn_minus_plain = minus(Signal::SnFeatureDensity, Signal::FeatureDensity);
     let equal_safe = GATED.map(|family| {
         let points: Vec<f64> =
             all.iter().map(|s| s.regimes[r].equal_safe_difference(family, None).unwrap_or(f64::NAN)).collect();
@@ -188,6 +194,7 @@ pub fn pool_regime(all: &[Study], r: usize) -> PooledRegime {
         recordings: g.resamples.first().map_or(0, Vec::len),
         auroc,
         minus_ensemble,
+        sn_minus_plain,
         equal_safe,
         far_share: Pooled::new(&far, &[]),
         collisions: all.iter().map(|s| s.regimes[r].mdn_analysis().map_or(0, |a| a.collisions)).collect(),
@@ -316,8 +323,8 @@ fn pooled_markdown(all: &[Study], pooled: &[PooledRegime], command: &str) -> Str
     let mut md = format!(
         "# Distribution-shift study over training seeds\n\nRegenerate: `{command}`.\n\nTraining seeds {seeds:?}, each \
          with its own demonstrations, networks (MDN K=10 and K=1, RegNet, a deep ensemble of 5 MDNs, an MC-dropout \
-         network) and held-out thresholds; traffic seed {}: every seed drives the same {} starts per regime and \
-         policy ({} replay, 100 % density). Each seed's own report: `shift_seed<seed>.md`. Method: \
+         network, an MDN trained with spectral normalisation) and held-out thresholds; traffic seed {}: every seed \
+         drives the same {} starts per regime and policy ({} replay, 100 % density). Each seed's own report: `shift_seed<seed>.md`. Method: \
          `docs/driving/method.md`, section *Distribution-shift study*.\n\n\
          **Reading a cell:** `mean [95 % interval] · median [min–max]` over the seeds. The interval is a cluster \
          bootstrap of the seeds' mean over the regime's recordings ({} to {} recordings, 5 starts each; \
@@ -335,6 +342,7 @@ fn pooled_markdown(all: &[Study], pooled: &[PooledRegime], command: &str) -> Str
         md += &auroc_section(pooled, l, *label);
     }
     md += &versus_ensemble_section(pooled);
+    md += &spectral_norm_section(pooled);
     md += &power_section(pooled);
     md += &regimes_section(all);
     md += &cost(&all[0]);
@@ -447,6 +455,36 @@ fn versus_ensemble_section(pooled: &[PooledRegime]) -> String {
     md
 }
 
+fn spectral_norm_section(pooled: &[PooledRegime]) -> String {
+    let mut md = String::from(
+        "\n## Does spectral normalisation change the feature density?\n\nThe SN feature density's AUROC minus the \
+         feature density's (the same density, fitted alike, on the last hidden layer of an MDN trained without \
+         spectral normalisation), paired seed by seed and resample by resample, on MDN (K=10)'s ticks; positive: \
+         spectral normalisation helps.\n\n| regime |",
+    );
+    for label in Label::ALL {
+        md += &format!(" {} |", label.name());
+    }
+    md += &format!("\n|---|{}\n", "---|".repeat(Label::ALL.len()));
+    for p in pooled {
+        md += &format!("| {} |", p.name);
+        for d in &p.sn_minus_plain {
+            md += &format!(" {} |", d.cell(3));
+        }
+        md += "\n";
+    }
+    md += "\n";
+    for (l, label) in Label::ALL.iter().enumerate() {
+        let items: Vec<(&str, &Pooled)> = pooled
+            .iter()
+            .filter(|p| p.sn_minus_plain[l].mean.is_finite())
+            .map(|p| (p.name.as_str(), &p.sn_minus_plain[l]))
+            .collect();
+        md += &format!("- {}: {}.\n", label.name(), sides(&items, 0.0, "without SN better", "with SN better"));
+    }
+    md
+}
+
 fn power_section(pooled: &[PooledRegime]) -> String {
     let median_half = |v: Vec<f64>| median_range(&v).0;
     let far = median_half(pooled.iter().flat_map(|p| p.auroc.iter().map(|a| a[0].half_width())).collect());
@@ -537,6 +575,9 @@ fn pooled_json(all: &[Study], pooled: &[PooledRegime]) -> serde_json::Value {
                 Label::ALL.iter().enumerate().map(|(l, label)| (label.key().to_string(), p.minus_ensemble[i][l].json()))
                     .collect::<serde_json::Map<_, _>>()
             ))).collect::<serde_json::Map<_, _>>(),
+            "sn_minus_plain_feature_density": Label::ALL.iter().enumerate()
+                .map(|(l, label)| (label.key().to_string(), p.sn_minus_plain[l].json()))
+                .collect::<serde_json::Map<_, _>>(),
             "equal_safe_time_difference_pp": GATED.iter().enumerate()
                 .map(|(i, g)| (g.to_string(), p.equal_safe[i].json())).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),

@@ -109,14 +109,15 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
         let name = regime["name"].as_str().unwrap();
         assert!(out.join(format!("curve_{name}.png")).exists(), "{name}: no curve picture");
         let policies = regime["policies"].as_array().unwrap();
-        // 10 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
-        assert_eq!(policies.len(), 10 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
+        // 11 table policies; 4 percentiles × 3 families + 2 at the paper's −2 + the gap gates.
+        assert_eq!(policies.len(), 11 + 3 * CURVE_PERCENTILES.len() + 2 + GAP_GATES_M.len(), "{name}");
         let analysed: Vec<&serde_json::Value> = policies.iter().filter_map(|p| p.get("analysis")).collect();
-        assert_eq!(analysed.len(), 10, "{name}: every table policy is analysed");
+        assert_eq!(analysed.len(), 11, "{name}: every table policy is analysed");
         for (family, driver) in [
             ("feature density", "MDN (K=10) + "),
             ("coreset", "MDN (K=10) + "),
             ("SN feature density", "MDN (K=10) SN + "),
+            ("MC dropout", "MDN (K=10) + MC dropout"),
         ] {
             let p = policies.iter().find(|p| p["family"] == family).unwrap();
             assert!(p["policy"].as_str().unwrap().starts_with(driver), "{p}");
@@ -147,9 +148,10 @@ fn small_study_analyses_every_table_policy_and_writes_the_report() {
 }
 
 #[test]
-fn a_novelty_policy_without_novelty_signals_is_a_typed_error() {
+fn a_policy_without_the_models_it_needs_is_a_typed_error() {
     let models =
         load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models"))).unwrap();
+    assert!(models.ensemble.is_none() && models.novelty.is_none() && models.mc_dropout.is_none());
     let run = [Run {
         traffic: Traffic::Generated {
             name: "sparse".into(),
@@ -157,29 +159,18 @@ fn a_novelty_policy_without_novelty_signals_is_a_typed_error() {
         },
         reactive: false,
     }];
-    let policy = Policy::Novelty(NoveltyKind::Coreset, 1.0);
-    let cfg = EvalConfig { policies: vec![policy], ..EvalConfig::paper(1, 1) };
-    let err = evaluate_runs(&models, &run, &cfg, false).err().unwrap();
-    assert_eq!(err.downcast_ref::<EvalError>(), Some(&EvalError::NoNovelty(policy.name())));
-    assert!(err.to_string().contains("coreset distance"), "{err}");
-}
-
-#[test]
-fn an_ensemble_policy_without_an_ensemble_is_a_typed_error() {
-    let models =
-        load_models::<7, 2>(&std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models"))).unwrap();
-    assert!(models.ensemble.is_none());
-    let run = [Run {
-        traffic: Traffic::Generated {
-            name: "sparse".into(),
-            cfg: TrafficConfig { frames: 900, ..TrafficConfig::default() },
-        },
-        reactive: false,
-    }];
-    let cfg = EvalConfig { policies: vec![Policy::Ensemble(-3.0)], ..EvalConfig::paper(1, 1) };
-    let err = evaluate_runs(&models, &run, &cfg, false).err().unwrap();
-    assert_eq!(err.downcast_ref::<EvalError>(), Some(&EvalError::NoEnsemble(Policy::Ensemble(-3.0).name())));
-    assert!(err.to_string().contains("Ensemble (M=5)"), "{err}");
+    let novelty = Policy::Novelty(NoveltyKind::Coreset, 1.0);
+    let cases = [
+        (novelty, EvalError::NoNovelty(novelty.name()), "coreset distance"),
+        (Policy::Ensemble(-3.0), EvalError::NoEnsemble(Policy::Ensemble(-3.0).name()), "Ensemble (M=5)"),
+        (Policy::McDropout(-3.0), EvalError::NoMcDropout(Policy::McDropout(-3.0).name()), "MC dropout"),
+    ];
+    for (policy, want, named) in cases {
+        let cfg = EvalConfig { policies: vec![policy], ..EvalConfig::paper(1, 1) };
+        let err = evaluate_runs(&models, &run, &cfg, false).err().unwrap();
+        assert_eq!(err.downcast_ref::<EvalError>(), Some(&want));
+        assert!(err.to_string().contains(named), "{err}");
+    }
 }
 
 #[test]
