@@ -380,6 +380,8 @@ pub fn parse_disassembly(text: &str) -> Result<Vec<Function>> {
             literal_in.remove(&r);
             address_in.remove(&r);
             table_entry_in.remove(&r);
+            pc_plus_in.remove(&r);
+            offset_in.remove(&r);
         }
         if let Some((r, t)) = table_entry {
             table_entry_in.insert(r, t);
@@ -1040,6 +1042,9 @@ mod tests {
         let outside = listing.replace("01 02\t.short\t0x0201", "01 40\t.short\t0x4001");
         let e = program(&outside).bound("offsets", &mut FrameSources::default()).unwrap_err().to_string();
         assert!(e.contains("table entry 0x40 leads to 0x38a, outside the function"), "{e}");
+        let clobbered = listing.replace("     302:", "     301:      \tmovs\tr2, #0x0\n     302:");
+        let e = program(&clobbered).bound("offsets", &mut FrameSources::default()).unwrap_err().to_string();
+        assert!(e.contains("an indirect call or jump (0x306: add pc, r2)"), "{e}");
         let unscaled = listing.replace("     304:      \tlsls\tr2, r2, #0x1\n", "");
         let e = program(&unscaled).bound("offsets", &mut FrameSources::default()).unwrap_err().to_string();
         assert!(e.contains("an indirect call or jump (0x306: add pc, r2)"), "{e}");
