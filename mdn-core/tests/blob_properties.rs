@@ -221,3 +221,35 @@ fn a_refused_header_field_is_named_with_its_range_and_its_stored_value() {
     let e = Blob::parse(&bytes).unwrap_err();
     assert_eq!(e.to_string(), "blob value out of range: sigma_max -1.5 (must be finite and > 0)");
 }
+
+/// The header's ranges hold at their edges: a dimension of 1 or exactly
+/// `MAX_DIM` and a note of exactly `NOTE_CAPACITY` bytes are accepted, 0,
+/// `MAX_DIM + 1` and one byte more are refused; every model kind written reads
+/// back as that kind.
+#[test]
+fn header_ranges_hold_at_their_edges_and_every_kind_reads_back() {
+    for d in [1, blob::MAX_DIM] {
+        let dims = Dims { mixtures: d, input: d, ..Small::DIMS };
+        assert!(dims.section_len(Section::InputMean).is_some(), "dimension {d} must be accepted");
+    }
+    for d in [0, blob::MAX_DIM + 1] {
+        let dims = Dims { mixtures: d, ..Small::DIMS };
+        assert_eq!(dims.section_len(Section::InputMean), None, "dimension {d} must be refused");
+    }
+    let net = network(&[0.5, -0.25], Some(1.0), 9);
+    let values: Vec<f32> = Blob::parse(&encode(&net)).unwrap().values().collect();
+    let mut header = net.header();
+    for kind in [ModelKind::Untrained, ModelKind::Mdn, ModelKind::DensityNet, ModelKind::RegNet, ModelKind::McDropout] {
+        header.meta.kind = kind;
+        let mut buf = vec![0u8; blob::encoded_len(&header).unwrap()];
+        blob::write(&header, values.iter().copied(), &mut buf).unwrap();
+        assert_eq!(Blob::parse(&buf).unwrap().header().meta.kind, kind);
+    }
+    header.meta.note = Note { len: blob::NOTE_CAPACITY as u8, bytes: [b'n'; blob::NOTE_CAPACITY] };
+    let mut buf = vec![0u8; blob::encoded_len(&header).unwrap()];
+    blob::write(&header, values.iter().copied(), &mut buf).unwrap();
+    assert_eq!(Blob::parse(&buf).unwrap().header().meta.note.as_str(), "n".repeat(blob::NOTE_CAPACITY));
+    header.meta.note.len += 1;
+    let e = blob::encoded_len(&header).and_then(|n| blob::write(&header, values.iter().copied(), &mut vec![0u8; n]));
+    assert_eq!(e, Err(BlobError::InvalidField(Field::Note { len: blob::NOTE_CAPACITY as u8 + 1 })));
+}
