@@ -103,6 +103,8 @@ fn errors_name_what_is_wrong() {
     bad[0] = b'X';
     assert_eq!(Blob::parse(&bad).unwrap_err(), BlobError::BadMagic);
     assert!(matches!(Blob::parse(&bytes[..2]), Err(BlobError::Truncated { .. })));
+    // Shorter than the magic and not its start: not a blob, not a truncated one.
+    assert_eq!(Blob::parse(b"XY").unwrap_err(), BlobError::BadMagic);
     assert!(matches!(Blob::parse(&bytes[..bytes.len() - 1]), Err(BlobError::Truncated { .. })));
 
     let mut long = bytes.clone();

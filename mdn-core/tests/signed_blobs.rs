@@ -146,6 +146,11 @@ fn truncated_extended_and_malformed_containers_are_refused() {
         let e = signed::verify(&signed[..cut], &key, 0).err();
         assert!(matches!(e, Some(SignedError::Truncated { found, .. }) if found == cut), "{cut}: {e:?}");
     }
+    // Shorter than a header: the smallest container is what is needed.
+    for cut in [0, 3, HEADER_LEN - 1] {
+        let e = signed::verify(&signed[..cut], &key, 0).err();
+        assert_eq!(e, Some(SignedError::Truncated { needed: HEADER_LEN + SIGNATURE_LEN, found: cut }));
+    }
     let mut longer = signed.clone();
     longer.push(0);
     assert_eq!(signed::verify(&longer, &key, 0).err(), Some(SignedError::TrailingBytes { extra: 1 }));
