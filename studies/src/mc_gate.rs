@@ -5,8 +5,7 @@
 //! trainer's passes (`mdn_train::mc_dropout`), in f64 with nalgebra, not an
 //! ECU form.
 
-use crate::eval::FamilyNet;
-use mdn_core::Scratch;
+use mdn_core::{Network, Scratch};
 use mdn_train::mc_dropout::{predict_with, McNet};
 use mdn_train::train::Trained;
 use nalgebra::DMatrix;
@@ -33,8 +32,9 @@ pub const MC_GATE_SEED: u64 = 0x4D43_6761_7465;
 /// therefore switches on MC dropout's epistemic variance, as it switches on
 /// the ensemble's disagreement for [`ualfd_controller::Ensemble`].
 pub struct McDropoutGate<const IN: usize, const D: usize> {
-    /// The network that steers.
-    pub driver: Box<FamilyNet<IN, 10, D>>,
+    /// The network that steers: MDN (K = 10) of the family's shape
+    /// (`eval::FamilyNet<IN, 10, D>`, spelt out: `eval` builds on this module).
+    pub driver: Box<Network<IN, 256, 256, 10, D>>,
     /// The MC-dropout density network (trained with dropout).
     pub mc: Trained,
 }
