@@ -179,6 +179,17 @@ pub fn example_frame() -> SensorFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::SENSING_RANGE_M;
+
+    #[test]
+    fn relative_speeds_only_for_cars_in_range() {
+        let f = example_frame();
+        let [.., v, front, back] = f.speed_features();
+        assert_eq!((v, front, back), (11.0, 10.0 - 11.0, 12.0 - 11.0));
+        // A gap at the sensing range is no car: no relative motion, whatever speed is reported.
+        let out = SensorFrame { front_m: [60.0, SENSING_RANGE_M, 60.0], back_m: [60.0, SENSING_RANGE_M, 60.0], ..f };
+        assert_eq!(out.speed_features()[8..], [0.0, 0.0]);
+    }
 
     #[test]
     fn conversion_keeps_validity_and_features() {

@@ -204,6 +204,19 @@ mod tests {
     }
 
     #[test]
+    fn a_lane_deviation_change_of_exactly_the_tolerance_is_plausible() {
+        // Straight ahead, so the heading explains no lateral motion: the
+        // change is the tolerance itself, which is allowed; a hair more is not.
+        for (change, ok) in [(LANE_DEV_TOLERANCE_M, true), (LANE_DEV_TOLERANCE_M + 0.01, false)] {
+            let mut p = Plausibility::new();
+            let f = SensorFrame { lane_dev_m: 0.0, heading_dev_deg: 0.0, ..example_frame() };
+            p.check(&f).unwrap();
+            let g = SensorFrame { lane_dev_m: change, ..next(&f) };
+            assert_eq!(p.check(&g).is_ok(), ok, "a change of {change} m in one tick");
+        }
+    }
+
+    #[test]
     fn the_lane_deviation_follows_the_heading() {
         // 20 m/s turned 3° left: 0.105 m to the left (negative) in one tick.
         let mut p = Plausibility::new();
