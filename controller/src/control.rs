@@ -203,6 +203,16 @@ mod tests {
     }
 
     #[test]
+    fn a_gap_of_exactly_the_safe_gap_is_not_close() {
+        let mut f = frame();
+        f.back_m[1] = SAFE_GAP_M;
+        assert!((rule_speed(&f) - 10.0).abs() < 1e-4, "behind at the safe gap: the mean, {}", rule_speed(&f));
+        let mut f = frame();
+        f.front_m[1] = SAFE_GAP_M;
+        assert!((rule_speed(&f) - 10.0).abs() < 1e-4, "ahead at the safe gap: the mean, {}", rule_speed(&f));
+    }
+
+    #[test]
     fn safe_controller_commands_only_reachable_speeds() {
         let mut f = frame();
         f.front_m[1] = 50.0;

@@ -607,6 +607,10 @@ mod tests {
         assert_eq!(c.tick(Some(&frame())).reason, Reason::Uncertain);
         let mut c = Controller::new(Some(&noisy), Gate::UALFD);
         assert_eq!(c.tick(Some(&frame())).reason, Reason::Confident);
+        // A quiet network stays learned behind the same gate.
+        let quiet = net(0.1, -20.0);
+        let mut c = Controller::new(Some(&quiet), Gate::UALFD2);
+        assert_eq!(c.tick(Some(&frame())).reason, Reason::Confident);
     }
 
     #[test]
