@@ -34,7 +34,7 @@
 //! section (`llvm-objcopy --dump-section`).
 
 use anyhow::{anyhow, bail, Context, Result};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -96,7 +96,7 @@ pub struct Bound {
 pub struct FrameSources {
     /// Functions reached from the roots (each once).
     pub reached: usize,
-    seen: std::collections::BTreeSet<usize>,
+    seen: BTreeSet<usize>,
     /// Of those, with a compiler figure.
     pub from_compiler: usize,
     /// Of those, where the code's figure exceeds the compiler's (the larger counted).
@@ -587,9 +587,9 @@ impl Program {
         let i = self.index_of_address(start).ok_or_else(|| anyhow!("root {root}: no code"))?;
         let mut memo: HashMap<usize, Bound> = HashMap::new();
         let mut on_path: Vec<usize> = Vec::new();
-        let mut reached: BTreeMap<usize, ()> = BTreeMap::new();
+        let mut reached: BTreeSet<usize> = BTreeSet::new();
         let b = self.walk(i, &mut memo, &mut on_path, &mut reached)?;
-        for &j in reached.keys() {
+        for &j in &reached {
             if !sources.seen.insert(j) {
                 continue;
             }
@@ -617,7 +617,7 @@ impl Program {
         i: usize,
         memo: &mut HashMap<usize, Bound>,
         on_path: &mut Vec<usize>,
-        reached: &mut BTreeMap<usize, ()>,
+        reached: &mut BTreeSet<usize>,
     ) -> Result<Bound> {
         if let Some(b) = memo.get(&i) {
             return Ok(b.clone());
@@ -634,7 +634,7 @@ impl Program {
         if let Some(at) = &f.undecoded {
             bail!("{}: an instruction the disassembler could not decode ({at}; is --mcpu right?): no bound", f.name);
         }
-        reached.insert(i, ());
+        reached.insert(i);
         let frame = self.frame(i)?;
         on_path.push(i);
         let mut deepest = Bound { bytes: 0, path: Vec::new() };
