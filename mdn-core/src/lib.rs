@@ -63,6 +63,7 @@ pub mod fixed;
 mod forward;
 mod kernel;
 pub mod layout;
+pub mod mc_dropout;
 mod mixture;
 mod network;
 mod normalise;
