@@ -8,6 +8,14 @@ use std::{
 
 use ualfd_test_vectors::{golden, replay};
 
+/// MC dropout on the firmware: keep probability, passes per tick and the
+/// mask stream's seed (the distribution-shift study's keep and passes).
+const MC_KEEP: f32 = 0.8;
+const MC_PASSES: u16 = 20;
+const MC_SEED: u64 = 0x4D43_6761_7465;
+/// Golden inputs whose MC-dropout outputs the firmware checks bit for bit.
+const MC_CASES: usize = 5;
+
 fn main() {
     let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
@@ -78,6 +86,7 @@ fn main() {
     }
 
     let cases = golden::parse(&fs::read_to_string(&text_path).unwrap()).expect("golden file parses");
+    mc_dropout(&root, &out, &cases);
     let mut g = String::from("&[\n");
     for c in cases {
         let out = match c.output {
@@ -128,4 +137,32 @@ fn drive<const IN: usize, const D: usize>(
     }
     g.push(']');
     fs::write(out.join(format!("{name}_replay_ticks.rs")), g).unwrap();
+}
+
+/// Writes `mc_net.rs` (the shipped density network, K = 1, of
+/// `models/mdn_k1.blob`), `mc_dropout_config.rs` (keep, passes, seed) and
+/// `mc_dropout_cases.rs`: the first [`MC_CASES`] finite golden inputs and
+/// the host's MC-dropout outputs on them, `[mean, epistemic, aleatoric]` ×
+/// 2 outputs as f32 bits, one mask stream over the inputs in order.
+fn mc_dropout(root: &Path, out: &Path, cases: &[golden::Case]) {
+    use core::num::NonZeroU16;
+    use mdn_core::mc_dropout::{self, DropoutMasks};
+    let mut net = Box::new(mdn_core::Network::<7, 256, 256, 1, 2>::zeroed());
+    net.load_into(&read(root, "models/mdn_k1.blob")).expect("density network blob is valid");
+    let mut src = String::new();
+    mdn_core::codegen::write_expr(&net, &mut src).unwrap();
+    fs::write(out.join("mc_net.rs"), src).unwrap();
+    fs::write(out.join("mc_dropout_config.rs"), format!("({MC_KEEP:?}, {MC_PASSES}, {MC_SEED})")).unwrap();
+    let mut masks = DropoutMasks::new(MC_KEEP, MC_SEED).unwrap();
+    let passes = NonZeroU16::new(MC_PASSES).unwrap();
+    let mut scratch = mdn_core::Scratch::new();
+    let mut g = String::from("&[\n");
+    for c in cases.iter().filter(|c| c.output.is_some()).take(MC_CASES) {
+        let x = c.input.map(f32::from_bits);
+        let p = mc_dropout::evaluate(&net, &x, passes, &mut masks, &mut scratch).expect("finite golden input");
+        let words: Vec<u32> = [p.mean, p.epistemic, p.aleatoric].as_flattened().iter().map(|v| v.to_bits()).collect();
+        g.push_str(&format!("({:?}, {words:?}),\n", c.input));
+    }
+    g.push(']');
+    fs::write(out.join("mc_dropout_cases.rs"), g).unwrap();
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the Cortex-M4 firmware twice — hard-float (thumbv7em-none-eabihf) and
 # soft-float (thumbv7em-none-eabi) — and runs each under QEMU (mps2-an386,
-# -icount shift=0 so instruction counts are exact), then the Cortex-M0 one
+# -icount shift=0 so instruction counts are exact), each with its MC-dropout
+# firmware (src/bin/mc.rs), then the Cortex-M0 one
 # (src/bin/m0.rs, thumbv6m-none-eabi) on QEMU's microbit; prints flash and RAM
 # use and checks that the fixed-point inference and the integer controller
 # tick call no floating-point routine. Exits non-zero if any golden output differs or a check fails.
@@ -21,6 +22,9 @@ for target in thumbv7em-none-eabihf thumbv7em-none-eabi; do
   mkdir -p "target/$target"
   cargo run --release --target "$target" "$@" | tee "target/$target/run.log"
   sizes "target/$target/release/m4"
+  echo "== $target: MC dropout (src/bin/mc.rs)"
+  cargo run --release --bin mc --target "$target" | tee "target/$target/mc.log"
+  sizes "target/$target/release/mc"
 done
 echo "== thumbv6m-none-eabi (Cortex-M0): the fixed-point golden network alone"
 mkdir -p target/thumbv6m-none-eabi

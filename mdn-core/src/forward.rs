@@ -53,18 +53,23 @@ impl<'b> Buffers<'b> {
 /// de-normalisation, decomposition; then the finiteness guard. `isa` picks
 /// the dense kernels (the same bits whichever runs).
 pub(crate) fn forward(p: &Params<'_>, x: &[f32], b: Buffers<'_>, isa: Isa) -> Result<(), Error> {
-    forward_masked(p, x, b, isa, |_| {})
+    forward_masked(p, x, b, isa, None)
 }
 
-/// [`forward`] with `mask` applied to each hidden layer's activations after
-/// its `tanh`, first layer first: the one definition of a dropout pass
-/// ([`crate::mc_dropout`]), with no cost for [`forward`]'s empty mask.
+/// A mask over one hidden layer's activations (see [`forward_masked`]).
+pub(crate) type Mask<'m> = &'m mut dyn FnMut(&mut [f32]);
+
+/// [`forward`] with `mask`, if any, applied to each hidden layer's
+/// activations after its `tanh`, first layer first: the one definition of a
+/// dropout pass ([`crate::mc_dropout`]). Without a mask it is [`forward`]
+/// (a dynamic call, not a generic one, so that `forward` compiles as it did
+/// before masks existed).
 pub(crate) fn forward_masked(
     p: &Params<'_>,
     x: &[f32],
     b: Buffers<'_>,
     isa: Isa,
-    mut mask: impl FnMut(&mut [f32]),
+    mut mask: Option<Mask<'_>>,
 ) -> Result<(), Error> {
     let [in_mean, in_std, out_mean, out_std, w1, b1, w2, b2, logit_w, logit_b, mean_w, mean_b, var_w, var_b] =
         p.sections;
@@ -73,9 +78,13 @@ pub(crate) fn forward_masked(
         *z = z_score(x, m, s);
     }
     dense_tanh_with(isa, w1, b1, b.z, b.h1);
-    mask(b.h1);
+    if let Some(m) = mask.as_mut() {
+        m(b.h1);
+    }
     dense_tanh_with(isa, w2, b2, b.h1, b.h2);
-    mask(b.h2);
+    if let Some(m) = mask.as_mut() {
+        m(b.h2);
+    }
     // The three heads read the same h2: side by side where the kernels can.
     dense3(
         isa,

@@ -17,6 +17,8 @@
 //!   Q-format conversions) and its blob format ([`fixed::blob`]).
 //! * [`novelty`]: distance-aware signals beside the forward pass (a feature
 //!   density, a coreset distance; f32 and integer) and their blob format.
+//! * [`mc_dropout`]: MC dropout's stochastic passes, heap-free, masks from a
+//!   seeded stream (the shift study's sampling baseline, for its ECU cost).
 //! * [`signed`]: an Ed25519 signature and a model version around any blob,
 //!   checked before it is loaded ([`signed::verify`]).
 //! * [`codegen`]: networks as Rust expressions for flash `static`s.

@@ -128,7 +128,7 @@ pub fn evaluate<const IN: usize, const H1: usize, const H2: usize, const K: usiz
             explained: &mut u.explained,
             unexplained: &mut u.unexplained,
         };
-        net.evaluate_masked(isa, x, scratch, &mut out, |h| masks.apply(h))?;
+        net.evaluate_masked(isa, x, scratch, &mut out, Some(&mut |h| masks.apply(h)))?;
         let n = f32::from(t);
         let per_dim = acc.mean.iter_mut().zip(&mut acc.epistemic).zip(&mut acc.aleatoric);
         for ((((mean, m2), alea), &mu), (&ex, &un)) in per_dim.zip(&u.mean).zip(u.explained.iter().zip(&u.unexplained))

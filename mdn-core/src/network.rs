@@ -1,7 +1,7 @@
 //! The network type: compile-time sizes, weights, and the forward pass.
 
 use crate::blob::{self, Blob, Dims, Header, Metadata, SECTION_COUNT};
-use crate::forward::{forward_masked, Buffers, Params};
+use crate::forward::{forward_masked, Buffers, Mask, Params};
 use crate::mixture::{Mixture, Uncertainty};
 use crate::parts::NetworkParts;
 use crate::{BlobError, DynPrediction, Error};
@@ -470,18 +470,18 @@ impl<const IN: usize, const H1: usize, const H2: usize, const K: usize, const D:
         scratch: &mut Scratch<H1, H2>,
         out: &mut DynPrediction<'_>,
     ) -> Result<(), Error> {
-        self.evaluate_masked(isa, x, scratch, out, |_| {})
+        self.evaluate_masked(isa, x, scratch, out, None)
     }
 
-    /// [`Self::evaluate_into`] by the kernels `isa`, with `mask` applied to
-    /// each hidden layer after its `tanh` (a dropout pass).
+    /// [`Self::evaluate_into`] by the kernels `isa`, with `mask`, if any,
+    /// applied to each hidden layer after its `tanh` (a dropout pass).
     pub(crate) fn evaluate_masked(
         &self,
         isa: crate::kernel::Isa,
         x: &[f32; IN],
         scratch: &mut Scratch<H1, H2>,
         out: &mut DynPrediction<'_>,
-        mask: impl FnMut(&mut [f32]),
+        mask: Option<Mask<'_>>,
     ) -> Result<(), Error> {
         out.check_lengths(K, D)?;
         let mut z = [0.0f32; IN];

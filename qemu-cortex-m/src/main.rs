@@ -7,7 +7,7 @@
 #![no_std]
 #![no_main]
 
-use cortex_m::peripheral::{syst::SystClkSource, SYST};
+use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use mdn_core::__kernels as kernel;
@@ -22,6 +22,7 @@ use panic_semihosting as _;
 use ualfd_controller::fixed::{QController, QInput, QSensorFrame};
 use ualfd_controller::{heading_controller, Controller, Ensemble, Gate, PolicyNet, SensorFrame};
 
+use qemu_cortex_m::systick::{hundredths, instructions, spread, INSTRUCTIONS_PER_TICK};
 use qemu_cortex_m::{signed_check, stack};
 use ualfd_test_vectors::rng::SplitMix64;
 use ualfd_test_vectors::{golden_words, replay_words};
@@ -236,27 +237,8 @@ fn replay_drive<F: PolicyNet, Q: PolicyNet + PolicyNet<i32>>(
 const TARGET: &str =
     if cfg!(target_abi = "eabihf") { "thumbv7em-none-eabihf (FPU)" } else { "thumbv7em-none-eabi (soft-float)" };
 
-/// With `-icount shift=0` QEMU runs one instruction per ns and the an386's
-/// 25 MHz SysTick decrements once per 40 instructions.
-const INSTRUCTIONS_PER_TICK: u32 = 40;
-
 /// Stack bytes painted for the stack figures (the machine has 4 MiB of RAM).
 const PAINT_BYTES: usize = 32 * 1024;
-
-/// Counts instructions of `f` by SysTick (resolution: one tick).
-fn instructions<R>(syst: &mut SYST, f: impl FnOnce() -> R) -> (R, u32) {
-    syst.clear_current();
-    let start = SYST::get_current();
-    let r = f();
-    let end = SYST::get_current();
-    // SysTick counts down from 0xFF_FFFF; spans used here are far shorter.
-    (r, start.wrapping_sub(end) & 0x00FF_FFFF)
-}
-
-/// `a / b` in hundredths, rounded to nearest.
-fn hundredths(a: u32, b: u32) -> u32 {
-    ((a as u64 * 100 + b as u64 / 2) / b as u64) as u32
-}
 
 #[inline(never)]
 #[no_mangle]
@@ -511,19 +493,10 @@ fn over_fixed_cases(syst: &mut SYST, mut f: impl FnMut(&[i32; 7])) -> (u32, u32,
     spread(&mut counts[..n])
 }
 
-/// Median (and min, max) of `counts`.
-fn spread(counts: &mut [u32]) -> (u32, u32, u32) {
-    counts.sort_unstable();
-    let n = counts.len();
-    (counts[n / 2], counts[0], counts[n - 1])
-}
-
 #[entry]
 fn main() -> ! {
     let mut cp = cortex_m::Peripherals::take().unwrap();
-    cp.SYST.set_clock_source(SystClkSource::Core);
-    cp.SYST.set_reload(0x00FF_FFFF);
-    cp.SYST.enable_counter();
+    qemu_cortex_m::systick::start(&mut cp.SYST);
     let syst = &mut cp.SYST;
 
     hprintln!("target: {}", TARGET);

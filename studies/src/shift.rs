@@ -1104,6 +1104,13 @@ pub fn study(cfg: &ShiftConfig, regimes: &[Regime<'_>], progress: bool) -> Resul
 /// [`ENSEMBLE_M`] of them.
 pub const M4F_INFERENCE_INSTRUCTIONS: u64 = 132_800;
 
+/// Instructions of one tick of MC dropout on Cortex-M4F under QEMU
+/// (`qemu-cortex-m/src/bin/mc.rs`, median over its 5 golden inputs): the
+/// steering MDN's inference and [`MC_PASSES`] passes (keep [`MC_KEEP`]) of
+/// a density network (7 → 256 → 256, K = 1) by `mdn_core::mc_dropout`, and
+/// one inference in the same run: `[tick, inference]`.
+pub const M4F_MC_DROPOUT_TICK_INSTRUCTIONS: [u64; 2] = [2_667_360, 132_880];
+
 /// `v` with `digits` decimals, or – if it is not finite.
 pub(crate) fn f(v: f64, digits: usize) -> String {
     if v.is_finite() {
@@ -1152,7 +1159,7 @@ pub fn markdown(s: &Study, command: &str, pictures: bool) -> String {
     for g in &s.regimes {
         md += &regime_markdown(g, pictures);
     }
-    md += &cost(s);
+    md += &cost(s.host_ns);
     md
 }
 
@@ -1345,9 +1352,11 @@ fn pair(s: &SignalStats) -> String {
     format!("{} / {}", f(s.auroc_far, 2), f(s.auroc_collision, 2))
 }
 
-/// The signals' cost section of the report.
-pub(crate) fn cost(s: &Study) -> String {
+/// The signals' cost section of the report, with the host's timings
+/// ([`host_cost`]) when they were measured.
+pub(crate) fn cost(host_ns: Option<[f64; HOST_COSTS.len()]>) -> String {
     let m4 = M4F_INFERENCE_INSTRUCTIONS;
+    let [mc_tick, mc_one] = M4F_MC_DROPOUT_TICK_INSTRUCTIONS;
     let mut md = format!(
         "\n## Cost of the signals\n\nPer tick the ensemble runs {ENSEMBLE_M} inferences where the explained variance \
          needs one: on Cortex-M4F {ENSEMBLE_M} × {m4} = {} instructions (the f32 inference measured under QEMU, \
@@ -1356,16 +1365,17 @@ pub(crate) fn cost(s: &Study) -> String {
          ({CORESET_ROWS} rows × 7 features; {} bytes of rows). The SN feature density costs what the feature \
          density costs, on the spectrally normalised network (the same shapes), when that network is the policy. MC \
          dropout runs {MC_PASSES} passes of its density network (7 → 256 → 256, K = 1) beside the MDN that steers: \
-         an estimate of at most {} instructions per tick on Cortex-M4F ({} f32 inferences of the MDN's size; no \
-         firmware form of the passes and their masks exists, so this is not a measurement).",
+         {mc_tick} instructions per tick on Cortex-M4F, {:.2}× one inference in the same run, measured under QEMU \
+         (`qemu-cortex-m/src/bin/mc.rs`: `mdn_core::mc_dropout`, f32, bit-exact with the host; this study's gate ran \
+         the trainer's passes in f64, whose statistics it matches within their sampling error, \
+         `tests/tests/mc_dropout.rs`).",
         ENSEMBLE_M as u64 * m4,
         DENSITY_RANK * 256 + 256 + DENSITY_COMPONENTS * DENSITY_RANK,
         CORESET_ROWS * 7,
         StudyCoreset::<7>::ROWS_BYTES,
-        (MC_PASSES as u64 + 1) * m4,
-        MC_PASSES + 1,
+        mc_tick as f64 / mc_one as f64,
     );
-    if let Some(t) = s.host_ns {
+    if let Some(t) = host_ns {
         let parts: Vec<String> = HOST_COSTS
             .iter()
             .zip(t)
@@ -1397,7 +1407,8 @@ pub fn to_json(s: &Study) -> serde_json::Value {
             "signal": sig.key(), "percentiles": t.iter().map(|(p, v)| json!({"p": p, "ln": v})).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
         "host_ns_per_inference": s.host_ns.map(|t| json!({"mdn": t[0], "ensemble": t[1], "mdn_feature_density": t[2], "mdn_coreset": t[3], "mdn_mc_dropout": t[4]})),
-        "m4f_instructions": {"mdn": M4F_INFERENCE_INSTRUCTIONS, "ensemble": ENSEMBLE_M as u64 * M4F_INFERENCE_INSTRUCTIONS},
+        "m4f_instructions": {"mdn": M4F_INFERENCE_INSTRUCTIONS, "ensemble": ENSEMBLE_M as u64 * M4F_INFERENCE_INSTRUCTIONS,
+                             "mdn_mc_dropout": M4F_MC_DROPOUT_TICK_INSTRUCTIONS[0]},
         "regimes": s.regimes.iter().map(|g| json!({
             "name": g.name,
             "description": g.description,
@@ -1480,6 +1491,34 @@ pub fn plot_regime(path: &Path, g: &RegimeResult, rows: &[Row]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The committed reports' cost sections are what [`cost`] writes from
+    /// each seed's committed host timings (the combined report: the first
+    /// seed's), and their JSON carries the firmware figures of this code.
+    #[test]
+    fn the_committed_cost_sections_follow_from_the_code() {
+        let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/driving/shift"));
+        let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+        for seed in 101..=105 {
+            let j: serde_json::Value = serde_json::from_str(&read(&format!("shift_seed{seed}.json"))).unwrap();
+            let t = &j["host_ns_per_inference"];
+            let keys = ["mdn", "ensemble", "mdn_feature_density", "mdn_coreset", "mdn_mc_dropout"];
+            let host = keys.map(|k| t[k].as_f64().unwrap());
+            let want = cost(Some(host));
+            let mut reports = vec![format!("shift_seed{seed}.md")];
+            if seed == 101 {
+                reports.push("shift.md".to_string());
+            }
+            for md in reports {
+                let text = read(&md);
+                let at = text.find("\n## Cost of the signals").unwrap();
+                assert_eq!(&text[at..], want, "{md}: rerun the study or rewrite its cost section from the code");
+            }
+            let m4 = &j["m4f_instructions"];
+            assert_eq!(m4["mdn"], M4F_INFERENCE_INSTRUCTIONS);
+            assert_eq!(m4["mdn_mc_dropout"], M4F_MC_DROPOUT_TICK_INSTRUCTIONS[0]);
+        }
+    }
 
     #[test]
     fn equal_safe_time_interpolates_between_neighbours() {

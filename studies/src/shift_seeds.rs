@@ -345,7 +345,7 @@ fn pooled_markdown(all: &[Study], pooled: &[PooledRegime], command: &str) -> Str
     md += &spectral_norm_section(pooled);
     md += &power_section(pooled);
     md += &regimes_section(all);
-    md += &cost(&all[0]);
+    md += &cost(all[0].host_ns);
     md
 }
 
