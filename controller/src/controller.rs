@@ -681,6 +681,19 @@ mod tests {
         f.ego_speed_m_s = 10.0;
         f.front_m[1] = 2.0;
         assert_eq!(Controller::new(Some(&n), Gate::UALFD).tick(Some(&f)).reason, Reason::Confident);
+        // A gap of exactly the margin is not below it: both gates keep the
+        // learned controller there and hand over one ulp above.
+        f.ego_speed_m_s = 24.7;
+        f.speed_front_m_s = Some(CRUISE_SPEED_M_S);
+        f.front_m[1] = 1.5;
+        assert_eq!(stopping_gap(&f, CRUISE_SPEED_M_S), 1.5);
+        for (at, above) in [
+            (Gate::UALFD, Gate::Explained { ln_threshold: -2.0, min_front_gap_m: 1.5f32.next_up() }),
+            (Gate::FrontGap { min_front_gap_m: 1.5 }, Gate::FrontGap { min_front_gap_m: 1.5f32.next_up() }),
+        ] {
+            assert_eq!(Controller::new(Some(&n), at).tick(Some(&f)).reason, Reason::Confident, "{at:?}");
+            assert_eq!(Controller::new(Some(&n), above).tick(Some(&f)).reason, Reason::FrontGap, "{above:?}");
+        }
         // No car in range: the gap is the range.
         f.front_m[1] = SENSING_RANGE_M;
         assert_eq!(stopping_gap(&f, CRUISE_SPEED_M_S), SENSING_RANGE_M);

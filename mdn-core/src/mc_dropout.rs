@@ -288,6 +288,26 @@ mod tests {
         assert_ne!(h, other);
     }
 
+    /// A draw of exactly `keep · 2³²` drops its unit: `keep · 2³²` of the
+    /// 2³² draws keep theirs, so the kept share is `keep` to the last draw.
+    #[test]
+    fn a_draw_at_the_threshold_drops_its_unit() {
+        // A seed whose first draw's low half is some keep · 2³² in f32 exactly.
+        let (seed, draw) = (0u64..)
+            .map(|s| (s, SplitMix64(s).next_u64() & 0xFFFF_FFFF))
+            .find(|&(_, d)| d >= 1 << 31 && d & 0xFF == 0)
+            .unwrap();
+        let keep = draw as f32 / 4_294_967_296.0;
+        assert_eq!(f64::from(keep) * 4_294_967_296.0, draw as f64, "keep · 2³² is the draw");
+        let mut h = [1.0f32];
+        DropoutMasks::new(keep, seed).unwrap().apply(&mut h);
+        assert_eq!(h, [0.0]);
+        let above = keep.next_up();
+        let mut h = [1.0f32];
+        DropoutMasks::new(above, seed).unwrap().apply(&mut h);
+        assert_eq!(h, [1.0 / above]);
+    }
+
     #[test]
     fn consecutive_calls_draw_fresh_masks() {
         let net = Small::from_parts(parts(4)).unwrap();
