@@ -18,8 +18,11 @@
 //! * `aleatoric` = mean of the `σ²_t`.
 //!
 //! Cost: `T` inferences plus one 64-bit draw per two hidden units per pass
-//! (the workspace's SplitMix64); on the Cortex-M4F the firmware reports the
-//! instructions (`qemu-cortex-m`).
+//! (the workspace's SplitMix64). On a Cortex-M4F, 20 passes of a
+//! 7 → 256 → 256 density network (K = 1) beside one paper-sized MDN cost
+//! 2 667 360 instructions, 20.07× the MDN's inference alone
+//! (`qemu-cortex-m/src/bin/mc.rs`; docs/performance.md). Stack: one
+//! [`Scratch`] plus the pass's frame.
 //!
 //! ```
 //! use core::num::NonZeroU16;
