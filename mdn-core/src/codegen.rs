@@ -25,7 +25,13 @@ use core::fmt::{self, Write};
 /// use mdn_core::{codegen, Network};
 ///
 /// // In build.rs: the blob (here written in place) validated as at run time …
-/// let parts = mdn_core::NetworkParts { mean_b: [[-1.0], [1.0]], ..mdn_core::NetworkParts::zeroed() };
+/// let meta = mdn_core::blob::Metadata {
+///     kind: mdn_core::blob::ModelKind::Mdn,
+///     seed: 7,
+///     data_hash: 9,
+///     note: mdn_core::blob::Note::new("hi"),
+/// };
+/// let parts = mdn_core::NetworkParts { mean_b: [[-1.0], [1.0]], meta, ..mdn_core::NetworkParts::zeroed() };
 /// let source = Network::<2, 4, 4, 2, 1>::from_parts(parts)?;
 /// let mut bytes = vec![0u8; source.blob_len()?];
 /// source.write_blob(&mut bytes)?;
@@ -36,6 +42,8 @@ use core::fmt::{self, Write};
 /// codegen::write_expr(&net, &mut src)?;
 /// assert!(src.starts_with("match ::mdn_core::Network::from_parts(::mdn_core::NetworkParts {"));
 /// assert!(src.contains("mean_b: [[-1.0,],\n[1.0,],\n],"));
+/// // The metadata travels too: kind, seed, data hash and note.
+/// assert!(src.contains("kind: ::mdn_core::blob::ModelKind::Mdn, seed: 7, data_hash: 9, note: ::mdn_core::blob::Note { len: 2, bytes: [104, 105, 0,"));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 ///

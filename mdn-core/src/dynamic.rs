@@ -184,7 +184,22 @@ impl<'o> DynPrediction<'o> {
         Ok(DynPrediction { weights, means, variances, mean, explained, unexplained })
     }
 
-    /// Index of the largest weight.
+    /// Index of the largest weight (the lowest of tied ones), as
+    /// [`crate::Mixture::map_component`].
+    ///
+    /// ```
+    /// let (mut weights, mut means, mut variances) = ([0.2, 0.5, 0.5], [0.0; 3], [1.0; 3]);
+    /// let (mut mean, mut explained, mut unexplained) = ([0.0], [0.0], [0.0]);
+    /// let p = mdn_core::DynPrediction {
+    ///     weights: &mut weights,
+    ///     means: &mut means,
+    ///     variances: &mut variances,
+    ///     mean: &mut mean,
+    ///     explained: &mut explained,
+    ///     unexplained: &mut unexplained,
+    /// };
+    /// assert_eq!(p.map_component(), 1);
+    /// ```
     pub fn map_component(&self) -> usize {
         map_component(self.weights)
     }

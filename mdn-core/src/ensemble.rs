@@ -121,13 +121,10 @@ fn member_shape(bytes: &[u8]) -> Result<(u16, Dims), BlobError> {
     }
 }
 
-/// Checks a list of members: count, each member's blob, one format and one
-/// shape, no duplicates; returns the format version and sizes.
+/// Checks a list of members: each member's blob, one format and one shape,
+/// no duplicates; returns the format version and sizes. Its callers have
+/// checked the count (1 to [`MAX_MEMBERS`]); an empty list is still refused.
 fn check_members<'m>(members: impl Iterator<Item = &'m [u8]> + Clone) -> Result<(u16, Dims), EnsembleError> {
-    let count = members.clone().count();
-    if count == 0 || count > MAX_MEMBERS {
-        return Err(EnsembleError::container(Field::EnsembleMembers { count, max: MAX_MEMBERS }));
-    }
     let mut shape = None;
     for (i, m) in members.clone().enumerate() {
         let at = |error| EnsembleError { member: Some(i), error };
@@ -141,7 +138,7 @@ fn check_members<'m>(members: impl Iterator<Item = &'m [u8]> + Clone) -> Result<
             return Err(at(Field::DuplicateMember { first, second: i }.into()));
         }
     }
-    shape.ok_or(EnsembleError::container(Field::EnsembleMembers { count, max: MAX_MEMBERS }))
+    shape.ok_or(EnsembleError::container(Field::EnsembleMembers { count: 0, max: MAX_MEMBERS }))
 }
 
 fn read_u16(bytes: &[u8], at: usize) -> Option<u16> {

@@ -299,6 +299,9 @@ mod tests {
             dense(&flat, &b, &x, &mut out);
             let want = reference(&w, &b, &x);
             assert_eq!(out.map(f32::to_bits), want.map(f32::to_bits), "N={N} M={M}");
+            let mut portable = [0.0f32; M];
+            dense_portable(&flat, &b, &x, &mut portable);
+            assert_eq!(portable.map(f32::to_bits), want.map(f32::to_bits), "portable N={N} M={M}");
             let mut t = [0.0f32; M];
             dense_tanh(&flat, &b, &x, &mut t);
             assert_eq!(t.map(f32::to_bits), want.map(|v| crate::activation::tanh(v).to_bits()));
