@@ -298,12 +298,34 @@ mod tests {
         assert_eq!(u.explained_sum(), 3.75);
         assert_eq!(u.unexplained_sum(), 2.0625);
         assert_eq!(u.total_sum(), 5.8125);
+        assert_eq!((m.explained(), m.unexplained()), (u.explained, u.unexplained));
+        assert!(m.is_finite() && u.is_finite());
         assert_eq!(m.map_component(), 1);
         assert_eq!(m.map_prediction(), [3.0, 2.0]);
         let s = m.component_split(0).unwrap();
         assert_eq!(s.aleatoric, [0.5, 1.0]);
         assert_eq!(s.epistemic, [2.25, 9.0]);
         assert!(m.component_split(2).is_none());
+    }
+
+    /// One non-finite value in any field makes the whole non-finite.
+    #[test]
+    fn one_non_finite_value_anywhere_is_not_finite() {
+        let u = two_component().uncertainty();
+        for field in 0..3 {
+            for bad in [f32::NAN, f32::INFINITY] {
+                let mut v = u;
+                [&mut v.mean, &mut v.explained, &mut v.unexplained][field][1] = bad;
+                assert!(!v.is_finite(), "uncertainty field {field}: {bad}");
+                let mut m = two_component();
+                match field {
+                    0 => m.weights[1] = bad,
+                    1 => m.means[1][0] = bad,
+                    _ => m.variances[0][1] = bad,
+                }
+                assert!(!m.is_finite(), "mixture field {field}: {bad}");
+            }
+        }
     }
 
     #[test]

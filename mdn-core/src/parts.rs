@@ -166,3 +166,22 @@ pub(crate) const fn first_non_positive(mut v: &[f32]) -> Option<(usize, f32)> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::blob::{Note, NOTE_CAPACITY};
+    use crate::{BlobError, Field, Network, NetworkParts};
+
+    /// A note may fill its capacity, not one byte more.
+    #[test]
+    fn a_full_note_is_valid_and_a_longer_one_is_not() {
+        let full = Note::new(&"n".repeat(NOTE_CAPACITY + 5));
+        assert_eq!(usize::from(full.len), NOTE_CAPACITY);
+        let mut parts = NetworkParts::<1, 2, 2, 1, 1>::zeroed();
+        parts.meta.note = full;
+        assert!(Network::from_parts(parts.clone()).is_ok());
+        parts.meta.note.len = NOTE_CAPACITY as u8 + 1;
+        let e = Network::from_parts(parts).err();
+        assert_eq!(e, Some(BlobError::InvalidField(Field::Note { len: NOTE_CAPACITY as u8 + 1 })));
+    }
+}

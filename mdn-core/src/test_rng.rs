@@ -44,4 +44,18 @@ mod tests {
         let u = SplitMix64(7).uniform(-2.0, 3.0);
         assert!((-2.0..3.0).contains(&u));
     }
+
+    /// `uniform(lo, hi)` is `lo + (hi − lo) · unit()`, and `unit` is the top
+    /// 24 bits over 2²⁴.
+    #[test]
+    fn uniform_scales_the_top_24_bits() {
+        let (mut a, mut b) = (SplitMix64(3), SplitMix64(3));
+        for _ in 0..100 {
+            let top = (b.clone().next_u64() >> 40) as f32;
+            assert_eq!(b.unit(), top / 16_777_216.0);
+            let u = a.uniform(-2.0, 3.0);
+            assert_eq!(u, -2.0 + 5.0 * (top / 16_777_216.0));
+            assert!((-2.0..3.0).contains(&u));
+        }
+    }
 }
