@@ -694,6 +694,73 @@ mod tests {
         assert!(Tiny::from_parts(QNetworkParts::zeroed()).is_ok());
     }
 
+    /// Every part survives the blob (threshold or none, metadata), the
+    /// header reads back, and the loaded network predicts the same words.
+    #[test]
+    fn a_fixed_network_round_trips_through_its_blob() {
+        use crate::blob::{Note, NOTE_CAPACITY};
+        use crate::fixed::blob::{QBlob, QSection};
+        type Tiny = QNetwork<2, 3, 4, 2, 1>;
+        let mut rng = crate::test_rng::SplitMix64(41);
+        let mut small = |s: &mut [i16]| s.iter_mut().for_each(|v| *v = (rng.next_u64() % 2001) as i16 - 1000);
+        let mut p = QNetworkParts::<2, 3, 4, 2, 1>::zeroed();
+        small(p.w1_output_major.as_flattened_mut());
+        small(p.w2_output_major.as_flattened_mut());
+        small(p.logit_w_output_major.as_flattened_mut());
+        small(p.mean_w_output_major.as_flattened_mut().as_flattened_mut());
+        small(p.var_w_output_major.as_flattened_mut().as_flattened_mut());
+        p.b1 = [300, -200, 100];
+        p.logit_b = [0, 5000];
+        p.sigma_max_q16 = 3 << 16;
+        p.output_scale = [2 << 16];
+        p.output_offset = [5 << 16];
+        p.meta.note = Note::new("q");
+        for threshold in [Some(0x1_2345_6789), None] {
+            p.safe_threshold_q32 = threshold;
+            let net = Tiny::from_parts(p.clone()).unwrap();
+            let mut bytes = vec![0u8; net.blob_len().unwrap()];
+            assert_eq!(net.write_blob(&mut bytes), Ok(bytes.len()));
+            let blob = QBlob::parse(&bytes).unwrap();
+            assert_eq!((blob.sigma_max_q16(), blob.safe_threshold_q32()), (3 << 16, threshold));
+            let mut back = Tiny::zeroed();
+            back.load_into(&bytes).unwrap();
+            assert_eq!(back.to_parts(), p);
+            assert_eq!((back.sigma_max_q16(), back.safe_threshold_q32()), (3 << 16, threshold));
+            let x = [1 << 16, -(3 << 15)];
+            let (a, b) = (net.evaluate(&x, &mut QScratch::new()), back.evaluate(&x, &mut QScratch::new()));
+            assert_eq!(
+                (a.weights, a.mean, a.explained, a.unexplained),
+                (b.weights, b.mean, b.explained, b.unexplained)
+            );
+        }
+        // Section names: as documented, one each.
+        let names = QSection::ALL.map(QSection::name);
+        assert_eq!((names[0], names[names.len() - 1]), ("scalars", "var_e"));
+        assert!(names.iter().enumerate().all(|(i, n)| !n.is_empty() && !names[..i].contains(n)));
+        // A note may fill its capacity, not one byte more.
+        p.meta.note = Note::new(&"n".repeat(NOTE_CAPACITY));
+        assert!(Tiny::from_parts(p.clone()).is_ok());
+        p.meta.note.len = NOTE_CAPACITY as u8 + 1;
+        assert!(Tiny::from_parts(p).is_err());
+        assert_eq!(crate::fixed::QPaperNetwork::MACS, crate::PaperNetwork::MACS);
+        assert_eq!(Tiny::MACS, 3 * 2 + 4 * 3 + (2 + 2 * 2) * 4);
+    }
+
+    #[test]
+    fn the_prediction_helpers_sum_and_pick_the_largest_weight() {
+        let p = QPrediction::<3, 2> {
+            weights: [100, 300, 300],
+            means: [[1, 2], [3, 4], [5, 6]],
+            variances: [[0; 2]; 3],
+            mean: [0; 2],
+            explained: [5, 7],
+            unexplained: [11, u64::MAX],
+        };
+        assert_eq!(p.map_component(), 1, "the first of the tied largest");
+        assert_eq!((p.explained_sum(), p.unexplained_sum()), (12, u64::MAX), "saturating");
+        assert_eq!(p.total_sum(), u64::MAX);
+    }
+
     fn word_aligned(s: &[i16]) -> bool {
         (s.as_ptr() as usize).is_multiple_of(4)
     }

@@ -487,3 +487,13 @@ fn store4(out: &mut [f32; 4], v: __m128) {
     // SAFETY: `out` holds 4 writable `f32`; `storeu` needs no alignment.
     unsafe { _mm_storeu_ps(out.as_mut_ptr(), v) }
 }
+
+#[cfg(test)]
+mod tests {
+    /// The hand-written CPUID/XGETBV check agrees with the standard
+    /// library's (which also asks the OS for the YMM state).
+    #[test]
+    fn detection_agrees_with_std() {
+        assert_eq!(super::detect(), std::arch::is_x86_feature_detected!("avx2"));
+    }
+}

@@ -303,3 +303,24 @@ pub(crate) fn next(w: &mut impl Iterator<Item = u32>, i: &mut usize) -> Result<u
     *i = i.saturating_add(1);
     Ok(word)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A note may fill its capacity, not one byte more.
+    #[test]
+    fn a_full_note_is_valid_and_a_longer_one_is_not() {
+        let mut h = NoveltyHeader {
+            kind: SignalKind::Coreset,
+            sizes: [7, 16, 0],
+            data_hash: 1,
+            note: Note::new(&"n".repeat(NOTE_CAPACITY)),
+            ln_threshold: None,
+        };
+        assert_eq!(usize::from(h.note.len), NOTE_CAPACITY);
+        assert!(encoded_len(&h).is_ok());
+        h.note.len = NOTE_CAPACITY as u8 + 1;
+        assert_eq!(encoded_len(&h), Err(Field::Note { len: NOTE_CAPACITY as u8 + 1 }.into()));
+    }
+}
