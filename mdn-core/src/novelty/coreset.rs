@@ -137,6 +137,12 @@ mod tests {
     use super::*;
     use crate::test_rng::SplitMix64;
 
+    /// The stated flash is the rows' own size.
+    #[test]
+    fn rows_bytes_is_the_size_of_the_rows() {
+        assert_eq!(Coreset::<7, 16>::ROWS_BYTES, core::mem::size_of::<[[f32; 7]; 16]>());
+    }
+
     fn parts<const N: usize>(rows: [[f32; 3]; N]) -> CoresetParts<3, N> {
         CoresetParts { input_mean: [1.0, -1.0, 0.0], input_std: [2.0, 0.5, 1.0], rows_z: rows, rows: N }
     }

@@ -175,6 +175,12 @@ mod tests {
     use super::*;
     use crate::test_rng::SplitMix64;
 
+    /// The stated flash is the size of the parts' values.
+    #[test]
+    fn bytes_is_the_size_of_the_values() {
+        assert_eq!(FeatureDensity::<6, 4, 3>::BYTES, core::mem::size_of::<FeatureDensityParts<6, 4, 3>>());
+    }
+
     /// Four features, two directions (a rotation of the first two axes),
     /// two components.
     fn parts() -> FeatureDensityParts<4, 2, 2> {

@@ -153,6 +153,12 @@ mod tests {
     use crate::novelty::Coreset;
     use crate::test_rng::SplitMix64;
 
+    /// The stated flash is the rows' own size.
+    #[test]
+    fn rows_bytes_is_the_size_of_the_rows() {
+        assert_eq!(QCoreset::<7, 16>::ROWS_BYTES, core::mem::size_of::<[[i16; 7]; 16]>());
+    }
+
     #[test]
     fn the_integer_distance_follows_the_f32_one() {
         let mut rng = SplitMix64(21);

@@ -229,6 +229,13 @@ mod tests {
     use crate::novelty::FeatureDensity;
     use crate::test_rng::SplitMix64;
 
+    /// The stated flash is the size of the parts' values (an even `H`, so
+    /// that no padding follows the `i16` mean).
+    #[test]
+    fn bytes_is_the_size_of_the_values() {
+        assert_eq!(QFeatureDensity::<6, 4, 3>::BYTES, core::mem::size_of::<QFeatureDensityParts<6, 4, 3>>());
+    }
+
     /// A random density over 32 features, 4 orthonormal directions (signed
     /// unit vectors spread over the features), 3 components.
     fn parts(rng: &mut SplitMix64) -> FeatureDensityParts<32, 4, 3> {
