@@ -61,3 +61,12 @@ pub const GAP_TOLERANCE_M: f32 = 1.0;
 /// Measurement tolerance of the lateral deviation [m per elapsed tick]
 /// beyond what the ego's own motion explains.
 pub const LANE_DEV_TOLERANCE_M: f32 = 0.15;
+
+#[cfg(test)]
+mod tests {
+    /// 12 ft, 0.3048 m each.
+    #[test]
+    fn a_lane_is_twelve_feet() {
+        assert!((super::LANE_WIDTH_M - 3.6576).abs() < 1e-6);
+    }
+}

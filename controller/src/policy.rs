@@ -392,6 +392,24 @@ mod tests {
         assert!((out.variances[1] - single.variances[2]).abs() < 1e-7, "the members' mean total variance");
     }
 
+    /// Every output's spread counts: here the members disagree only on the
+    /// speed family's third output.
+    #[test]
+    fn disagreement_sums_the_spread_of_every_output() {
+        type Speed = Network<10, 4, 4, 2, 3>;
+        let member = |s: f32| {
+            let p = mdn_core::NetworkParts { mean_b: [[1.0, 0.0, s]; 2], ..mdn_core::NetworkParts::zeroed() };
+            Speed::from_parts(p).unwrap()
+        };
+        let (a, b) = (member(0.0), member(0.4));
+        let third = |m: &Speed| m.infer(&[0.0; 10], &mut Speed::scratch()).unwrap().mean;
+        let (ma, mb) = (third(&a), third(&b));
+        assert_eq!((ma[0], ma[1]), (mb[0], mb[1]), "the first two outputs agree");
+        let expected = ((ma[2] - mb[2]) / 2.0).powi(2);
+        let out = Ensemble { members: [&a, &b] }.infer(&[0.0; 10], &mut Speed::scratch()).unwrap();
+        assert!(expected > 0.01 && (out.variances[0] - expected).abs() < 1e-6, "{} vs {expected}", out.variances[0]);
+    }
+
     #[test]
     fn disagreement_is_the_variance_of_the_members_means() {
         let (a, b, c) = (member(0.0), member(0.3), member(0.6));

@@ -448,3 +448,14 @@ impl Scalar for i32 {
         variance > threshold
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// `e^0` is 1.0 in Q32, exactly; NaN reads 0 and a huge one saturates.
+    #[test]
+    fn the_integer_threshold_is_e_to_the_ln_threshold_in_q32() {
+        assert_eq!(super::threshold_q32(0.0), 1 << 32);
+        assert_eq!(super::threshold_q32(f32::NAN), 0);
+        assert_eq!(super::threshold_q32(1e6), u64::MAX);
+    }
+}
