@@ -236,6 +236,23 @@ mod tests {
         assert_eq!(QFeatureDensity::<6, 4, 3>::BYTES, core::mem::size_of::<QFeatureDensityParts<6, 4, 3>>());
     }
 
+    /// The projection rounds half up to Q30, as documented: a feature of 0.5
+    /// on a basis row one Q30 step short of 1 projects to 2^29 − ½ steps,
+    /// which rounds to exactly 0.5, so nothing is left for the residual
+    /// (rounding down would leave one, scored at the largest precision).
+    #[test]
+    fn the_projection_rounds_half_up() {
+        let d = QFeatureDensity::<1, 1, 1>::from_parts(QFeatureDensityParts {
+            mean: [0],
+            basis: [[(1 << 30) - 1]],
+            centres: [[1 << 23]],
+            precisions: [[1 << Q_PRECISION]],
+            offsets: [0],
+            residual_precision: u32::MAX,
+        });
+        assert_eq!(d.score(&[1 << 14]), 0);
+    }
+
     /// A random density over 32 features, 4 orthonormal directions (signed
     /// unit vectors spread over the features), 3 components.
     fn parts(rng: &mut SplitMix64) -> FeatureDensityParts<32, 4, 3> {
