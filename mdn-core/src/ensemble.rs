@@ -355,6 +355,33 @@ mod tests {
         Tiny::from_parts(NetworkParts::zeroed()).unwrap()
     }
 
+    /// The container's own count field: 0 and more than [`MAX_MEMBERS`] are
+    /// refused before anything else is read.
+    #[test]
+    fn a_count_of_none_or_too_many_is_refused() {
+        let mut bytes = ensemble(&[member(0.0), member(1.0)]);
+        for count in [0u16, MAX_MEMBERS as u16 + 1] {
+            bytes[6..8].copy_from_slice(&count.to_le_bytes());
+            let e = EnsembleBlob::parse(&bytes).unwrap_err();
+            let want = Field::EnsembleMembers { count: usize::from(count), max: MAX_MEMBERS };
+            assert_eq!(e, EnsembleError::container(want), "count {count}");
+        }
+    }
+
+    /// A set of fixed-point networks reports the fixed-point format.
+    #[test]
+    fn a_fixed_point_set_has_the_fixed_point_format() {
+        let q = crate::fixed::QNetwork::<2, 3, 3, 1, 1>::zeroed();
+        let mut m = vec![0; q.blob_len().unwrap()];
+        q.write_blob(&mut m).unwrap();
+        let mut other = m.clone();
+        let mut q2 = q.to_parts();
+        q2.mean_b = [[1 << 16]];
+        crate::fixed::QNetwork::from_parts(q2).unwrap().write_blob(&mut other).unwrap();
+        let bytes = ensemble(&[m, other]);
+        assert_eq!(EnsembleBlob::parse(&bytes).unwrap().format_version(), FIXED_FORMAT_VERSION);
+    }
+
     #[test]
     fn members_round_trip_and_load_in_order() {
         let members: Vec<Vec<u8>> = (0..5).map(|i| member(i as f32)).collect();
