@@ -298,7 +298,7 @@ mod tests {
         assert_eq!(u.explained_sum(), 3.75);
         assert_eq!(u.unexplained_sum(), 2.0625);
         assert_eq!(u.total_sum(), 5.8125);
-        assert_eq!((m.explained(), m.unexplained()), (u.explained, u.unexplained));
+        assert_eq!((m.explained(), m.unexplained(), m.total()), (u.explained, u.unexplained, u.total()));
         assert!(m.is_finite() && u.is_finite());
         assert_eq!(m.map_component(), 1);
         assert_eq!(m.map_prediction(), [3.0, 2.0]);

@@ -736,6 +736,7 @@ mod tests {
         // Section names: as documented, one each.
         let names = QSection::ALL.map(QSection::name);
         assert_eq!((names[0], names[names.len() - 1]), ("scalars", "var_e"));
+        assert_eq!(std::format!("{}", QSection::VarE), "var_e", "Display is the name");
         assert!(names.iter().enumerate().all(|(i, n)| !n.is_empty() && !names[..i].contains(n)));
         // A note may fill its capacity, not one byte more.
         p.meta.note = Note::new(&"n".repeat(NOTE_CAPACITY));
