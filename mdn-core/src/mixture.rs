@@ -360,6 +360,8 @@ mod tests {
         // Far away: every term underflows in linear space but log-sum-exp stays finite.
         let far = m.log_density(&[1e3]).unwrap();
         assert!(far.is_finite() && far < -4.0e5);
+        // Farther than f32 can square: every term is −∞, and so is the sum (not NaN).
+        assert_eq!(m.log_density(&[1e30]), Ok(f32::NEG_INFINITY));
     }
 
     #[test]

@@ -647,11 +647,12 @@ mod tests {
     #[test]
     fn from_parts_agrees_with_the_loader() {
         type Tiny = QNetwork<2, 3, 4, 2, 1>;
-        let breaks: [fn(&mut QNetworkParts<2, 3, 4, 2, 1>); 7] = [
+        let breaks: [fn(&mut QNetworkParts<2, 3, 4, 2, 1>); 8] = [
             |p| p.sigma_max_q16 = 0,
             |p| p.input_scale[1] = 0,
             |p| p.input_shift[0] = 63,
             |p| p.output_scale[0] = -1,
+            |p| p.output_scale[0] = 0,
             |p| p.e2[3] = 25,
             |p| p.w2_output_major = [[i16::MIN; 4]; 3],
             |p| p.var_b[1][0] = i32::MIN,
@@ -745,6 +746,53 @@ mod tests {
         assert!(Tiny::from_parts(p).is_err());
         assert_eq!(crate::fixed::QPaperNetwork::MACS, crate::PaperNetwork::MACS);
         assert_eq!(Tiny::MACS, 3 * 2 + 4 * 3 + (2 + 2 * 2) * 4);
+    }
+
+    /// The checks' ranges include their ends, in `from_parts` and in the loader.
+    #[test]
+    fn the_largest_allowed_values_load() {
+        use super::super::blob::{MAX_INPUT_SHIFT, MAX_WEIGHT_EXP};
+        type Tiny = QNetwork<2, 3, 4, 2, 1>;
+        let mut p = QNetworkParts::<2, 3, 4, 2, 1>::zeroed();
+        p.input_shift = [MAX_INPUT_SHIFT, 0];
+        p.input_scale = [1, i32::MAX];
+        p.output_scale = [i32::MAX];
+        p.e1[0] = MAX_WEIGHT_EXP;
+        let net = Tiny::from_parts(p.clone()).unwrap();
+        let mut bytes = vec![0u8; net.blob_len().unwrap()];
+        net.write_blob(&mut bytes).unwrap();
+        let mut back = Tiny::zeroed();
+        back.load_into(&bytes).unwrap();
+        assert_eq!(back.to_parts(), p);
+    }
+
+    /// Two components at the ends of the Q16.16 range, equal weights: a
+    /// component's distance to the mixture mean saturates at 2^31 − 1
+    /// before it is squared, and the explained variance is
+    /// `Σ_k ⌊π_k · min(|μ_k − μ|, 2^31 − 1)² / 2^15⌋` exactly.
+    #[test]
+    fn the_explained_variance_saturates_the_distance_at_the_range_ends() {
+        type Tiny = QNetwork<2, 3, 4, 2, 1>;
+        let mut p = QNetworkParts::<2, 3, 4, 2, 1>::zeroed();
+        // Zero weights: every head is its bias; Q15 biases shifted to Q16 saturate.
+        p.mean_b = [[i32::MAX], [-i32::MAX]];
+        p.sigma_max_q16 = 1 << 16;
+        let net = Tiny::from_parts(p).unwrap();
+        let q = net.evaluate(&[0, 0], &mut QScratch::new());
+        assert_eq!(q.weights, [1 << 14, 1 << 14]);
+        assert_eq!(q.means, [[i32::MAX], [i32::MIN]]);
+        let far = |m: i32| (i64::from(m) - i64::from(q.mean[0])).unsigned_abs();
+        assert!(q.means.iter().any(|m| far(m[0]) > u64::from(i32::MAX as u32)), "one distance is past the end");
+        let expected: u64 = q
+            .means
+            .iter()
+            .zip(q.weights)
+            .map(|(m, w)| {
+                let d = u128::from(far(m[0]).min(i32::MAX as u64));
+                u64::try_from((d * d * u128::from(w)) >> 15).unwrap()
+            })
+            .sum();
+        assert_eq!(q.explained, [expected]);
     }
 
     #[test]

@@ -202,30 +202,23 @@ fn rest(
                 [Some(a), Some(b), Some(c), None] => w16([a, b, c], x),
                 [Some(a), Some(b), None, None] => w16([a, b], x),
                 [Some(a), None, None, None] => w16([a], x),
-                other => {
-                    for t in other.into_iter().flatten() {
-                        one16(t, x);
-                    }
-                }
+                // `push` fills the slots from the front: no tile is left.
+                _ => {}
             }
             macro_rules! by_count {
-                ($f:ident, $one:ident, $slots:expr) => {
+                ($f:ident, $slots:expr) => {
                     match $slots {
                         [Some(a), Some(b), Some(c)] => $f([a, b, c], x),
                         [Some(a), Some(b), None] => $f([a, b], x),
                         [Some(a), None, None] => $f([a], x),
-                        other => {
-                            for t in other.into_iter().flatten() {
-                                $one(t, x);
-                            }
-                        }
+                        _ => {}
                     }
                 };
             }
-            by_count!(w8, one8, t8);
-            by_count!(w4, one4, t4);
-            by_count!(w2, one2, t2);
-            by_count!(w1, one1, t1);
+            by_count!(w8, t8);
+            by_count!(w4, t4);
+            by_count!(w2, t2);
+            by_count!(w1, t1);
         }
     }
 }
@@ -251,28 +244,6 @@ fn w2<const N: usize>(t: [Tile<'_, '_, 2>; N], x: &[f32]) {
 fn w1<const N: usize>(t: [Tile<'_, '_, 1>; N], x: &[f32]) {
     mixed::<0, 0, 0, 0, N>([], [], [], [], t, x);
 }
-// Closures do not inherit target features: these are named functions.
-#[target_feature(enable = "avx2")]
-fn one16(t: Tile<'_, '_, 16>, x: &[f32]) {
-    w16([t], x);
-}
-#[target_feature(enable = "avx2")]
-fn one8(t: Tile<'_, '_, 8>, x: &[f32]) {
-    w8([t], x);
-}
-#[target_feature(enable = "avx2")]
-fn one4(t: Tile<'_, '_, 4>, x: &[f32]) {
-    w4([t], x);
-}
-#[target_feature(enable = "avx2")]
-fn one2(t: Tile<'_, '_, 2>, x: &[f32]) {
-    w2([t], x);
-}
-#[target_feature(enable = "avx2")]
-fn one1(t: Tile<'_, '_, 1>, x: &[f32]) {
-    w1([t], x);
-}
-
 /// `A` tiles of 16 outputs, `B` of 8, `C` of 4, `D` of 2 and `E` of 1, all
 /// reading `x`, in one pass over `j`: each output `acc = acc + w·x[j]`
 /// (multiply, round, add, round) in increasing `j`, its sums in registers.

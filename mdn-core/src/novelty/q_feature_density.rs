@@ -253,6 +253,41 @@ mod tests {
         assert_eq!(d.score(&[1 << 14]), 0);
     }
 
+    /// A projection half a Q24 step past 0 (32 in Q30) rounds up to 1: it
+    /// scores as one exactly 1 (64 in Q30), against a centre 2^20 steps away.
+    #[test]
+    fn the_components_round_half_up() {
+        let density = |basis: i32| {
+            QFeatureDensity::<1, 1, 1>::from_parts(QFeatureDensityParts {
+                mean: [0],
+                basis: [[basis]],
+                centres: [[1 - (1 << 20)]],
+                precisions: [[u32::MAX]],
+                offsets: [0],
+                residual_precision: 0,
+            })
+        };
+        // u = 1 (Q15): the projection is basis · 2^−15 in Q30.
+        let (half, whole) = (density(32 << 15).score(&[1]), density(64 << 15).score(&[1]));
+        assert!(whole > 0);
+        assert_eq!(half, whole);
+    }
+
+    /// The residual ‖u‖² − ‖y‖² = 2^−30 − 2^−60 is 4 − 2^−28 in Q32: it
+    /// rounds to 4, which a residual precision of 2^16 (Q8) scores as 4 (Q16).
+    #[test]
+    fn the_residual_rounds_to_nearest() {
+        let d = QFeatureDensity::<1, 1, 1>::from_parts(QFeatureDensityParts {
+            mean: [0],
+            basis: [[1 << 15]],
+            centres: [[0]],
+            precisions: [[1 << Q_PRECISION]],
+            offsets: [0],
+            residual_precision: 1 << 24,
+        });
+        assert_eq!(d.score(&[1]), 4);
+    }
+
     /// A random density over 32 features, 4 orthonormal directions (signed
     /// unit vectors spread over the features), 3 components.
     fn parts(rng: &mut SplitMix64) -> FeatureDensityParts<32, 4, 3> {
