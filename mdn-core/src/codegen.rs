@@ -138,6 +138,20 @@ fn meta<W: Write>(w: &mut W, m: &Metadata) -> fmt::Result {
 /// exactly), for a flash `static` like [`write_expr`]: the compiler runs the
 /// loader's checks, the overflow bound included.
 ///
+/// ```
+/// use mdn_core::codegen;
+/// use mdn_core::fixed::{QNetwork, QNetworkParts};
+/// let mut p = QNetworkParts::<1, 2, 2, 1, 1>::zeroed();
+/// p.b1 = [3, -4];
+/// p.safe_threshold_q32 = Some(1 << 32);
+/// let net = QNetwork::from_parts(p)?;
+/// let mut src = String::new();
+/// codegen::write_qexpr(&net, &mut src)?;
+/// assert!(src.starts_with("match ::mdn_core::fixed::QNetwork::from_parts("));
+/// assert!(src.contains("b1: [3, -4],") && src.contains("safe_threshold_q32: Some(4294967296),"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
 /// # Errors
 /// Only those of the writer.
 pub fn write_qexpr<W: Write, const IN: usize, const H1: usize, const H2: usize, const K: usize, const D: usize>(

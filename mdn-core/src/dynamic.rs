@@ -190,7 +190,7 @@ impl<'o> DynPrediction<'o> {
     /// ```
     /// let (mut weights, mut means, mut variances) = ([0.2, 0.5, 0.5], [0.0; 3], [1.0; 3]);
     /// let (mut mean, mut explained, mut unexplained) = ([0.0], [0.0], [0.0]);
-    /// let p = mdn_core::DynPrediction {
+    /// let mut p = mdn_core::DynPrediction {
     ///     weights: &mut weights,
     ///     means: &mut means,
     ///     variances: &mut variances,
@@ -199,6 +199,8 @@ impl<'o> DynPrediction<'o> {
     ///     unexplained: &mut unexplained,
     /// };
     /// assert_eq!(p.map_component(), 1);
+    /// p.weights[2] = 0.6;
+    /// assert_eq!(p.map_component(), 2);
     /// ```
     pub fn map_component(&self) -> usize {
         map_component(self.weights)

@@ -323,4 +323,31 @@ mod tests {
         h.note.len = NOTE_CAPACITY as u8 + 1;
         assert_eq!(encoded_len(&h), Err(Field::Note { len: NOTE_CAPACITY as u8 + 1 }.into()));
     }
+
+    /// Every size may be [`MAX_NOVELTY_SIZE`], not one more.
+    #[test]
+    fn sizes_up_to_the_maximum_are_valid() {
+        let m = MAX_NOVELTY_SIZE;
+        let h = |sizes| NoveltyHeader {
+            kind: SignalKind::Coreset,
+            sizes,
+            data_hash: 0,
+            note: Note::new(""),
+            ln_threshold: None,
+        };
+        assert_eq!(h([m, 1, 0]).payload_words(), Some(m as usize * 3));
+        assert_eq!(h([1, m, 0]).payload_words(), Some(m as usize + 2));
+        for sizes in [[m + 1, 1, 0], [1, m + 1, 0], [1, 1, m + 1], [u32::MAX; 3]] {
+            assert_eq!(h(sizes).payload_words(), None, "{sizes:?}");
+        }
+    }
+
+    /// Bytes shorter than the magic: truncated if they begin it, else not a novelty blob.
+    #[test]
+    fn a_short_start_is_truncated_or_bad_magic() {
+        assert_eq!(NoveltyBlob::parse(&NOVELTY_MAGIC[..2]).unwrap_err(), BlobError::Truncated { needed: 4, found: 2 });
+        assert_eq!(NoveltyBlob::parse(b"").unwrap_err(), BlobError::Truncated { needed: 4, found: 0 });
+        assert_eq!(NoveltyBlob::parse(b"MDX").unwrap_err(), BlobError::BadMagic);
+        assert_eq!(NoveltyBlob::parse(b"MDNX").unwrap_err(), BlobError::BadMagic);
+    }
 }

@@ -196,6 +196,7 @@ mod tests {
         );
         assert!(QCoreset::from_parts(QCoresetParts { input_shift: [63, 4], ..p.clone() }).is_err());
         let c = QCoreset::from_parts(p).unwrap();
+        assert_eq!(c.rows(), 2);
         // z saturates at ±8 (Q10 ±8192): 2 · 8² = 128 z-units² from the row at 0.
         let far = [i32::MAX, i32::MIN];
         assert_eq!(c.distance_sq(&far), 2 * 8192 * 8192);
