@@ -208,6 +208,23 @@ impl<'o> DynPrediction<'o> {
 
     /// `ln p(y)` of the mixture, as [`crate::Mixture::log_density`].
     ///
+    /// ```
+    /// // One component N(0, 1): ln p(0) = −ln √(2π).
+    /// let (mut weights, mut means, mut variances) = ([1.0], [0.0], [1.0]);
+    /// let (mut mean, mut explained, mut unexplained) = ([0.0], [0.0], [1.0]);
+    /// let p = mdn_core::DynPrediction {
+    ///     weights: &mut weights,
+    ///     means: &mut means,
+    ///     variances: &mut variances,
+    ///     mean: &mut mean,
+    ///     explained: &mut explained,
+    ///     unexplained: &mut unexplained,
+    /// };
+    /// assert!((p.log_density(&[0.0])? + 0.918_938_5).abs() < 1e-6);
+    /// assert!(p.log_density(&[f32::NAN]).is_err());
+    /// # Ok::<(), mdn_core::Error>(())
+    /// ```
+    ///
     /// # Errors
     /// [`Error::NonFiniteInput`] for a NaN/∞ element of `y`.
     pub fn log_density(&self, y: &[f32]) -> Result<f32, Error> {

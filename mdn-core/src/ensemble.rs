@@ -465,5 +465,15 @@ mod tests {
         let m = member(0.0);
         assert_eq!(EnsembleBlob::parse(&m).unwrap_err().error, BlobError::BadMagic);
         assert_eq!(EnsembleBlob::parse(b"MD").unwrap_err().error, BlobError::Truncated { needed: 8, found: 2 });
+        assert_eq!(EnsembleBlob::parse(b"MX").unwrap_err().error, BlobError::BadMagic, "short, not the magic");
+    }
+
+    #[test]
+    fn a_set_of_none_or_too_many_has_no_length() {
+        let m = member(0.0);
+        let want = |count| Err(EnsembleError::container(Field::EnsembleMembers { count, max: MAX_MEMBERS }));
+        assert_eq!(encoded_len(&[]), want(0));
+        assert_eq!(encoded_len(&[m.as_slice(); MAX_MEMBERS + 1]), want(MAX_MEMBERS + 1));
+        assert!(encoded_len(&[m.as_slice(); MAX_MEMBERS]).is_ok());
     }
 }

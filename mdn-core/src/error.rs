@@ -396,3 +396,18 @@ impl fmt::Display for BlobError {
 
 impl core::error::Error for Error {}
 impl core::error::Error for BlobError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every error says what is wrong and where.
+    #[test]
+    fn messages_name_the_value() {
+        assert_eq!(Error::NonFiniteInput { index: 3 }.to_string(), "input element 3 is NaN or infinite");
+        assert_eq!(Error::NonFiniteOutput.to_string(), "the network produced a non-finite output");
+        assert_eq!(Error::OutOfRange { index: 5 }.to_string(), "element 5 does not fit its fixed-point format");
+        let short = Error::BufferLength { buffer: Buffer::Scratch, expected: 9, found: 4 };
+        assert_eq!(short.to_string(), "the scratch buffer has length 4, the network needs 9");
+    }
+}

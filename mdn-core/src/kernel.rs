@@ -139,7 +139,7 @@ fn layer(isa: Isa, w: &[f32], bias: &[f32], x: &[f32], out: &mut [f32], tanh: bo
     let mut s = Stream { w, bias, out: &mut *out };
     match isa {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if avx2::available() => avx2::layers(core::slice::from_mut(&mut s), x),
+        Isa::Avx2 => avx2::layers(core::slice::from_mut(&mut s), x),
         _ => s.scalar(x, isa == Isa::Vfp),
     }
     // Outputs computed: all but what is left in the stream.
@@ -148,7 +148,7 @@ fn layer(isa: Isa, w: &[f32], bias: &[f32], x: &[f32], out: &mut [f32], tanh: bo
     if tanh {
         match isa {
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 if avx2::available() => avx2::tanh_in_place(computed),
+            Isa::Avx2 => avx2::tanh_in_place(computed),
             // The activation runs as its own loop so its constants stay in registers.
             _ => computed.iter_mut().for_each(|o| *o = crate::activation::tanh(*o)),
         }
@@ -164,7 +164,7 @@ pub(crate) fn dense3(isa: Isa, layers: [(&[f32], &[f32], &mut [f32]); 3], x: &[f
     let mut streams = layers.map(|(w, bias, out)| Stream { w, bias, out });
     match isa {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if avx2::available() => avx2::layers(&mut streams, x),
+        Isa::Avx2 => avx2::layers(&mut streams, x),
         _ => streams.iter_mut().for_each(|s| s.scalar(x, isa == Isa::Vfp)),
     }
 }
