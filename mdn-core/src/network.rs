@@ -581,6 +581,7 @@ mod tests {
         net.mean_w.as_flattened_mut().as_flattened_mut()[tiled_index(4, 2, 0, 0).unwrap()] = 1.0;
         net.mean_b = [[1.0], [-1.0]];
         net.var_b = [[0.0], [f32::MAX]]; // Σ0 = 5·sigmoid(0) = 2.5, Σ1 = 5·sigmoid(80)
+        assert_eq!(net.sigma_max(), 5.0, "the zeroed network's σ_max");
         net.output_mean = [10.0];
         net.output_std = [2.0];
 

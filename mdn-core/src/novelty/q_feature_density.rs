@@ -414,4 +414,32 @@ mod tests {
         bad.basis[1][3] = f32::NAN;
         assert_eq!(QFeatureDensity::quantise(&bad), Err(Error::NonFiniteInput { index: 32 + 32 + 3 }));
     }
+
+    /// A precision fits `u32` in Q8 up to 2^24 (exclusive), an offset in Q16
+    /// up to 2^16: one more is refused at its position, never saturated.
+    #[test]
+    fn values_past_their_u32_are_refused() {
+        let mut rng = SplitMix64(3);
+        let good = parts(&mut rng);
+        // Mean 32, basis 4 · 32, centres 4 · 3: the precisions start at 172.
+        let (precision, offset, residual) = (172, 172 + 12, 172 + 12 + 3);
+        let mut p = good.clone();
+        p.precisions[0][0] = 16_777_215.0;
+        p.offsets[0] = 65_535.0;
+        p.residual_precision = 16_777_215.0;
+        let q = QFeatureDensity::quantise(&p).unwrap();
+        assert_eq!(
+            (q.precisions[0][0], q.offsets[0], q.residual_precision),
+            (u32::MAX - 255, u32::MAX - 65_535, u32::MAX - 255)
+        );
+        for (index, change) in [
+            (precision, (|p| p.precisions[0][0] = 16_777_216.0) as fn(&mut FeatureDensityParts<32, 4, 3>)),
+            (offset, |p| p.offsets[0] = 65_536.0),
+            (residual, |p| p.residual_precision = 16_777_216.0),
+        ] {
+            let mut p = good.clone();
+            change(&mut p);
+            assert_eq!(QFeatureDensity::quantise(&p), Err(Error::OutOfRange { index }), "position {index}");
+        }
+    }
 }
