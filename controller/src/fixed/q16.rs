@@ -243,6 +243,16 @@ mod tests {
         assert_eq!(cos_deg(0), ONE);
     }
 
+    /// Halfway between two table entries the interpolation is their mean,
+    /// rounded like every operation here (halves up).
+    #[test]
+    fn sin_between_two_entries_is_their_mean_rounded() {
+        for (i, pair) in SIN_TABLE_Q16.windows(2).enumerate() {
+            let mid = ((i as i32) << 15) + (1 << 14); // (i + ½) · 0.5°
+            assert_eq!(sin_deg(mid), (pair[0] + pair[1] + 1) >> 1, "between entries {i} and {}", i + 1);
+        }
+    }
+
     #[test]
     fn atan2_within_1e_4_degrees_on_a_dense_sweep() {
         let mut worst = 0.0f64;
