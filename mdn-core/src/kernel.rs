@@ -265,6 +265,13 @@ mod tests {
     use super::*;
     use crate::layout::tiled_index;
 
+    /// The VFP kernels exist only where they are built, the scalar ones everywhere.
+    #[test]
+    fn availability_follows_the_build() {
+        assert!(Isa::Scalar.is_available());
+        assert_eq!(Isa::Vfp.is_available(), cfg!(mdn_vfp));
+    }
+
     /// Logical `w[j][i]` → tiled flat vector.
     fn tiled<const N: usize, const M: usize>(w: &[[f32; M]; N]) -> Vec<f32> {
         let mut flat = vec![f32::NAN; N * M];
