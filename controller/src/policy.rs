@@ -394,6 +394,17 @@ mod tests {
 
     /// Every output's spread counts: here the members disagree only on the
     /// speed family's third output.
+    /// Every error says what is wrong, with the numbers.
+    #[test]
+    fn inference_errors_say_what_is_wrong() {
+        let few = InferenceError::TooFewFeatures { needed: 7, given: 6 };
+        assert_eq!(few.to_string(), "6 features given, the network has 7 inputs");
+        assert_eq!(InferenceError::NoMember.to_string(), "the ensemble has no member");
+        let e = InferenceError::from(mdn_core::Error::NonFiniteOutput);
+        assert_eq!(e.to_string(), "the evaluator refused: the network produced a non-finite output");
+        assert!(InferenceError::NoNovelty.to_string().contains("novelty"));
+    }
+
     #[test]
     fn disagreement_sums_the_spread_of_every_output() {
         type Speed = Network<10, 4, 4, 2, 3>;
@@ -456,6 +467,14 @@ mod tests {
         assert_eq!(sum % 4, 2);
         let out = PolicyNet::<i32>::infer(&Ensemble { members: four }, &[0; 7], scratch).unwrap();
         assert_eq!(i64::from(out.mean[1]), (sum + 2) / 4);
+        // And below zero: away from zero is down.
+        let (na, nb, nc) = (q(0), q(-9830), q(-19661));
+        let four = [&na, &nb, &nc, &na];
+        let sum: i64 =
+            four.iter().map(|m| i64::from(PolicyNet::<i32>::infer(*m, &[0; 7], scratch).unwrap().mean[1])).sum();
+        assert_eq!(sum % 4, -2);
+        let out = PolicyNet::<i32>::infer(&Ensemble { members: four }, &[0; 7], scratch).unwrap();
+        assert_eq!(i64::from(out.mean[1]), (sum - 2) / 4);
         let empty = Ensemble::<&QTiny, 0> { members: [] };
         assert_eq!(PolicyNet::<i32>::infer(&empty, &[0; 7], scratch), Err(InferenceError::NoMember));
     }

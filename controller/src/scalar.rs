@@ -458,4 +458,16 @@ mod tests {
         assert_eq!(super::threshold_q32(f32::NAN), 0);
         assert_eq!(super::threshold_q32(1e6), u64::MAX);
     }
+
+    /// A variance exactly at the threshold does not exceed it, in both forms.
+    #[test]
+    fn a_variance_at_the_threshold_does_not_exceed_it() {
+        use super::Scalar;
+        let v = 2.0f32;
+        let ln = libm::logf(v);
+        assert!(!<f32 as Scalar>::exceeds(v, <f32 as Scalar>::threshold(ln)));
+        assert!(<f32 as Scalar>::exceeds(v, <f32 as Scalar>::threshold(ln - 1e-6)));
+        let t = <i32 as Scalar>::threshold(0.0);
+        assert!(!<i32 as Scalar>::exceeds(t, t) && <i32 as Scalar>::exceeds(t + 1, t));
+    }
 }

@@ -806,6 +806,7 @@ mod tests {
             unexplained: [11, u64::MAX],
         };
         assert_eq!(p.map_component(), 1, "the first of the tied largest");
+        assert_eq!(p.map_prediction(), [3, 4], "its means");
         assert_eq!((p.explained_sum(), p.unexplained_sum()), (12, u64::MAX), "saturating");
         assert_eq!(p.total_sum(), u64::MAX);
     }
