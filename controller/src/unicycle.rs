@@ -70,5 +70,9 @@ mod tests {
         p.step::<Libm>(20.0, 10.0, 0.1);
         assert_eq!(p.heading_deg, 1.0);
         assert!(p.y_m < 5.0 && p.x_m > 13.99, "{p:?}");
+        // Along the new heading of 1°: 2 m · (cos 1°, −sin 1°).
+        let th = 1.0f64.to_radians();
+        assert!((f64::from(p.x_m) - (12.0 + 2.0 * th.cos())).abs() < 1e-5, "{p:?}");
+        assert!((f64::from(p.y_m) - (5.0 - 2.0 * th.sin())).abs() < 1e-5, "{p:?}");
     }
 }

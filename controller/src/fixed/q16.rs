@@ -272,6 +272,13 @@ mod tests {
         assert_eq!(atan2_deg(0, 0), 0);
         assert_eq!(atan2_deg(0, -ONE), 180 << 16);
         assert_eq!(atan2_deg(ONE, 0), 90 << 16);
+        // The axes and diagonals to the LSB: CORDIC's residual rounds away.
+        assert_eq!(atan2_deg(0, ONE), 0);
+        assert_eq!(atan2_deg(-ONE, 0), -90 << 16);
+        assert_eq!(
+            [atan2_deg(ONE, ONE), atan2_deg(-ONE, ONE), atan2_deg(-ONE, -ONE)],
+            [45 << 16, -45 << 16, -135 << 16]
+        );
         assert!((f(atan2_deg(i32::MIN, i32::MIN)) + 135.0).abs() < 1e-4);
     }
 }
