@@ -237,6 +237,26 @@ pub fn write_density_expr<W: Write, const H: usize, const R: usize, const C: usi
 /// `::mdn_core::novelty::QFeatureDensity::from_parts(..)` expression with
 /// its calibrated threshold (integers print exactly).
 ///
+/// ```
+/// use mdn_core::codegen;
+/// use mdn_core::novelty::{QFeatureDensity, QFeatureDensityParts};
+/// let d = QFeatureDensity::<2, 1, 1>::from_parts(QFeatureDensityParts {
+///     mean: [3, -4],
+///     basis: [[1 << 29, 0]],
+///     centres: [[5]],
+///     precisions: [[256]],
+///     offsets: [7],
+///     residual_precision: 9,
+/// })
+/// .with_ln_threshold(Some(1.5));
+/// let mut src = String::new();
+/// codegen::write_qdensity_expr(&d, &mut src)?;
+/// assert!(src.starts_with("::mdn_core::novelty::QFeatureDensity::from_parts("));
+/// assert!(src.contains("mean: [3, -4],") && src.contains("residual_precision: 9,"));
+/// assert!(src.contains(".with_ln_threshold(Some(1.5f32))"));
+/// # Ok::<(), core::fmt::Error>(())
+/// ```
+///
 /// # Errors
 /// Only those of the writer.
 pub fn write_qdensity_expr<W: Write, const H: usize, const R: usize, const C: usize>(

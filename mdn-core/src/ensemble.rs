@@ -468,6 +468,14 @@ mod tests {
         assert_eq!(EnsembleBlob::parse(b"MX").unwrap_err().error, BlobError::BadMagic, "short, not the magic");
     }
 
+    /// The largest set the container holds parses and loads.
+    #[test]
+    fn a_full_set_parses() {
+        let members: Vec<Vec<u8>> = (0..MAX_MEMBERS).map(|i| member(i as f32)).collect();
+        let blob = ensemble(&members);
+        assert_eq!(EnsembleBlob::parse(&blob).map(|b| b.len()), Ok(MAX_MEMBERS));
+    }
+
     #[test]
     fn a_set_of_none_or_too_many_has_no_length() {
         let m = member(0.0);

@@ -565,6 +565,24 @@ mod tests {
         assert_eq!(crate::PaperNetwork::DIMS.parameters(), Some(80_690));
     }
 
+    /// Each of the six caller-owned buffers is checked, and named when short.
+    #[test]
+    fn evaluate_into_names_a_buffer_of_the_wrong_length() {
+        use crate::error::Buffer;
+        let net = Tiny::zeroed();
+        let buffers =
+            [Buffer::Weights, Buffer::Means, Buffer::Variances, Buffer::Mean, Buffer::Explained, Buffer::Unexplained];
+        for (short, buffer) in buffers.into_iter().enumerate() {
+            let mut v: [Vec<f32>; 6] =
+                core::array::from_fn(|i| vec![0.0; [2, 2, 2, 1, 1, 1][i] - usize::from(i == short)]);
+            let [w, m, var, mean, e, u] = &mut v;
+            let mut out = DynPrediction { weights: w, means: m, variances: var, mean, explained: e, unexplained: u };
+            let expected = [2, 2, 2, 1, 1, 1][short];
+            let want = Err(Error::BufferLength { buffer, expected, found: expected - 1 });
+            assert_eq!(net.evaluate_into(&[0.0; 2], &mut Scratch::new(), &mut out), want);
+        }
+    }
+
     #[test]
     fn hand_computed_forward_pass() {
         let mut net = Tiny::zeroed();
