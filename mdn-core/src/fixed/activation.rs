@@ -362,6 +362,10 @@ mod tests {
             assert_eq!(div_by_q30_divisor(n, d), want, "{n} / {d}");
         }
         assert_eq!(div_by_q30_divisor(7, 0), u32::MAX, "outside the preconditions: u64 division (here by 0)");
+        // Below and above the divisor's range, and a quotient past 32 bits: the same.
+        assert_eq!(div_by_q30_divisor(1_000_003, 3), 333_334);
+        assert_eq!(div_by_q30_divisor(10 * ((1 << 31) + 1) + 5, (1 << 31) + 1), 10);
+        assert_eq!(div_by_q30_divisor(u64::MAX, 1 << 30), u32::MAX, "saturated");
     }
 
     #[test]

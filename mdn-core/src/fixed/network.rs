@@ -795,6 +795,18 @@ mod tests {
         assert_eq!(q.explained, [expected]);
     }
 
+    /// `⌊v · p / 2^15⌋` exactly, for any `v` (the low 15 bits included).
+    #[test]
+    fn mul_q15_is_the_floor_of_the_product() {
+        for v in [0, 1, 0x7FFF, 0x8000, 12_345_678_901, u64::MAX >> 1, u64::MAX] {
+            for p in [0u32, 1, 3, 1 << 14, 32_767, 1 << 15] {
+                let want = u64::try_from(u128::from(v) * u128::from(p) >> 15).unwrap();
+                assert_eq!(mul_q15(v, p), want, "{v} · {p}");
+            }
+        }
+        assert_eq!(mul_q15(7, u32::MAX), 7, "a weight above one reads one");
+    }
+
     #[test]
     fn the_prediction_helpers_sum_and_pick_the_largest_weight() {
         let p = QPrediction::<3, 2> {
