@@ -800,7 +800,7 @@ mod tests {
     fn mul_q15_is_the_floor_of_the_product() {
         for v in [0, 1, 0x7FFF, 0x8000, 12_345_678_901, u64::MAX >> 1, u64::MAX] {
             for p in [0u32, 1, 3, 1 << 14, 32_767, 1 << 15] {
-                let want = u64::try_from(u128::from(v) * u128::from(p) >> 15).unwrap();
+                let want = u64::try_from((u128::from(v) * u128::from(p)) >> 15).unwrap();
                 assert_eq!(mul_q15(v, p), want, "{v} · {p}");
             }
         }
