@@ -189,6 +189,10 @@ mod tests {
         // A gap at the sensing range is no car: no relative motion, whatever speed is reported.
         let out = SensorFrame { front_m: [60.0, SENSING_RANGE_M, 60.0], back_m: [60.0, SENSING_RANGE_M, 60.0], ..f };
         assert_eq!(out.speed_features()[8..], [0.0, 0.0]);
+        let q = |f: &SensorFrame| Frame::<i32>::from_frame(f).unwrap();
+        assert_eq!((out.car_ahead(), q(&out).car_ahead()), (None, None), "at the range: no car ahead");
+        assert_eq!(f.car_ahead(), Some(10.0));
+        assert_eq!(q(&f).car_ahead(), Some(10 << 16));
     }
 
     #[test]

@@ -137,6 +137,37 @@ mod tests {
         assert_eq!(Inference { novelty: None, ..out }, net.infer(&[0.0; 7], &mut scratch).unwrap());
     }
 
+    /// The integer density scores the integer pass's own features, in Q32.
+    #[test]
+    fn the_integer_feature_density_reads_the_pass_it_follows() {
+        use mdn_core::fixed::{QNetwork, QNetworkParts, QScratch};
+        use mdn_core::novelty::QFeatureDensity;
+        // Zero weights: the last hidden layer is tanh of its biases (Q15 at exponent 0).
+        let parts = QNetworkParts { b2: [16384, -8192, 0], mean_b: [[32768, 0]], ..QNetworkParts::zeroed() };
+        let net = QNetwork::<7, 4, 3, 1, 2>::from_parts(parts).unwrap();
+        let density = QFeatureDensity::from_parts(
+            QFeatureDensity::quantise(&FeatureDensityParts {
+                mean: [0.0; 3],
+                basis: [[1.0, 0.0, 0.0]],
+                centres: [[0.0]],
+                precisions: [[2.0]],
+                offsets: [0.0],
+                residual_precision: 1.0,
+            })
+            .unwrap(),
+        );
+        let gated = WithNovelty { net: &net, signal: &density };
+        let mut scratch = QScratch::new();
+        let out = PolicyNet::<i32>::infer(&gated, &[0; 7], &mut scratch).unwrap();
+        let h = scratch.features();
+        assert!(h[0] > 0 && h[1] < 0, "{h:?}");
+        assert_eq!(out.novelty, Some(density.score_q32(h)));
+        // 2·tanh(0.5)² + tanh(0.25)² ≈ 0.488, within the quantisation.
+        let score = out.novelty.unwrap() as f64 / 2f64.powi(32);
+        let want = 2.0 * 0.5f64.tanh().powi(2) + 0.25f64.tanh().powi(2);
+        assert!((score - want).abs() < 1e-3, "{score} vs {want}");
+    }
+
     #[test]
     fn errors_come_through() {
         let net = Tiny::from_parts(NetworkParts::zeroed()).unwrap();

@@ -273,6 +273,10 @@ mod tests {
         assert_eq!(atan2_deg(0, -ONE), 180 << 16);
         assert_eq!(atan2_deg(ONE, 0), 90 << 16);
         // The axes and diagonals to the LSB: CORDIC's residual rounds away.
+        for k in 1..2000 {
+            let y = k * 1_000_003;
+            assert_eq!((atan2_deg(y, 0), atan2_deg(-y, 0)), (90 << 16, -90 << 16), "{y}");
+        }
         assert_eq!(atan2_deg(0, ONE), 0);
         assert_eq!(atan2_deg(-ONE, 0), -90 << 16);
         assert_eq!(

@@ -273,6 +273,13 @@ mod tests {
         assert_eq!(half, whole);
     }
 
+    /// `round_down` drops `s` bits rounding to nearest, halves up, and saturates.
+    #[test]
+    fn round_down_rounds_to_nearest() {
+        assert_eq!([round_down(0x17F, 8), round_down(0x180, 8), round_down(0x27F, 8)], [1, 2, 2]);
+        assert_eq!(round_down(u64::MAX, 8), u64::MAX >> 8);
+    }
+
     /// The residual ‖u‖² − ‖y‖² = 2^−30 − 2^−60 is 4 − 2^−28 in Q32: it
     /// rounds to 4, which a residual precision of 2^16 (Q8) scores as 4 (Q16).
     #[test]
