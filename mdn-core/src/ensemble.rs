@@ -377,9 +377,14 @@ mod tests {
         let mut other = m.clone();
         let mut q2 = q.to_parts();
         q2.mean_b = [[1 << 16]];
-        crate::fixed::QNetwork::from_parts(q2).unwrap().write_blob(&mut other).unwrap();
+        crate::fixed::QNetwork::from_parts(q2.clone()).unwrap().write_blob(&mut other).unwrap();
         let bytes = ensemble(&[m, other]);
-        assert_eq!(EnsembleBlob::parse(&bytes).unwrap().format_version(), FIXED_FORMAT_VERSION);
+        let blob = EnsembleBlob::parse(&bytes).unwrap();
+        assert_eq!(blob.format_version(), FIXED_FORMAT_VERSION);
+        // And its members load, in order.
+        let mut nets: [crate::fixed::QNetwork<2, 3, 3, 1, 1>; 2] = core::array::from_fn(|_| q.clone());
+        blob.load_into(&mut nets).unwrap();
+        assert_eq!([nets[0].to_parts(), nets[1].to_parts()], [q.to_parts(), q2]);
     }
 
     #[test]

@@ -498,6 +498,12 @@ mod tests {
     type Tiny = Network<2, 3, 4, 2, 1>;
 
     #[test]
+    fn the_safe_threshold_is_the_parts_one() {
+        let net = Tiny::from_parts(NetworkParts { safe_threshold: Some(-2.5), ..NetworkParts::zeroed() }).unwrap();
+        assert_eq!(net.safe_threshold(), Some(-2.5));
+    }
+
+    #[test]
     #[allow(unsafe_code)]
     fn all_zero_bytes_are_an_empty_network() {
         // SAFETY: this is the guarantee the type documents; the test keeps it
