@@ -323,3 +323,22 @@ pub fn write(header: &Header, values: impl IntoIterator<Item = i32>, out: &mut [
     QBlob::parse(out.get(..n).unwrap_or(&[]))?;
     Ok(n)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On the wire the weights take 2 bytes each (`i16`), every other value 4.
+    #[test]
+    fn weights_are_two_bytes_and_the_rest_four() {
+        let dims = crate::fixed::QNetwork::<2, 3, 4, 2, 1>::zeroed().header().dims;
+        let lens = section_lens(&dims).unwrap();
+        let is_weight = |s: &QSection| {
+            matches!(s, QSection::W1 | QSection::W2 | QSection::LogitW | QSection::MeanW | QSection::VarW)
+        };
+        let weights: usize = lens.iter().zip(QSection::ALL).filter(|(_, s)| is_weight(s)).map(|(n, _)| n).sum();
+        let total: usize = lens.iter().sum();
+        assert_eq!(weights, 2 * 3 + 3 * 4 + 4 * 2 + 2 * (4 * 2));
+        assert_eq!(payload_bytes(&dims), Some(2 * weights + 4 * (total - weights)));
+    }
+}

@@ -819,6 +819,7 @@ mod tests {
         };
         assert_eq!(p.map_component(), 1, "the first of the tied largest");
         assert_eq!(p.map_prediction(), [3, 4], "its means");
+        assert_eq!(QPrediction { weights: [100, 300, 400], ..p }.map_component(), 2);
         assert_eq!((p.explained_sum(), p.unexplained_sum()), (12, u64::MAX), "saturating");
         assert_eq!(p.total_sum(), u64::MAX);
     }

@@ -366,6 +366,7 @@ mod tests {
         let c = coreset(&mut rng);
         let bytes = written(c.blob_len().unwrap(), |o| c.write_blob(7, "coreset", o));
         assert_eq!(Coreset::<3, 8>::from_blob(&bytes), Ok(c.clone()));
+        assert_eq!(NoveltyBlob::parse(&bytes).map(|b| b.version()), Ok(blob::NOVELTY_FORMAT_VERSION));
         // Rows in use only: a capacity of 5 holds them, 4 does not.
         assert_eq!(Coreset::<3, 5>::from_blob(&bytes).unwrap().rows(), 5);
         assert_eq!(
