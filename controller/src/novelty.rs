@@ -113,20 +113,23 @@ mod tests {
 
     type Tiny = Network<7, 4, 3, 1, 2>;
 
-    #[test]
-    fn the_feature_density_reads_the_pass_it_follows() {
-        let parts = NetworkParts { b2: [0.5, -0.25, 0.0], mean_b: [[1.0, 0.0]], ..NetworkParts::zeroed() };
-        let net = Tiny::from_parts(parts).unwrap();
-        // One direction along the first feature; the residual weighs 1.
-        let density = FeatureDensity::from_parts(FeatureDensityParts {
+    /// One direction along the first of 3 features, weight 2; the residual weighs 1.
+    fn one_direction() -> FeatureDensityParts<3, 1, 1> {
+        FeatureDensityParts {
             mean: [0.0; 3],
             basis: [[1.0, 0.0, 0.0]],
             centres: [[0.0]],
             precisions: [[2.0]],
             offsets: [0.0],
             residual_precision: 1.0,
-        })
-        .unwrap();
+        }
+    }
+
+    #[test]
+    fn the_feature_density_reads_the_pass_it_follows() {
+        let parts = NetworkParts { b2: [0.5, -0.25, 0.0], mean_b: [[1.0, 0.0]], ..NetworkParts::zeroed() };
+        let net = Tiny::from_parts(parts).unwrap();
+        let density = FeatureDensity::from_parts(one_direction()).unwrap();
         let gated = WithNovelty { net: &net, signal: &density };
         let mut scratch = Scratch::new();
         let out = gated.infer(&[0.0; 7], &mut scratch).unwrap();
@@ -145,17 +148,7 @@ mod tests {
         // Zero weights: the last hidden layer is tanh of its biases (Q15 at exponent 0).
         let parts = QNetworkParts { b2: [16384, -8192, 0], mean_b: [[32768, 0]], ..QNetworkParts::zeroed() };
         let net = QNetwork::<7, 4, 3, 1, 2>::from_parts(parts).unwrap();
-        let density = QFeatureDensity::from_parts(
-            QFeatureDensity::quantise(&FeatureDensityParts {
-                mean: [0.0; 3],
-                basis: [[1.0, 0.0, 0.0]],
-                centres: [[0.0]],
-                precisions: [[2.0]],
-                offsets: [0.0],
-                residual_precision: 1.0,
-            })
-            .unwrap(),
-        );
+        let density = QFeatureDensity::from_parts(QFeatureDensity::quantise(&one_direction()).unwrap());
         let gated = WithNovelty { net: &net, signal: &density };
         let mut scratch = QScratch::new();
         let out = PolicyNet::<i32>::infer(&gated, &[0; 7], &mut scratch).unwrap();
