@@ -460,21 +460,16 @@ mod tests {
         assert_eq!(f64::from(out.mean[1]) / 65536.0, (mu * 65536.0).round() / 65536.0);
         let same = PolicyNet::<i32>::infer(&Ensemble { members: [&a, &a] }, &[0; 7], scratch).unwrap();
         assert_eq!(same.variances[0], 0);
-        // Four members whose means sum to 2 mod 4: the mean is a half, rounded away from 0.
-        let four = [&a, &b, &c, &a];
-        let sum: i64 =
-            four.iter().map(|m| i64::from(PolicyNet::<i32>::infer(*m, &[0; 7], scratch).unwrap().mean[1])).sum();
-        assert_eq!(sum % 4, 2);
-        let out = PolicyNet::<i32>::infer(&Ensemble { members: four }, &[0; 7], scratch).unwrap();
-        assert_eq!(i64::from(out.mean[1]), (sum + 2) / 4);
-        // And below zero: away from zero is down.
-        let (na, nb, nc) = (q(0), q(-9830), q(-19661));
-        let four = [&na, &nb, &nc, &na];
-        let sum: i64 =
-            four.iter().map(|m| i64::from(PolicyNet::<i32>::infer(*m, &[0; 7], scratch).unwrap().mean[1])).sum();
-        assert_eq!(sum % 4, -2);
-        let out = PolicyNet::<i32>::infer(&Ensemble { members: four }, &[0; 7], scratch).unwrap();
-        assert_eq!(i64::from(out.mean[1]), (sum - 2) / 4);
+        // Four members whose means sum to ±2 mod 4: the mean is a half, rounded away from 0.
+        for (s, side) in [(1, 1i64), (-1, -1)] {
+            let (a, b, c) = (q(0), q(s * 9830), q(s * 19661));
+            let four = [&a, &b, &c, &a];
+            let sum: i64 =
+                four.iter().map(|m| i64::from(PolicyNet::<i32>::infer(*m, &[0; 7], scratch).unwrap().mean[1])).sum();
+            assert_eq!(sum % 4, 2 * side);
+            let out = PolicyNet::<i32>::infer(&Ensemble { members: four }, &[0; 7], scratch).unwrap();
+            assert_eq!(i64::from(out.mean[1]), (sum + 2 * side) / 4, "sum {sum}");
+        }
         let empty = Ensemble::<&QTiny, 0> { members: [] };
         assert_eq!(PolicyNet::<i32>::infer(&empty, &[0; 7], scratch), Err(InferenceError::NoMember));
     }

@@ -578,12 +578,12 @@ mod tests {
         let net = Tiny::zeroed();
         let buffers =
             [Buffer::Weights, Buffer::Means, Buffer::Variances, Buffer::Mean, Buffer::Explained, Buffer::Unexplained];
+        let lens = [2, 2, 2, 1, 1, 1]; // K, K·D, K·D, D, D, D
         for (short, buffer) in buffers.into_iter().enumerate() {
-            let mut v: [Vec<f32>; 6] =
-                core::array::from_fn(|i| vec![0.0; [2, 2, 2, 1, 1, 1][i] - usize::from(i == short)]);
+            let mut v: [Vec<f32>; 6] = core::array::from_fn(|i| vec![0.0; lens[i] - usize::from(i == short)]);
             let [w, m, var, mean, e, u] = &mut v;
             let mut out = DynPrediction { weights: w, means: m, variances: var, mean, explained: e, unexplained: u };
-            let expected = [2, 2, 2, 1, 1, 1][short];
+            let expected = lens[short];
             let want = Err(Error::BufferLength { buffer, expected, found: expected - 1 });
             assert_eq!(net.evaluate_into(&[0.0; 2], &mut Scratch::new(), &mut out), want);
         }

@@ -274,6 +274,7 @@ mod tests {
         assert_eq!(atan2_deg(ONE, 0), 90 << 16);
         // The axes and diagonals to the LSB: CORDIC's residual rounds away.
         for k in 1..2000 {
+            // Anywhere on the y axis.
             let y = k * 1_000_003;
             assert_eq!((atan2_deg(y, 0), atan2_deg(-y, 0)), (90 << 16, -90 << 16), "{y}");
         }
